@@ -1,0 +1,80 @@
+"""Command-line interface: ``eme-cosim <command> ...``.
+
+Each command family lives in its own module of this package and contributes its parsers
+through ``register(subparsers)``; handlers import their heavy dependencies lazily so that
+``eme-cosim --help`` stays fast. Deliberate errors (:class:`eme_cosim.errors.EmeCosimError`,
+file-system errors) become one line on stderr and exit status 2; ``--debug`` re-raises them
+with the traceback.
+"""
+
+import argparse
+import importlib
+import logging
+import sys
+
+from .. import __version__
+from ..errors import EmeCosimError
+
+#: Modules of this package that register subcommands, in the order ``--help`` lists them.
+COMMAND_MODULES = ("ncl", "paths", "eme", "export", "validate", "demo")
+
+EXIT_USAGE = 2
+
+
+def build_parser():
+    """Build the top-level argument parser with every registered subcommand.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
+    parser = argparse.ArgumentParser(
+        prog="eme-cosim",
+        description="Control-oriented EME modelling of a MIMO turbofan, with FMI 2.0 "
+        "co-simulation FMUs and an fmpy validation harness.",
+    )
+    parser.add_argument("--version", action="version", version=f"eme-cosim {__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="show tracebacks and debug logging")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    subparsers.required = True
+    for name in COMMAND_MODULES:
+        module = importlib.import_module(f"{__name__}.{name}")
+        module.register(subparsers)
+    return parser
+
+
+def main(argv=None):
+    """Run the CLI.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments without the program name; ``sys.argv[1:]`` when omitted.
+
+    Returns
+    -------
+    int
+        Process exit status: 0 on success, 2 on a usage or data error.
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.debug else logging.WARNING,
+        format="eme-cosim: %(levelname)s: %(message)s",
+    )
+    try:
+        status = args.handler(args)
+    except (EmeCosimError, OSError) as exc:
+        if args.debug:
+            raise
+        print(f"eme-cosim: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_USAGE
+    return 0 if status is None else int(status)
+
+
+def _one_line(exc):
+    text = str(exc) or type(exc).__name__
+    if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in text:
+        text = f"{text}: {exc.filename}"
+    return " ".join(text.split())

@@ -1,0 +1,5 @@
+"""CLI commands: export (registered by :func:`register`)."""
+
+
+def register(subparsers):
+    """Add this module's subcommands to *subparsers* (none yet)."""

@@ -1,0 +1,27 @@
+"""CLI command ``eme-cosim paths NAME --out F.csv``: the standard input paths."""
+
+from ..data.paths import PATH_NAMES
+
+
+def register(subparsers):
+    """Add the ``paths`` subcommand."""
+    p = subparsers.add_parser(
+        "paths", help="write a standard input path (time, W_f, A_n) to CSV",
+        description="Write a standard input path as CSV with columns time [s], W_f [kg/s], "
+        "A_n [m^2]. See README for each path's definition.")
+    p.add_argument("name", choices=PATH_NAMES, help="path name")
+    p.add_argument("--out", required=True, help="output CSV file")
+    p.add_argument("--dt", type=float, default=0.01, help="sample interval [s] (default 0.01)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed (path12-noise)")
+    p.add_argument("--noise", type=float, default=0.01,
+                   help="noise standard deviation, normalised units (path12-noise; default 0.01)")
+    p.set_defaults(handler=run)
+
+
+def run(args):
+    """Write the requested path."""
+    from ..data.paths import standard_path
+    from ..data.table import write_table
+
+    table = standard_path(args.name, dt_s=args.dt, seed=args.seed, noise=args.noise)
+    write_table(args.out, table)

@@ -1,0 +1,169 @@
+"""Standard input paths (paper Figures 8 and 15) as tables ``time [s], W_f [kg/s], A_n [m²]``.
+
+Every path is defined in normalised inputs (0..1 over :data:`PAPER_INPUT_RANGES`) as a list of
+plateaus or ramps, sampled every ``dt_s`` seconds, then mapped to physical units. Samples are
+meant to be held between rows (zero-order hold); a step happens exactly at a plateau's start.
+
+- ``path1``: 0-90 s, staircase along the diagonal (0,0) -> (1,1): nine 10-s plateaus at
+  normalised levels 0, 1/8, ..., 1 of both inputs.
+- ``path2``: 0-90 s, staircase along the other diagonal, W_f rising 0 -> 1 while A_n falls
+  1 -> 0, nine 10-s plateaus.
+- ``path12``: path1 then path2 (0-180 s); at 90 s W_f drops from 1 to 0 (a full deceleration).
+- ``pathnew``: 0-180 s, eighteen 10-s plateaus at the first points of the Halton sequence
+  (bases 2 and 3) over the input square, preceded by the (0, 0) corner. It moves the two inputs
+  independently, up and down, with step sizes of every magnitude, so that every affine
+  coefficient of Eq. 13/16 is excited away from the two diagonals.
+- ``path3``: 0-100 s, off-design validation: plateaus and linear ramps through interior points
+  that lie on neither diagonal nor on the Halton set, including single-input moves.
+- ``path12-noise``: path12 plus seeded Gaussian noise (standard deviation ``noise`` in
+  normalised units, default 0.01) on both inputs, independently at every sample.
+"""
+
+import numpy as np
+
+from ..errors import InputDataError
+from .scaling import PAPER_INPUT_RANGES, Normalisation
+from .table import Table
+
+PLATEAU_S = 10.0
+
+#: path3 as (duration [s], kind, W_f_norm, A_n_norm): "hold" jumps to the point and holds it,
+#: "ramp" moves linearly from the previous point to it over the duration.
+PATH3_SEGMENTS = (
+    (10.0, "hold", 0.20, 0.50),
+    (10.0, "hold", 0.55, 0.50),
+    (10.0, "ramp", 0.55, 0.85),
+    (10.0, "hold", 0.85, 0.70),
+    (10.0, "hold", 0.65, 0.15),
+    (10.0, "ramp", 0.30, 0.35),
+    (10.0, "hold", 0.30, 0.35),
+    (10.0, "hold", 0.75, 0.95),
+    (10.0, "ramp", 0.95, 0.40),
+    (10.0, "hold", 0.45, 0.60),
+)
+
+PATH_NAMES = ("path1", "path2", "path12", "pathnew", "path3", "path12-noise")
+
+
+def halton(index, base):
+    """Element *index* (1-based) of the van der Corput sequence in *base*."""
+    result, fraction = 0.0, 1.0
+    while index > 0:
+        fraction /= base
+        result += fraction * (index % base)
+        index //= base
+    return result
+
+
+def _staircase(levels_wf, levels_an, dt_s, plateau_s=PLATEAU_S):
+    n_per = int(round(plateau_s / dt_s))
+    wf = np.repeat(np.asarray(levels_wf, dtype=float), n_per)
+    an = np.repeat(np.asarray(levels_an, dtype=float), n_per)
+    # a final sample closes the last plateau at its end time
+    return np.append(wf, wf[-1]), np.append(an, an[-1])
+
+
+def _segments(segments, dt_s):
+    wf_parts, an_parts = [], []
+    prev = None
+    for duration, kind, wf_end, an_end in segments:
+        n = int(round(duration / dt_s))
+        if kind == "hold" or prev is None:
+            wf_parts.append(np.full(n, wf_end))
+            an_parts.append(np.full(n, an_end))
+        elif kind == "ramp":
+            frac = np.arange(1, n + 1) / n
+            wf_parts.append(prev[0] + (wf_end - prev[0]) * frac)
+            an_parts.append(prev[1] + (an_end - prev[1]) * frac)
+        else:
+            raise ValueError(f"segment kind {kind!r}; expected 'hold' or 'ramp'")
+        prev = (wf_end, an_end)
+    wf = np.concatenate(wf_parts)
+    an = np.concatenate(an_parts)
+    return np.append(wf, wf[-1]), np.append(an, an[-1])
+
+
+def normalised_path(name, dt_s=0.01, seed=0, noise=0.01):
+    """The named path in normalised inputs.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`PATH_NAMES`.
+    dt_s : float
+        Sample interval [s]; must divide the 10-s plateau.
+    seed : int
+        Random seed (``path12-noise`` only).
+    noise : float
+        Noise standard deviation in normalised units (``path12-noise`` only), >= 0.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(time_s, W_f_norm, A_n_norm)``.
+    """
+    if not (dt_s > 0 and abs(PLATEAU_S / dt_s - round(PLATEAU_S / dt_s)) < 1e-9):
+        raise InputDataError(f"dt_s is {dt_s!r}; expected a positive step that divides "
+                             f"{PLATEAU_S} s")
+    levels = np.arange(9) / 8.0
+    if name == "path1":
+        wf, an = _staircase(levels, levels, dt_s)
+    elif name == "path2":
+        wf, an = _staircase(levels, levels[::-1], dt_s)
+    elif name in ("path12", "path12-noise"):
+        wf1, an1 = _staircase(levels, levels, dt_s)
+        wf2, an2 = _staircase(levels, levels[::-1], dt_s)
+        wf = np.concatenate([wf1[:-1], wf2])
+        an = np.concatenate([an1[:-1], an2])
+        if name == "path12-noise":
+            if not (noise >= 0 and np.isfinite(noise)):
+                raise InputDataError(f"noise is {noise!r}; expected a finite value >= 0")
+            rng = np.random.default_rng(seed)
+            wf = wf + rng.normal(0.0, noise, wf.size)
+            an = an + rng.normal(0.0, noise, an.size)
+    elif name == "pathnew":
+        wf_levels = [0.0] + [halton(i, 2) for i in range(1, 18)]
+        an_levels = [0.0] + [halton(i, 3) for i in range(1, 18)]
+        wf, an = _staircase(wf_levels, an_levels, dt_s)
+    elif name == "path3":
+        wf, an = _segments(PATH3_SEGMENTS, dt_s)
+    else:
+        raise InputDataError(f"path name is {name!r}; expected one of {', '.join(PATH_NAMES)}")
+    time_s = np.arange(wf.size) * dt_s
+    return time_s, wf, an
+
+
+def standard_path(name, dt_s=0.01, seed=0, noise=0.01, input_ranges=None):
+    """The named path in physical units, as a :class:`Table` ``time, W_f, A_n``.
+
+    Parameters
+    ----------
+    name, dt_s, seed, noise
+        As in :func:`normalised_path`.
+    input_ranges : mapping, optional
+        ``{"W_f": (low, high), "A_n": (low, high)}``; default the paper's
+        :data:`PAPER_INPUT_RANGES`.
+
+    Returns
+    -------
+    Table
+    """
+    time_s, wf_n, an_n = normalised_path(name, dt_s=dt_s, seed=seed, noise=noise)
+    scaling = Normalisation(input_ranges or PAPER_INPUT_RANGES)
+    return Table(time=time_s, W_f=scaling.to_phys("W_f", wf_n),
+                 A_n=scaling.to_phys("A_n", an_n))
+
+
+def plateau_end_indices(time_s, *inputs, min_plateau_s=1.0):
+    """Indices of the last sample of every plateau where all *inputs* are constant.
+
+    A plateau is a maximal run of identical input rows lasting at least ``min_plateau_s``.
+    Used for the steady-state error at the end of every plateau of a staircase path.
+    """
+    time_s = np.asarray(time_s, dtype=float)
+    stacked = np.column_stack([np.asarray(u, dtype=float) for u in inputs])
+    change = np.any(np.diff(stacked, axis=0) != 0, axis=1)
+    starts = np.concatenate([[0], np.flatnonzero(change) + 1])
+    ends = np.concatenate([starts[1:] - 1, [len(time_s) - 1]])
+    keep = (time_s[ends] - time_s[starts]) >= min_plateau_s
+    return ends[keep]

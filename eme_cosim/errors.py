@@ -1,0 +1,69 @@
+"""Exception hierarchy of eme-cosim.
+
+Every exception subclasses a built-in (mostly ``ValueError`` or ``RuntimeError``) so callers
+that do not know this package can still catch it, and :class:`EmeCosimError` so the CLI can
+turn any of them into one line on stderr with exit status 2.
+
+This module imports nothing but the standard library: it is vendored into FMU resources.
+"""
+
+
+class EmeCosimError(Exception):
+    """Base class of every error raised deliberately by eme-cosim."""
+
+
+class InputDataError(EmeCosimError, ValueError):
+    """A data file or array is malformed: missing column, NaN, unsorted time, bad value.
+
+    Messages name the file (if any), the column, the row and the offending value.
+    """
+
+
+class ModelFileError(EmeCosimError, ValueError):
+    """A model file (JSON) is malformed or inconsistent; the message names the field."""
+
+
+class ConvergenceError(EmeCosimError, RuntimeError):
+    """A nonlinear solve did not converge.
+
+    Attributes
+    ----------
+    inputs : dict
+        The inputs (name -> value) of the point that failed.
+    residuals : list of float
+        The normalised residuals at the last iterate.
+    iterations : int
+        Number of iterations performed.
+    """
+
+    def __init__(self, message, inputs=None, residuals=None, iterations=None):
+        super().__init__(message)
+        self.inputs = dict(inputs or {})
+        self.residuals = list(residuals) if residuals is not None else []
+        self.iterations = iterations
+
+
+class OutOfDomainError(EmeCosimError, ValueError):
+    """An input lies outside the domain a model or map can represent."""
+
+
+class IdentificationError(EmeCosimError, ValueError):
+    """Identification cannot proceed: too few points, rank deficiency, bad roles."""
+
+
+class FMUBuildError(EmeCosimError, RuntimeError):
+    """Building, compiling or post-processing an FMU failed."""
+
+
+class ValidationError(EmeCosimError, ValueError):
+    """A collection of validation problems, raised once with the full list.
+
+    Parameters
+    ----------
+    problems : list of str
+        Every problem found; the message joins them.
+    """
+
+    def __init__(self, problems):
+        self.problems = list(problems)
+        super().__init__("; ".join(self.problems))

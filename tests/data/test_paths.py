@@ -1,0 +1,81 @@
+"""Standard input paths: lengths, ranges, plateaus, determinism."""
+
+import numpy as np
+import pytest
+
+from eme_cosim.data.paths import (PATH_NAMES, halton, normalised_path,
+                                  plateau_end_indices, standard_path)
+from eme_cosim.data.scaling import PAPER_INPUT_RANGES
+from eme_cosim.errors import InputDataError
+
+
+@pytest.mark.parametrize("name,duration", [("path1", 90), ("path2", 90), ("path12", 180),
+                                           ("pathnew", 180), ("path3", 100),
+                                           ("path12-noise", 180)])
+def test_duration_and_sampling(name, duration):
+    t, wf, an = normalised_path(name)
+    assert t[0] == 0.0
+    assert t[-1] == pytest.approx(duration, abs=1e-9)
+    assert np.allclose(np.diff(t), 0.01)
+    assert wf.shape == an.shape == t.shape
+
+
+def test_path1_is_the_diagonal_staircase():
+    t, wf, an = normalised_path("path1")
+    assert np.array_equal(wf, an)
+    assert set(np.round(wf, 12)) == {k / 8 for k in range(9)}
+    ends = plateau_end_indices(t, wf, an)
+    assert len(ends) == 9
+    assert t[ends[0]] == pytest.approx(9.99)
+
+
+def test_path12_is_path1_then_path2():
+    _, wf1, an1 = normalised_path("path1")
+    _, wf2, an2 = normalised_path("path2")
+    _, wf, an = normalised_path("path12")
+    assert np.array_equal(wf[:9000], wf1[:9000])
+    assert np.array_equal(an[9000:], an2)
+    assert np.allclose(wf2 + an2, 1.0)
+
+
+def test_physical_ranges_are_the_papers():
+    table = standard_path("path12")
+    assert table["W_f"].min() == pytest.approx(PAPER_INPUT_RANGES["W_f"][0])
+    assert table["W_f"].max() == pytest.approx(PAPER_INPUT_RANGES["W_f"][1])
+    assert table["A_n"].min() == pytest.approx(PAPER_INPUT_RANGES["A_n"][0])
+    assert table["A_n"].max() == pytest.approx(PAPER_INPUT_RANGES["A_n"][1])
+
+
+def test_noise_is_seeded_and_sized():
+    _, wf_a, _ = normalised_path("path12-noise", seed=3, noise=0.02)
+    _, wf_b, _ = normalised_path("path12-noise", seed=3, noise=0.02)
+    _, wf_c, _ = normalised_path("path12-noise", seed=4, noise=0.02)
+    _, wf_clean, _ = normalised_path("path12")
+    assert np.array_equal(wf_a, wf_b)
+    assert not np.array_equal(wf_a, wf_c)
+    assert np.std(wf_a - wf_clean) == pytest.approx(0.02, rel=0.03)
+
+
+def test_halton_first_terms():
+    assert [halton(i, 2) for i in range(1, 5)] == [0.5, 0.25, 0.75, 0.125]
+    assert halton(1, 3) == pytest.approx(1 / 3)
+    assert halton(2, 3) == pytest.approx(2 / 3)
+
+
+def test_pathnew_and_path3_stay_in_the_rectangle_and_differ_from_diagonals():
+    for name in ("pathnew", "path3"):
+        _, wf, an = normalised_path(name)
+        assert wf.min() >= 0 and wf.max() <= 1 and an.min() >= 0 and an.max() <= 1
+        off_diag = np.minimum(np.abs(wf - an), np.abs(wf + an - 1))
+        assert off_diag.max() > 0.2
+
+
+@pytest.mark.parametrize("kwargs", [dict(name="nope"), dict(name="path1", dt_s=0.03),
+                                    dict(name="path12-noise", noise=-1.0)])
+def test_bad_arguments_raise(kwargs):
+    with pytest.raises(InputDataError):
+        normalised_path(**kwargs)
+
+
+def test_all_names_listed():
+    assert set(PATH_NAMES) == {"path1", "path2", "path12", "pathnew", "path3", "path12-noise"}
