@@ -1,5 +1,264 @@
-"""CLI commands: eme (registered by :func:`register`)."""
+"""CLI commands of the EME models: identify, simulate, linearize, metrics, show."""
+
+import json
+
+#: Physical units of the turbofan's variables (used when identifying from its CSV files).
+TURBOFAN_UNITS = {"W_f": "kg/s", "A_n": "m2", "n_HC": "rpm", "n_LC": "rpm", "EPR": "1",
+                  "PR_C": "1", "T_t4": "K", "F_n": "N", "SM_fan": "%", "SM_HPC": "%"}
+
+
+def _names(text):
+    return [n.strip() for n in text.split(",") if n.strip()]
 
 
 def register(subparsers):
-    """Add this module's subcommands to *subparsers* (none yet)."""
+    """Add the ``identify``, ``simulate``, ``linearize``, ``metrics`` and ``show`` commands."""
+    p = subparsers.add_parser(
+        "identify", help="identify an EME model from steady and dynamic CSV data",
+        description="Two-step identification (paper Section 3): manifold polynomials from the "
+        "steady points, affine dynamics from the dynamic records. Steady CSV: a column per "
+        "variable (no time); dynamic CSV: time [s] and every variable, inputs held between "
+        "rows. Extra columns are ignored.")
+    p.add_argument("--steady", required=True, help="steady-state CSV")
+    p.add_argument("--dynamic", required=True, action="append",
+                   help="dynamic CSV (repeat for several records)")
+    p.add_argument("--alpha", required=True, type=_names,
+                   help="scheduling variables, comma separated (e.g. n_HC,A_n)")
+    p.add_argument("--out", required=True, help="model file to write (JSON)")
+    p.add_argument("--states", type=_names, default=["n_HC", "n_LC"],
+                   help="state names (default n_HC,n_LC)")
+    p.add_argument("--inputs", type=_names, default=["W_f", "A_n"],
+                   help="input names (default W_f,A_n)")
+    p.add_argument("--outputs", type=_names, default=["EPR"],
+                   help="outputs besides the states (default EPR)")
+    p.add_argument("--em-order", type=int, default=4, help="manifold polynomial order (4)")
+    p.add_argument("--scaling", choices=("minmax", "none"), default="minmax",
+                   help="normalise by the steady data's ranges (default) or use data as given")
+    p.add_argument("--enforce-stability", action="store_true",
+                   help="constrain A(alpha) to be Hurwitz on a dense grid of the domain")
+    p.add_argument("--cv-order", action="store_true",
+                   help="choose the manifold order by leave-one-out cross-validation")
+    p.add_argument("--derivative-window", type=int, default=None,
+                   help="Savitzky-Golay window in samples (default 15)")
+    p.add_argument("--derivative-degree", type=int, default=None,
+                   help="Savitzky-Golay polynomial degree (default 5)")
+    p.add_argument("--name", default=None, help="model name (default: the output file stem)")
+    p.set_defaults(handler=run_identify)
+
+    p = subparsers.add_parser(
+        "simulate", help="simulate an EME model on an input path",
+        description="RK4 simulation from the steady state of the first input row; inputs held "
+        "between rows. Writes time, inputs and outputs in the data's units.")
+    p.add_argument("--model", required=True, help="model file (JSON)")
+    p.add_argument("--input", required=True, help="input CSV: time, W_f, A_n")
+    p.add_argument("--out", required=True, help="result CSV")
+    p.add_argument("--dt-max", type=float, default=None,
+                   help="largest RK4 step [s] (default: one step per input row)")
+    p.set_defaults(handler=run_simulate)
+
+    p = subparsers.add_parser(
+        "linearize", help="completed linear models A, B, C, D of an EME model",
+        description="Linearization completed by Property 2 (Eq. 6) at the model's steady "
+        "points, or at each row of --at (alpha columns, or inputs whose equilibrium is "
+        "found). Matrices in normalised units.")
+    p.add_argument("--model", required=True, help="model file (JSON)")
+    p.add_argument("--at", default=None, help="steady-format CSV of points (default: the "
+                   "model's steady grid)")
+    p.add_argument("--out", required=True, help="result JSON")
+    p.set_defaults(handler=run_linearize)
+
+    p = subparsers.add_parser(
+        "metrics", help="accuracy metrics of a response against a reference",
+        description="SSE, RMSE, R^2, max abs error, fit %% and plateau end errors per output, "
+        "on the rows whose times both files share; normalised by the model's scaling when "
+        "--model is given.")
+    p.add_argument("--reference", required=True, help="reference response CSV")
+    p.add_argument("--candidate", required=True, help="candidate response CSV")
+    p.add_argument("--model", default=None, help="model file giving outputs and scaling")
+    p.add_argument("--out", required=True, help="result JSON")
+    p.set_defaults(handler=run_metrics)
+
+    p = subparsers.add_parser(
+        "show", help="print a model's coefficient tables (paper Tables 2, 4, 5, 6)",
+        description="Print the manifold and dynamic coefficients laid out like the paper.")
+    p.add_argument("model", help="model file (JSON)")
+    p.set_defaults(handler=run_show)
+
+
+# --------------------------------------------------------------------------- identify
+def _sha256(path):
+    import hashlib
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def run_identify(args):
+    """Identify and write the model file; print a short fit summary."""
+    import datetime
+    import pathlib
+    import time
+
+    from .. import __version__
+    from ..data.table import read_table
+    from ..eme import derivatives
+    from ..eme.identify import identify
+
+    names = list(dict.fromkeys(args.states + args.inputs + args.outputs))
+    steady = read_table(args.steady, required=names)
+    dynamic = [read_table(d, required=["time"] + names, time_column="time")
+               for d in args.dynamic]
+    units = {n: TURBOFAN_UNITS.get(n, "1") for n in names}
+    if args.scaling == "none":
+        units = {n: "1" for n in names}
+    provenance = {
+        "tool": f"eme-cosim {__version__}",
+        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "steady": {"file": str(args.steady), "sha256": _sha256(args.steady)},
+        "dynamic": [{"file": str(d), "sha256": _sha256(d)} for d in args.dynamic],
+        "settings": {"alpha": args.alpha, "em_order": args.em_order, "scaling": args.scaling,
+                     "enforce_stability": args.enforce_stability, "cv_order": args.cv_order},
+    }
+    window = args.derivative_window or derivatives.DEFAULT_WINDOW
+    degree = args.derivative_degree or derivatives.DEFAULT_DEGREE
+    provenance["settings"]["derivatives"] = {"method": "Savitzky-Golay within plateaus",
+                                             "window": window, "degree": degree}
+    start = time.perf_counter()
+    model = identify(steady, dynamic, alpha=args.alpha, states=args.states, inputs=args.inputs,
+                     outputs=args.outputs, em_order=args.em_order, scaling=args.scaling,
+                     enforce_stability=args.enforce_stability, cv_order=args.cv_order,
+                     units=units, provenance=provenance,
+                     name=args.name or pathlib.Path(args.out).stem,
+                     derivative_window=window, derivative_degree=degree)
+    elapsed = time.perf_counter() - start
+    model.save(args.out)
+    _print_summary(model, elapsed, args.out)
+
+
+def _print_summary(model, elapsed_s, out):
+    fit = model.fit
+    print(f"identified {model.name}: alpha = {', '.join(model.alpha)}, order "
+          f"{model.em_order}, {elapsed_s:.2f} s -> {out}")
+    for var, rep in fit["manifold"]["variables"].items():
+        print(f"  EM {var:>6}: error {rep['error_min']:+.4f} .. {rep['error_max']:+.4f}, "
+              f"RMSE {rep['rmse']:.4g}")
+    print(f"  dynamics: {fit['dynamics']['n_rows']} rows, condition number "
+          f"{fit['dynamics']['condition_number']:.3g}")
+    st = fit["stability"]
+    print(f"  stability: worst Re(eig A) {st['dense_worst_real']:.4g} 1/s on the dense grid "
+          f"({'stable' if st['stable'] else 'UNSTABLE'})")
+    for k, val in enumerate(fit.get("validation", [])):
+        if "error" in val:
+            print(f"  record {k + 1}: simulation failed: {val['error']}")
+            continue
+        text = ", ".join(f"{o} R2 {v['r2']:.4f}" for o, v in val.items())
+        print(f"  record {k + 1}: {text}")
+
+
+# --------------------------------------------------------------------------- simulate
+def run_simulate(args):
+    """Simulate the model on the input CSV and write the response CSV."""
+    from ..data.table import read_table, write_table
+    from ..eme.model import EMEModel
+
+    model = EMEModel.load(args.model)
+    table = read_table(args.input, required=["time"] + list(model.inputs), time_column="time")
+    result = model.simulate(table, dt_max_s=args.dt_max)
+    write_table(args.out, result)
+
+
+# --------------------------------------------------------------------------- linearize
+def _points(model, path):
+    import numpy as np
+
+    from ..data.table import read_table
+    from ..errors import InputDataError
+
+    if path is None:
+        if not len(model.steady_alpha):
+            raise InputDataError(f"model {model.name} stores no steady points; give --at")
+        return model.steady_alpha
+    table = read_table(path)
+    if all(a in table for a in model.alpha):
+        cols = [table[a] for a in model.alpha]
+        table.require(model.alpha, source=path)
+        return np.column_stack([model.to_norm(a, c) for a, c in zip(model.alpha, cols)])
+    if all(u in table for u in model.inputs):
+        u = np.column_stack([model.to_norm(n, table[n]) for n in model.inputs])
+        return np.array([model.steady_alpha_for_inputs(row) for row in u])
+    raise InputDataError(f"{path}: needs the scheduling columns {', '.join(model.alpha)} or "
+                         f"the input columns {', '.join(model.inputs)}")
+
+
+def run_linearize(args):
+    """Write the completed linear models at the requested points."""
+    import numpy as np
+
+    from ..eme.model import EMEModel
+
+    model = EMEModel.load(args.model)
+    points = _points(model, args.at)
+    bad = np.argwhere(~np.isfinite(points))
+    if bad.size:
+        from ..errors import InputDataError
+        raise InputDataError(f"{args.at}: row {bad[0][0] + 1} has a non-finite value")
+    result = {"states": list(model.states), "inputs": list(model.inputs),
+              "outputs": list(model.outputs), "alpha_names": list(model.alpha),
+              "units": "normalised",
+              "points": [model.linearize(a).to_dict() for a in points]}
+    with open(args.out, "w") as handle:
+        json.dump(result, handle, indent=1)
+
+
+# --------------------------------------------------------------------------- metrics
+def run_metrics(args):
+    """Compare two response files and write the metrics JSON."""
+    import numpy as np
+
+    from ..data.table import Table, read_table
+    from ..eme.metrics import compare_responses
+    from ..errors import InputDataError
+
+    ref = read_table(args.reference, required=["time"], time_column="time")
+    cand = read_table(args.candidate, required=["time"], time_column="time")
+    if args.model:
+        from ..eme.model import EMEModel
+        model = EMEModel.load(args.model)
+        outputs, inputs, scaling = list(model.outputs), list(model.inputs), model.scaling
+    else:
+        inputs = [c for c in ("W_f", "A_n") if c in ref]
+        outputs = [c for c in ref if c != "time" and c not in inputs and c in cand]
+        scaling = None
+    if not outputs:
+        raise InputDataError(f"{args.candidate}: no output column in common with "
+                             f"{args.reference}")
+    # align on time: keep the rows whose times match to 1e-9 s
+    key_r = np.round(ref["time"] * 1e9).astype(np.int64)
+    key_c = np.round(cand["time"] * 1e9).astype(np.int64)
+    common, i_r, i_c = np.intersect1d(key_r, key_c, return_indices=True)
+    if common.size == 0:
+        raise InputDataError(f"{args.candidate}: no time in common with {args.reference}")
+    ref_a = Table((k, v[i_r]) for k, v in ref.items())
+    cand_a = Table((k, v[i_c]) for k, v in cand.items())
+    for name in outputs:
+        for label, table in (("reference", ref_a), ("candidate", cand_a)):
+            if name not in table or not np.all(np.isfinite(table[name])):
+                raise InputDataError(f"{label}: column {name} is missing or not finite")
+    result = {"reference": str(args.reference), "candidate": str(args.candidate),
+              "rows": int(common.size),
+              "units": "normalised" if scaling is not None else "as given",
+              "outputs": compare_responses(ref_a, cand_a, outputs, inputs=inputs,
+                                           scaling=scaling)}
+    with open(args.out, "w") as handle:
+        json.dump(result, handle, indent=1, allow_nan=False, default=float)
+
+
+# --------------------------------------------------------------------------- show
+def run_show(args):
+    """Print the coefficient tables."""
+    from ..eme.model import EMEModel
+    from ..eme.show import format_model
+
+    print(format_model(EMEModel.load(args.model)))

@@ -1,5 +1,66 @@
-"""CLI commands: export (registered by :func:`register`)."""
+"""CLI commands ``eme-cosim export`` (EME model FMU) and ``eme-cosim export-ncl`` (NCL FMU)."""
 
 
 def register(subparsers):
-    """Add this module's subcommands to *subparsers* (none yet)."""
+    """Add the ``export`` and ``export-ncl`` subcommands."""
+    p = subparsers.add_parser(
+        "export", help="export an EME model file as an FMI 2.0 Co-Simulation FMU",
+        description="Export an EME model (JSON) as an FMI 2.0 Co-Simulation FMU. By default a "
+        "pythonfmu FMU (needs Python with numpy and scipy where it runs, not eme-cosim); "
+        "--native builds a C FMU with no Python at run time.")
+    p.add_argument("--model", required=True, help="EME model file (JSON)")
+    p.add_argument("--out", required=True, help="FMU file to write")
+    p.add_argument("--dt", type=float, default=0.01,
+                   help="default of the FMU's dt_max parameter: largest internal RK4 step [s] "
+                   "(default 0.01)")
+    p.add_argument("--no-linear", action="store_true",
+                   help="do not output the local linear model A, B, C, D")
+    p.add_argument("--native", action="store_true",
+                   help="generate and compile a native C FMU (no Python at run time)")
+    p.set_defaults(handler=run_export)
+
+    q = subparsers.add_parser(
+        "export-ncl", help="export the NCL turbofan as an FMI 2.0 Co-Simulation FMU",
+        description="Export the reference nonlinear component-level turbofan as a pythonfmu "
+        "FMI 2.0 Co-Simulation FMU carrying its engine definition and maps.")
+    q.add_argument("--out", required=True, help="FMU file to write")
+    q.add_argument("--dt", type=float, default=0.01,
+                   help="default of the FMU's dt_max parameter: largest internal step [s] "
+                   "(default 0.01)")
+    q.set_defaults(handler=run_export_ncl)
+
+
+def run_export(args):
+    """Build the EME FMU (pythonfmu, or native with ``--native``)."""
+    if args.native:
+        return _export_native(args)
+    from ..fmu.pythonfmu_build import build_eme_fmu
+
+    result = build_eme_fmu(args.model, args.out, dt_max_s=args.dt,
+                           linear_outputs=not args.no_linear)
+    _summary(result)
+
+
+# --- native C FMU (issue 5; owned by the native generator) ---------------------------------
+def _export_native(args):
+    """Native C FMU: generated C source compiled with the system C compiler (issue 5)."""
+    from ..fmu.native_build import build_native_fmu
+
+    result = build_native_fmu(args.model, args.out, dt_max_s=args.dt,
+                              linear_outputs=not args.no_linear)
+    _summary(result)
+# --- end of the native branch ----------------------------------------------------------------
+
+
+def run_export_ncl(args):
+    """Build the NCL FMU."""
+    from ..fmu.pythonfmu_build import build_ncl_fmu
+
+    _summary(build_ncl_fmu(args.out, dt_s=args.dt))
+
+
+def _summary(result):
+    itf = result.interface
+    print(f"wrote {result.path}: {itf.model_identifier}, GUID {result.guid}, "
+          f"{len(itf.variables)} variables ({len(itf.input_names)} inputs, "
+          f"{len(itf.output_names)} outputs); fmpy validate: no problems")

@@ -1,5 +1,55 @@
-"""CLI commands: validate (registered by :func:`register`)."""
+"""CLI command ``eme-cosim validate``: reference and candidate FMUs side by side (fmpy)."""
+
+from ..data.paths import PATH_NAMES
 
 
 def register(subparsers):
-    """Add this module's subcommands to *subparsers* (none yet)."""
+    """Add the ``validate`` subcommand."""
+    p = subparsers.add_parser(
+        "validate", help="run FMUs side by side with fmpy and write an error report",
+        description="Drive a reference FMU and candidate FMUs in lockstep with the same inputs "
+        "and communication step, and write timeseries.csv, metrics.json, metrics.csv, PNG "
+        "plots and a self-contained index.html into --out. Metrics are in normalised units "
+        "(ranges carried by the FMUs).")
+    p.add_argument("--reference", required=True, help="reference FMU (e.g. the NCL FMU)")
+    p.add_argument("--candidate", required=True, action="append",
+                   help="candidate FMU (repeat for several)")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--input", help="input CSV with columns time [s], W_f [kg/s], A_n [m^2]")
+    src.add_argument("--path", choices=PATH_NAMES, help="standard input path")
+    p.add_argument("--out", required=True, help="report folder")
+    p.add_argument("--step", type=float, default=0.01,
+                   help="communication step [s] (default 0.01)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed (path12-noise)")
+    p.add_argument("--noise", type=float, default=0.01,
+                   help="noise standard deviation, normalised (path12-noise; default 0.01)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(handler=run)
+
+
+def run(args):
+    """Run the side-by-side validation and write the report."""
+    import pathlib
+
+    from ..cosim.harness import communication_grid, run_side_by_side, write_report
+    from ..data.paths import standard_path
+    from ..data.table import read_table
+    from ..progress import Progress
+
+    if args.input:
+        table = read_table(args.input, required=("time", "W_f", "A_n"),
+                           nonnegative=("W_f", "A_n"), time_column="time")
+        source = pathlib.Path(args.input).name
+    else:
+        table = standard_path(args.path, dt_s=args.step, seed=args.seed, noise=args.noise)
+        source = args.path
+    n_points = len(communication_grid(table, args.step)[0])
+    with Progress(n_points, label="validate", quiet=args.quiet) as progress:
+        result = run_side_by_side(args.reference, args.candidate, table, step_s=args.step,
+                                  progress=progress)
+    metrics = write_report(result, args.out, title=f"FMU side-by-side validation: {source}")
+    for name, entry in metrics["candidates"].items():
+        worst = max(m["max_abs"] for m in entry["outputs"].values())
+        print(f"{name}: max |error| {worst:.4g} (normalised), real-time factor "
+              f"{entry['realtime_factor']:.3g}")
+    print(f"report: {pathlib.Path(args.out) / 'index.html'}")

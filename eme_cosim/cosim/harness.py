@@ -1,0 +1,337 @@
+"""Side-by-side co-simulation of a reference FMU and candidate FMUs with fmpy.
+
+:func:`run_side_by_side` instantiates every FMU once, initialises each on the first input
+sample, and drives them in lockstep: at every communication point it sets the same inputs in
+each FMU, reads all of its outputs, then calls fmi2DoStep with the same step. Inputs are the
+rows of a ``time, W_f, A_n`` table held between rows (zero-order hold) and sampled on the
+communication grid. A candidate with the normalised interface of the paper presets
+(``W_f_norm`` ...) gets the inputs normalised with the ranges the reference FMU carries
+(``norm.W_f.low/high``), so no range is guessed.
+
+:func:`compare` turns the runs into the per-output metrics of ``metrics.json`` in normalised
+units (:func:`eme_cosim.eme.metrics.compare_responses`); :func:`write_report` writes
+``timeseries.csv``, ``metrics.json``, ``metrics.csv``, the PNG plots and ``index.html``.
+"""
+
+import dataclasses
+import json
+import math
+import pathlib
+import time as _time
+
+import numpy as np
+
+from ..data.table import Table, write_table
+from ..errors import InputDataError
+from .runner import FmuRunner
+
+INPUT_NAMES = ("W_f", "A_n")
+NORM_SUFFIX = "_norm"
+
+
+@dataclasses.dataclass
+class FmuRun:
+    """The recorded run of one FMU.
+
+    Attributes
+    ----------
+    name : str
+        Short name (the FMU file stem).
+    fmu : str
+        FMU path.
+    outputs : dict
+        ``output name -> numpy array`` on the communication grid (every output the FMU has).
+    units : dict
+        ``output name -> unit``.
+    ranges : dict
+        ``name -> (low, high)`` normalisation ranges the FMU carries (may be empty).
+    wall_s : float
+        Wall time spent in this FMU's calls (set, get, step) [s].
+    realtime_factor : float
+        Simulated time over ``wall_s``.
+    messages : list of (int, str)
+        FMI log messages.
+    """
+
+    name: str
+    fmu: str
+    outputs: dict
+    units: dict
+    ranges: dict
+    wall_s: float
+    realtime_factor: float
+    messages: list
+
+
+@dataclasses.dataclass
+class SideBySide:
+    """Result of :func:`run_side_by_side`: the input grid and every FMU's run."""
+
+    time_s: np.ndarray
+    inputs: dict
+    step_s: float
+    reference: FmuRun
+    candidates: list
+
+
+def communication_grid(table, step_s):
+    """Inputs of *table* (``time, W_f, A_n``) held between rows, sampled every *step_s*.
+
+    Returns
+    -------
+    tuple
+        ``(time_s, {"W_f": array, "A_n": array})`` from the first to the last table time.
+    """
+    table.require(("time",) + INPUT_NAMES)
+    if not (step_s > 0 and math.isfinite(step_s)):
+        raise InputDataError(f"communication step is {step_s!r} s; expected a finite step > 0")
+    t = np.asarray(table["time"], dtype=float)
+    n = int(math.floor((t[-1] - t[0]) / step_s + 1e-9))
+    if n < 1:
+        raise InputDataError(f"input table spans {t[-1] - t[0]!r} s; expected at least one "
+                             f"communication step of {step_s} s")
+    grid = t[0] + step_s * np.arange(n + 1)
+    # zero-order hold: the row in force at each grid time (tolerance for float grids)
+    rows = np.searchsorted(t, grid + 1e-9 * step_s, side="right") - 1
+    return grid, {name: np.asarray(table[name], dtype=float)[rows] for name in INPUT_NAMES}
+
+
+class _Driven:
+    """One FMU in the lockstep loop, with its input mapping and timing."""
+
+    def __init__(self, path, input_ranges):
+        self.path = pathlib.Path(path)
+        self.runner = FmuRunner(path, instance_name=self.path.stem, logging_on=True)
+        self.ranges = self.runner.normalisation_ranges()
+        self.input_map = self._input_map(input_ranges)
+        self.output_names = list(self.runner.outputs)
+        self.records = []
+        self.wall_s = 0.0
+
+    def _input_map(self, input_ranges):
+        """``FMU input name -> (physical input, None or (low, high))``."""
+        mapping = {}
+        for name in self.runner.inputs:
+            base = name[:-len(NORM_SUFFIX)] if name.endswith(NORM_SUFFIX) else name
+            if base not in INPUT_NAMES:
+                raise InputDataError(f"{self.path}: input {name!r} is not one of "
+                                     f"{', '.join(INPUT_NAMES)} (or their _norm forms)")
+            if name.endswith(NORM_SUFFIX):
+                rng = self.ranges.get(base) or input_ranges.get(base)
+                if rng is None:
+                    raise InputDataError(f"{self.path}: input {name} is normalised but no FMU "
+                                         f"carries the range of {base} (norm.{base}.low/high)")
+                mapping[name] = (base, rng)
+            else:
+                mapping[name] = (base, None)
+        return mapping
+
+    def values(self, inputs, k):
+        out = {}
+        for name, (base, rng) in self.input_map.items():
+            v = float(inputs[base][k])
+            out[name] = v if rng is None else (v - rng[0]) / (rng[1] - rng[0])
+        return out
+
+    def initialize(self, inputs, start_s, stop_s):
+        t0 = _time.perf_counter()
+        self.runner.initialize(self.values(inputs, 0), start_time_s=start_s, stop_time_s=stop_s)
+        self.wall_s += _time.perf_counter() - t0
+
+    def advance(self, inputs, k, time_s, step_s):
+        t0 = _time.perf_counter()
+        self.runner.set(self.values(inputs, k))
+        self.records.append(self.runner.get(self.output_names))
+        if step_s is not None:
+            self.runner.step(time_s, step_s)
+        self.wall_s += _time.perf_counter() - t0
+
+    def result(self, duration_s):
+        data = np.array(self.records, dtype=float).reshape(len(self.records), -1)
+        outputs = {name: data[:, j] for j, name in enumerate(self.output_names)}
+        units = {name: self.runner.unit(name) for name in self.output_names}
+        rtf = duration_s / self.wall_s if self.wall_s > 0 else math.inf
+        return FmuRun(self.path.stem, str(self.path), outputs, units, self.ranges, self.wall_s,
+                      rtf, list(self.runner.messages))
+
+
+def run_side_by_side(reference, candidates, table, step_s=0.01, progress=None):
+    """Drive *reference* and *candidates* in lockstep on the inputs of *table*.
+
+    Parameters
+    ----------
+    reference : path-like
+        The reference FMU (normally the NCL FMU; it must carry the input ranges when a
+        candidate is normalised-only).
+    candidates : sequence of path-like
+        Candidate FMUs; their file stems must differ.
+    table : Table
+        ``time [s], W_f [kg/s], A_n [m2]`` rows held until the next row.
+    step_s : float
+        Communication step [s].
+    progress : eme_cosim.progress.Progress, optional
+        Advanced once per communication point.
+
+    Returns
+    -------
+    SideBySide
+
+    Raises
+    ------
+    InputDataError
+        On a bad table, step, or FMU interface.
+    StepRejected
+        If an FMU refuses a step (the message names the FMU's own log messages).
+    """
+    stems = [pathlib.Path(p).stem for p in [reference, *candidates]]
+    dupes = sorted({s for s in stems if stems.count(s) > 1})
+    if dupes:
+        raise InputDataError(f"FMU names {', '.join(dupes)} repeat; expected distinct file "
+                             f"stems (they name the candidates in the report)")
+    grid, inputs = communication_grid(table, step_s)
+    driven = []
+    try:
+        ref = _Driven(reference, {})
+        driven.append(ref)
+        for path in candidates:
+            driven.append(_Driven(path, ref.ranges))
+        for d in driven:
+            d.initialize(inputs, grid[0], grid[-1])
+        for k in range(len(grid)):
+            step = step_s if k + 1 < len(grid) else None
+            for d in driven:
+                d.advance(inputs, k, grid[k], step)
+            if progress is not None:
+                progress.update()
+        duration = float(grid[-1] - grid[0])
+        runs = [d.result(duration) for d in driven]
+    finally:
+        for d in driven:
+            d.runner.close()
+    return SideBySide(grid, inputs, step_s, runs[0], runs[1:])
+
+
+def normalised_outputs(run, reference):
+    """The outputs of *run* that *reference* also has, normalised with FMU metadata.
+
+    A physical output ``X`` is normalised with the reference FMU's ``norm.X`` range (so
+    reference and candidate share one scale); a candidate with only ``X_norm`` (the paper
+    presets) contributes that directly.
+
+    Returns
+    -------
+    dict
+        ``X -> normalised array`` for every comparable physical output name ``X``.
+    """
+    out = {}
+    for name in reference.outputs:
+        if name.endswith(NORM_SUFFIX) or name + NORM_SUFFIX not in reference.outputs:
+            continue
+        rng = reference.ranges.get(name)
+        if name in run.outputs and rng is not None:
+            out[name] = (run.outputs[name] - rng[0]) / (rng[1] - rng[0])
+        elif name + NORM_SUFFIX in run.outputs:
+            out[name] = np.asarray(run.outputs[name + NORM_SUFFIX], dtype=float)
+    return out
+
+
+def compare(result):
+    """Per-candidate, per-output metrics in normalised units (the ``metrics.json`` content).
+
+    Returns
+    -------
+    dict
+        ``{"reference": {...}, "candidates": {NAME: {"fmu", "wall_s", "realtime_factor",
+        "outputs": {OUTPUT: {"sse", "rmse", "r2", "max_abs", "fit_percent",
+        "plateau_errors"}}}}, "settings": {...}}``.
+    """
+    from ..eme.metrics import compare_responses
+
+    ref = result.reference
+    ref_norm = normalised_outputs(ref, ref)
+    metrics = {"reference": _timing(ref), "candidates": {},
+               "settings": {"step_s": result.step_s, "start_s": float(result.time_s[0]),
+                            "stop_s": float(result.time_s[-1]),
+                            "samples": int(len(result.time_s)),
+                            "units": "normalised (reference FMU norm.* ranges)"}}
+    for cand in result.candidates:
+        cand_norm = normalised_outputs(cand, ref)
+        names = [n for n in ref_norm if n in cand_norm]
+        if not names:
+            raise InputDataError(f"candidate {cand.fmu} shares no output with the reference "
+                                 f"{ref.fmu}; expected e.g. n_HC or n_HC_norm")
+        reference = Table(time=result.time_s, **result.inputs, **{n: ref_norm[n] for n in names})
+        candidate = Table(time=result.time_s, **{n: cand_norm[n] for n in names})
+        entry = _timing(cand)
+        entry["outputs"] = compare_responses(reference, candidate, names, inputs=INPUT_NAMES)
+        metrics["candidates"][cand.name] = entry
+    return metrics
+
+
+def _timing(run):
+    return {"fmu": run.fmu, "wall_s": run.wall_s, "realtime_factor": run.realtime_factor}
+
+
+def timeseries_table(result):
+    """``time, W_f, A_n`` and every FMU's outputs as ``<name>.<output>`` columns."""
+    table = Table(time=result.time_s, **result.inputs)
+    for run in [result.reference, *result.candidates]:
+        for name, values in run.outputs.items():
+            table[f"{run.name}.{name}"] = values
+    return table
+
+
+METRIC_COLUMNS = ("sse", "rmse", "r2", "max_abs", "fit_percent")
+
+
+def write_metrics(metrics, out_dir):
+    """Write ``metrics.json`` and ``metrics.csv`` into *out_dir*."""
+    out_dir = pathlib.Path(out_dir)
+    (out_dir / "metrics.json").write_text(json.dumps(_json_safe(metrics), indent=1) + "\n")
+    lines = ["fmu,role,output," + ",".join(METRIC_COLUMNS)
+             + ",plateau_errors,wall_s,realtime_factor"]
+    ref = metrics["reference"]
+    lines.append(f"{pathlib.Path(ref['fmu']).stem},reference,,,,,,,,"
+                 f"{ref['wall_s']!r},{ref['realtime_factor']!r}")
+    for name, entry in metrics["candidates"].items():
+        for output, m in entry["outputs"].items():
+            values = ",".join(repr(float(m[c])) for c in METRIC_COLUMNS)
+            plateaus = ";".join(repr(float(v)) for v in m["plateau_errors"])
+            lines.append(f"{name},candidate,{output},{values},{plateaus},"
+                         f"{entry['wall_s']!r},{entry['realtime_factor']!r}")
+    (out_dir / "metrics.csv").write_text("\n".join(lines) + "\n")
+
+
+def _json_safe(value):
+    """Non-finite floats as strings ("inf", "-inf", "nan") so the JSON stays standard."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    return value
+
+
+def write_report(result, out_dir, title="FMU side-by-side validation"):
+    """Write every artefact of a side-by-side run into *out_dir*.
+
+    Returns
+    -------
+    dict
+        The metrics (as in ``metrics.json``).
+    """
+    from ..report.html import validation_page
+    from ..report.plots import plot_side_by_side
+
+    out_dir = pathlib.Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_table(out_dir / "timeseries.csv", timeseries_table(result))
+    metrics = compare(result)
+    write_metrics(metrics, out_dir)
+    ref_norm = normalised_outputs(result.reference, result.reference)
+    cand_norm = {c.name: normalised_outputs(c, result.reference) for c in result.candidates}
+    images = plot_side_by_side(result.time_s, result.inputs, result.reference.name, ref_norm,
+                               cand_norm, out_dir)
+    (out_dir / "index.html").write_text(validation_page(title, metrics, images))
+    return metrics

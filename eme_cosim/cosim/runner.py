@@ -1,0 +1,179 @@
+"""Driving one FMI 2.0 Co-Simulation FMU with fmpy, step by step.
+
+:class:`FmuRunner` wraps ``fmpy.fmi2.FMU2Slave``: it reads the modelDescription once, keeps
+the value references of inputs and outputs, collects the FMU's log messages (with their FMI
+status) instead of printing them, and turns a non-OK status into a :class:`StepRejected`
+that carries the messages, so the harness, the tests and the benchmark handle a refused step
+the same way. It also reads the normalisation ranges the eme-cosim FMUs carry as constants
+(``norm.X.low`` / ``norm.X.high``).
+"""
+
+import ctypes
+import shutil
+import tempfile
+
+from ..errors import EmeCosimError
+
+STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+
+
+class StepRejected(EmeCosimError, RuntimeError):
+    """An FMU call returned fmi2Discard, fmi2Error or fmi2Fatal.
+
+    Attributes
+    ----------
+    function : str
+        The FMI function (``fmi2DoStep``).
+    status : int
+        Its FMI status.
+    messages : list of (int, str)
+        The log messages (status, text) the FMU wrote during the call.
+    """
+
+    def __init__(self, function, status, messages):
+        self.function, self.status, self.messages = function, status, list(messages)
+        texts = "; ".join(text for _, text in messages) or "no message logged"
+        super().__init__(f"{function} returned {STATUS_NAMES[status]}: {texts}")
+
+
+class FmuRunner:
+    """One instance of an FMU, loaded with fmpy.
+
+    Parameters
+    ----------
+    fmu_path : path-like
+        The ``.fmu`` file.
+    instance_name : str, optional
+        FMI instance name (default the file stem).
+    logging_on : bool
+        FMI debug logging (errors and warnings are delivered either way).
+
+    Attributes
+    ----------
+    model_description : fmpy.model_description.ModelDescription
+    inputs, outputs : list of str
+        Variable names by causality, in modelDescription order.
+    messages : list of (int, str)
+        Every log message so far, ``(FMI status, text)``.
+    """
+
+    def __init__(self, fmu_path, instance_name=None, logging_on=False):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.fmu_path = str(fmu_path)
+        self.model_description = read_model_description(self.fmu_path)
+        md = self.model_description
+        self.variables = {v.name: v for v in md.modelVariables}
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.inputs = [v.name for v in md.modelVariables if v.causality == "input"]
+        self.outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+        self.messages = []
+        self._unzip = extract(self.fmu_path, unzipdir=tempfile.mkdtemp(prefix="emecosim_run_"))
+        self._callbacks = self._make_callbacks()
+        name = instance_name or md.modelName
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._unzip,
+                             modelIdentifier=md.coSimulation.modelIdentifier,
+                             instanceName=name)
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+        self._closed = False
+
+    def _make_callbacks(self):
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+        def logger(_env, _instance, status, _category, message):
+            self.messages.append((int(status), message.decode("utf-8", "replace")))
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            # the FMI logger is variadic; the proxy formats the message before our callback
+            addLoggerProxy(ctypes.byref(callbacks))
+        except Exception:  # noqa: BLE001 - without the proxy, messages arrive unformatted
+            pass
+        return callbacks
+
+    # ------------------------------------------------------------------ metadata
+    def normalisation_ranges(self):
+        """``{name: (low, high)}`` from the FMU's ``norm.<name>.low/high`` constants."""
+        ranges = {}
+        for name, var in self.variables.items():
+            parts = name.split(".")
+            if len(parts) == 3 and parts[0] == "norm" and parts[2] in ("low", "high"):
+                ranges.setdefault(parts[1], {})[parts[2]] = float(var.start)
+        return {n: (r["low"], r["high"]) for n, r in ranges.items() if len(r) == 2}
+
+    def unit(self, name):
+        """Unit of variable *name* (``""`` when none)."""
+        return self.variables[name].unit or ""
+
+    # ------------------------------------------------------------------ calls
+    def _call(self, function, call):
+        from fmpy.fmi1 import FMICallException
+
+        before = len(self.messages)
+        try:
+            return call()
+        except FMICallException as exc:
+            raise StepRejected(function, int(exc.status), self.messages[before:]) from None
+
+    def initialize(self, start_values, start_time_s=0.0, stop_time_s=None):
+        """Set up, set *start_values* (name -> value) in initialization mode, and exit it."""
+        self._call("fmi2SetupExperiment",
+                   lambda: self.fmu.setupExperiment(startTime=start_time_s, stopTime=stop_time_s))
+        self._call("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
+        self.set(start_values)
+        self._call("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
+
+    def set(self, values):
+        """Set real variables ``{name: value}``."""
+        if values:
+            names = list(values)
+            self._call("fmi2SetReal", lambda: self.fmu.setReal(
+                [self.vr[n] for n in names], [float(values[n]) for n in names]))
+
+    def get(self, names):
+        """Real values of *names*, as a list."""
+        refs = [self.vr[n] for n in names]
+        return self._call("fmi2GetReal", lambda: self.fmu.getReal(refs))
+
+    def step(self, time_s, step_s):
+        """One fmi2DoStep from *time_s* over *step_s* seconds; :class:`StepRejected` if not OK."""
+        self._call("fmi2DoStep", lambda: self.fmu.doStep(currentCommunicationPoint=time_s,
+                                                         communicationStepSize=step_s))
+
+    def get_state(self):
+        """fmi2GetFMUstate (free it with :meth:`free_state`)."""
+        return self._call("fmi2GetFMUstate", self.fmu.getFMUstate)
+
+    def set_state(self, state):
+        """fmi2SetFMUstate."""
+        self._call("fmi2SetFMUstate", lambda: self.fmu.setFMUstate(state))
+
+    def free_state(self, state):
+        """fmi2FreeFMUstate."""
+        self._call("fmi2FreeFMUstate", lambda: self.fmu.freeFMUstate(state))
+
+    def close(self):
+        """Terminate, free the instance and remove the extracted files."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self.fmu.terminate()
+        except Exception:  # noqa: BLE001 - an instance after an error may refuse; still free
+            pass
+        self.fmu.freeInstance()
+        shutil.rmtree(self._unzip, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False

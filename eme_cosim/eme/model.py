@@ -1,0 +1,651 @@
+"""EME model runtime: manifold, state derivative, outputs, steady state, RK4, linearization.
+
+The model is the paper's Eq. 9 in general MIMO form, evaluated in normalised units (see
+:mod:`.structure` for the roles and names)::
+
+    alpha  = h(x, u)                       (the scheduling components of z = [x, u])
+    dz     = z_free - z_free,e(alpha)      (the n free deviations; alpha ones are 0)
+    x'     = G(alpha) dz                   (the identifiable columns of [A B])
+    y      = y_e(alpha) + H(alpha) dz      (outputs that are not states; states are x)
+
+Domain policy (shared with the FMUs): the polynomials are evaluated wherever alpha is
+(extrapolation), because clamping alpha would break ``alpha = h(x_e(alpha), u_e(alpha))`` and
+the zero deviation of the scheduling variables. :meth:`EMEModel.domain_excess` measures how far
+alpha lies outside the identified :attr:`EMEModel.domain` as a fraction of each range; up to
+:data:`DOMAIN_MARGIN` the model extrapolates with a logged warning, beyond it
+:meth:`EMEModel.check_domain` raises :class:`OutOfDomainError`. :meth:`EMEModel.step` itself
+never checks (it is the inner loop of the FMUs, which apply the policy per communication step).
+
+Runtime module: numpy, the standard library, ``..errors`` and ``..data`` only (vendored into
+FMUs).
+"""
+
+import logging
+import math
+from operator import mul
+
+import numpy as np
+
+from ..data.table import Table
+from ..errors import ModelFileError, OutOfDomainError
+from . import completion, polynomial
+from .structure import Structure
+
+LOG = logging.getLogger(__name__)
+
+#: Extrapolation allowed beyond the identified alpha domain, as a fraction of each range.
+DOMAIN_MARGIN = 0.1
+
+#: Newton tolerance of :meth:`EMEModel.steady_state` on the manifold residual (normalised).
+STEADY_TOL = 1e-12
+
+
+def model_file_error(problems, source=None):
+    """A :class:`ModelFileError` listing every problem (attribute ``problems``)."""
+    head = f"{source}: " if source else ""
+    err = ModelFileError(head + "; ".join(problems))
+    err.problems = list(problems)
+    return err
+
+
+class LinearModel:
+    """Completed local linear model at one alpha (normalised units).
+
+    Attributes
+    ----------
+    alpha : numpy.ndarray
+        Scheduling point (m,).
+    A, B, C, D : numpy.ndarray
+        ``(n, n)``, ``(n, m)``, ``(r, n)``, ``(r, m)``; rows of ``C``/``D`` follow
+        ``outputs`` (an output that is a state has a unit row in ``C`` and zeros in ``D``).
+    eigenvalues : numpy.ndarray
+        Complex eigenvalues of ``A`` [1/s].
+    states, inputs, outputs : tuple of str
+    """
+
+    def __init__(self, alpha, A, B, C, D, states, inputs, outputs):
+        self.alpha = np.asarray(alpha, dtype=float)
+        self.A, self.B, self.C, self.D = A, B, C, D
+        self.eigenvalues = np.linalg.eigvals(A)
+        self.states, self.inputs, self.outputs = tuple(states), tuple(inputs), tuple(outputs)
+
+    def to_dict(self):
+        """JSON-ready dict (``eigenvalues`` as ``[[re, im], ...]``)."""
+        return {"alpha": self.alpha.tolist(), "A": self.A.tolist(), "B": self.B.tolist(),
+                "C": self.C.tolist(), "D": self.D.tolist(),
+                "eigenvalues": [[float(e.real), float(e.imag)] for e in self.eigenvalues]}
+
+
+class EMEModel:
+    """A MIMO equilibrium-manifold-expansion model (paper Eq. 9), normalised units inside.
+
+    Parameters
+    ----------
+    states, inputs, outputs, alpha : sequence of str
+        Roles (see :class:`.structure.Structure`). ``outputs`` lists every output; the
+        states should be among them (the paper's Y = [EPR, n_HC, n_LC]).
+    em_order : int
+        Total degree of the manifold polynomials.
+    em_coefficients : mapping
+        ``variable -> {coefficient name -> value}`` for every variable of
+        :attr:`Structure.em_vars`, names as :func:`.polynomial.coefficient_names`.
+    dynamic_coefficients : mapping
+        ``name -> value`` for every name of :meth:`Structure.dynamic_names`.
+    domain : mapping
+        ``alpha name -> (low, high)`` in normalised units: where the model was identified.
+    units : mapping, optional
+        ``name -> unit`` of the physical data (default ``"1"``).
+    scaling : Normalisation or None
+        Physical <-> normalised map of every variable; ``None`` when the data were used as
+        given (the paper presets).
+    steady_alpha : array_like, optional
+        ``(N, m)`` scheduling points of the steady data (default linearization grid).
+    fit, provenance : dict, optional
+        Fit report and provenance, carried into the model file unchanged.
+    name : str, optional
+
+    Raises
+    ------
+    ModelFileError
+        Listing every inconsistency (roles, missing/extra/non-finite coefficients, domain).
+    """
+
+    def __init__(self, states, inputs, outputs, alpha, em_order, em_coefficients,
+                 dynamic_coefficients, domain, units=None, scaling=None, steady_alpha=None,
+                 fit=None, provenance=None, name="eme"):
+        self.structure = Structure(states, inputs, outputs, alpha)
+        s = self.structure
+        problems = s.problems()
+        if not (isinstance(em_order, int) and not isinstance(em_order, bool) and em_order >= 0):
+            problems.append(f"em_order is {em_order!r}; expected an integer >= 0")
+        if problems:
+            raise model_file_error(problems)
+        self.states, self.inputs, self.outputs, self.alpha = s.states, s.inputs, s.outputs, s.alpha
+        self.em_order = em_order
+        self.name = name
+        self.units = {v: "1" for v in s.z_names + s.output_only}
+        self.units.update(units or {})
+        self.scaling = scaling
+        self.fit = dict(fit or {})
+        self.provenance = dict(provenance or {})
+        self._exps = polynomial.exponents(s.m, em_order)
+        self.em_coefficients, self._P = self._read_em(em_coefficients, problems)
+        self.dynamic_coefficients, self._Kg, self._Kh = self._read_dynamics(
+            dynamic_coefficients, problems)
+        self.domain = self._read_domain(domain, problems)
+        self.steady_alpha = self._read_steady_alpha(steady_alpha, problems)
+        if scaling is not None:
+            missing = [v for v in s.z_names + s.output_only if v not in scaling]
+            if missing:
+                problems.append(f"scaling lacks range(s) for {', '.join(missing)}")
+        if problems:
+            raise model_file_error(problems)
+        self._alpha_pos = np.array(s.alpha_pos, dtype=int)
+        self._free_pos = np.array(s.free_pos, dtype=int)
+        self._warned_domain = False
+        self._kernel = _Kernel(self)
+
+    # ------------------------------------------------------------------ construction
+    def _read_em(self, em_coefficients, problems):
+        s = self.structure
+        em_coefficients = em_coefficients if isinstance(em_coefficients, dict) else {}
+        extra = sorted(set(em_coefficients) - set(s.em_vars))
+        if extra:
+            problems.append(f"em_coefficients has variable(s) {', '.join(map(str, extra))} "
+                            f"that need no manifold (expected {', '.join(s.em_vars)})")
+        table, rows = {}, []
+        for var in s.em_vars:
+            names = s.em_coefficient_names(var, self.em_order)
+            given = em_coefficients.get(var)
+            if not isinstance(given, dict):
+                problems.append(f"em_coefficients.{var} is missing; expected "
+                                f"{len(names)} coefficients {names[0]}..{names[-1]}")
+                rows.append(np.zeros(len(names)))
+                continue
+            row = self._named_values(f"em_coefficients.{var}", given, names, problems)
+            table[var] = dict(zip(names, row.tolist()))
+            rows.append(row)
+        return table, np.array(rows).reshape(len(s.em_vars), len(self._exps))
+
+    def _read_dynamics(self, dynamic_coefficients, problems):
+        s = self.structure
+        given = dynamic_coefficients if isinstance(dynamic_coefficients, dict) else {}
+        names = s.dynamic_names()
+        values = self._named_values("dynamic_coefficients", given, names, problems)
+        lookup = dict(zip(names, values.tolist()))
+        g_names, h_names = s.dynamic_names_grid()
+        kg = np.array([[[lookup[t] for t in e] for e in row] for row in g_names],
+                      dtype=float).reshape(s.n, len(s.free_pos), s.m + 1)
+        kh = np.array([[[lookup[t] for t in e] for e in row] for row in h_names],
+                      dtype=float).reshape(len(s.output_only), len(s.free_pos), s.m + 1)
+        return lookup, kg, kh
+
+    @staticmethod
+    def _named_values(field, given, names, problems):
+        missing = [n for n in names if n not in given]
+        extra = sorted(set(given) - set(names))
+        if missing:
+            problems.append(f"{field} lacks {', '.join(missing)}")
+        if extra:
+            problems.append(f"{field} has unexpected {', '.join(map(str, extra))}")
+        values = np.zeros(len(names))
+        for k, n in enumerate(names):
+            v = given.get(n, 0.0)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                if n in given:
+                    problems.append(f"{field}.{n} is {v!r}; expected a finite number")
+                continue
+            values[k] = float(v)
+        return values
+
+    def _read_domain(self, domain, problems):
+        out = {}
+        domain = domain if isinstance(domain, dict) else {}
+        for a in self.alpha:
+            pair = domain.get(a)
+            try:
+                low, high = (float(v) for v in pair)
+                ok = math.isfinite(low) and math.isfinite(high) and high > low
+            except (TypeError, ValueError):
+                ok = False
+            if not ok:
+                problems.append(f"domain.{a} is {pair!r}; expected [low, high] finite, low < high")
+                low, high = 0.0, 1.0
+            out[a] = (low, high)
+        extra = sorted(set(domain) - set(self.alpha))
+        if extra:
+            problems.append(f"domain has non-scheduling name(s) {', '.join(map(str, extra))}")
+        return out
+
+    def _read_steady_alpha(self, steady_alpha, problems):
+        if steady_alpha is None:
+            return np.empty((0, self.structure.m))
+        try:
+            arr = np.asarray(steady_alpha, dtype=float)
+        except (TypeError, ValueError):
+            problems.append("steady_alpha is not a list of number lists")
+            return np.empty((0, self.structure.m))
+        if arr.size == 0:
+            return np.empty((0, self.structure.m))
+        if arr.ndim != 2 or arr.shape[1] != self.structure.m or not np.all(np.isfinite(arr)):
+            problems.append(f"steady_alpha has shape {arr.shape}; expected (N, "
+                            f"{self.structure.m}) finite numbers")
+            return np.empty((0, self.structure.m))
+        return arr
+
+    # ------------------------------------------------------------------ file I/O
+    @classmethod
+    def load(cls, path):
+        """Load and validate a model file (see :mod:`.model_file`).
+
+        Raises
+        ------
+        ModelFileError
+            Naming every bad field.
+        """
+        from .model_file import load_model
+        return load_model(path)
+
+    def save(self, path):
+        """Write the model file (JSON); refuses non-finite coefficients."""
+        from .model_file import save_model
+        save_model(self, path)
+
+    # ------------------------------------------------------------------ evaluation
+    @property
+    def variables(self):
+        """Every variable: states, inputs, then outputs that are not states."""
+        s = self.structure
+        return s.z_names + s.output_only
+
+    def scheduling(self, x_n, u_n):
+        """``alpha = h(x, u)``: the scheduling components of ``[x, u]``."""
+        z = np.concatenate([np.asarray(x_n, dtype=float), np.asarray(u_n, dtype=float)])
+        return z[self._alpha_pos]
+
+    def equilibrium(self, alpha_n):
+        """Equilibrium point on the manifold at *alpha_n*.
+
+        Parameters
+        ----------
+        alpha_n : array_like
+            Scheduling variables ``(m,)``, normalised, in :attr:`alpha` order.
+
+        Returns
+        -------
+        dict
+            ``name -> value`` (normalised) for every state, input and output.
+        """
+        alpha_n = np.asarray(alpha_n, dtype=float)
+        em = self._P @ polynomial.monomials(alpha_n, self._exps)
+        out = dict(zip(self.alpha, alpha_n.tolist()))
+        out.update(zip(self.structure.em_vars, em.tolist()))
+        return out
+
+    def em_gradient(self, alpha_n):
+        """``d v_e / d alpha`` of every manifold variable, shape ``(len(em_vars), m)``."""
+        grads = polynomial.monomial_gradients(np.asarray(alpha_n, dtype=float), self._exps)
+        return self._P @ grads.T
+
+    def _parts(self, x_n, u_n):
+        """``alpha``, manifold values, free deviations and ``[alpha, 1]`` at (x, u)."""
+        z = np.concatenate([np.asarray(x_n, dtype=float), np.asarray(u_n, dtype=float)])
+        alpha = z[self._alpha_pos]
+        em = self._P @ polynomial.monomials(alpha, self._exps)
+        dz = z[self._free_pos] - em[:len(self._free_pos)]
+        phi = np.append(alpha, 1.0)
+        return alpha, em, dz, phi
+
+    def state_derivative(self, x_n, u_n):
+        """``x' = A(alpha) dx + B(alpha) du`` [1/s], normalised.
+
+        Parameters
+        ----------
+        x_n, u_n : array_like
+            States ``(n,)`` and inputs ``(m,)``, normalised.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n,)``.
+        """
+        _, _, dz, phi = self._parts(x_n, u_n)
+        return (self._Kg @ phi) @ dz
+
+    def output(self, x_n, u_n):
+        """Outputs in :attr:`outputs` order (normalised): states as they are, others
+        ``y_e(alpha) + C dx + D du``."""
+        x_n = np.asarray(x_n, dtype=float)
+        _, em, dz, phi = self._parts(x_n, u_n)
+        y_only = em[len(self._free_pos):] + (self._Kh @ phi) @ dz
+        values = dict(zip(self.structure.output_only, y_only))
+        values.update(zip(self.states, x_n))
+        return np.array([values[o] for o in self.outputs])
+
+    def step(self, x_n, u_n, dt_s):
+        """One classical fixed-step RK4 step with the inputs held.
+
+        Parameters
+        ----------
+        x_n : array_like
+            States at the start (normalised).
+        u_n : array_like
+            Inputs held over the step (normalised).
+        dt_s : float
+            Step [s].
+
+        Returns
+        -------
+        numpy.ndarray
+            States at the end of the step.
+        """
+        x = [float(v) for v in np.ravel(x_n)]
+        u = [float(v) for v in np.ravel(u_n)]
+        return np.array(self._kernel.rk4(x, u, float(dt_s)))
+
+    # ------------------------------------------------------------------ domain
+    def domain_excess(self, alpha_n):
+        """How far *alpha_n* lies outside :attr:`domain`, as the largest fraction of a range.
+
+        Returns 0 inside the domain.
+        """
+        worst = 0.0
+        for a, value in zip(self.alpha, np.asarray(alpha_n, dtype=float)):
+            low, high = self.domain[a]
+            excess = max(low - value, value - high, 0.0) / (high - low)
+            worst = max(worst, excess)
+        return worst
+
+    def check_domain(self, alpha_n, context="alpha"):
+        """Apply the domain policy at *alpha_n* (see the module docstring).
+
+        Returns
+        -------
+        float
+            :meth:`domain_excess`.
+
+        Raises
+        ------
+        OutOfDomainError
+            If alpha lies more than :data:`DOMAIN_MARGIN` of a range outside the domain.
+        """
+        excess = self.domain_excess(alpha_n)
+        if excess > DOMAIN_MARGIN:
+            raise OutOfDomainError(
+                f"{context}: scheduling variables {self._alpha_text(alpha_n)} lie "
+                f"{excess:.3g} of a range outside the identified domain {self._domain_text()}; "
+                f"expected at most {DOMAIN_MARGIN} (extrapolation limit)")
+        if excess > 0 and not self._warned_domain:
+            LOG.warning("%s: scheduling variables %s outside the identified domain %s; "
+                        "extrapolating the manifold polynomials", context,
+                        self._alpha_text(alpha_n), self._domain_text())
+            self._warned_domain = True
+        return excess
+
+    def _alpha_text(self, alpha_n):
+        return ", ".join(f"{a}={v:.6g}" for a, v in zip(self.alpha, np.asarray(alpha_n)))
+
+    def _domain_text(self):
+        return ", ".join(f"{a} in [{lo:.6g}, {hi:.6g}]" for a, (lo, hi) in self.domain.items())
+
+    # ------------------------------------------------------------------ steady state
+    def steady_state(self, u_n, guess=None):
+        """Equilibrium states for given inputs.
+
+        When alpha holds only inputs this is the manifold itself; when it holds p states,
+        the p inputs that are not scheduling variables must satisfy ``u_j = u_je(alpha)``:
+        Newton's method from a grid of starts over the (margin-extended) domain, keeping the
+        root nearest to *guess* (default the domain centre).
+
+        Parameters
+        ----------
+        u_n : array_like
+            Inputs ``(m,)``, normalised.
+        guess : array_like, optional
+            States ``(n,)`` near the wanted equilibrium.
+
+        Returns
+        -------
+        numpy.ndarray
+            States ``(n,)``, normalised.
+
+        Raises
+        ------
+        OutOfDomainError
+            If no equilibrium with alpha within :data:`DOMAIN_MARGIN` of the domain exists.
+        """
+        alpha = self.steady_alpha_for_inputs(u_n, guess=guess)
+        eq = self.equilibrium(alpha)
+        return np.array([eq[x] for x in self.states])
+
+    def steady_alpha_for_inputs(self, u_n, guess=None):
+        """Scheduling point of the equilibrium for inputs *u_n* (see :meth:`steady_state`)."""
+        u_n = np.asarray(u_n, dtype=float)
+        s = self.structure
+        n = s.n
+        alpha = np.zeros(s.m)
+        unknown = []  # positions in alpha of the scheduling states
+        for k, pos in enumerate(s.alpha_pos):
+            if pos >= n:
+                alpha[k] = u_n[pos - n]
+            else:
+                unknown.append(k)
+        if not unknown:
+            self.check_domain(alpha, context="steady state")
+            return alpha
+        # the free inputs give the equations; their rows in the manifold table
+        eq_rows = [s.em_vars.index(name) for name in s.free_vars if name in s.inputs]
+        targets = np.array([u_n[s.inputs.index(s.em_vars[r])] for r in eq_rows])
+        roots = self._newton_roots(alpha, unknown, eq_rows, targets)
+        if not roots:
+            given = ", ".join(f"{name}={v:.6g}" for name, v in zip(self.inputs, u_n))
+            raise OutOfDomainError(
+                f"steady state: no equilibrium for inputs {given} with scheduling variables "
+                f"within {DOMAIN_MARGIN} of a range of the domain {self._domain_text()}")
+        if guess is not None:
+            ref = self.scheduling(guess, u_n)
+        else:
+            ref = np.array([0.5 * sum(self.domain[a]) for a in self.alpha])
+        best = min(roots, key=lambda r: float(np.sum((r - ref) ** 2)))
+        self.check_domain(best, context="steady state")
+        return best
+
+    def _newton_roots(self, alpha, unknown, eq_rows, targets):
+        lows = np.array([self.domain[self.alpha[k]][0] for k in unknown])
+        highs = np.array([self.domain[self.alpha[k]][1] for k in unknown])
+        span = highs - lows
+        lo_ext, hi_ext = lows - DOMAIN_MARGIN * span, highs + DOMAIN_MARGIN * span
+        per_dim = 11 if len(unknown) == 1 else 5
+        grids = np.meshgrid(*[np.linspace(lo, hi, per_dim) for lo, hi in zip(lo_ext, hi_ext)],
+                            indexing="ij")
+        starts = np.column_stack([g.ravel() for g in grids])
+        roots = []
+        for start in starts:
+            a = alpha.copy()
+            a[unknown] = start
+            for _ in range(50):
+                resid = self._P[eq_rows] @ polynomial.monomials(a, self._exps) - targets
+                if np.max(np.abs(resid)) < STEADY_TOL:
+                    break
+                jac = (self._P[eq_rows] @ polynomial.monomial_gradients(a, self._exps).T)[:, unknown]
+                try:
+                    delta = np.linalg.solve(jac, -resid)
+                except np.linalg.LinAlgError:
+                    break
+                # damp so one step never jumps more than a domain width
+                scale = min(1.0, float(np.min(span / np.maximum(np.abs(delta), 1e-300))))
+                a[unknown] = a[unknown] + scale * delta
+            else:
+                continue
+            resid = self._P[eq_rows] @ polynomial.monomials(a, self._exps) - targets
+            inside = np.all(a[unknown] >= lo_ext - 1e-12) and np.all(a[unknown] <= hi_ext + 1e-12)
+            if np.max(np.abs(resid)) < STEADY_TOL * 100 and inside:
+                if not any(np.allclose(a, r, atol=1e-9) for r in roots):
+                    roots.append(a.copy())
+        return roots
+
+    # ------------------------------------------------------------------ linearization
+    def linearize(self, alpha_n):
+        """Completed linear model at *alpha_n* (Property 2, Eq. 6; see :mod:`.completion`).
+
+        Returns
+        -------
+        LinearModel
+        """
+        alpha_n = np.asarray(alpha_n, dtype=float)
+        phi = np.append(alpha_n, 1.0)
+        A, B, C, D = completion.complete(self.structure, self._Kg @ phi, self._Kh @ phi,
+                                         self.em_gradient(alpha_n))
+        return LinearModel(alpha_n, A, B, C, D, self.states, self.inputs, self.outputs)
+
+    # ------------------------------------------------------------------ simulation
+    def to_norm(self, name, value):
+        """Physical value(s) of *name* to the model's normalised units."""
+        return np.asarray(value, dtype=float) if self.scaling is None else \
+            self.scaling.to_norm(name, value)
+
+    def to_phys(self, name, value_n):
+        """Normalised value(s) of *name* to physical units."""
+        return np.asarray(value_n, dtype=float) if self.scaling is None else \
+            self.scaling.to_phys(name, value_n)
+
+    def simulate(self, table, dt_max_s=None):
+        """Simulate from an input table (physical units in and out).
+
+        Starts on the manifold at the first input row (:meth:`steady_state`); each row's
+        inputs are held until the next row (zero-order hold) and integrated with fixed RK4
+        sub-steps of at most *dt_max_s* (default: one step per row).
+
+        Parameters
+        ----------
+        table : mapping
+            Columns ``time`` [s] and every input, physical units.
+        dt_max_s : float, optional
+            Largest RK4 step [s].
+
+        Returns
+        -------
+        Table
+            ``time``, the inputs, then every output, one row per input row, physical units.
+
+        Raises
+        ------
+        OutOfDomainError
+            If the scheduling variables leave the domain by more than :data:`DOMAIN_MARGIN`.
+        """
+        from ..errors import InputDataError
+        missing = [c for c in ("time",) + self.inputs if c not in table]
+        if missing:
+            raise InputDataError(f"simulate: input table lacks column(s) {', '.join(missing)}; "
+                                 f"expected time, {', '.join(self.inputs)}")
+        time_s = np.asarray(table["time"], dtype=float)
+        u = np.column_stack([self.to_norm(name, table[name]) for name in self.inputs])
+        if not np.all(np.isfinite(u)) or not np.all(np.isfinite(time_s)):
+            raise InputDataError("simulate: input table has non-finite values")
+        if dt_max_s is not None and not dt_max_s > 0:
+            raise InputDataError(f"simulate: dt_max_s is {dt_max_s!r}; expected > 0")
+        x = self.steady_state(u[0]).tolist()
+        u_rows = u.tolist()
+        rk4, out_fn = self._kernel.rk4, self._kernel.output
+        y = np.empty((len(time_s), len(self.outputs)))
+        states = np.empty((len(time_s), self.structure.n))
+        for k in range(len(time_s)):
+            states[k] = x
+            y[k] = out_fn(x, u_rows[k])
+            if k + 1 < len(time_s):
+                dt = time_s[k + 1] - time_s[k]
+                n_sub = 1 if dt_max_s is None else max(1, int(math.ceil(dt / dt_max_s - 1e-9)))
+                h = dt / n_sub
+                uk = u_rows[k]
+                for _ in range(n_sub):
+                    x = rk4(x, uk, h)
+        z = np.column_stack([states, u])
+        alphas = z[:, self._alpha_pos]
+        worst = int(np.argmax([self.domain_excess(a) for a in alphas]))
+        self.check_domain(alphas[worst], context=f"simulate at t={time_s[worst]:.6g} s")
+        out = Table(time=time_s.copy())
+        for name in self.inputs:
+            out[name] = np.asarray(table[name], dtype=float).copy()
+        for j, name in enumerate(self.outputs):
+            out[name] = self.to_phys(name, y[:, j])
+        return out
+
+
+class _Kernel:
+    """The state derivative and RK4 step on plain Python floats.
+
+    For the model sizes of engine work (n, m <= a few) interpreted float arithmetic is about
+    three times faster than numpy's per-call overhead, and the RK4 loop is the whole cost of
+    a simulation (and of every FMU step). Same equations as :meth:`EMEModel.state_derivative`
+    (the tests compare them).
+    """
+
+    def __init__(self, model):
+        s = model.structure
+        self.n = s.n
+        self.alpha_pos = list(s.alpha_pos)
+        self.free_pos = list(s.free_pos)
+        self.order = model.em_order
+        self.exps = [tuple(int(v) for v in e) for e in model._exps]
+        self.p_free = model._P[:len(s.free_pos)].tolist()
+        self.kg = model._Kg.tolist()
+        self.p_out = model._P[len(s.free_pos):].tolist()
+        self.kh = model._Kh.tolist()
+        # where each output comes from: ("x", state index) or ("y", output-only index)
+        self.out_src = [("x", s.states.index(o)) if o in s.states
+                        else ("y", s.output_only.index(o)) for o in s.outputs]
+
+    def _alpha_mono_dz(self, z):
+        alpha = [z[p] for p in self.alpha_pos]
+        powers = []
+        for a in alpha:
+            row = [1.0]
+            for _ in range(self.order):
+                row.append(row[-1] * a)
+            powers.append(row)
+        if len(alpha) == 2:
+            p0, p1 = powers
+            mono = [p0[i] * p1[j] for i, j in self.exps]
+        else:
+            mono = []
+            for e in self.exps:
+                v = 1.0
+                for t, et in enumerate(e):
+                    v *= powers[t][et]
+                mono.append(v)
+        dz = [z[p] - sum(map(mul, coefs, mono))
+              for p, coefs in zip(self.free_pos, self.p_free)]
+        return alpha, mono, dz
+
+    @staticmethod
+    def _affine_times(rows, alpha, dz):
+        out = []
+        for row in rows:
+            acc = 0.0
+            for entry, d in zip(row, dz):
+                acc += (sum(map(mul, entry, alpha)) + entry[-1]) * d
+            out.append(acc)
+        return out
+
+    def output(self, x, u):
+        """Outputs in model order as a list, from lists *x* and *u* (normalised)."""
+        alpha, mono, dz = self._alpha_mono_dz(x + u)
+        lin = self._affine_times(self.kh, alpha, dz)
+        y_only = [sum(map(mul, coefs, mono)) + v
+                  for coefs, v in zip(self.p_out, lin)]
+        return [x[i] if kind == "x" else y_only[i] for kind, i in self.out_src]
+
+    def derivative(self, x, u):
+        """``x'`` as a list, from lists *x* and *u* (normalised)."""
+        alpha, _, dz = self._alpha_mono_dz(x + u)
+        return self._affine_times(self.kg, alpha, dz)
+
+    def rk4(self, x, u, h):
+        """One classical RK4 step of length *h* [s] with *u* held (lists in, list out)."""
+        f = self.derivative
+        k1 = f(x, u)
+        k2 = f([xi + 0.5 * h * ki for xi, ki in zip(x, k1)], u)
+        k3 = f([xi + 0.5 * h * ki for xi, ki in zip(x, k2)], u)
+        k4 = f([xi + h * ki for xi, ki in zip(x, k3)], u)
+        return [xi + (h / 6.0) * (a + 2.0 * b + 2.0 * c + d)
+                for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]

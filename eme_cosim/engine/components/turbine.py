@@ -1,0 +1,78 @@
+"""Turbine on a scaled (Np, PR) map.
+
+Flow parameter and corrected speed are referred to the inlet totals::
+
+    Wp = W sqrt(Tt) / Pt,   Np = N / sqrt(Tt)
+
+The pressure ratio Pt_in/Pt_out is a solver unknown; the map gives the flow the turbine
+passes at that ratio (the solver matches it to the flow arriving) and the efficiency.
+"""
+
+import math
+
+from .. import thermo
+from ..station import Station
+
+
+class Turbine:
+    """Map-based turbine.
+
+    Parameters
+    ----------
+    tmap : maps.TurbineMap
+    name : str
+    """
+
+    def __init__(self, tmap, name):
+        self.map = tmap
+        self.name = name
+        self.s_np = self.s_wp = self.s_pr = self.s_eff = None
+        self.design = {}
+
+    def size(self, st_in, pr_design, eff_design, n_design_rpm):
+        """Fix the map scalars so the map design point gives these design values."""
+        m = self.map
+        np_ = n_design_rpm / math.sqrt(st_in.Tt)
+        wp = st_in.W * math.sqrt(st_in.Tt) / st_in.Pt
+        self.s_np = np_ / m.np_design
+        self.s_wp = wp / m.wp_design
+        self.s_pr = (pr_design - 1.0) / (m.pr_design - 1.0)
+        self.s_eff = eff_design / m.eff_design
+        self.design = {"PR": pr_design, "eff": eff_design, "Wp": wp, "N_rpm": n_design_rpm}
+
+    def map_point(self, np_map, pr):
+        """Scaled (Wp, eff) and off-map flag at map speed and (scaled) pressure ratio."""
+        pr_map = 1.0 + (pr - 1.0) / self.s_pr
+        (wp, eff), off = self.map.grid(np_map, pr_map)
+        return wp * self.s_wp, eff * self.s_eff, off
+
+    def run(self, st_in, n_rpm, pr):
+        """Expand *st_in* by total-pressure ratio *pr* at mechanical speed *n_rpm*.
+
+        Returns
+        -------
+        tuple
+            ``(station_out, power_W, w_map_kg_s, off_map)``: the outlet carries the arriving
+            flow ``st_in.W``; ``w_map_kg_s`` is the flow the map passes at this PR.
+        """
+        sq = math.sqrt(st_in.Tt)
+        wp, eff, off = self.map_point(n_rpm / sq / self.s_np, pr)
+        w_map = wp * st_in.Pt / sq
+        mix = st_in.mix
+        t_s = thermo.t_isentropic(st_in.Tt, 1.0 / pr, mix)
+        h_s = thermo.enthalpy(t_s, mix)
+        ht_out = st_in.ht - eff * (st_in.ht - h_s)
+        tt_out = thermo.t_from_h(ht_out, mix, st_in.Tt - eff * (st_in.Tt - t_s))
+        out = Station(st_in.W, tt_out, st_in.Pt / pr, ht_out, mix)
+        return out, st_in.W * (st_in.ht - ht_out), w_map, off
+
+
+def pr_for_work(st_in, dh_j_kg, eff):
+    """Pressure ratio Pt_in/Pt_out that extracts *dh_j_kg* [J/kg] at efficiency *eff*.
+
+    Used at the design point, where the turbine work follows from the shaft power balance.
+    """
+    mix = st_in.mix
+    h_s = st_in.ht - dh_j_kg / eff
+    t_s = thermo.t_from_h(h_s, mix, st_in.Tt * 0.8)
+    return math.exp((thermo.entropy0(st_in.Tt, mix) - thermo.entropy0(t_s, mix)) / mix.R)

@@ -1,0 +1,229 @@
+"""Component maps: loading the committed JSON data, fast scalar interpolation, scaling.
+
+The maps are NASA/NPSS maps shipped in om-pycycle (see ``models/maps/PROVENANCE.md``).
+Compressor maps are tabulated on (corrected speed Nc, R-line) and give corrected flow Wc,
+efficiency and pressure ratio; turbine maps on (corrected speed Np, pressure ratio) and give
+flow parameter Wp and efficiency.
+
+Interpolation is a C1 piecewise bicubic Hermite surface: node derivatives come from
+monotone (PCHIP) derivatives along each grid axis, so the surface does not overshoot the
+tabulated data (the flat choked parts of the maps stay flat) and Newton iterations see a
+continuous Jacobian. Coefficients are precomputed per cell once at load; a lookup is pure
+scalar ``math`` code (bisection + 16-term polynomial), much cheaper than scipy's
+RegularGridInterpolator per call.
+
+Outside the grid a lookup is *bounded*: the argument is clamped to at most
+:data:`EXTRAPOLATION_MARGIN` (fraction of the axis span) beyond the edge and the edge
+cell's polynomial is continued linearly there. Every lookup reports whether it was off the
+grid; the engine refuses to return a converged point that uses off-map values.
+
+Scaling (standard, as pyCycle's ``MapScalars``): PR = 1 + s_PR (PR_map - 1) with
+s_PR = (PR_des - 1)/(PR_map_des - 1); flow, efficiency and speed by ratios
+s_W = W_des/W_map_des, s_eff = eff_des/eff_map_des, s_N = N_des/N_map_des.
+"""
+
+import bisect
+import json
+import pathlib
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+from ..errors import ModelFileError
+
+#: How far beyond the grid a lookup may go, as a fraction of the axis span.
+EXTRAPOLATION_MARGIN = 0.05
+
+# Hermite cell matrix: coefficients a_ij of sum a_ij t^i u^j from corner values and
+# derivatives (standard bicubic interpolation matrix).
+_H = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
+               [-3.0, 3.0, -2.0, -1.0], [2.0, -2.0, 1.0, 1.0]])
+
+
+def _node_derivatives(x, y, f):
+    f = np.asarray(f, dtype=float)
+    fx = PchipInterpolator(x, f, axis=0).derivative()(x)
+    fy = PchipInterpolator(y, f, axis=1).derivative()(y)
+    fxy = PchipInterpolator(y, fx, axis=1).derivative()(y)
+    return f, fx, fy, fxy
+
+
+def _cell_coefficients(x, y, f):
+    """Per-cell 4x4 coefficients in local coordinates t, u in [0, 1]."""
+    f, fx, fy, fxy = _node_derivatives(x, y, f)
+    cells = []
+    for i in range(len(x) - 1):
+        dx = x[i + 1] - x[i]
+        row = []
+        for j in range(len(y) - 1):
+            dy = y[j + 1] - y[j]
+            m = np.array([
+                [f[i, j], f[i, j + 1], fy[i, j] * dy, fy[i, j + 1] * dy],
+                [f[i + 1, j], f[i + 1, j + 1], fy[i + 1, j] * dy, fy[i + 1, j + 1] * dy],
+                [fx[i, j] * dx, fx[i, j + 1] * dx, fxy[i, j] * dx * dy, fxy[i, j + 1] * dx * dy],
+                [fx[i + 1, j] * dx, fx[i + 1, j + 1] * dx, fxy[i + 1, j] * dx * dy,
+                 fxy[i + 1, j + 1] * dx * dy]])
+            a = _H @ m @ _H.T
+            row.append(tuple(float(v) for v in a.ravel()))
+        cells.append(row)
+    return cells
+
+
+class Grid2D:
+    """Several tabulated functions on the same rectilinear grid, evaluated together.
+
+    Parameters
+    ----------
+    x, y : sequence of float
+        Strictly increasing grid axes.
+    tables : mapping of str to 2-D array (len(x), len(y))
+        The tabulated functions.
+    """
+
+    def __init__(self, x, y, tables):
+        self.x = [float(v) for v in x]
+        self.y = [float(v) for v in y]
+        self.names = tuple(tables)
+        self._cells = [_cell_coefficients(np.asarray(self.x), np.asarray(self.y), tables[n])
+                       for n in self.names]
+        self._x_lo, self._x_hi = self.x[0], self.x[-1]
+        self._y_lo, self._y_hi = self.y[0], self.y[-1]
+        mx = EXTRAPOLATION_MARGIN * (self._x_hi - self._x_lo)
+        my = EXTRAPOLATION_MARGIN * (self._y_hi - self._y_lo)
+        self.bounds = (self._x_lo - mx, self._x_hi + mx, self._y_lo - my, self._y_hi + my)
+
+    def __call__(self, xv, yv):
+        """Values of every table at (xv, yv) and an off-grid flag.
+
+        Returns
+        -------
+        tuple
+            ``(values, off_grid)``: a tuple of floats in :attr:`names` order, and ``True``
+            when (xv, yv) lies outside the tabulated grid (value bounded-extrapolated).
+        """
+        x, y = self.x, self.y
+        off = False
+        xb_lo, xb_hi, yb_lo, yb_hi = self.bounds
+        if xv < self._x_lo or xv > self._x_hi:
+            off = True
+            xv = xb_lo if xv < xb_lo else (xb_hi if xv > xb_hi else xv)
+        if yv < self._y_lo or yv > self._y_hi:
+            off = True
+            yv = yb_lo if yv < yb_lo else (yb_hi if yv > yb_hi else yv)
+        i = bisect.bisect_right(x, xv) - 1
+        i = 0 if i < 0 else (len(x) - 2 if i > len(x) - 2 else i)
+        j = bisect.bisect_right(y, yv) - 1
+        j = 0 if j < 0 else (len(y) - 2 if j > len(y) - 2 else j)
+        t = (xv - x[i]) / (x[i + 1] - x[i])
+        u = (yv - y[j]) / (y[j + 1] - y[j])
+        # outside [0, 1] continue the cubic linearly from the edge (bounded, monotone)
+        t_c = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+        u_c = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
+        dt_ext, du_ext = t - t_c, u - u_c
+        t2, u2 = t_c * t_c, u_c * u_c
+        tp = (1.0, t_c, t2, t2 * t_c)
+        up = (1.0, u_c, u2, u2 * u_c)
+        values = []
+        for cells in self._cells:
+            a = cells[i][j]
+            c0 = a[0] + u_c * (a[1] + u_c * (a[2] + u_c * a[3]))
+            c1 = a[4] + u_c * (a[5] + u_c * (a[6] + u_c * a[7]))
+            c2 = a[8] + u_c * (a[9] + u_c * (a[10] + u_c * a[11]))
+            c3 = a[12] + u_c * (a[13] + u_c * (a[14] + u_c * a[15]))
+            v = c0 + t_c * (c1 + t_c * (c2 + t_c * c3))
+            if dt_ext != 0.0:
+                v += dt_ext * (c1 + t_c * (2.0 * c2 + 3.0 * t_c * c3))
+            if du_ext != 0.0:
+                dv_du = 0.0
+                for p in range(4):
+                    dv_du += tp[p] * (a[4 * p + 1] + 2.0 * u_c * a[4 * p + 2]
+                                      + 3.0 * u_c * u_c * a[4 * p + 3])
+                v += du_ext * dv_du
+            values.append(v)
+        del up
+        return tuple(values), off
+
+
+def _load_json(path):
+    path = pathlib.Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except OSError as exc:
+        raise ModelFileError(f"map file {path}: {exc.strerror}") from None
+    except json.JSONDecodeError as exc:
+        raise ModelFileError(f"map file {path}: not valid JSON ({exc})") from None
+    return data
+
+
+def _field(data, name, path):
+    if name not in data:
+        raise ModelFileError(f"map file {path}: missing field {name!r}")
+    return data[name]
+
+
+class CompressorMap:
+    """Unscaled compressor map on (Nc, R-line): Wc, efficiency, PR; surge (stall) line.
+
+    Attributes
+    ----------
+    name : str
+    nc_design, rline_design, pr_design, wc_design, eff_design : float
+        The map's own design point (its ``defaults``) and the map values there.
+    rline_stall : float
+        R-line of the surge (stall) line.
+    """
+
+    def __init__(self, data, path="<map>"):
+        self.name = data.get("name", str(path))
+        self.grid = Grid2D(_field(data, "Nc", path), _field(data, "Rline", path),
+                           {"Wc": _field(data, "Wc", path), "eff": _field(data, "eff", path),
+                            "PR": _field(data, "PR", path)})
+        defaults = _field(data, "defaults", path)
+        self.nc_design = float(defaults["NcMap"])
+        self.rline_design = float(defaults["RlineMap"])
+        self.rline_stall = float(_field(data, "RlineStall", path))
+        (wc, eff, pr), off = self.grid(self.nc_design, self.rline_design)
+        if off:
+            raise ModelFileError(f"map file {path}: design point off the grid")
+        self.wc_design, self.eff_design, self.pr_design = wc, eff, pr
+        self.provenance = {k: data.get(k) for k in ("package", "source_module", "license")}
+
+    @classmethod
+    def load(cls, path):
+        """Read a compressor map JSON file (see ``models/maps``)."""
+        return cls(_load_json(path), path)
+
+
+class TurbineMap:
+    """Unscaled turbine map on (Np, PR): flow parameter Wp and efficiency."""
+
+    def __init__(self, data, path="<map>"):
+        self.name = data.get("name", str(path))
+        self.grid = Grid2D(_field(data, "Np", path), _field(data, "PR", path),
+                           {"Wp": _field(data, "Wp", path), "eff": _field(data, "eff", path)})
+        defaults = _field(data, "defaults", path)
+        self.np_design = float(defaults["NpMap"])
+        self.pr_design = float(defaults["PRmap"])
+        (wp, eff), off = self.grid(self.np_design, self.pr_design)
+        if off:
+            raise ModelFileError(f"map file {path}: design point off the grid")
+        self.wp_design, self.eff_design = wp, eff
+        self.provenance = {k: data.get(k) for k in ("package", "source_module", "license")}
+
+    @classmethod
+    def load(cls, path):
+        """Read a turbine map JSON file (see ``models/maps``)."""
+        return cls(_load_json(path), path)
+
+
+def load_map(maps_dir, name):
+    """Load the map ``<maps_dir>/<name>.json`` as a Compressor- or TurbineMap by its kind."""
+    path = pathlib.Path(maps_dir) / f"{name}.json"
+    data = _load_json(path)
+    kind = data.get("kind")
+    if kind == "compressor":
+        return CompressorMap(data, path)
+    if kind == "turbine":
+        return TurbineMap(data, path)
+    raise ModelFileError(f"map file {path}: kind is {kind!r}; expected 'compressor' or "
+                         f"'turbine'")

@@ -1,0 +1,210 @@
+"""Transient simulation: rotor dynamics with a per-step component match.
+
+States are the spool speeds. At every evaluation of the state derivative the four match
+unknowns (fan and HPC R-lines, HPT and LPT pressure ratios) are solved by the same
+Newton-Broyden solver as the steady state, warm-started from the previous match with its
+inverse Jacobian kept; the speeds then follow from each shaft's power imbalance::
+
+    dn/dt = (P_turb eta_mech - P_comp) / (J omega) * 60 / (2 pi)
+
+Integration is Heun's method (explicit trapezoidal, second order) with a fixed internal step
+of at most ``dt_max_s``; each step needs two matches (the match at the end of a step is the
+first stage of the next). ``method="rk4"`` is available for reference solutions.
+"""
+
+import math
+
+from ..data.table import Table
+from ..errors import InputDataError
+from .solver import BroydenNewton
+from .turbofan import MATCH_UNKNOWNS, OUTPUTS, _MAX_STEP
+
+
+class TransientSimulator:
+    """Time stepping of the turbofan from a steady start.
+
+    Parameters
+    ----------
+    engine : Turbofan
+    W_f0, A_n0 : float
+        Initial inputs [kg/s, m²]; the simulator starts on their steady state.
+    dt_max_s : float
+        Largest internal step [s].
+    method : {"heun", "rk4"}
+    """
+
+    def __init__(self, engine, W_f0, A_n0, dt_max_s=0.01, method="heun"):
+        if not (isinstance(dt_max_s, (int, float)) and math.isfinite(dt_max_s) and dt_max_s > 0):
+            raise InputDataError(f"dt_max_s is {dt_max_s!r}; expected a positive step [s]")
+        if method not in ("heun", "rk4"):
+            raise InputDataError(f"method is {method!r}; expected 'heun' or 'rk4'")
+        self.engine = engine
+        self.dt_max_s = float(dt_max_s)
+        self.method = method
+        op = engine.steady_state(W_f0, A_n0)
+        self.time_s = 0.0
+        self.n = [op["n_HC"], op["n_LC"]]
+        self.u = [op.inputs["W_f"], op.inputs["A_n"]]
+        self.solver = BroydenNewton(4, tol=1e-9, max_step=_MAX_STEP[:4], names=MATCH_UNKNOWNS)
+        self.solver.x = list(op.unknowns[:4])
+        self._net = [0.0, 0.0]
+        self._k = None          # derivative at the current state and inputs
+        self._outputs = None
+        self.matches = 0
+        self._k = self._derivative(self.n, self.u)
+
+    # -- core ---------------------------------------------------------------------------
+    def _derivative(self, n, u):
+        """dn/dt at speeds *n* and inputs *u*; solves the match (warm start)."""
+        eng = self.engine
+        w_f, a_n = u
+        n_hc, n_lc = n
+        net = self._net
+
+        def fun(x):
+            res, net_hp, net_lp, _ = eng.evaluate(x, w_f, a_n, n_hc, n_lc)
+            net[0], net[1] = net_hp, net_lp
+            return res
+
+        inputs = {"W_f": w_f, "A_n": a_n, "n_HC": n_hc, "n_LC": n_lc, "time_s": self.time_s}
+        self.solver.solve(fun, None, inputs)
+        # the solver's last evaluation is the converged point, so net[] belongs to it
+        self.matches += 1
+        return (eng.hp_shaft.speed_derivative_net(n_hc, net[0]),
+                eng.lp_shaft.speed_derivative_net(n_lc, net[1]))
+
+    def _substep(self, h, u0, u1):
+        n, k1 = self.n, self._k
+        if self.method == "heun":
+            n_p = [n[0] + h * k1[0], n[1] + h * k1[1]]
+            k2 = self._derivative(n_p, u1)
+            new = [n[0] + 0.5 * h * (k1[0] + k2[0]), n[1] + 0.5 * h * (k1[1] + k2[1])]
+        else:
+            um = [0.5 * (a + b) for a, b in zip(u0, u1)]
+            k2 = self._derivative([n[0] + 0.5 * h * k1[0], n[1] + 0.5 * h * k1[1]], um)
+            k3 = self._derivative([n[0] + 0.5 * h * k2[0], n[1] + 0.5 * h * k2[1]], um)
+            k4 = self._derivative([n[0] + h * k3[0], n[1] + h * k3[1]], u1)
+            new = [n[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(2)]
+        self.n = new
+        self.u = list(u1)
+        self._k = self._derivative(new, u1)
+
+    def set_inputs(self, W_f, A_n):
+        """Change the inputs at the current instant (speeds continuous; match re-solved)."""
+        u = list(self.engine.check_inputs(W_f, A_n))
+        if u != self.u:
+            self.u = u
+            self._k = self._derivative(self.n, u)
+            self._outputs = None
+
+    def step(self, W_f, A_n, dt_s):
+        """Advance by *dt_s* [s] with the inputs held at (W_f, A_n), in sub-steps <= dt_max_s."""
+        self.advance(W_f, A_n, W_f, A_n, dt_s)
+
+    def advance(self, W_f0, A_n0, W_f1, A_n1, dt_s):
+        """Advance by *dt_s* [s] with inputs ramping linearly from (W_f0, A_n0) to (W_f1, A_n1)."""
+        if not (math.isfinite(dt_s) and dt_s > 0):
+            raise InputDataError(f"dt_s is {dt_s!r}; expected a positive time step [s]")
+        u0 = list(self.engine.check_inputs(W_f0, A_n0))
+        u1 = list(self.engine.check_inputs(W_f1, A_n1))
+        self.set_inputs(*u0)
+        n_sub = max(1, int(math.ceil(dt_s / self.dt_max_s - 1e-9)))
+        h = dt_s / n_sub
+        for i in range(n_sub):
+            f0, f1 = i / n_sub, (i + 1) / n_sub
+            ua = [a + f0 * (b - a) for a, b in zip(u0, u1)]
+            ub = [a + f1 * (b - a) for a, b in zip(u0, u1)]
+            self._substep(h, ua, ub)
+        self.time_s += dt_s
+        self._outputs = None
+
+    # -- results ------------------------------------------------------------------------
+    @property
+    def outputs(self):
+        """Output name -> value (physical units) at the current time, states and inputs."""
+        if self._outputs is None:
+            eng = self.engine
+            _, _, _, info = eng.evaluate(self.solver.x, self.u[0], self.u[1], self.n[0],
+                                         self.n[1], full=True)
+            self._outputs = eng.output_values(info, self.n[0], self.n[1])
+        return dict(self._outputs)
+
+    @property
+    def derivatives(self):
+        """(dn_HC/dt, dn_LC/dt) [rpm/s] at the current state and inputs."""
+        return tuple(self._k)
+
+    def get_state(self):
+        """Complete state (time, speeds, inputs, solver warm start): :meth:`set_state` repeats."""
+        return {"time_s": self.time_s, "n": list(self.n), "u": list(self.u),
+                "k": tuple(self._k), "solver": self.solver.get_state()}
+
+    def set_state(self, state):
+        """Restore a state from :meth:`get_state`."""
+        self.time_s = state["time_s"]
+        self.n = list(state["n"])
+        self.u = list(state["u"])
+        self._k = tuple(state["k"])
+        self.solver.set_state(state["solver"])
+        self._outputs = None
+
+
+def simulate(engine, time_s, W_f, A_n, dt_max_s=0.01, interp="zoh", progress=None):
+    """Transient response to sampled input histories.
+
+    Parameters
+    ----------
+    engine : Turbofan
+    time_s, W_f, A_n : array-like
+        Sample times [s] (strictly increasing) and inputs [kg/s, m²].
+    dt_max_s : float
+        Largest internal step [s].
+    interp : {"zoh", "linear"}
+        Inputs held from one sample to the next, or interpolated linearly.
+    progress : eme_cosim.progress.Progress-like, optional
+        Object with ``update(n)``; called once per row.
+
+    Returns
+    -------
+    Table
+        ``time, W_f, A_n`` and every output, one row per input row, physical units. The
+        first row is the steady state of the first inputs.
+    """
+    import numpy as np
+
+    t = np.asarray(time_s, dtype=float)
+    wf = np.asarray(W_f, dtype=float)
+    an = np.asarray(A_n, dtype=float)
+    if not (t.ndim == wf.ndim == an.ndim == 1 and t.size == wf.size == an.size and t.size):
+        raise InputDataError(f"time_s, W_f, A_n must be 1-D of equal non-zero length; got "
+                             f"{t.shape}, {wf.shape}, {an.shape}")
+    if interp not in ("zoh", "linear"):
+        raise InputDataError(f"interp is {interp!r}; expected 'zoh' or 'linear'")
+    steps = np.diff(t)
+    if np.any(~(steps > 0)):
+        r = int(np.flatnonzero(~(steps > 0))[0]) + 1
+        raise InputDataError(f"time_s row {r + 1}: {t[r]!r} does not exceed {t[r - 1]!r}; "
+                             f"expected strictly increasing time")
+    sim = TransientSimulator(engine, float(wf[0]), float(an[0]), dt_max_s=dt_max_s)
+    out = {name: np.empty(t.size) for name in OUTPUTS}
+    row = sim.outputs
+    for name in OUTPUTS:
+        out[name][0] = row[name]
+    if progress is not None:
+        progress.update(1)
+    for i in range(1, t.size):
+        dt = float(t[i] - t[i - 1])
+        if interp == "zoh":
+            sim.step(float(wf[i - 1]), float(an[i - 1]), dt)
+            sim.set_inputs(float(wf[i]), float(an[i]))
+        else:
+            sim.advance(float(wf[i - 1]), float(an[i - 1]), float(wf[i]), float(an[i]), dt)
+        row = sim.outputs
+        for name in OUTPUTS:
+            out[name][i] = row[name]
+        if progress is not None:
+            progress.update(1)
+    table = Table(time=t, W_f=wf, A_n=an)
+    for name in OUTPUTS:
+        table[name] = out[name]
+    return table

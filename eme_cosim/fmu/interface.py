@@ -1,0 +1,423 @@
+"""The FMI variables of the eme-cosim FMUs, as data.
+
+An :class:`FmuInterface` lists every scalar variable of one FMU (name, value reference,
+causality, variability, initial, unit, description, start) plus the facts the
+modelDescription needs (model name and identifier, default experiment). It is built once
+from a model, written as ``interface.json`` into the FMU resources, and read back by
+
+- the pythonfmu slave scripts in ``fmu_src/`` (which register exactly these variables, in
+  this order, so pythonfmu's value references equal ours),
+- :mod:`eme_cosim.fmu.model_description` (which writes modelDescription.xml from it),
+- the native C generator (issue 5), which reuses the same list,
+- the co-simulation harness, which finds inputs, outputs and normalisation ranges by the
+  ``role`` and ``source`` of each variable.
+
+Value references are the position in the list (0, 1, 2, ...), so the same model always gets
+the same references.
+
+Variable roles
+--------------
+``input``
+    A model input (``W_f`` [kg/s], ``A_n`` [m2]; ``W_f_norm`` [1] for a normalised-only model).
+``output``
+    A model output in physical units (``n_HC`` [rpm] ...).
+``output_norm``
+    The same output normalised, ``x_n = (x - low) / (high - low)`` (``n_HC_norm`` [1]).
+``alpha``
+    A scheduling variable of the EME model, normalised (``alpha_n_HC_norm`` [1]).
+``linear``
+    An entry of the local linear model at the current alpha, normalised units,
+    ``A_1_2`` = A[0, 1] (1-based row/column).
+``coefficient``
+    A model coefficient (``k_l00``, ``k_a21``); causality parameter, variability tunable.
+``step``
+    The internal integration step ``dt_max`` [s] (NCL only); parameter, fixed.
+``scale_low`` / ``scale_high``
+    The normalisation range of ``source`` in physical units, constants (``norm.W_f.low``).
+    The harness reads them so normalisation comes from the FMU, not from guesses.
+"""
+
+import dataclasses
+import json
+import math
+
+from ..errors import FMUBuildError
+
+#: Units known to :mod:`eme_cosim.fmu.model_description` (``UnitDefinitions``).
+KNOWN_UNITS = ("kg/s", "m2", "rpm", "K", "N", "%", "1", "s", "1/s")
+
+#: Human descriptions of the engine variables (SAE ARP755 station numbers).
+DESCRIPTIONS = {
+    "W_f": "fuel mass flow into the combustor",
+    "A_n": "nozzle throat area (station 8)",
+    "n_HC": "high-pressure spool speed (HPC, HPT)",
+    "n_LC": "low-pressure spool speed (fan, LPT)",
+    "EPR": "engine pressure ratio",
+    "PR_C": "HPC total pressure ratio p_t3/p_t25",
+    "T_t4": "combustor exit total temperature (station 4)",
+    "F_n": "net thrust",
+    "SM_fan": "fan surge margin",
+    "SM_HPC": "HPC surge margin",
+}
+
+CAUSALITIES = ("input", "output", "parameter", "calculatedParameter", "local")
+VARIABILITIES = ("constant", "fixed", "tunable", "continuous")
+INITIALS = (None, "exact", "approx", "calculated")
+ROLES = ("input", "output", "output_norm", "alpha", "linear", "coefficient", "step",
+         "scale_low", "scale_high")
+
+NORM_SUFFIX = "_norm"
+
+
+@dataclasses.dataclass(frozen=True)
+class FmuVariable:
+    """One FMI 2.0 scalar Real variable.
+
+    Parameters
+    ----------
+    name : str
+        FMI name (``W_f``, ``n_HC_norm``, ``norm.W_f.low``).
+    value_reference : int
+        FMI value reference (the position in the interface).
+    causality, variability, initial : str
+        FMI attributes; ``initial`` may be None (FMI default).
+    unit : str
+        One of :data:`KNOWN_UNITS`.
+    description : str
+        Text for the modelDescription; never empty.
+    start : float or None
+        Start value (required for inputs, parameters and constants).
+    role : str
+        What the variable is for the slave (see the module docstring).
+    source : str
+        The model variable it refers to (``n_HC`` for ``n_HC_norm``), or the coefficient name.
+    """
+
+    name: str
+    value_reference: int
+    causality: str
+    variability: str
+    initial: object
+    unit: str
+    description: str
+    start: object
+    role: str
+    source: str
+
+    def to_dict(self):
+        """JSON-ready dict (all fields)."""
+        return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class FmuInterface:
+    """Every variable of one FMU and the model-level facts of its modelDescription.
+
+    Parameters
+    ----------
+    kind : str
+        ``"eme"`` or ``"ncl"``.
+    model_name : str
+        Human model name (modelDescription ``modelName``).
+    model_identifier : str
+        C identifier of the FMU (binary name, unique per model content).
+    description : str
+        One-line model description.
+    variables : tuple of FmuVariable
+        In value-reference order.
+    start_time_s, stop_time_s, step_size_s : float
+        The DefaultExperiment.
+    normalised_only : bool
+        True when the model has no physical scaling (paper presets): inputs and outputs are
+        the ``_norm`` ones only.
+    """
+
+    kind: str
+    model_name: str
+    model_identifier: str
+    description: str
+    variables: tuple
+    start_time_s: float = 0.0
+    stop_time_s: float = 180.0
+    step_size_s: float = 0.01
+    normalised_only: bool = False
+
+    def __post_init__(self):
+        check_variables(self.variables)
+
+    def by_role(self, *roles):
+        """The variables whose role is in *roles*, in value-reference order."""
+        return [v for v in self.variables if v.role in roles]
+
+    def by_name(self, name):
+        """The variable called *name*; :class:`KeyError` if none."""
+        for v in self.variables:
+            if v.name == name:
+                return v
+        raise KeyError(name)
+
+    @property
+    def input_names(self):
+        """Names of the input variables."""
+        return [v.name for v in self.by_role("input")]
+
+    @property
+    def output_names(self):
+        """Names of every output variable (causality output)."""
+        return [v.name for v in self.variables if v.causality == "output"]
+
+    def normalisation_ranges(self):
+        """``{source: (low, high)}`` from the ``scale_low``/``scale_high`` constants."""
+        lows = {v.source: v.start for v in self.by_role("scale_low")}
+        highs = {v.source: v.start for v in self.by_role("scale_high")}
+        return {name: (lows[name], highs[name]) for name in lows if name in highs}
+
+    def to_dict(self):
+        """JSON-ready dict; :meth:`from_dict` inverts it."""
+        data = dataclasses.asdict(self)
+        data["variables"] = [v.to_dict() for v in self.variables]
+        return data
+
+    def to_json(self):
+        """The interface as indented JSON text (what goes into the FMU resources)."""
+        return json.dumps(self.to_dict(), indent=1, sort_keys=True)
+
+    @classmethod
+    def from_dict(cls, data):
+        """Inverse of :meth:`to_dict`."""
+        fields = dict(data)
+        fields["variables"] = tuple(FmuVariable(**v) for v in data["variables"])
+        return cls(**fields)
+
+
+def check_variables(variables):
+    """Raise :class:`FMUBuildError` listing every inconsistency in *variables*.
+
+    Checks: value references are 0..N-1 in order, names are unique, attributes are valid FMI
+    values, units are known, descriptions are present, start values are finite where FMI
+    requires a start (inputs, parameters, constants).
+    """
+    problems = []
+    seen = set()
+    for index, v in enumerate(variables):
+        where = f"variable {v.name!r}"
+        if v.value_reference != index:
+            problems.append(f"{where}: value_reference {v.value_reference}; expected {index}")
+        if v.name in seen:
+            problems.append(f"{where}: duplicate name")
+        seen.add(v.name)
+        if v.causality not in CAUSALITIES:
+            problems.append(f"{where}: causality {v.causality!r}; expected one of {CAUSALITIES}")
+        if v.variability not in VARIABILITIES:
+            problems.append(f"{where}: variability {v.variability!r}; expected one of "
+                            f"{VARIABILITIES}")
+        if v.initial not in INITIALS:
+            problems.append(f"{where}: initial {v.initial!r}; expected one of {INITIALS}")
+        if v.unit not in KNOWN_UNITS:
+            problems.append(f"{where}: unit {v.unit!r}; expected one of {KNOWN_UNITS}")
+        if v.role not in ROLES:
+            problems.append(f"{where}: role {v.role!r}; expected one of {ROLES}")
+        if not v.description:
+            problems.append(f"{where}: empty description")
+        needs_start = (v.causality in ("input", "parameter") or v.variability == "constant"
+                       or v.initial in ("exact", "approx"))
+        if needs_start and not (isinstance(v.start, (int, float)) and math.isfinite(v.start)):
+            problems.append(f"{where}: start {v.start!r}; expected a finite number")
+        if not needs_start and v.start is not None:
+            problems.append(f"{where}: start {v.start!r} given for initial={v.initial!r}; "
+                            f"expected none")
+    if problems:
+        raise FMUBuildError("FMU interface is inconsistent: " + "; ".join(problems))
+
+
+class _Builder:
+    """Appends variables with consecutive value references."""
+
+    def __init__(self):
+        self.variables = []
+
+    def add(self, name, causality, variability, initial, unit, description, start, role,
+            source):
+        self.variables.append(FmuVariable(
+            name=name, value_reference=len(self.variables), causality=causality,
+            variability=variability, initial=initial, unit=unit, description=description,
+            start=None if start is None else float(start), role=role, source=source))
+
+    def add_input(self, name, unit, description, start, source):
+        self.add(name, "input", "continuous", None, unit, description, start, "input", source)
+
+    def add_output(self, name, unit, description, role, source):
+        self.add(name, "output", "continuous", "calculated", unit, description, None, role,
+                 source)
+
+    def add_ranges(self, scaling, names, units):
+        """Constants ``norm.X.low`` / ``norm.X.high`` for every name with a range."""
+        for name in names:
+            if name not in scaling:
+                continue
+            low, high = scaling.ranges[name]
+            for end, value in (("low", low), ("high", high)):
+                self.add(f"norm.{name}.{end}", "local", "constant", "exact", units[name],
+                         f"normalisation range of {name}: {end} end, "
+                         f"{name}_norm = ({name} - low)/(high - low)",
+                         value, f"scale_{end}", name)
+
+
+def _describe(name):
+    return DESCRIPTIONS.get(name, name.replace("_", " "))
+
+
+def _unit(units, name):
+    unit = units.get(name, "1")
+    if unit not in KNOWN_UNITS:
+        raise FMUBuildError(f"unit of {name} is {unit!r}; expected one of {KNOWN_UNITS}")
+    return unit
+
+
+def ncl_interface(outputs, units, scaling, dt_max_s, model_identifier,
+                  model_name="NCL turbofan", stop_time_s=180.0, step_size_s=0.01):
+    """The interface of the NCL turbofan FMU.
+
+    Parameters
+    ----------
+    outputs : sequence of str
+        The engine's outputs (``engine.OUTPUTS``).
+    units : mapping
+        ``engine.UNITS`` (name -> unit string).
+    scaling : eme_cosim.data.scaling.Normalisation
+        ``engine.scaling``: inputs and outputs ranges.
+    dt_max_s : float
+        Default internal integration step [s] (parameter ``dt_max``), > 0.
+    model_identifier : str
+        Unique C identifier of the FMU.
+    model_name : str
+        modelDescription modelName.
+    stop_time_s, step_size_s : float
+        DefaultExperiment stop time and communication step [s].
+
+    Returns
+    -------
+    FmuInterface
+    """
+    missing = [n for n in ("W_f", "A_n", *outputs) if n not in scaling]
+    if missing:
+        raise FMUBuildError(f"engine scaling has no range for {', '.join(missing)}; expected "
+                            f"ranges for both inputs and every output "
+                            f"(models/engine/turbofan_scaling.json)")
+    b = _Builder()
+    for name in ("W_f", "A_n"):
+        low = scaling.ranges[name][0]
+        b.add_input(name, _unit(units, name), _describe(name) + "; starts at the low end of "
+                    "its normalisation range", low, name)
+    for name in outputs:
+        b.add_output(name, _unit(units, name), _describe(name), "output", name)
+    for name in outputs:
+        b.add_output(name + NORM_SUFFIX, "1", f"{_describe(name)}, normalised over the "
+                     f"steady grid (norm.{name}.low..high)", "output_norm", name)
+    _add_step(b, dt_max_s)
+    b.add_ranges(scaling, ["W_f", "A_n", *outputs], units)
+    return FmuInterface(kind="ncl", model_name=model_name, model_identifier=model_identifier,
+                        description="Nonlinear component-level two-spool mixed-flow turbofan "
+                        "with variable nozzle (eme-cosim NCL reference model)",
+                        variables=tuple(b.variables), stop_time_s=stop_time_s,
+                        step_size_s=step_size_s)
+
+
+def eme_interface(inputs, outputs, alpha, units, scaling, coefficients, model_identifier,
+                  model_name="EME turbofan", n_states=None, linear_outputs=True,
+                  dt_max_s=0.01, stop_time_s=180.0, step_size_s=0.01, description=None):
+    """The interface of an EME model FMU (Python or native).
+
+    Parameters
+    ----------
+    inputs, outputs, alpha : sequence of str
+        ``model.inputs``, ``model.outputs``, ``model.alpha``.
+    units : mapping
+        ``model.units`` (physical units of each variable).
+    scaling : Normalisation or None
+        ``model.scaling``; None for a model in normalised units only (paper presets): then
+        inputs and outputs are the ``_norm`` variables only and carry no ranges.
+    coefficients : mapping of str to float
+        Every model coefficient (``k_l00`` ...), exposed as tunable parameters.
+    model_identifier : str
+        Unique C identifier of the FMU.
+    model_name : str
+        modelDescription modelName.
+    n_states : int, optional
+        Number of states n (for the A, B, C, D entries); required with ``linear_outputs``.
+    linear_outputs : bool
+        Also output the local linear model A, B, C, D at the current alpha (normalised).
+    dt_max_s : float
+        Default largest internal RK4 step [s] (parameter ``dt_max``), > 0.
+    stop_time_s, step_size_s : float
+        DefaultExperiment [s].
+    description : str, optional
+        Model description (default names the scheduling variables).
+
+    Returns
+    -------
+    FmuInterface
+    """
+    normalised_only = scaling is None
+    if not normalised_only:
+        missing = [n for n in [*inputs, *outputs] if n not in scaling]
+        if missing:
+            raise FMUBuildError(f"model scaling has no range for {', '.join(missing)}; "
+                                f"expected ranges for every input and output")
+    b = _Builder()
+    for name in inputs:
+        if normalised_only:
+            b.add_input(name + NORM_SUFFIX, "1", f"{_describe(name)}, normalised (paper "
+                        f"units, 0..1 over the identification range)", 0.0, name)
+        else:
+            b.add_input(name, _unit(units, name), _describe(name) + "; starts at the low end "
+                        "of its normalisation range", scaling.ranges[name][0], name)
+    if not normalised_only:
+        for name in outputs:
+            b.add_output(name, _unit(units, name), _describe(name), "output", name)
+    for name in outputs:
+        b.add_output(name + NORM_SUFFIX, "1", f"{_describe(name)}, normalised", "output_norm",
+                     name)
+    for name in alpha:
+        b.add_output(f"alpha_{name}{NORM_SUFFIX}", "1",
+                     f"scheduling variable {name} (normalised) of the EME model", "alpha", name)
+    if linear_outputs:
+        if n_states is None:
+            raise FMUBuildError("n_states is None; expected the number of states when "
+                                "linear_outputs is set")
+        _add_linear(b, n_states, len(inputs), len(outputs))
+    _add_step(b, dt_max_s)
+    for name, value in coefficients.items():
+        b.add(name, "parameter", "tunable", "exact", "1",
+              f"EME model coefficient {name} (paper notation, normalised units)", value,
+              "coefficient", name)
+    if not normalised_only:
+        b.add_ranges(scaling, [*inputs, *outputs], units)
+    alpha_text = ", ".join(alpha)
+    return FmuInterface(
+        kind="eme", model_name=model_name, model_identifier=model_identifier,
+        description=description or f"Equilibrium manifold expansion (EME) turbofan model, "
+        f"alpha = [{alpha_text}]", variables=tuple(b.variables), stop_time_s=stop_time_s,
+        step_size_s=step_size_s, normalised_only=normalised_only)
+
+
+def _add_step(b, dt_max_s):
+    """Parameter ``dt_max`` [s]: the largest internal integration step."""
+    if not (isinstance(dt_max_s, (int, float)) and dt_max_s > 0 and math.isfinite(dt_max_s)):
+        raise FMUBuildError(f"dt_max_s is {dt_max_s!r}; expected a finite step > 0 s")
+    b.add("dt_max", "parameter", "fixed", "exact", "s",
+          "largest internal integration step; a communication step of h seconds is split "
+          "into ceil(h/dt_max) equal sub-steps with the inputs held", dt_max_s, "step",
+          "dt_max")
+
+
+def _add_linear(b, n, m, r):
+    """Outputs ``A_i_j`` ... of the completed local linear model (normalised units)."""
+    shapes = {"A": (n, n, "1/s"), "B": (n, m, "1/s"), "C": (r, n, "1"), "D": (r, m, "1")}
+    for letter, (rows, cols, unit) in shapes.items():
+        for i in range(rows):
+            for j in range(cols):
+                b.add_output(f"{letter}_{i + 1}_{j + 1}", unit,
+                             f"local linear model {letter}[{i + 1},{j + 1}] at the current "
+                             f"alpha (completed, normalised units; row/column 1-based)",
+                             "linear", f"{letter}[{i},{j}]")

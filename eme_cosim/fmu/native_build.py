@@ -1,0 +1,339 @@
+"""Build the native C FMI 2.0 Co-Simulation FMU of an EME model (no Python at run time).
+
+``build_native_fmu(model_path, out_path)``:
+
+1. builds the same :class:`~eme_cosim.fmu.interface.FmuInterface` as the Python EME FMU
+   (:func:`eme_cosim.fmu.pythonfmu_build.build_eme_fmu`): names, value references, units,
+   descriptions and start values agree;
+2. writes the modelDescription with :func:`eme_cosim.fmu.model_description.model_description_xml`
+   (native capabilities, ``<SourceFiles>``, a GUID derived from the model and the C sources);
+3. generates ``eme_model.c`` (:mod:`.native_codegen`) and copies the hand-written FMI layer
+   ``fmi2_cosim.c``, ``eme_model.h`` and the FMI 2.0 headers bundled with fmpy into
+   ``sources/``, so ``fmpy compile`` (or any C99 compiler) rebuilds the binary elsewhere;
+4. compiles ``binaries/<platform>/<modelIdentifier>.so`` with the system C compiler,
+   ``-Wall -Wextra -Wpedantic -Werror`` (a warning is a build failure) and no library but
+   libc;
+5. packs the FMU (fixed timestamps: the same model gives the same bytes) with the model file
+   and the interface in ``resources/``, and requires fmpy's validator to find no problem.
+"""
+
+import dataclasses
+import hashlib
+import json
+import logging
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+
+from ..errors import FMUBuildError
+from . import native_codegen
+from .interface import eme_interface
+from .model_description import model_description_xml
+
+LOG = logging.getLogger(__name__)
+
+#: Version of the native build layout; part of the content digest (and so of the GUID).
+BUILD_LAYOUT = "native-1"
+
+#: CoSimulation capabilities of the native FMU.
+NATIVE_CAPABILITIES = {
+    "needsExecutionTool": "false",
+    "canHandleVariableCommunicationStepSize": "true",
+    "canInterpolateInputs": "false",
+    "maxOutputDerivativeOrder": "0",
+    "canRunAsynchronuously": "false",
+    "canBeInstantiatedOnlyOncePerProcess": "false",
+    "canNotUseMemoryManagementFunctions": "false",
+    "canGetAndSetFMUstate": "true",
+    "canSerializeFMUstate": "true",
+    "providesDirectionalDerivative": "false",
+}
+
+#: Log categories the C layer uses (warnings and errors are logged even with logging off).
+NATIVE_LOG_CATEGORIES = {
+    "logStatusWarning": "Log messages with fmi2Warning status (always logged).",
+    "logStatusError": "Log messages with fmi2Error status (always logged).",
+    "logAll": "Log all messages, including debug messages (fmi2SetDebugLogging).",
+}
+
+#: FMI 2.0 headers copied from fmpy into ``sources/``.
+FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+
+#: Compiler flags: warnings are errors; no FMA contraction (results equal the Python model
+#: to rounding); only FMI symbols exported.
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
+          "-ffp-contract=off", "-fvisibility=hidden")
+LDFLAGS = ("-shared", "-Wl,-z,defs")
+
+
+@dataclasses.dataclass(frozen=True)
+class NativeBuildResult:
+    """What a native build produced.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+        The FMU file.
+    interface : FmuInterface
+        Its variables (the Python EME FMU's list).
+    guid : str
+        The modelDescription GUID (compiled into the binary).
+    model_identifier : str
+        Binary name and C identifier.
+    compiler_command : tuple of str
+        The compile command that was run (paths inside the build folder).
+    compiler_output : str
+        What the compiler printed (empty for a clean build).
+    """
+
+    path: pathlib.Path
+    interface: object
+    guid: str
+    model_identifier: str
+    compiler_command: tuple
+    compiler_output: str
+
+
+def platform_dir():
+    """FMI 2.0 platform folder name and shared-library suffix of this machine.
+
+    Raises
+    ------
+    FMUBuildError
+        On a platform this builder does not compile for (use ``fmpy compile`` there).
+    """
+    if sys.platform.startswith("linux"):
+        return "linux64", ".so"
+    raise FMUBuildError(f"native FMU: compiling on {sys.platform} is not supported by "
+                        f"eme-cosim; build on Linux and recompile the FMU's sources/ there "
+                        f"with `fmpy compile X.fmu`")
+
+
+def find_compiler(cc=None):
+    """Path of the C compiler: *cc*, else ``$CC``, else ``cc``, else ``gcc``.
+
+    Raises
+    ------
+    FMUBuildError
+        If none is found.
+    """
+    candidates = [cc] if cc else [os.environ.get("CC"), "cc", "gcc"]
+    for name in candidates:
+        if name:
+            path = shutil.which(name)
+            if path:
+                return path
+    raise FMUBuildError(f"native FMU: no C compiler found (tried {', '.join(c for c in candidates if c)}); "
+                        f"install gcc or set CC")
+
+
+def fmi_header_dir():
+    """Folder of the FMI 2.0 C headers bundled with fmpy."""
+    try:
+        import fmpy
+    except ImportError as exc:  # pragma: no cover - fmpy is a dependency
+        raise FMUBuildError(f"native FMU: fmpy is needed for the FMI 2.0 headers ({exc})") from None
+    folder = pathlib.Path(fmpy.__file__).resolve().parent / "c-code"
+    missing = [h for h in FMI_HEADERS if not (folder / h).is_file()]
+    if missing:
+        raise FMUBuildError(f"native FMU: fmpy's FMI headers {missing} not found in {folder}")
+    return folder
+
+
+def native_interface(model, model_identifier, dt_max_s=0.01, linear_outputs=True):
+    """The FMU interface of *model*: the one the Python EME FMU gets.
+
+    Parameters
+    ----------
+    model : EMEModel
+    model_identifier : str
+        C identifier of the native FMU.
+    dt_max_s : float
+        Default of the ``dt_max`` parameter [s].
+    linear_outputs : bool
+        Output the completed linear model A, B, C, D.
+
+    Returns
+    -------
+    FmuInterface
+    """
+    from .pythonfmu_build import model_coefficients
+
+    return eme_interface(
+        model.inputs, model.outputs, model.alpha, model.units, model.scaling,
+        model_coefficients(model), model_identifier,
+        model_name=f"EME {model.name} (alpha = {', '.join(model.alpha)})",
+        n_states=len(model.states), linear_outputs=linear_outputs, dt_max_s=dt_max_s)
+
+
+def _digest(model_bytes, options):
+    h = hashlib.sha256()
+    h.update(BUILD_LAYOUT.encode())
+    h.update(options.encode())
+    h.update(b"model.json\0" + model_bytes)
+    for name in (native_codegen.TEMPLATE_NAME, "fmi2_cosim.c", *native_codegen.HEADER_FILES):
+        path = native_codegen.NATIVE_SOURCE_DIR / name
+        try:
+            h.update(name.encode() + b"\0" + path.read_bytes())
+        except OSError as exc:
+            raise FMUBuildError(f"native FMU source {path} is missing: {exc}") from None
+    return h.hexdigest()
+
+
+def _c_identifier(text, limit):
+    ident = "".join(ch if ch.isalnum() else "_" for ch in text)[:limit].strip("_")
+    return ident or "model"
+
+
+def compile_binary(sources_dir, out_file, cc=None, extra_flags=()):
+    """Compile the FMU sources in *sources_dir* into the shared library *out_file*.
+
+    Parameters
+    ----------
+    sources_dir : path-like
+        Folder with the C files of :data:`native_codegen.SOURCE_FILES` and the headers.
+    out_file : path-like
+        The ``.so`` to write.
+    cc : str, optional
+        Compiler (see :func:`find_compiler`).
+    extra_flags : sequence of str
+        Appended to :data:`CFLAGS` (e.g. ``-g`` for a debug build).
+
+    Returns
+    -------
+    tuple
+        ``(command, output)``: the command run and what the compiler printed.
+
+    Raises
+    ------
+    FMUBuildError
+        If the compiler fails or prints any warning (``-Werror``); the message holds the
+        command and the compiler's output.
+    """
+    sources_dir = pathlib.Path(sources_dir)
+    out_file = pathlib.Path(out_file)
+    out_file.parent.mkdir(parents=True, exist_ok=True)
+    command = [find_compiler(cc), *CFLAGS, *extra_flags, f"-I{sources_dir}",
+               *[str(sources_dir / name) for name in native_codegen.SOURCE_FILES],
+               *LDFLAGS, "-o", str(out_file)]
+    try:
+        proc = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise FMUBuildError(f"native FMU: running the C compiler failed: {exc}") from None
+    output = (proc.stdout + proc.stderr).strip()
+    if proc.returncode != 0 or not out_file.is_file():
+        raise FMUBuildError(f"native FMU: the C compiler failed (exit status "
+                            f"{proc.returncode}) for {' '.join(command)}:\n{output}")
+    if output:
+        # -Werror makes warnings fatal; anything else printed is still unexpected
+        raise FMUBuildError(f"native FMU: the C compiler printed messages for "
+                            f"{' '.join(command)}:\n{output}")
+    return tuple(command), output
+
+
+def _write_zip(stage, out_path):
+    buffer_path = out_path.with_name(out_path.name + ".part")
+    with zipfile.ZipFile(buffer_path, "w", zipfile.ZIP_DEFLATED) as zf:
+        for path in sorted(p for p in stage.rglob("*") if p.is_file()):
+            rel = path.relative_to(stage).as_posix()
+            info = zipfile.ZipInfo(rel, date_time=(2021, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = (0o755 if rel.startswith("binaries/") else 0o644) << 16
+            zf.writestr(info, path.read_bytes())
+    os.replace(buffer_path, out_path)
+
+
+def build_native_fmu(model_path, out_path, dt_max_s=0.01, linear_outputs=True, cc=None,
+                     validate=True):
+    """Export an EME model file as a native C FMI 2.0 Co-Simulation FMU.
+
+    Parameters
+    ----------
+    model_path : path-like
+        EME model file (JSON, :mod:`eme_cosim.eme.model_file`).
+    out_path : path-like
+        The ``.fmu`` to write (parent folders are created).
+    dt_max_s : float
+        Default of the ``dt_max`` parameter: largest internal RK4 step [s].
+    linear_outputs : bool
+        Also output the completed local linear model A, B, C, D at the current alpha.
+    cc : str, optional
+        C compiler (default ``$CC``, ``cc``, ``gcc``).
+    validate : bool
+        Run fmpy's validator on the result (default True).
+
+    Returns
+    -------
+    NativeBuildResult
+
+    Raises
+    ------
+    ModelFileError
+        If the model file is invalid.
+    FMUBuildError
+        If generation or compilation fails (compiler output in the message), or the FMU
+        fails fmpy's validator.
+    """
+    from ..eme.model import EMEModel
+
+    model_path = pathlib.Path(model_path)
+    out_path = pathlib.Path(out_path)
+    model = EMEModel.load(model_path)
+    model_bytes = model_path.read_bytes()
+    options = json.dumps({"dt_max_s": dt_max_s, "linear_outputs": bool(linear_outputs)},
+                         sort_keys=True)
+    content = _digest(model_bytes, options)
+    identifier = f"EME_native_{_c_identifier(model.name, 24)}_{content[:10]}"
+    interface = native_interface(model, identifier, dt_max_s=dt_max_s,
+                                 linear_outputs=linear_outputs)
+    xml = model_description_xml(interface, capabilities=NATIVE_CAPABILITIES,
+                                source_files=native_codegen.SOURCE_FILES,
+                                content_digest=content, log_categories=NATIVE_LOG_CATEGORIES)
+    guid = _guid_of(xml)
+    c_source = native_codegen.generate_model_source(model, interface, guid)
+    platform, suffix = platform_dir()
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="emecosim_native_") as tmp:
+        stage = pathlib.Path(tmp) / "fmu"
+        sources = stage / "sources"
+        sources.mkdir(parents=True)
+        (stage / "modelDescription.xml").write_text(xml, encoding="utf-8")
+        (sources / "eme_model.c").write_text(c_source)
+        shutil.copyfile(native_codegen.NATIVE_SOURCE_DIR / "fmi2_cosim.c",
+                        sources / "fmi2_cosim.c")
+        for name in native_codegen.HEADER_FILES:
+            shutil.copyfile(native_codegen.NATIVE_SOURCE_DIR / name, sources / name)
+        headers = fmi_header_dir()
+        for name in FMI_HEADERS:
+            shutil.copyfile(headers / name, sources / name)
+        resources = stage / "resources"
+        resources.mkdir()
+        (resources / "model.json").write_bytes(model_bytes)
+        (resources / "interface.json").write_text(interface.to_json())
+        binary = stage / "binaries" / platform / (identifier + suffix)
+        command, output = compile_binary(sources, binary, cc=cc)
+        _write_zip(stage, out_path)
+    if validate:
+        problems = _validate(out_path)
+        if problems:
+            raise FMUBuildError(f"{out_path}: fmpy validate found {len(problems)} problem(s): "
+                                + "; ".join(problems))
+    LOG.info("wrote native FMU %s (GUID %s)", out_path, guid)
+    return NativeBuildResult(out_path, interface, guid, identifier, command, output)
+
+
+def _guid_of(xml_text):
+    from xml.etree import ElementTree as ET
+
+    root = ET.fromstring(xml_text.split("\n", 1)[1])
+    return root.get("guid")
+
+
+def _validate(fmu_path):
+    from fmpy.validation import validate_fmu
+
+    return list(validate_fmu(str(fmu_path)))

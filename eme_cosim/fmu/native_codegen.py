@@ -1,0 +1,497 @@
+"""C source generator of the native EME FMU: model -> ``eme_model.c`` from a template.
+
+The template ``fmu_src/native/eme_model.c.in`` holds the numerics (manifold polynomials, the
+state equation of Eq. 9, classical RK4, Newton steady state, the completion of Eq. 6, the
+domain policy), written to follow :class:`eme_cosim.eme.model.EMEModel` operation by
+operation. This module fills in what is specific to one model, as named C constants with
+comments: sizes, the coefficients (paper names, start values, which manifold term or matrix
+entry each one is), the structure tables (scheduling and free positions, exponents), scaling,
+the identified domain and the FMU variable table (the same
+:class:`~eme_cosim.fmu.interface.FmuInterface` as the Python EME FMU, so names, value
+references, units and descriptions agree).
+
+The hand-written FMI 2.0 layer ``fmi2_cosim.c`` and the header ``eme_model.h`` are copied
+unchanged; :mod:`eme_cosim.fmu.native_build` compiles and packs everything.
+"""
+
+import logging
+import math
+import pathlib
+import re
+
+from ..errors import FMUBuildError
+from ..eme import model as eme_model_module
+from ..eme import polynomial
+
+LOG = logging.getLogger(__name__)
+
+#: Folder of the C template and the hand-written FMI layer.
+NATIVE_SOURCE_DIR = pathlib.Path(__file__).resolve().parents[2] / "fmu_src" / "native"
+
+TEMPLATE_NAME = "eme_model.c.in"
+#: Files of an FMU's ``sources/`` folder, in compile order (listed in the modelDescription).
+SOURCE_FILES = ("eme_model.c", "fmi2_cosim.c")
+#: Headers copied next to them (the FMI 2.0 headers come from fmpy, see native_build).
+HEADER_FILES = ("eme_model.h",)
+
+#: Paper tables of the preset scheduling choices (Lv et al. 2021).
+PAPER_TABLES = {
+    ("n_HC", "A_n"): ("Table 2", "Table 4"),
+    ("W_f", "A_n"): ("Table 5", "Table 6"),
+}
+
+_PLACEHOLDER = re.compile(r"\{\{([A-Z_]+)\}\}")
+_MATRIX_SOURCE = re.compile(r"^([ABCD])\[(\d+),(\d+)\]$")
+
+
+def c_double(value):
+    """A C double literal that reads back as exactly *value* (``repr`` round-trips)."""
+    value = float(value)
+    if not math.isfinite(value):
+        raise FMUBuildError(f"cannot write {value!r} as a C constant; expected a finite number")
+    text = repr(value)
+    if "e" not in text and "." not in text and "inf" not in text:
+        text += ".0"
+    return text
+
+
+def c_string(text):
+    """A C string literal of *text* (backslashes, quotes and control characters escaped)."""
+    out = []
+    for ch in str(text):
+        if ch in ('"', "\\"):
+            out.append("\\" + ch)
+        elif ch == "\n":
+            out.append("\\n")
+        elif ord(ch) < 32 or ord(ch) > 126:
+            out.append("?" if ord(ch) > 126 else " ")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
+def _comment(text):
+    """Text safe inside a C block comment."""
+    return str(text).replace("*/", "* /")
+
+
+def _coefficient_identifier(name):
+    """C enumerator of a coefficient: ``k_l00`` -> ``K_l00``."""
+    ident = re.sub(r"[^0-9A-Za-z_]", "_", name)
+    return "K" + ident[1:] if ident.startswith("k") else "K_" + ident
+
+
+def _term_text(alpha, exps):
+    parts = [f"{a}^{int(e)}" for a, e in zip(alpha, exps) if e > 0]
+    return " ".join(parts) if parts else "constant term"
+
+
+def _array(values, fmt=str, per_line=6, indent="    "):
+    items = [fmt(v) for v in values]
+    lines = []
+    for start in range(0, len(items), per_line):
+        lines.append(indent + ", ".join(items[start:start + per_line]))
+    return ",\n".join(lines)
+
+
+class _Context:
+    """Everything the generator derives from a model and its interface."""
+
+    def __init__(self, model, interface):
+        s = model.structure
+        self.model = model
+        self.structure = s
+        self.interface = interface
+        self.exps = polynomial.exponents(s.m, model.em_order)
+        self.coefficient_vars = interface.by_role("coefficient")
+        self.coef_index = {v.source: k for k, v in enumerate(self.coefficient_vars)}
+        self.tables = PAPER_TABLES.get(tuple(model.alpha))
+        problems = []
+        model_names = [n for var in s.em_vars for n in s.em_coefficient_names(var, model.em_order)]
+        model_names += s.dynamic_names()
+        missing = [n for n in model_names if n not in self.coef_index]
+        extra = [n for n in self.coef_index if n not in set(model_names)]
+        if missing:
+            problems.append(f"interface lacks coefficient parameter(s) {', '.join(missing)}")
+        if extra:
+            problems.append(f"interface has coefficient(s) {', '.join(extra)} the model does "
+                            f"not have")
+        values = dict(model.dynamic_coefficients)
+        for table in model.em_coefficients.values():
+            values.update(table)
+        wrong = [v.source for v in self.coefficient_vars
+                 if v.source in values and v.start != values[v.source]]
+        if wrong:
+            problems.append(f"interface start value(s) of {', '.join(wrong)} differ from the "
+                            f"model's coefficients")
+        if interface.kind != "eme":
+            problems.append(f"interface kind is {interface.kind!r}; expected 'eme'")
+        steps = interface.by_role("step")
+        if len(steps) != 1:
+            problems.append(f"interface has {len(steps)} 'step' parameter(s); expected one "
+                            f"(dt_max)")
+        self.n_linear_outputs = len(interface.by_role("linear"))
+        if problems:
+            raise FMUBuildError("native FMU generator: " + "; ".join(problems))
+
+    def table(self, kind):
+        """Paper table naming the coefficients of *kind* ("em" or "dynamic")."""
+        if self.tables is None:
+            return "identified by eme-cosim"
+        return "paper " + self.tables[0 if kind == "em" else 1]
+
+
+def _header_comment(ctx):
+    m = ctx.model
+    lines = [
+        f"Model: {m.name}",
+        f"States x: {', '.join(m.states)}; inputs u: {', '.join(m.inputs)}; outputs y: "
+        f"{', '.join(m.outputs)}",
+        f"Scheduling variables alpha: {', '.join(m.alpha)} (free deviations: "
+        f"{', '.join(ctx.structure.free_vars)})",
+        f"Manifold polynomials of total degree {m.em_order}; "
+        + ("physical interface with normalisation ranges" if m.scaling is not None
+           else "normalised interface (paper units)"),
+        "Integration: ceil(h / dt_max) equal classical RK4 sub-steps per communication step "
+        "h, inputs held (parameter dt_max)",
+    ]
+    return "\n".join(" * " + _comment(line) for line in lines)
+
+
+def _sizes(ctx):
+    s, m = ctx.structure, ctx.model
+    n_linear = s.n * s.n + s.n * s.m + len(m.outputs) * s.n + len(m.outputs) * s.m
+    rows = [
+        ("NX", s.n, "states: " + ", ".join(s.states)),
+        ("NU", s.m, "inputs: " + ", ".join(s.inputs)),
+        ("NZ", s.n + s.m, "z = [x, u]"),
+        ("NALPHA", s.m, "scheduling variables: " + ", ".join(s.alpha)),
+        ("NFREE", len(s.free_pos), "free variables: " + ", ".join(s.free_vars)),
+        ("NY", len(m.outputs), "outputs: " + ", ".join(m.outputs)),
+        ("NYO", len(s.output_only), "outputs that are not states: "
+         + (", ".join(s.output_only) or "none")),
+        ("N_MANIFOLD", len(s.em_vars), "manifold polynomials: " + ", ".join(s.em_vars)),
+        ("N_TERMS", len(ctx.exps), f"terms of a total-degree-{m.em_order} polynomial in "
+         f"{s.m} variables"),
+        ("MAX_POWER", max(int(ctx.exps.max(initial=0)), 0), "highest power of one alpha"),
+        ("N_COEFFICIENTS", len(ctx.coefficient_vars), "tunable coefficients"),
+        ("N_LINEAR", n_linear, "entries of A, B, C, D"),
+        ("N_LINEAR_OUTPUTS", ctx.n_linear_outputs, "FMU outputs of the linear model"),
+        ("N_VARIABLES", len(ctx.interface.variables), "FMU variables (value references "
+         "0..N-1)"),
+        ("HAS_SCALING", int(m.scaling is not None), "1: inputs/outputs in physical units"),
+    ]
+    width = max(len(r[0]) for r in rows) + 1
+    lines = [f"#define {name.ljust(width)}{value} /* {_comment(text)} */"
+             for name, value, text in rows]
+    return "\n".join(lines)
+
+
+def _coefficients(ctx):
+    s, m = ctx.structure, ctx.model
+    g_names, h_names = s.dynamic_names_grid()
+    what = {}
+    for r, var in enumerate(s.em_vars):
+        for name, e in zip(s.em_coefficient_names(var, m.em_order), ctx.exps):
+            what[name] = (f"{var}_e manifold, {_term_text(m.alpha, e)} (Eq. 12, "
+                          f"{ctx.table('em')})")
+    for kind, grid in (("state", g_names), ("output", h_names)):
+        for i, row in enumerate(grid):
+            for j, entry in enumerate(row):
+                letter, q, mr, mc = s.entry_of_free(kind, i, j)
+                for t, name in enumerate(entry):
+                    term = f"x {m.alpha[t]}" if t < s.m else "constant"
+                    what[name] = (f"{letter}{mr + 1}{mc + 1}(alpha) {term} term (Eq. 13/16, "
+                                  f"{ctx.table('dynamic')})")
+    enum_lines = []
+    for k, v in enumerate(ctx.coefficient_vars):
+        ident = _coefficient_identifier(v.source)
+        enum_lines.append(f"    {ident} = {k}, /* {_comment(v.source)} = {v.start!r}: "
+                          f"{_comment(what[v.source])} */")
+    return "\n".join([
+        "/* Coefficients (paper notation; also tunable parameters of the FMU). The FMU",
+        " * variable table gives their start values; the enumerators name their slots. */",
+        "enum CoefficientIndex {",
+        *enum_lines,
+        "};",
+    ])
+
+
+def _structure(ctx):
+    s, m = ctx.structure, ctx.model
+    z = s.z_names
+    lines = ["/* Position in z = [x, u] of every scheduling variable (alpha order). */",
+             "static const int ALPHA_POS[NALPHA] = {",
+             _array([f"{p} /* {z[p]} */" for p in s.alpha_pos]), "};", "",
+             "/* Position in z of every free variable (deviation not identically zero). */",
+             "static const int FREE_POS[NFREE] = {",
+             _array([f"{p} /* {z[p]} */" for p in s.free_pos]), "};", "",
+             "/* Exponent rows of the manifold polynomials (lexicographic, the paper's table "
+             "order). */",
+             "static const int EXPONENTS[N_TERMS][NALPHA] = {",
+             _array(["{" + ", ".join(str(int(v)) for v in e) + "}" for e in ctx.exps],
+                    per_line=8), "};", "",
+             "/* Coefficient slot of every manifold term, one row per polynomial (free "
+             "variables, then outputs that are not states). */",
+             "static const int EM_COEFFICIENT[N_MANIFOLD][N_TERMS] = {"]
+    rows = []
+    for var in s.em_vars:
+        idents = [_coefficient_identifier(n) for n in s.em_coefficient_names(var, m.em_order)]
+        rows.append(f"    /* {var}_e */ {{" + ", ".join(idents) + "}")
+    lines.append(",\n".join(rows))
+    lines.append("};")
+    g_names, h_names = s.dynamic_names_grid()
+
+    def grid_text(grid, label):
+        out = []
+        for i, row in enumerate(grid):
+            entries = ["{" + ", ".join(_coefficient_identifier(t) for t in entry) + "}"
+                       for entry in row]
+            out.append(f"    /* {label[i]} */ {{" + ", ".join(entries) + "}")
+        return ",\n".join(out)
+
+    lines += ["", "/* Slots of the affine terms [alpha_1 .. alpha_m, 1] of G = identified "
+              "columns of [A B]: [state row][free variable][term]. */",
+              "static const int G_COEFFICIENT[NX][NFREE][NALPHA + 1] = {",
+              grid_text(g_names, [f"d {x}/dt" for x in s.states]), "};", ""]
+    lines += ["/* The same for H = identified columns of [C D] (outputs that are not states). "
+              "*/", "static const int H_COEFFICIENT[NYO > 0 ? NYO : 1][NFREE][NALPHA + 1] = {"]
+    if h_names:
+        lines.append(grid_text(h_names, list(s.output_only)))
+    else:
+        lines.append("    {{" + ", ".join("{" + ", ".join(["0"] * (s.m + 1)) + "}"
+                                          for _ in s.free_pos) + "}} /* unused */")
+    lines.append("};")
+    out_state = [s.states.index(o) if o in s.states else -1 for o in m.outputs]
+    out_only = [s.output_only.index(o) if o in s.output_only else -1 for o in m.outputs]
+    state_alpha = [s.alpha.index(x) if x in s.alpha else -1 for x in s.states]
+    state_row = [s.em_vars.index(x) if x in s.em_vars else -1 for x in s.states]
+    lines += ["", "/* Per output: the state it is (or -1), its row among the outputs that are "
+              "not states (or -1). */",
+              "static const int OUTPUT_STATE[NY] = {" + ", ".join(map(str, out_state)) + "};",
+              "static const int OUTPUT_ONLY[NY] = {" + ", ".join(map(str, out_only)) + "};",
+              "", "/* Per state: its alpha index (or -1), its manifold row (or -1). */",
+              "static const int STATE_ALPHA[NX] = {" + ", ".join(map(str, state_alpha)) + "};",
+              "static const int STATE_EM_ROW[NX] = {" + ", ".join(map(str, state_row)) + "};"]
+    # steady state: the scheduling states are unknown; the free inputs give the equations
+    unknown = [k for k, pos in enumerate(s.alpha_pos) if pos < s.n]
+    eq_rows = [s.em_vars.index(name) for name in s.free_vars if name in s.inputs]
+    targets = [s.inputs.index(s.em_vars[r]) for r in eq_rows]
+    if len(unknown) != len(eq_rows):
+        raise FMUBuildError(f"native FMU generator: {len(unknown)} scheduling state(s) but "
+                            f"{len(eq_rows)} free input(s); the steady state is not square")
+    n_starts = (11 if len(unknown) == 1 else 5 ** len(unknown)) if unknown else 1
+    lines += ["", "/* Steady state: scheduling states to solve for, from the manifold equations "
+              "u_j = u_je(alpha) of the free inputs (EMEModel.steady_alpha_for_inputs). */",
+              f"#define N_UNKNOWN {len(unknown)} /* "
+              + (", ".join(s.alpha[k] for k in unknown) or "none: alpha holds inputs only")
+              + " */",
+              f"#define STEADY_MAX_ROOTS {n_starts} /* one per Newton start */"]
+    if unknown:
+        lines += ["#if N_UNKNOWN > 0",
+                  "static const int UNKNOWN_ALPHA[N_UNKNOWN] = {"
+                  + ", ".join(f"{k} /* {s.alpha[k]} */" for k in unknown) + "};",
+                  "static const int STEADY_ROW[N_UNKNOWN] = {"
+                  + ", ".join(f"{r} /* {s.em_vars[r]}_e */" for r in eq_rows) + "};",
+                  "static const int STEADY_INPUT[N_UNKNOWN] = {"
+                  + ", ".join(f"{t} /* {s.inputs[t]} */" for t in targets) + "};",
+                  "#endif"]
+    lines += ["", "/* Names for messages. */",
+              "static const char *const STATE_NAMES[NX] = {"
+              + ", ".join(c_string(x) for x in s.states) + "};",
+              "static const char *const ALPHA_NAMES[NALPHA] = {"
+              + ", ".join(c_string(x) for x in s.alpha) + "};",
+              "#if N_UNKNOWN > 0",
+              "static const char *const INPUT_NAMES[NU] = {"
+              + ", ".join(c_string(x) for x in s.inputs) + "};",
+              "#endif"]
+    return "\n".join(lines)
+
+
+def _scaling(ctx):
+    m = ctx.model
+    if m.scaling is None:
+        lows = highs = out_lows = out_highs = []
+        head = ("/* No physical scaling (paper preset): the FMU inputs and outputs are "
+                "normalised. */")
+    else:
+        lows = [m.scaling.ranges[u][0] for u in m.inputs]
+        highs = [m.scaling.ranges[u][1] for u in m.inputs]
+        out_lows = [m.scaling.ranges[o][0] for o in m.outputs]
+        out_highs = [m.scaling.ranges[o][1] for o in m.outputs]
+        head = ("/* Normalisation x_n = (x - low) / (high - low), physical units "
+                "(Normalisation ranges of the model file). */")
+    lines = [*_input_rules(ctx), "", head]
+    if m.scaling is not None:
+        lines += ["static const double INPUT_LOW[NU] = {"
+                  + ", ".join(f"{c_double(v)} /* {u} */" for v, u in zip(lows, m.inputs))
+                  + "};",
+                  "static const double INPUT_HIGH[NU] = {"
+                  + ", ".join(f"{c_double(v)} /* {u} */" for v, u in zip(highs, m.inputs))
+                  + "};",
+                  "static const double OUTPUT_LOW[NY] = {"
+                  + ", ".join(f"{c_double(v)} /* {o} */" for v, o in zip(out_lows, m.outputs))
+                  + "};",
+                  "static const double OUTPUT_HIGH[NY] = {"
+                  + ", ".join(f"{c_double(v)} /* {o} */" for v, o in zip(out_highs, m.outputs))
+                  + "};"]
+    return "\n".join(lines)
+
+
+def _input_rules(ctx):
+    """Allowed and identified ranges of every input, as the Python slave's InputGuard."""
+    m = ctx.model
+    margin = eme_model_module.DOMAIN_MARGIN
+    hard_low, hard_high, soft_low, soft_high, units = [], [], [], [], []
+    for name in m.inputs:
+        var = [v for v in ctx.interface.by_role("input") if v.source == name][0]
+        low, high = m.domain[name] if name in m.alpha else (0.0, 1.0)
+        span = high - low
+        hard = (low - margin * span, high + margin * span)
+        if m.scaling is None:
+            values, unit = (*hard, low, high), "(normalised)"
+        else:
+            values = [float(m.to_phys(name, v)) for v in (*hard, low, high)]
+            unit = var.unit
+        for target, value in zip((hard_low, hard_high, soft_low, soft_high), values):
+            target.append(value)
+        units.append(unit)
+
+    def row(label, values):
+        return (f"static const double {label}[NU] = {{"
+                + ", ".join(f"{c_double(v)} /* {u} */" for v, u in zip(values, m.inputs))
+                + "};")
+
+    return ["/* Input checks (FMU units): outside HARD the step is rejected, outside SOFT (the",
+            " * identified range) the model extrapolates with a warning; the hard range is the",
+            " * identified one widened by DOMAIN_MARGIN of its span. */",
+            f"#define INPUT_PHYSICAL {int(m.scaling is not None)} /* 1: negative inputs are "
+            f"rejected (fuel flow, area) */",
+            row("INPUT_HARD_LOW", hard_low), row("INPUT_HARD_HIGH", hard_high),
+            row("INPUT_SOFT_LOW", soft_low), row("INPUT_SOFT_HIGH", soft_high),
+            "static const char *const INPUT_UNIT_TEXT[NU] = {"
+            + ", ".join(c_string(u) for u in units) + "};"]
+
+
+def _domain(ctx):
+    m = ctx.model
+    lows = [m.domain[a][0] for a in m.alpha]
+    highs = [m.domain[a][1] for a in m.alpha]
+    return "\n".join([
+        "/* Identified domain of the scheduling variables (normalised). */",
+        "static const double DOMAIN_LOW[NALPHA] = {"
+        + ", ".join(f"{c_double(v)} /* {a} */" for v, a in zip(lows, m.alpha)) + "};",
+        "static const double DOMAIN_HIGH[NALPHA] = {"
+        + ", ".join(f"{c_double(v)} /* {a} */" for v, a in zip(highs, m.alpha)) + "};",
+    ])
+
+
+def _linear_index(source, n, m, r):
+    match = _MATRIX_SOURCE.match(source)
+    if not match:
+        raise FMUBuildError(f"linear output source {source!r}; expected 'A[i,j]' .. 'D[i,j]'")
+    letter, i, j = match.group(1), int(match.group(2)), int(match.group(3))
+    shapes = {"A": (n, n), "B": (n, m), "C": (r, n), "D": (r, m)}
+    offset = 0
+    for key in "ABCD":
+        rows, cols = shapes[key]
+        if key == letter:
+            if not (0 <= i < rows and 0 <= j < cols):
+                raise FMUBuildError(f"linear output {source} outside {letter} ({rows}x{cols})")
+            return offset + i * cols + j
+        offset += rows * cols
+    raise FMUBuildError(f"linear output source {source!r}")  # pragma: no cover
+
+
+def _variables(ctx):
+    s, m = ctx.structure, ctx.model
+    roles = {"input": "ROLE_INPUT", "output": "ROLE_OUTPUT", "output_norm": "ROLE_OUTPUT_NORM",
+             "alpha": "ROLE_ALPHA", "linear": "ROLE_LINEAR", "coefficient": "ROLE_COEFFICIENT",
+             "step": "ROLE_STEP", "scale_low": "ROLE_CONSTANT", "scale_high": "ROLE_CONSTANT"}
+    rows, input_vr = [], [None] * s.m
+    for v in ctx.interface.variables:
+        if v.role not in roles:
+            raise FMUBuildError(f"FMU variable {v.name}: role {v.role!r} is not supported by "
+                                f"the native EME FMU")
+        if v.role == "input":
+            index = m.inputs.index(v.source)
+            input_vr[index] = v.value_reference
+        elif v.role in ("output", "output_norm"):
+            index = m.outputs.index(v.source)
+        elif v.role == "alpha":
+            index = m.alpha.index(v.source)
+        elif v.role == "linear":
+            index = _linear_index(v.source, s.n, s.m, len(m.outputs))
+        elif v.role == "coefficient":
+            index = ctx.coef_index[v.source]
+        else:
+            index = 0
+        start = c_double(v.start) if v.start is not None else "0.0"
+        rows.append(f"    /* {v.value_reference:3d} */ {{{c_string(v.name)}, {roles[v.role]}, "
+                    f"{index}, {start}, {c_string(v.unit)}}}")
+    if any(vr is None for vr in input_vr):
+        raise FMUBuildError("native FMU generator: interface lacks an input variable for "
+                            + ", ".join(u for u, vr in zip(m.inputs, input_vr) if vr is None))
+    return "\n".join([
+        "/* Every FMU variable, indexed by value reference (the order of the FmuInterface "
+        "shared with the Python EME FMU). */",
+        "static const Variable VARIABLES[N_VARIABLES] = {",
+        ",\n".join(rows),
+        "};",
+        "",
+        "/* Value reference of every model input. */",
+        "static const int INPUT_VR[NU] = {" + ", ".join(str(v) for v in input_vr) + "};",
+    ])
+
+
+def generate_model_source(model, interface, guid, template_path=None):
+    """C source of ``eme_model.c`` for *model*.
+
+    Parameters
+    ----------
+    model : eme_cosim.eme.model.EMEModel
+        The model (coefficients, scaling and structure are baked in).
+    interface : eme_cosim.fmu.interface.FmuInterface
+        The FMU variables (shared with the Python EME FMU).
+    guid : str
+        The modelDescription GUID (checked by ``fmi2Instantiate``).
+    template_path : path-like, optional
+        Default ``fmu_src/native/eme_model.c.in``.
+
+    Returns
+    -------
+    str
+        The C source.
+
+    Raises
+    ------
+    FMUBuildError
+        If the interface and the model disagree, the template is missing or a placeholder
+        is left unfilled.
+    """
+    ctx = _Context(model, interface)
+    path = pathlib.Path(template_path) if template_path else NATIVE_SOURCE_DIR / TEMPLATE_NAME
+    try:
+        template = path.read_text()
+    except OSError as exc:
+        raise FMUBuildError(f"cannot read the C template {path}: {exc}") from None
+    fill = {
+        "MODEL_IDENTIFIER": _comment(interface.model_identifier),
+        "GUID": guid,
+        "HEADER_COMMENT": _header_comment(ctx),
+        "SIZES": _sizes(ctx),
+        "DOMAIN_MARGIN": c_double(eme_model_module.DOMAIN_MARGIN),
+        "STEADY_TOL": c_double(eme_model_module.STEADY_TOL),
+        "COEFFICIENTS": _coefficients(ctx),
+        "STRUCTURE": _structure(ctx),
+        "SCALING": _scaling(ctx),
+        "DOMAIN": _domain(ctx),
+        "VARIABLES": _variables(ctx),
+    }
+    used = set(_PLACEHOLDER.findall(template))
+    unknown = sorted(used - set(fill))
+    if unknown:
+        raise FMUBuildError(f"C template {path} has unknown placeholder(s) {unknown}")
+    text = _PLACEHOLDER.sub(lambda mt: fill[mt.group(1)], template)
+    LOG.debug("generated %d lines of C for %s", text.count("\n"), interface.model_identifier)
+    return text

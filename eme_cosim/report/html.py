@@ -1,0 +1,118 @@
+"""Self-contained HTML reports: one file, images embedded as base64 data URIs, no scripts.
+
+:func:`page` assembles sections; :func:`table` and :func:`image` make their parts;
+:func:`validation_page` is the report of ``eme-cosim validate``.
+"""
+
+import base64
+import html
+import math
+import pathlib
+
+STYLE = """
+body { font-family: sans-serif; margin: 2em auto; max-width: 1100px; color: #222; }
+h1 { font-size: 1.6em; } h2 { font-size: 1.25em; margin-top: 1.6em; }
+table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.9em; }
+th, td { border: 1px solid #bbb; padding: 0.25em 0.6em; text-align: right; }
+th { background: #eee; } td.name { text-align: left; }
+figure { margin: 1em 0; } figcaption { font-size: 0.9em; color: #555; }
+img { max-width: 100%; }
+"""
+
+
+def escape(text):
+    """HTML-escaped text."""
+    return html.escape(str(text), quote=True)
+
+
+def number(value, digits=4):
+    """A number for a table cell: ``g`` format, non-finite values spelt out."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        return escape(value)
+    if not math.isfinite(value):
+        return "inf" if value > 0 else ("-inf" if value < 0 else "nan")
+    return f"{value:.{digits}g}"
+
+
+def table(headers, rows, name_columns=1):
+    """An HTML table; the first *name_columns* cells of each row are left-aligned text."""
+    head = "".join(f"<th>{escape(h)}</th>" for h in headers)
+    body = []
+    for row in rows:
+        cells = []
+        for k, cell in enumerate(row):
+            if k < name_columns:
+                cells.append(f'<td class="name">{escape(cell)}</td>')
+            else:
+                cells.append(f"<td>{cell if isinstance(cell, str) else number(cell)}</td>")
+        body.append("<tr>" + "".join(cells) + "</tr>")
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+
+
+def image(path, caption):
+    """A figure with the PNG at *path* embedded as a data URI."""
+    data = base64.b64encode(pathlib.Path(path).read_bytes()).decode("ascii")
+    return (f'<figure><img alt="{escape(caption)}" src="data:image/png;base64,{data}">'
+            f"<figcaption>{escape(caption)}</figcaption></figure>")
+
+
+def page(title, sections):
+    """A complete HTML document.
+
+    Parameters
+    ----------
+    title : str
+    sections : sequence of (str, str)
+        ``(heading, HTML body)``; an empty heading adds the body without one.
+    """
+    parts = [f"<h1>{escape(title)}</h1>"]
+    for heading, body in sections:
+        if heading:
+            parts.append(f"<h2>{escape(heading)}</h2>")
+        parts.append(body)
+    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            f"<title>{escape(title)}</title><style>{STYLE}</style></head><body>"
+            + "\n".join(parts) + "</body></html>\n")
+
+
+def validation_page(title, metrics, images):
+    """The report of a side-by-side validation (see :mod:`eme_cosim.cosim.harness`).
+
+    Parameters
+    ----------
+    title : str
+    metrics : dict
+        As in ``metrics.json``.
+    images : sequence of (str, path)
+        Captions and PNG files.
+    """
+    ref = metrics["reference"]
+    settings = metrics.get("settings", {})
+    timing_rows = [[pathlib.Path(ref["fmu"]).stem, "reference", ref["wall_s"],
+                    ref["realtime_factor"]]]
+    metric_rows = []
+    for name, entry in metrics["candidates"].items():
+        timing_rows.append([name, "candidate", entry["wall_s"], entry["realtime_factor"]])
+        for output, m in entry["outputs"].items():
+            plateaus = m["plateau_errors"]
+            worst = max((abs(v) for v in plateaus), default=float("nan"))
+            metric_rows.append([name, output, m["sse"], m["rmse"], m["r2"], m["max_abs"],
+                                m["fit_percent"], len(plateaus), worst])
+    intro = (f"<p>Reference <b>{escape(pathlib.Path(ref['fmu']).name)}</b> and "
+             f"{len(metrics['candidates'])} candidate FMU(s) driven in lockstep with fmpy, "
+             f"communication step {number(settings.get('step_s', ''))} s, "
+             f"{escape(settings.get('samples', ''))} samples from "
+             f"{number(settings.get('start_s', ''))} s to {number(settings.get('stop_s', ''))} s. "
+             f"Errors are in normalised units ({escape(settings.get('units', ''))}).</p>")
+    sections = [
+        ("", intro),
+        ("Accuracy (normalised units)", table(
+            ["candidate", "output", "SSE", "RMSE", "R²", "max |error|", "fit %",
+             "plateaus", "max |plateau error|"], metric_rows, name_columns=2)),
+        ("Speed", table(["FMU", "role", "wall time [s]", "real-time factor"], timing_rows,
+                        name_columns=2)),
+        ("Figures", "".join(image(path, caption) for caption, path in images)),
+    ]
+    return page(title, sections)

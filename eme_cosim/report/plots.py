@@ -1,0 +1,120 @@
+"""Figures in the paper's style (Figures 9, 13, 16): responses overlaid, absolute error below.
+
+Every function writes PNG files with matplotlib's Agg backend (no display needed) and returns
+their paths. Values are plotted as given (the harness passes normalised units).
+"""
+
+import pathlib
+
+import numpy as np
+
+#: Line styles: the reference solid black as the paper's NCL curves, candidates in colour.
+REFERENCE_STYLE = {"color": "black", "linewidth": 1.4}
+CANDIDATE_COLOURS = ("tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple",
+                     "tab:brown")
+
+#: Axis labels of the engine outputs (normalised).
+LABELS = {"n_HC": "$n_{HC}$", "n_LC": "$n_{LC}$", "EPR": "$EPR$", "PR_C": "$PR_C$",
+          "T_t4": "$T_{t4}$", "F_n": "$F_n$", "SM_fan": "$SM_{fan}$", "SM_HPC": "$SM_{HPC}$"}
+
+
+def _pyplot():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_response(time_s, output, reference_name, reference, candidates, path):
+    """One output: reference and candidates overlaid (top), ``candidate - reference`` below.
+
+    Parameters
+    ----------
+    time_s : array_like
+        Time [s].
+    output : str
+        Output name (for labels).
+    reference_name : str
+        Legend label of the reference.
+    reference : array_like
+        Reference values (normalised).
+    candidates : mapping of str to array_like
+        Candidate name -> values (normalised).
+    path : path-like
+        PNG to write.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    plt = _pyplot()
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.0, 5.0), sharex=True,
+                                      gridspec_kw={"height_ratios": [2, 1]})
+    label = LABELS.get(output, output)
+    top.plot(time_s, reference, label=f"{reference_name} (reference)", **REFERENCE_STYLE)
+    for k, (name, values) in enumerate(candidates.items()):
+        colour = CANDIDATE_COLOURS[k % len(CANDIDATE_COLOURS)]
+        top.plot(time_s, values, "--", color=colour, linewidth=1.1, label=name)
+        bottom.plot(time_s, np.asarray(values) - np.asarray(reference), color=colour,
+                    linewidth=1.0, label=name)
+    top.set_ylabel(f"{label} (normalised)")
+    top.legend(loc="best", fontsize=8)
+    top.grid(True, alpha=0.3)
+    bottom.axhline(0.0, color="black", linewidth=0.6)
+    bottom.set_ylabel("absolute error")
+    bottom.set_xlabel("time [s]")
+    bottom.grid(True, alpha=0.3)
+    fig.tight_layout()
+    path = pathlib.Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_inputs(time_s, inputs, path):
+    """The input histories (physical units) as two stacked panels."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(inputs), 1, figsize=(7.0, 3.6), sharex=True)
+    units = {"W_f": "kg/s", "A_n": "m$^2$"}
+    for ax, (name, values) in zip(np.atleast_1d(axes), inputs.items()):
+        ax.plot(time_s, values, color="black", linewidth=1.2)
+        ax.set_ylabel(f"{name} [{units.get(name, '')}]")
+        ax.grid(True, alpha=0.3)
+    np.atleast_1d(axes)[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    path = pathlib.Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_side_by_side(time_s, inputs, reference_name, reference, candidates, out_dir):
+    """Inputs figure and one figure per output compared (``plot_<output>.png``).
+
+    Parameters
+    ----------
+    time_s : array_like
+    inputs : mapping
+        Physical input histories.
+    reference_name : str
+    reference : mapping of str to array_like
+        Output -> normalised reference values.
+    candidates : mapping of str to mapping
+        Candidate -> (output -> normalised values).
+    out_dir : path-like
+
+    Returns
+    -------
+    list of (str, pathlib.Path)
+        ``(caption, path)`` in display order.
+    """
+    out_dir = pathlib.Path(out_dir)
+    images = [("Inputs", plot_inputs(time_s, inputs, out_dir / "inputs.png"))]
+    for output, values in reference.items():
+        shown = {name: outs[output] for name, outs in candidates.items() if output in outs}
+        if not shown:
+            continue
+        path = plot_response(time_s, output, reference_name, values, shown,
+                             out_dir / f"plot_{output}.png")
+        images.append((f"{output}: responses (normalised) and absolute error", path))
+    return images

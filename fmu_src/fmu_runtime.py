@@ -1,0 +1,170 @@
+"""Run-time helpers shared by the pythonfmu slaves (vendored into every FMU's package).
+
+The builder copies this file into the FMU's uniquely named package next to the vendored
+``errors``, ``data`` and ``eme``/``engine`` copies, so it may use only the standard library,
+numpy and relative imports. It holds what both slaves do the same way:
+
+- register the variables listed in ``interface.json`` with pythonfmu, in value-reference
+  order, with getters that never raise (a Python exception inside pythonfmu's C layer is
+  turned into fmi2Fatal and destroys the instance, so every failure is handled here),
+- check input values (finite, non-negative physical fuel and area, inside the allowed range)
+  and describe what is wrong with a message naming variable, value, unit and range,
+- split a communication step into equal sub-steps of at most ``dt_max``.
+"""
+
+import json
+import math
+import os
+
+#: Values the harness and the tests use to recognise a message as ours.
+MESSAGE_PREFIX = "eme-cosim FMU"
+
+
+def read_json(resources, name):
+    """Parse ``resources/name`` (JSON)."""
+    with open(os.path.join(resources, name)) as handle:
+        return json.load(handle)
+
+
+def substeps(step_size_s, dt_max_s):
+    """Number and size [s] of equal sub-steps of at most *dt_max_s* covering *step_size_s*.
+
+    ``n = ceil(h / dt_max)`` (a relative tolerance of 1e-9 keeps ``h = dt_max`` one step).
+    """
+    n = max(1, int(math.ceil(step_size_s / dt_max_s - 1e-9)))
+    return n, step_size_s / n
+
+
+class InputRule:
+    """What one input may be.
+
+    Parameters
+    ----------
+    name : str
+        FMI variable name (``W_f`` or ``W_f_norm``).
+    unit : str
+        Unit for messages.
+    hard_low, hard_high : float
+        Values outside are rejected (the step is not taken).
+    soft_low, soft_high : float
+        Values outside (but inside the hard range) are accepted with a warning.
+    physical : bool
+        The value is a physical amount that cannot be negative (fuel flow, area).
+    soft_label : str
+        What the soft range is, for the warning.
+    """
+
+    def __init__(self, name, unit, hard_low, hard_high, soft_low, soft_high, physical,
+                 soft_label="identified range"):
+        self.name, self.unit = name, unit
+        self.hard_low, self.hard_high = hard_low, hard_high
+        self.soft_low, self.soft_high = soft_low, soft_high
+        self.physical = physical
+        self.soft_label = soft_label
+
+    def problem(self, value):
+        """A message if *value* must be rejected, else None."""
+        if not isinstance(value, float) or not math.isfinite(value):
+            return (f"input {self.name} = {value!r} {self.unit} is not finite; expected a "
+                    f"finite value in [{self.hard_low:.6g}, {self.hard_high:.6g}] {self.unit}")
+        if self.physical and value < 0.0:
+            return (f"input {self.name} = {value!r} {self.unit} is negative; expected a "
+                    f"value in [{self.hard_low:.6g}, {self.hard_high:.6g}] {self.unit}")
+        if not self.hard_low <= value <= self.hard_high:
+            return (f"input {self.name} = {value!r} {self.unit} is outside the allowed range "
+                    f"[{self.hard_low:.6g}, {self.hard_high:.6g}] {self.unit}")
+        return None
+
+    def warning(self, value):
+        """A message if *value* is accepted but outside the identified range, else None."""
+        if self.soft_low <= value <= self.soft_high:
+            return None
+        return (f"input {self.name} = {value!r} {self.unit} is outside the {self.soft_label} "
+                f"[{self.soft_low:.6g}, {self.soft_high:.6g}] {self.unit}; extrapolating")
+
+
+class InputGuard:
+    """Checks every input at once and remembers which ones were already warned about.
+
+    A warning is logged once when an input leaves its identified range and again only after
+    it has come back inside, so a long excursion does not flood the log.
+    """
+
+    def __init__(self, rules):
+        self.rules = list(rules)
+        self.warned = set()
+
+    def problems(self, values):
+        """Messages of every rejected input (empty list when all are acceptable)."""
+        found = []
+        for rule, value in zip(self.rules, values):
+            text = rule.problem(value)
+            if text:
+                found.append(text)
+        return found
+
+    def new_warnings(self, values):
+        """Warnings for inputs that have just left their identified range."""
+        found = []
+        for rule, value in zip(self.rules, values):
+            text = rule.warning(value)
+            if text is None:
+                self.warned.discard(rule.name)
+            elif rule.name not in self.warned:
+                self.warned.add(rule.name)
+                found.append(text)
+        return found
+
+
+def register_interface(slave, interface, real_cls, enums, getter_for, setter_for):
+    """Register every variable of *interface* with pythonfmu, in value-reference order.
+
+    Parameters
+    ----------
+    slave : pythonfmu.Fmi2Slave
+    interface : dict
+        Parsed ``interface.json``.
+    real_cls : type
+        ``pythonfmu.Real``.
+    enums : tuple
+        ``(Fmi2Causality, Fmi2Variability, Fmi2Initial)``.
+    getter_for, setter_for : callable
+        ``f(variable_dict) -> callable or None``.
+
+    Raises
+    ------
+    RuntimeError
+        If pythonfmu assigns a value reference other than the interface's (it numbers by
+        registration order; the builder then refuses the FMU).
+    """
+    causality_enum, variability_enum, initial_enum = enums
+    for var in interface["variables"]:
+        initial = var["initial"]
+        real = real_cls(
+            var["name"], causality=causality_enum[var["causality"]],
+            variability=variability_enum[var["variability"]],
+            initial=initial_enum[initial] if initial else None,
+            description=var["description"], getter=getter_for(var), setter=setter_for(var))
+        slave.register_variable(real, nested=False)
+        if real.value_reference != var["value_reference"]:
+            raise RuntimeError(f"variable {var['name']}: pythonfmu value reference "
+                               f"{real.value_reference}; expected {var['value_reference']}")
+
+
+def safe_getter(function, fallback):
+    """Wrap *function* so it never raises: on failure it returns ``fallback()``."""
+    def getter():
+        try:
+            return float(function())
+        except Exception:  # noqa: BLE001 - an exception here would kill the FMU instance
+            return float(fallback())
+    return getter
+
+
+def fmi_text(message):
+    """*message* made safe for pythonfmu's logger, which passes it as a printf format.
+
+    A literal ``%`` (the unit of the surge margins) would otherwise be read as a conversion;
+    ``%%`` prints one ``%`` in every importer that formats the message (fmpy, libcosim).
+    """
+    return message.replace("%", "%%")

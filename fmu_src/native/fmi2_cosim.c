@@ -1,0 +1,800 @@
+/*
+ * fmi2_cosim.c - hand-written FMI 2.0 Co-Simulation function layer of the native EME FMU.
+ *
+ * Generic over the model: everything model-specific (variables, equations, integration)
+ * is in the generated eme_model.c behind eme_model.h. This file implements the instance
+ * life cycle and state machine, argument checks, logging through the importer's callback,
+ * FMU state copies and their serialisation. No global mutable data: every instance owns its
+ * Component and EmeModel blocks, so any number of instances can run at once.
+ *
+ * Error policy: a call that cannot be carried out logs a message naming the function and
+ * the problem (always, whatever the debug-logging setting) and returns fmi2Error; the
+ * instance then accepts only fmi2Get*, fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance,
+ * as the FMI 2.0 standard prescribes.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+#include "eme_model.h"
+
+#define MESSAGE_CAPACITY 1024
+#define MESSAGE_PREFIX "eme-cosim FMU"
+
+/* Tag and layout version of FMU states and serialised FMU states. */
+#define FMU_STATE_MAGIC 0x454D4553u /* "EMES" */
+#define FMU_STATE_VERSION 1u
+
+typedef struct {
+    fmi2CallbackFunctions functions; /* copy of the importer's callbacks */
+    char *instance_name;
+    fmi2Boolean logging_on;
+    EmePhase phase;
+    fmi2Real time;
+    fmi2Real stop_time;
+    fmi2Boolean stop_time_defined;
+    fmi2Status last_step_status;
+    EmeModel *model;
+} Component;
+
+/* An FMU state as handed out by fmi2GetFMUstate; also the serialised form (header, then
+ * the raw EmeModel block). */
+typedef struct {
+    unsigned int magic;
+    unsigned int version;
+    char guid[64];
+    size_t model_size;
+    EmePhase phase;
+    fmi2Real time;
+    fmi2Real stop_time;
+    fmi2Boolean stop_time_defined;
+    fmi2Status last_step_status;
+} StateHeader;
+
+/* ------------------------------------------------------------------------------------- */
+/* Logging                                                                                 */
+
+static void log_message(const Component *comp, fmi2Status status, const char *category,
+                        const char *format, va_list args)
+{
+    char message[MESSAGE_CAPACITY];
+    int prefix;
+    if (comp == NULL || comp->functions.logger == NULL) {
+        return;
+    }
+    if (status == fmi2OK && !comp->logging_on) {
+        return;
+    }
+    /* the prefix the eme-cosim tools recognise (fmu_src/fmu_runtime.py MESSAGE_PREFIX) */
+    prefix = snprintf(message, sizeof message, "%s %s: ", MESSAGE_PREFIX, comp->instance_name);
+    if (prefix < 0 || (size_t)prefix >= sizeof message) {
+        prefix = 0;
+    }
+    vsnprintf(message + prefix, sizeof message - (size_t)prefix, format, args);
+    /* the logger treats its message as a format string: pass it through "%s" */
+    comp->functions.logger(comp->functions.componentEnvironment, comp->instance_name,
+                           status, category, "%s", message);
+}
+
+void eme_log(void *env, fmi2Status status, const char *category, const char *format, ...)
+{
+    va_list args;
+    va_start(args, format);
+    log_message((const Component *)env, status, category, format, args);
+    va_end(args);
+}
+
+#if defined(__GNUC__)
+static fmi2Status fail(Component *comp, const char *format, ...)
+    __attribute__((format(printf, 2, 3)));
+#endif
+
+/* Log an error, put the instance into the error phase, return fmi2Error. */
+static fmi2Status fail(Component *comp, const char *format, ...)
+{
+    va_list args;
+    va_start(args, format);
+    log_message(comp, fmi2Error, EME_LOG_ERROR, format, args);
+    va_end(args);
+    comp->phase = EME_PHASE_ERROR;
+    return fmi2Error;
+}
+
+static const char *phase_name(EmePhase phase)
+{
+    switch (phase) {
+    case EME_PHASE_INSTANTIATED:
+        return "instantiated";
+    case EME_PHASE_INITIALIZATION:
+        return "initialization mode";
+    case EME_PHASE_STEPPING:
+        return "step mode";
+    case EME_PHASE_TERMINATED:
+        return "terminated";
+    default:
+        return "error state";
+    }
+}
+
+/* Check that `c` is a component and that the call is allowed in its phase. `allowed` is a
+ * bit mask of (1 << EmePhase). Does not change the phase on a refusal (so that a wrong
+ * call sequence of the importer does not destroy a good instance), but logs it. */
+static int check_call(Component *comp, const char *function, unsigned int allowed)
+{
+    if (comp == NULL) {
+        return 0;
+    }
+    if ((allowed & (1u << comp->phase)) == 0u) {
+        eme_log(comp, fmi2Error, EME_LOG_ERROR, "%s: not allowed in %s", function,
+                phase_name(comp->phase));
+        return 0;
+    }
+    return 1;
+}
+
+#define PHASE(p) (1u << (p))
+#define ANY_PHASE                                                                         \
+    (PHASE(EME_PHASE_INSTANTIATED) | PHASE(EME_PHASE_INITIALIZATION) |                    \
+     PHASE(EME_PHASE_STEPPING) | PHASE(EME_PHASE_TERMINATED) | PHASE(EME_PHASE_ERROR))
+#define ANY_BUT_ERROR (ANY_PHASE & ~PHASE(EME_PHASE_ERROR))
+#define SETTABLE                                                                          \
+    (PHASE(EME_PHASE_INSTANTIATED) | PHASE(EME_PHASE_INITIALIZATION) |                    \
+     PHASE(EME_PHASE_STEPPING))
+
+/* ------------------------------------------------------------------------------------- */
+/* Inquiry, instantiation, debug logging                                                   */
+
+const char *fmi2GetTypesPlatform(void)
+{
+    return fmi2TypesPlatform;
+}
+
+const char *fmi2GetVersion(void)
+{
+    return fmi2Version;
+}
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation,
+                              const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                              fmi2Boolean loggingOn)
+{
+    Component *comp;
+    const char *name = (instanceName != NULL) ? instanceName : "";
+    size_t name_length = strlen(name);
+    (void)fmuResourceLocation; /* the model is compiled in; resources are documentation */
+    (void)visible;
+
+    if (functions == NULL || functions->allocateMemory == NULL ||
+        functions->freeMemory == NULL) {
+        if (functions != NULL && functions->logger != NULL) {
+            functions->logger(functions->componentEnvironment, name, fmi2Error,
+                              EME_LOG_ERROR,
+                              "fmi2Instantiate: allocateMemory and freeMemory callbacks "
+                              "are required");
+        }
+        return NULL;
+    }
+    comp = (Component *)functions->allocateMemory(1, sizeof(Component));
+    if (comp == NULL) {
+        return NULL;
+    }
+    memset(comp, 0, sizeof *comp);
+    comp->functions = *functions;
+    comp->logging_on = loggingOn;
+    comp->instance_name = (char *)functions->allocateMemory(name_length + 1, 1);
+    if (comp->instance_name == NULL) {
+        functions->freeMemory(comp);
+        return NULL;
+    }
+    memcpy(comp->instance_name, name, name_length + 1);
+
+    if (fmuType != fmi2CoSimulation) {
+        eme_log(comp, fmi2Error, EME_LOG_ERROR,
+                "fmi2Instantiate: this FMU supports Co-Simulation only (fmuType %d given)",
+                (int)fmuType);
+        fmi2FreeInstance(comp);
+        return NULL;
+    }
+    if (fmuGUID == NULL || strcmp(fmuGUID, EME_GUID) != 0) {
+        eme_log(comp, fmi2Error, EME_LOG_ERROR,
+                "fmi2Instantiate: GUID '%s' does not match the compiled model '%s'",
+                fmuGUID != NULL ? fmuGUID : "(null)", EME_GUID);
+        fmi2FreeInstance(comp);
+        return NULL;
+    }
+    comp->model = (EmeModel *)functions->allocateMemory(1, eme_model_size());
+    if (comp->model == NULL) {
+        eme_log(comp, fmi2Error, EME_LOG_ERROR, "fmi2Instantiate: out of memory");
+        fmi2FreeInstance(comp);
+        return NULL;
+    }
+    eme_model_reset(comp->model);
+    comp->phase = EME_PHASE_INSTANTIATED;
+    eme_log(comp, fmi2OK, EME_LOG_ALL, "fmi2Instantiate: model %s, GUID %s",
+            EME_MODEL_IDENTIFIER, EME_GUID);
+    return comp;
+}
+
+void fmi2FreeInstance(fmi2Component c)
+{
+    Component *comp = (Component *)c;
+    fmi2CallbackFreeMemory free_memory;
+    if (comp == NULL) {
+        return;
+    }
+    free_memory = comp->functions.freeMemory;
+    if (comp->model != NULL) {
+        free_memory(comp->model);
+    }
+    if (comp->instance_name != NULL) {
+        free_memory(comp->instance_name);
+    }
+    free_memory(comp);
+}
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                               const fmi2String categories[])
+{
+    Component *comp = (Component *)c;
+    size_t i;
+    if (!check_call(comp, "fmi2SetDebugLogging", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    for (i = 0; i < nCategories; i++) {
+        const char *category = (categories != NULL) ? categories[i] : NULL;
+        if (category == NULL ||
+            (strcmp(category, EME_LOG_WARNING) != 0 && strcmp(category, EME_LOG_ERROR) != 0 &&
+             strcmp(category, EME_LOG_ALL) != 0)) {
+            eme_log(comp, fmi2Error, EME_LOG_ERROR,
+                    "fmi2SetDebugLogging: unknown log category '%s'; expected %s, %s or %s",
+                    category != NULL ? category : "(null)", EME_LOG_WARNING, EME_LOG_ERROR,
+                    EME_LOG_ALL);
+            return fmi2Error;
+        }
+    }
+    /* warnings and errors are always logged; the switch controls the debug messages */
+    comp->logging_on = loggingOn;
+    return fmi2OK;
+}
+
+/* ------------------------------------------------------------------------------------- */
+/* Initialisation, termination, reset                                                      */
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
+                               fmi2Real tolerance, fmi2Real startTime,
+                               fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    Component *comp = (Component *)c;
+    (void)toleranceDefined; /* fixed-step RK4: no tolerance to honour */
+    (void)tolerance;
+    if (!check_call(comp, "fmi2SetupExperiment", PHASE(EME_PHASE_INSTANTIATED))) {
+        return fmi2Error;
+    }
+    if (!isfinite(startTime)) {
+        return fail(comp, "fmi2SetupExperiment: startTime is %g; expected a finite number",
+                    startTime);
+    }
+    if (stopTimeDefined && !(stopTime >= startTime)) {
+        return fail(comp, "fmi2SetupExperiment: stopTime %g is before startTime %g", stopTime,
+                    startTime);
+    }
+    comp->time = startTime;
+    comp->stop_time_defined = stopTimeDefined;
+    comp->stop_time = stopTime;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    Component *comp = (Component *)c;
+    if (!check_call(comp, "fmi2EnterInitializationMode", PHASE(EME_PHASE_INSTANTIATED))) {
+        return fmi2Error;
+    }
+    comp->phase = EME_PHASE_INITIALIZATION;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    Component *comp = (Component *)c;
+    fmi2Status status;
+    if (!check_call(comp, "fmi2ExitInitializationMode", PHASE(EME_PHASE_INITIALIZATION))) {
+        return fmi2Error;
+    }
+    status = eme_model_initialize(comp->model, comp);
+    if (status == fmi2Error || status == fmi2Fatal) {
+        comp->phase = EME_PHASE_ERROR;
+        return status;
+    }
+    comp->phase = EME_PHASE_STEPPING;
+    return status;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c)
+{
+    Component *comp = (Component *)c;
+    if (!check_call(comp, "fmi2Terminate", PHASE(EME_PHASE_STEPPING))) {
+        return fmi2Error;
+    }
+    comp->phase = EME_PHASE_TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component c)
+{
+    Component *comp = (Component *)c;
+    if (!check_call(comp, "fmi2Reset", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    eme_model_reset(comp->model);
+    comp->phase = EME_PHASE_INSTANTIATED;
+    comp->time = 0.0;
+    comp->stop_time = 0.0;
+    comp->stop_time_defined = fmi2False;
+    comp->last_step_status = fmi2OK;
+    return fmi2OK;
+}
+
+/* ------------------------------------------------------------------------------------- */
+/* Getting and setting variables                                                           */
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                       fmi2Real value[])
+{
+    Component *comp = (Component *)c;
+    fmi2Status worst = fmi2OK;
+    size_t i;
+    if (!check_call(comp, "fmi2GetReal", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    if (nvr > 0 && (vr == NULL || value == NULL)) {
+        return fail(comp, "fmi2GetReal: NULL array with nvr = %lu", (unsigned long)nvr);
+    }
+    for (i = 0; i < nvr; i++) {
+        fmi2Status status = eme_model_get_real(comp->model, vr[i], &value[i], comp->phase,
+                                               comp);
+        if (status > worst) {
+            worst = status;
+        }
+    }
+    if (worst == fmi2Error) {
+        comp->phase = EME_PHASE_ERROR;
+    }
+    return worst;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                       const fmi2Real value[])
+{
+    Component *comp = (Component *)c;
+    fmi2Status worst = fmi2OK;
+    size_t i;
+    if (!check_call(comp, "fmi2SetReal", SETTABLE)) {
+        return fmi2Error;
+    }
+    if (nvr > 0 && (vr == NULL || value == NULL)) {
+        return fail(comp, "fmi2SetReal: NULL array with nvr = %lu", (unsigned long)nvr);
+    }
+    for (i = 0; i < nvr; i++) {
+        fmi2Status status = eme_model_set_real(comp->model, vr[i], value[i], comp->phase,
+                                               comp);
+        if (status > worst) {
+            worst = status;
+        }
+    }
+    if (worst == fmi2Error) {
+        comp->phase = EME_PHASE_ERROR;
+    }
+    return worst;
+}
+
+/* The model has Real variables only: other types accept empty requests and refuse any
+ * value reference, naming it. */
+static fmi2Status no_variables_of_type(Component *comp, const char *function,
+                                       const fmi2ValueReference vr[], size_t nvr,
+                                       unsigned int allowed)
+{
+    if (!check_call(comp, function, allowed)) {
+        return fmi2Error;
+    }
+    if (nvr == 0) {
+        return fmi2OK;
+    }
+    return fail(comp, "%s: unknown value reference %u (this FMU has Real variables only)",
+                function, vr != NULL ? (unsigned int)vr[0] : 0u);
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          fmi2Integer value[])
+{
+    (void)value;
+    return no_variables_of_type((Component *)c, "fmi2GetInteger", vr, nvr, ANY_PHASE);
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          fmi2Boolean value[])
+{
+    (void)value;
+    return no_variables_of_type((Component *)c, "fmi2GetBoolean", vr, nvr, ANY_PHASE);
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                         fmi2String value[])
+{
+    (void)value;
+    return no_variables_of_type((Component *)c, "fmi2GetString", vr, nvr, ANY_PHASE);
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Integer value[])
+{
+    (void)value;
+    return no_variables_of_type((Component *)c, "fmi2SetInteger", vr, nvr, SETTABLE);
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Boolean value[])
+{
+    (void)value;
+    return no_variables_of_type((Component *)c, "fmi2SetBoolean", vr, nvr, SETTABLE);
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                         const fmi2String value[])
+{
+    (void)value;
+    return no_variables_of_type((Component *)c, "fmi2SetString", vr, nvr, SETTABLE);
+}
+
+/* ------------------------------------------------------------------------------------- */
+/* FMU state: copies, serialisation                                                        */
+
+static size_t state_size(void)
+{
+    return sizeof(StateHeader) + eme_model_size();
+}
+
+static void write_state(const Component *comp, unsigned char *buffer)
+{
+    StateHeader header;
+    memset(&header, 0, sizeof header);
+    header.magic = FMU_STATE_MAGIC;
+    header.version = FMU_STATE_VERSION;
+    strncpy(header.guid, EME_GUID, sizeof header.guid - 1);
+    header.model_size = eme_model_size();
+    header.phase = comp->phase;
+    header.time = comp->time;
+    header.stop_time = comp->stop_time;
+    header.stop_time_defined = comp->stop_time_defined;
+    header.last_step_status = comp->last_step_status;
+    memcpy(buffer, &header, sizeof header);
+    memcpy(buffer + sizeof header, comp->model, eme_model_size());
+}
+
+/* Check a state buffer; on success copy it into the component. */
+static fmi2Status read_state(Component *comp, const unsigned char *buffer, size_t size,
+                             const char *function)
+{
+    StateHeader header;
+    if (size != state_size()) {
+        return fail(comp, "%s: FMU state has %lu bytes; expected %lu", function,
+                    (unsigned long)size, (unsigned long)state_size());
+    }
+    memcpy(&header, buffer, sizeof header);
+    if (header.magic != FMU_STATE_MAGIC || header.version != FMU_STATE_VERSION ||
+        header.model_size != eme_model_size()) {
+        return fail(comp, "%s: not an FMU state of this FMU (bad tag, version or size)",
+                    function);
+    }
+    if (strncmp(header.guid, EME_GUID, sizeof header.guid - 1) != 0) {
+        return fail(comp, "%s: FMU state belongs to GUID '%.63s'; this FMU is '%s'", function,
+                    header.guid, EME_GUID);
+    }
+    if (header.phase == EME_PHASE_ERROR || (unsigned int)header.phase >
+                                               (unsigned int)EME_PHASE_TERMINATED) {
+        return fail(comp, "%s: FMU state was taken in an error state", function);
+    }
+    comp->phase = header.phase;
+    comp->time = header.time;
+    comp->stop_time = header.stop_time;
+    comp->stop_time_defined = header.stop_time_defined;
+    comp->last_step_status = header.last_step_status;
+    memcpy(comp->model, buffer + sizeof header, eme_model_size());
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    Component *comp = (Component *)c;
+    unsigned char *buffer;
+    if (!check_call(comp, "fmi2GetFMUstate", ANY_BUT_ERROR)) {
+        return fmi2Error;
+    }
+    if (FMUstate == NULL) {
+        return fail(comp, "fmi2GetFMUstate: FMUstate pointer is NULL");
+    }
+    buffer = (unsigned char *)*FMUstate;
+    if (buffer == NULL) {
+        buffer = (unsigned char *)comp->functions.allocateMemory(1, state_size());
+        if (buffer == NULL) {
+            return fail(comp, "fmi2GetFMUstate: out of memory");
+        }
+    }
+    /* an existing state (always one of ours, same size) is overwritten in place */
+    write_state(comp, buffer);
+    *FMUstate = buffer;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
+{
+    Component *comp = (Component *)c;
+    if (!check_call(comp, "fmi2SetFMUstate", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    if (FMUstate == NULL) {
+        return fail(comp, "fmi2SetFMUstate: FMUstate is NULL");
+    }
+    return read_state(comp, (const unsigned char *)FMUstate, state_size(), "fmi2SetFMUstate");
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    Component *comp = (Component *)c;
+    if (!check_call(comp, "fmi2FreeFMUstate", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    if (FMUstate == NULL) {
+        return fmi2OK;
+    }
+    if (*FMUstate != NULL) {
+        comp->functions.freeMemory(*FMUstate);
+    }
+    *FMUstate = NULL;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
+{
+    Component *comp = (Component *)c;
+    if (!check_call(comp, "fmi2SerializedFMUstateSize", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    if (FMUstate == NULL || size == NULL) {
+        return fail(comp, "fmi2SerializedFMUstateSize: NULL FMU state or size pointer");
+    }
+    *size = state_size();
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
+                                 fmi2Byte serializedState[], size_t size)
+{
+    Component *comp = (Component *)c;
+    if (!check_call(comp, "fmi2SerializeFMUstate", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    if (FMUstate == NULL || serializedState == NULL) {
+        return fail(comp, "fmi2SerializeFMUstate: NULL FMU state or buffer");
+    }
+    if (size < state_size()) {
+        return fail(comp, "fmi2SerializeFMUstate: buffer has %lu bytes; %lu needed",
+                    (unsigned long)size, (unsigned long)state_size());
+    }
+    memcpy(serializedState, FMUstate, state_size());
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
+                                   size_t size, fmi2FMUstate *FMUstate)
+{
+    Component *comp = (Component *)c;
+    unsigned char *buffer;
+    StateHeader header;
+    if (!check_call(comp, "fmi2DeSerializeFMUstate", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    if (serializedState == NULL || FMUstate == NULL) {
+        return fail(comp, "fmi2DeSerializeFMUstate: NULL buffer or FMU state pointer");
+    }
+    if (size != state_size()) {
+        return fail(comp, "fmi2DeSerializeFMUstate: serialised state has %lu bytes; "
+                    "expected %lu", (unsigned long)size, (unsigned long)state_size());
+    }
+    memcpy(&header, serializedState, sizeof header);
+    if (header.magic != FMU_STATE_MAGIC || header.version != FMU_STATE_VERSION ||
+        header.model_size != eme_model_size() ||
+        strncmp(header.guid, EME_GUID, sizeof header.guid - 1) != 0) {
+        return fail(comp, "fmi2DeSerializeFMUstate: not a serialised state of this FMU "
+                    "(GUID %s)", EME_GUID);
+    }
+    buffer = (unsigned char *)*FMUstate;
+    if (buffer == NULL) {
+        buffer = (unsigned char *)comp->functions.allocateMemory(1, state_size());
+        if (buffer == NULL) {
+            return fail(comp, "fmi2DeSerializeFMUstate: out of memory");
+        }
+    }
+    memcpy(buffer, serializedState, state_size());
+    *FMUstate = buffer;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c,
+                                        const fmi2ValueReference vUnknown_ref[],
+                                        size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{
+    Component *comp = (Component *)c;
+    (void)vUnknown_ref;
+    (void)nUnknown;
+    (void)vKnown_ref;
+    (void)nKnown;
+    (void)dvKnown;
+    (void)dvUnknown;
+    if (comp == NULL) {
+        return fmi2Error;
+    }
+    eme_log(comp, fmi2Error, EME_LOG_ERROR,
+            "fmi2GetDirectionalDerivative: not provided (providesDirectionalDerivative is "
+            "false)");
+    return fmi2Error;
+}
+
+/* ------------------------------------------------------------------------------------- */
+/* Co-Simulation                                                                           */
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                       size_t nvr, const fmi2Integer order[],
+                                       const fmi2Real value[])
+{
+    Component *comp = (Component *)c;
+    (void)vr;
+    (void)order;
+    (void)value;
+    if (!check_call(comp, "fmi2SetRealInputDerivatives", SETTABLE)) {
+        return fmi2Error;
+    }
+    if (nvr == 0) {
+        return fmi2OK;
+    }
+    eme_log(comp, fmi2Error, EME_LOG_ERROR,
+            "fmi2SetRealInputDerivatives: inputs are held constant over a step "
+            "(canInterpolateInputs is false)");
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                        size_t nvr, const fmi2Integer order[],
+                                        fmi2Real value[])
+{
+    Component *comp = (Component *)c;
+    (void)vr;
+    (void)order;
+    (void)value;
+    if (!check_call(comp, "fmi2GetRealOutputDerivatives", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    if (nvr == 0) {
+        return fmi2OK;
+    }
+    eme_log(comp, fmi2Error, EME_LOG_ERROR,
+            "fmi2GetRealOutputDerivatives: not provided (maxOutputDerivativeOrder is 0)");
+    return fmi2Error;
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
+                      fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    Component *comp = (Component *)c;
+    fmi2Status status;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!check_call(comp, "fmi2DoStep", PHASE(EME_PHASE_STEPPING))) {
+        return fmi2Error;
+    }
+    if (!(communicationStepSize > 0.0) || !isfinite(communicationStepSize)) {
+        return fail(comp, "fmi2DoStep: communicationStepSize is %g; expected a finite "
+                    "value > 0", communicationStepSize);
+    }
+    if (!isfinite(currentCommunicationPoint)) {
+        return fail(comp, "fmi2DoStep: currentCommunicationPoint is %g; expected a finite "
+                    "time", currentCommunicationPoint);
+    }
+    status = eme_model_do_step(comp->model, communicationStepSize, comp);
+    comp->last_step_status = status;
+    if (status == fmi2Error || status == fmi2Fatal) {
+        comp->phase = EME_PHASE_ERROR;
+        return status;
+    }
+    comp->time = currentCommunicationPoint + communicationStepSize;
+    return status;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c)
+{
+    Component *comp = (Component *)c;
+    if (!check_call(comp, "fmi2CancelStep", PHASE(EME_PHASE_STEPPING))) {
+        return fmi2Error;
+    }
+    eme_log(comp, fmi2Error, EME_LOG_ERROR,
+            "fmi2CancelStep: fmi2DoStep always completes synchronously; nothing to cancel");
+    return fmi2Error;
+}
+
+/* Status inquiry (asynchronous stepping is not used: every step completes in fmi2DoStep). */
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    Component *comp = (Component *)c;
+    if (!check_call(comp, "fmi2GetStatus", ANY_PHASE) || value == NULL) {
+        return fmi2Error;
+    }
+    if (s == fmi2DoStepStatus) {
+        *value = comp->last_step_status;
+        return fmi2OK;
+    }
+    eme_log(comp, fmi2Discard, EME_LOG_ERROR, "fmi2GetStatus: status kind %d not provided",
+            (int)s);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    Component *comp = (Component *)c;
+    if (!check_call(comp, "fmi2GetRealStatus", ANY_PHASE) || value == NULL) {
+        return fmi2Error;
+    }
+    if (s == fmi2LastSuccessfulTime) {
+        *value = comp->time;
+        return fmi2OK;
+    }
+    eme_log(comp, fmi2Discard, EME_LOG_ERROR,
+            "fmi2GetRealStatus: status kind %d not provided", (int)s);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    Component *comp = (Component *)c;
+    (void)value;
+    if (!check_call(comp, "fmi2GetIntegerStatus", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    eme_log(comp, fmi2Discard, EME_LOG_ERROR,
+            "fmi2GetIntegerStatus: status kind %d not provided", (int)s);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    Component *comp = (Component *)c;
+    if (!check_call(comp, "fmi2GetBooleanStatus", ANY_PHASE) || value == NULL) {
+        return fmi2Error;
+    }
+    if (s == fmi2Terminated) {
+        /* the model never asks to terminate a simulation on its own */
+        *value = fmi2False;
+        return fmi2OK;
+    }
+    eme_log(comp, fmi2Discard, EME_LOG_ERROR,
+            "fmi2GetBooleanStatus: status kind %d not provided", (int)s);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{
+    Component *comp = (Component *)c;
+    if (!check_call(comp, "fmi2GetStringStatus", ANY_PHASE) || value == NULL) {
+        return fmi2Error;
+    }
+    if (s == fmi2PendingStatus) {
+        *value = "no asynchronous step pending";
+        return fmi2OK;
+    }
+    eme_log(comp, fmi2Discard, EME_LOG_ERROR,
+            "fmi2GetStringStatus: status kind %d not provided", (int)s);
+    return fmi2Discard;
+}

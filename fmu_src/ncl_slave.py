@@ -1,0 +1,231 @@
+"""pythonfmu slave of the NCL turbofan (FMI 2.0 Co-Simulation).
+
+The builder (:mod:`eme_cosim.fmu.pythonfmu_build`) copies this script into the FMU under a
+unique module name (pythonfmu issue 228) and puts beside it, in ``resources/``:
+
+- ``slave.json``: the vendored package's name and the data folder (``models``),
+- ``interface.json``: every FMI variable (:mod:`eme_cosim.fmu.interface`),
+- ``models/engine`` and ``models/maps``: the engine definition and component maps,
+- the vendored package (``errors``, ``data``, ``engine``, ``fmu_runtime``) under a unique name.
+
+Behaviour (README "FMUs and the validation harness"):
+
+- initialisation: at exit_initialization_mode the engine settles on the steady state of the
+  inputs held then (``engine.transient``), so constant inputs give constant outputs;
+- each communication step is one ``TransientSimulator.step`` with the inputs held, which
+  integrates in sub-steps of at most ``dt_max`` (the FMU parameter); outputs are evaluated
+  at the current speeds with the inputs currently set (``TransientSimulator.set_inputs``,
+  the engine's direct feedthrough), exactly as ``engine.simulate`` records a row;
+- bad inputs (not finite, negative, outside the engine's hard input limits) and solver
+  failures make the step return fmi2Discard with an error message in the FMI log; the state
+  is restored to the start of the step, so the instance stays usable;
+- fmi2GetFMUstate/SetFMUstate save and restore the whole simulator state, including the
+  solver's warm start, so a rolled-back run repeats exactly.
+"""
+
+import copy
+import importlib
+import json
+import math
+import os
+
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Status
+
+
+class NclSlave(Fmi2Slave):
+    """One NCL turbofan instance; every variable comes from ``interface.json``."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        resources = self.resources
+        with open(os.path.join(resources, "slave.json")) as handle:
+            config = json.load(handle)
+        package = config["package"]
+        self._rt = importlib.import_module(package + ".fmu_runtime")
+        engine_pkg = importlib.import_module(package + ".engine")
+        self._turbofan_module = importlib.import_module(package + ".engine.turbofan")
+        self._itf = self._rt.read_json(resources, "interface.json")
+        self.modelName = self._itf["model_identifier"]
+        self.description = self._itf["description"]
+        self._engine = engine_pkg.load_turbofan(
+            models_dir=os.path.join(resources, config["models_dir"]))
+        variables = self._itf["variables"]
+        self._inputs = [v for v in variables if v["role"] == "input"]
+        self._u_raw = [float(v["start"]) for v in self._inputs]
+        self._input_index = {v["name"]: k for k, v in enumerate(self._inputs)}
+        self._dt_max = float(next(v["start"] for v in variables if v["role"] == "step"))
+        self._ranges = {v["source"]: None for v in variables if v["role"] == "output_norm"}
+        for name in self._ranges:
+            self._ranges[name] = self._engine.scaling.ranges[name]
+        self._guard = self._rt.InputGuard(self._input_rules())
+        self._sim = None
+        self._values = {v["source"]: 0.0 for v in variables if v["role"] == "output"}
+        self._time = 0.0
+        self._dirty = False
+        self._rt.register_interface(
+            self, self._itf, Real, (Fmi2Causality, Fmi2Variability, Fmi2Initial),
+            self._getter_for, self._setter_for)
+
+    def _input_rules(self):
+        """Hard limits of the engine model, warning outside the paper's input rectangle."""
+        limits = self._turbofan_module.INPUT_LIMITS
+        rules = []
+        for var in self._inputs:
+            name = var["source"]
+            low, high = self._engine.scaling.ranges[name]
+            rules.append(self._rt.InputRule(var["name"], var["unit"], *limits[name], low, high,
+                                            physical=True, soft_label="paper's input range"))
+        return rules
+
+    def _getter_for(self, var):
+        role, name, source = var["role"], var["name"], var["source"]
+        if role == "input":
+            k = self._input_index[name]
+            return lambda: self._u_raw[k]
+        if role == "step":
+            return lambda: self._dt_max
+        if role in ("scale_low", "scale_high"):
+            value = float(var["start"])
+            return lambda: value
+        if role == "output":
+            return lambda: self._current()[source]
+        if role == "output_norm":
+            low, high = self._ranges[source]
+            return lambda: (self._current()[source] - low) / (high - low)
+        raise RuntimeError(f"variable {name}: role {role!r} is not an NCL role")
+
+    def _setter_for(self, var):
+        role, name = var["role"], var["name"]
+        if role == "input":
+            k = self._input_index[name]
+
+            def set_input(value):
+                self._u_raw[k] = float(value)
+                self._dirty = True
+            return set_input
+        if role == "step":
+            def set_step(value):
+                value = float(value)
+                if value > 0 and math.isfinite(value):
+                    self._dt_max = value
+                else:
+                    self._error(f"parameter dt_max = {value!r} s rejected; expected a finite "
+                                f"step > 0 s")
+            return set_step
+        return None
+
+    def _error(self, text):
+        self.log(self._rt.fmi_text(f"{self._rt.MESSAGE_PREFIX} {self.instance_name}: {text}"),
+                 Fmi2Status.error)
+
+    def _warning(self, text):
+        self.log(self._rt.fmi_text(f"{self._rt.MESSAGE_PREFIX} {self.instance_name}: {text}"),
+                 Fmi2Status.warning)
+
+    def _current(self):
+        """Outputs at the current speeds and the inputs now set; never raises.
+
+        Invalid inputs, or inputs for which the match does not solve, leave the outputs of
+        the last good evaluation (the next fmi2DoStep reports the problem).
+        """
+        if not self._dirty or self._sim is None:
+            return self._values
+        self._dirty = False
+        if self._guard.problems(self._u_raw):
+            return self._values
+        saved = None
+        try:
+            if list(self._u_raw) != list(self._sim.u):
+                saved = copy.deepcopy(self._sim.get_state())
+                self._sim.set_inputs(self._u_raw[0], self._u_raw[1])
+            self._record()
+        except Exception:  # noqa: BLE001 - reported by the next step, which re-solves
+            if saved is not None:
+                self._sim.set_state(saved)
+        return self._values
+
+    def _record(self):
+        """Copy the simulator's outputs, refusing non-finite ones."""
+        outputs = self._sim.outputs
+        values = {name: float(outputs[name]) for name in self._values}
+        bad = {k: v for k, v in values.items() if not math.isfinite(v)}
+        if bad:
+            raise ArithmeticError(f"non-finite engine outputs {bad}")
+        self._values = values
+
+    # ---------------------------------------------------------------- FMI
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._time = float(start_time)
+
+    def exit_initialization_mode(self):
+        try:
+            problems = self._guard.problems(self._u_raw)
+            for text in problems:
+                self._error(f"at initialisation: {text}; every step will be refused until "
+                            f"the inputs are valid")
+            u = self._u_raw if not problems else [float(v["start"]) for v in self._inputs]
+            for text in self._guard.new_warnings(u):
+                self._warning(f"at initialisation: {text}")
+            self._sim = self._engine.transient(u[0], u[1], dt_max_s=self._dt_max)
+            self._record()
+        except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
+            self._sim = None
+            self._error(f"at initialisation: no steady state for W_f = {self._u_raw[0]!r} "
+                        f"kg/s, A_n = {self._u_raw[1]!r} m2: {exc}")
+
+    def do_step(self, current_time, step_size):
+        try:
+            return self._step(current_time, step_size)
+        except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
+            self._error(f"step at t={current_time!r} s failed: {exc!r}")
+            return False
+
+    def _step(self, current_time, step_size):
+        if self._sim is None:
+            self._error(f"step at t={current_time!r} s rejected: the engine has no valid "
+                        f"initial state (see the initialisation error)")
+            return False
+        problems = self._guard.problems(self._u_raw)
+        if problems:
+            for text in problems:
+                self._error(f"step at t={current_time!r} s rejected: {text}")
+            return False
+        for text in self._guard.new_warnings(self._u_raw):
+            self._warning(f"at t={current_time!r} s: {text}")
+        saved = copy.deepcopy(self._sim.get_state())
+        try:
+            self._sim.step(self._u_raw[0], self._u_raw[1], step_size)
+            self._record()
+        except Exception as exc:  # noqa: BLE001 - solver failure: restore, report, go on
+            self._sim.set_state(saved)
+            self._error(f"step at t={current_time!r} s rejected: the engine solver failed "
+                        f"for W_f = {self._u_raw[0]!r} kg/s, A_n = {self._u_raw[1]!r} m2: "
+                        f"{exc}; state restored to the start of the step")
+            return False
+        self._time = current_time + step_size
+        self._dirty = False
+        return True
+
+    # ---------------------------------------------------------------- state
+    def _get_fmu_state(self):
+        # deep copies: the importer may restore one saved state several times
+        return {"sim": None if self._sim is None else copy.deepcopy(self._sim.get_state()),
+                "u_raw": list(self._u_raw), "values": dict(self._values),
+                "dt_max": self._dt_max, "time": self._time, "warned": set(self._guard.warned)}
+
+    def _set_fmu_state(self, state):
+        try:
+            if state["sim"] is not None:
+                if self._sim is None:
+                    u = state["u_raw"]
+                    self._sim = self._engine.transient(u[0], u[1], dt_max_s=state["dt_max"])
+                self._sim.set_state(copy.deepcopy(state["sim"]))
+            self._u_raw = list(state["u_raw"])
+            self._values = dict(state["values"])
+            self._dt_max = state["dt_max"]
+            self._time = state["time"]
+            self._guard.warned = set(state["warned"])
+            self._dirty = True
+        except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
+            self._error(f"fmi2SetFMUstate: not a state of this FMU ({exc!r}); state unchanged")

@@ -1,0 +1,152 @@
+"""CLI commands identify, simulate, linearize, metrics, show, and their error paths."""
+
+import json
+import pathlib
+
+import numpy as np
+import pytest
+
+from eme_cosim.cli import main
+from eme_cosim.data.paths import normalised_path
+from eme_cosim.data.table import Table, read_table, write_table
+from eme_cosim.eme.model import EMEModel
+
+PRESETS = pathlib.Path(__file__).resolve().parents[2] / "models" / "presets"
+NHC = str(PRESETS / "paper_nhc_an.json")
+WF = str(PRESETS / "paper_wf_an.json")
+
+
+def _path_csv(tmp_path, name="path1", dt=0.05):
+    t, wf, an = normalised_path(name, dt_s=dt)
+    path = tmp_path / f"{name}.csv"
+    write_table(path, Table(time=t, W_f=wf, A_n=an))
+    return path
+
+
+def _run(capsys, *argv):
+    status = main([str(a) for a in argv])
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+@pytest.fixture(scope="module")
+def plant_files(tmp_path_factory):
+    """Steady and dynamic CSVs of the alpha = W_f, A_n preset (an extra column included)."""
+    tmp = tmp_path_factory.mktemp("plant")
+    plant = EMEModel.load(WF)
+    alphas = [[i / 9, j / 9] for i in range(10) for j in range(10)]
+    steady = Table((v, np.array([plant.equilibrium(a)[v] for a in alphas]))
+                   for v in plant.variables)
+    steady["extra"] = np.zeros(len(alphas))
+    write_table(tmp / "steady.csv", steady)
+    t, wf, an = normalised_path("path12", dt_s=0.02)
+    write_table(tmp / "dyn.csv", plant.simulate(Table(time=t, W_f=wf, A_n=an), dt_max_s=0.005))
+    return plant, tmp / "steady.csv", tmp / "dyn.csv"
+
+
+def test_identify_writes_a_model_with_provenance(tmp_path, capsys, plant_files):
+    plant, steady, dyn = plant_files
+    out = tmp_path / "m.json"
+    status, text, _ = _run(capsys, "identify", "--steady", steady, "--dynamic", dyn,
+                           "--alpha", "W_f,A_n", "--scaling", "none", "--out", out)
+    assert status == 0
+    assert "identified m" in text and "stable" in text
+    model = EMEModel.load(out)
+    assert model.alpha == ("W_f", "A_n")
+    for name, value in plant.dynamic_coefficients.items():
+        assert abs(model.dynamic_coefficients[name] - value) < 1e-3
+    prov = model.provenance
+    assert len(prov["steady"]["sha256"]) == 64 and prov["dynamic"][0]["file"] == str(dyn)
+    assert prov["tool"].startswith("eme-cosim ")
+
+
+def test_identify_error_paths_are_one_line(tmp_path, capsys, plant_files):
+    _, steady, dyn = plant_files
+    out = tmp_path / "m.json"
+    status, _, err = _run(capsys, "identify", "--steady", steady, "--dynamic", dyn,
+                          "--alpha", "EPR,A_n", "--out", out)
+    assert status == 2 and "EPR are neither states nor inputs" in err
+    assert err.count("\n") == 1
+    bad = tmp_path / "bad.csv"
+    write_table(bad, Table(W_f=np.zeros(3), A_n=np.zeros(3)))
+    status, _, err = _run(capsys, "identify", "--steady", bad, "--dynamic", dyn,
+                          "--alpha", "W_f,A_n", "--out", out)
+    assert status == 2 and "missing column(s) n_HC, n_LC, EPR" in err
+    assert not out.exists()
+
+
+def test_simulate_writes_the_contract_columns(tmp_path, capsys):
+    inp = _path_csv(tmp_path)
+    out = tmp_path / "r.csv"
+    status, _, _ = _run(capsys, "simulate", "--model", NHC, "--input", inp, "--out", out)
+    assert status == 0
+    result = read_table(out)
+    assert list(result) == ["time", "W_f", "A_n", "n_HC", "n_LC", "EPR"]
+    assert result.n_rows == read_table(inp).n_rows
+    direct = EMEModel.load(NHC).simulate(read_table(inp))
+    np.testing.assert_array_equal(result["EPR"], direct["EPR"])
+
+
+def test_simulate_bad_model_file(tmp_path, capsys):
+    bad = tmp_path / "m.json"
+    bad.write_text(json.dumps({"format": "eme-cosim-model"}))
+    status, _, err = _run(capsys, "simulate", "--model", bad, "--input",
+                          _path_csv(tmp_path), "--out", tmp_path / "r.csv")
+    assert status == 2 and "format_version" in err
+
+
+def test_linearize_default_grid_and_points(tmp_path, capsys):
+    out = tmp_path / "l.json"
+    assert _run(capsys, "linearize", "--model", WF, "--out", out)[0] == 0
+    data = json.loads(out.read_text())
+    assert data["units"] == "normalised" and len(data["points"]) == 100
+    point = data["points"][0]
+    assert np.array(point["A"]).shape == (2, 2) and np.array(point["C"]).shape == (3, 2)
+    assert all(re < 0 for re, _ in point["eigenvalues"])
+    at = tmp_path / "at.csv"
+    write_table(at, Table(W_f=np.array([0.3, 0.6]), A_n=np.array([0.2, 0.9])))
+    assert _run(capsys, "linearize", "--model", NHC, "--at", at, "--out", out)[0] == 0
+    points = json.loads(out.read_text())["points"]
+    model = EMEModel.load(NHC)
+    assert points[1]["alpha"][1] == 0.9
+    assert abs(model.equilibrium(points[1]["alpha"])["W_f"] - 0.6) < 1e-10
+
+
+def test_linearize_bad_points_file(tmp_path, capsys):
+    at = tmp_path / "at.csv"
+    write_table(at, Table(EPR=np.array([0.3])))
+    status, _, err = _run(capsys, "linearize", "--model", WF, "--at", at,
+                          "--out", tmp_path / "l.json")
+    assert status == 2 and "needs the scheduling columns W_f, A_n" in err
+
+
+def test_metrics_against_the_library(tmp_path, capsys):
+    inp = _path_csv(tmp_path)
+    r1, r2 = tmp_path / "a.csv", tmp_path / "b.csv"
+    main(["simulate", "--model", NHC, "--input", str(inp), "--out", str(r1)])
+    main(["simulate", "--model", WF, "--input", str(inp), "--out", str(r2)])
+    out = tmp_path / "x.json"
+    assert _run(capsys, "metrics", "--reference", r1, "--candidate", r2, "--model", WF,
+                "--out", out)[0] == 0
+    data = json.loads(out.read_text())
+    a, b = read_table(r1), read_table(r2)
+    epr = data["outputs"]["EPR"]
+    assert epr["sse"] == pytest.approx(float(np.sum((a["EPR"] - b["EPR"]) ** 2)), rel=1e-12)
+    assert len(epr["plateau_errors"]) == 9
+    assert set(data["outputs"]) == {"n_HC", "n_LC", "EPR"}
+
+
+def test_metrics_without_common_time(tmp_path, capsys):
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    write_table(a, Table(time=np.array([0.0, 1.0]), EPR=np.array([1.0, 2.0])))
+    write_table(b, Table(time=np.array([0.5, 1.5]), EPR=np.array([1.0, 2.0])))
+    status, _, err = _run(capsys, "metrics", "--reference", a, "--candidate", b,
+                          "--out", tmp_path / "x.json")
+    assert status == 2 and "no time in common" in err
+
+
+def test_show_prints_the_paper_tables(capsys):
+    status, text, _ = _run(capsys, "show", NHC)
+    assert status == 0
+    assert "k_l31     1.1385" in text and "k_b33     1.3592" in text
+    assert "The coefficients of the EME (alpha = [n_HC, A_n]) model" in text

@@ -1,0 +1,231 @@
+"""Identification on synthetic plants: exact recovery, reproduction, noise, bad input.
+
+The plants are known EME models (the paper presets and a third scheduling kind); their steady
+points are exact manifold points and their dynamic data are RK4 simulations with a 4x finer
+internal step than the 0.01-s sampling (integration error ~1e-12, negligible).
+
+Tolerances:
+- manifold coefficients: ``EM_TOL = 1e-9`` absolute. The steady data are exact polynomial
+  values, so the least-squares fit is exact up to the conditioning of the order-4 design
+  (~1e3) times round-off; observed ~3e-14.
+- dynamic coefficients: ``DYN_TOL = 2e-4`` absolute (~1e-4 of the largest coefficient,
+  which is ~2-4). The only error source is the derivative estimate: the one-sided
+  Savitzky-Golay fits right after each step have a truncation error ~1e-5 of x'; observed
+  3e-5 (alpha = n_HC, A_n) and 1e-6 (alpha = W_f, A_n). The output rows (C, D) need no
+  derivative and are exact: ``OUT_TOL = 1e-9``.
+"""
+
+import logging
+
+import numpy as np
+import pytest
+
+from eme_cosim.data.paths import normalised_path
+from eme_cosim.data.table import Table
+from eme_cosim.eme import metrics, stability
+from eme_cosim.eme.identify import identify
+from eme_cosim.eme.model import EMEModel
+from eme_cosim.eme.model_file import model_from_dict, model_to_dict
+from eme_cosim.errors import IdentificationError
+from tests.eme.conftest import grid, load_preset, nlc_an_model
+
+EM_TOL = 1e-9
+DYN_TOL = 2e-4
+OUT_TOL = 1e-9
+
+
+def path_table(name, **kw):
+    t, wf, an = normalised_path(name, **kw)
+    return Table(time=t, W_f=wf, A_n=an)
+
+
+def steady_of(plant, points=10):
+    """Exact steady points of *plant* on a grid over its alpha domain."""
+    alphas = grid(points)
+    return Table((v, np.array([plant.equilibrium(a)[v] for a in alphas]))
+                 for v in plant.variables)
+
+
+def dynamic_of(plant, name, **kw):
+    return plant.simulate(path_table(name, **kw), dt_max_s=0.0025)
+
+
+PLANTS = {"paper_nhc_an": lambda: load_preset("paper_nhc_an"),
+          "paper_wf_an": lambda: load_preset("paper_wf_an"),
+          "synthetic_nlc_an": nlc_an_model}
+
+
+@pytest.fixture(scope="module", params=sorted(PLANTS))
+def identified(request):
+    plant = PLANTS[request.param]()
+    model = identify(steady_of(plant), [dynamic_of(plant, "path12")], alpha=plant.alpha,
+                     em_order=plant.em_order, scaling="none", validate=False)
+    return plant, model
+
+
+def test_manifold_is_recovered_exactly(identified):
+    plant, model = identified
+    for var, coefs in plant.em_coefficients.items():
+        for name, value in coefs.items():
+            assert abs(model.em_coefficients[var][name] - value) < EM_TOL, name
+
+
+def test_dynamic_coefficients_are_recovered(identified):
+    plant, model = identified
+    for name, value in plant.dynamic_coefficients.items():
+        tol = OUT_TOL if name[2] in "cd" else DYN_TOL
+        assert abs(model.dynamic_coefficients[name] - value) < tol, name
+
+
+def test_identified_model_reproduces_the_plant_on_another_path(identified):
+    """path3 (ramps and off-diagonal plateaus) was not used for identification."""
+    plant, model = identified
+    table = path_table("path3")
+    ref, sim = plant.simulate(table), model.simulate(table)
+    for out in plant.outputs:
+        assert metrics.max_abs(ref[out], sim[out]) < 1e-4, out
+
+
+def test_fit_report_has_the_papers_quantities(identified):
+    _, model = identified
+    em = model.fit["manifold"]
+    for var in model.structure.em_vars:
+        assert set(em["variables"][var]) == {"rmse", "error_min", "error_max", "max_abs"}
+        assert em["variables"][var]["max_abs"] < 1e-10
+    assert model.fit["dynamics"]["condition_number"] > 1
+    assert model.fit["stability"]["stable"]
+    assert model.fit["stability"]["dense_points"] == 41 * 41
+
+
+def test_noisy_input_data_still_give_a_good_model():
+    """Paper Section 3.4: noise (std 0.01) on both inputs at every sample of path12; the
+    model identified from it still has R^2 > 0.99 on the clean path12."""
+    plant = load_preset("paper_nhc_an")
+    noisy = dynamic_of(plant, "path12-noise", seed=3)
+    model = identify(steady_of(plant), [noisy], alpha=plant.alpha, scaling="none",
+                     validate=False)
+    clean = path_table("path12")
+    ref, sim = plant.simulate(clean), model.simulate(clean)
+    for out in plant.outputs:
+        assert metrics.r2(ref[out], sim[out]) > 0.99, out
+
+
+def test_several_dynamic_records_and_minmax_scaling():
+    """Physical-looking data: the min-max normalisation is stored and round-trips; two
+    records (path1, path2) together identify what path12 does."""
+    plant = load_preset("paper_wf_an")
+    ranges = {"W_f": (1.5906, 2.4060), "A_n": (0.2577, 0.3144), "n_HC": (9000.0, 12000.0),
+              "n_LC": (6000.0, 9500.0), "EPR": (1.2, 2.8)}
+
+    def phys(table):
+        return Table((k, v if k == "time" else ranges[k][0] + v * (ranges[k][1] - ranges[k][0]))
+                     for k, v in table.items())
+
+    steady = phys(steady_of(plant))
+    model = identify(steady, [phys(dynamic_of(plant, "path1")), phys(dynamic_of(plant, "path2"))],
+                     alpha=["W_f", "A_n"], validate=False)
+    assert model.scaling.ranges["W_f"] == pytest.approx(ranges["W_f"], abs=1e-12)
+    ref, sim = phys(plant.simulate(path_table("path3"))), model.simulate(
+        phys(path_table("path3")))
+    for out in plant.outputs:
+        err = metrics.max_abs(model.scaling.to_norm(out, ref[out]),
+                              model.scaling.to_norm(out, sim[out]))
+        assert err < 1e-4, out
+    again = model_from_dict(model_to_dict(model))
+    assert again.scaling.ranges == model.scaling.ranges
+
+
+def test_cross_validation_picks_the_true_order():
+    plant = nlc_an_model()          # order 2
+    model = identify(steady_of(plant), [dynamic_of(plant, "path12", dt_s=0.02)],
+                     alpha=plant.alpha, scaling="none", cv_order=True, validate=False)
+    assert model.em_order == 2
+    assert "cv_loo_rmse" in model.fit["manifold"]
+
+
+def _near_unstable_plant():
+    data = model_to_dict(load_preset("paper_wf_an"))
+    data["dynamic_coefficients"]["k_a43"] = -1.76     # det A(0, 0) -> ~0: slow mode ~ -0.01
+    return model_from_dict(data)
+
+
+def test_enforce_stability_keeps_a_margin():
+    plant = _near_unstable_plant()
+    worst_plant = stability.stability_report(plant)["dense_worst_real"]
+    assert -0.05 < worst_plant < 0
+    steady = steady_of(plant)
+    dyn = [dynamic_of(plant, "path12", dt_s=0.02)]
+    free = identify(steady, dyn, alpha=plant.alpha, scaling="none", validate=False)
+    assert free.fit["stability"]["dense_worst_real"] > -0.05
+    forced = identify(steady, dyn, alpha=plant.alpha, scaling="none", validate=False,
+                      enforce_stability=True)
+    assert forced.fit["stability"]["dense_worst_real"] < -0.05 + 1e-6
+    assert forced.fit["dynamics"]["enforce_stability"]["active_points"] >= 1
+
+
+def test_unstable_model_gets_a_loud_warning(caplog):
+    data = model_to_dict(load_preset("paper_wf_an"))
+    data["dynamic_coefficients"]["k_a13"] = 1.0
+    model = model_from_dict(data)
+    with caplog.at_level(logging.WARNING):
+        report = stability.stability_report(model)
+    assert not report["stable"] and report["dense_worst_real"] > 0
+    assert "UNSTABLE EME MODEL" in caplog.text
+
+
+# ------------------------------------------------------------------------- bad input
+@pytest.fixture(scope="module")
+def wf_data():
+    plant = load_preset("paper_wf_an")
+    return plant, steady_of(plant), dynamic_of(plant, "path12", dt_s=0.02)
+
+
+def test_too_few_steady_points(wf_data):
+    plant, _, dyn = wf_data
+    steady = steady_of(plant, points=3)          # 9 points < 15 coefficients
+    with pytest.raises(IdentificationError, match="9 point.*at least 15"):
+        identify(steady, [dyn], alpha=plant.alpha, scaling="none")
+
+
+def test_alpha_not_among_states_or_inputs(wf_data):
+    plant, steady, dyn = wf_data
+    with pytest.raises(IdentificationError, match="EPR are neither states nor inputs"):
+        identify(steady, [dyn], alpha=["EPR", "A_n"], scaling="none")
+    with pytest.raises(IdentificationError, match="alpha has 1 name"):
+        identify(steady, [dyn], alpha=["W_f"], scaling="none")
+
+
+def test_nan_row_is_named(wf_data):
+    plant, steady, dyn = wf_data
+    bad = Table((k, v.copy()) for k, v in steady.items())
+    bad["EPR"][4] = np.nan
+    with pytest.raises(IdentificationError, match="column EPR, row 5.*not finite"):
+        identify(bad, [dyn], alpha=plant.alpha, scaling="none")
+
+
+def test_constant_column_is_named(wf_data):
+    plant, steady, dyn = wf_data
+    bad = Table((k, v.copy()) for k, v in steady.items())
+    bad["EPR"][:] = 1.0
+    with pytest.raises(IdentificationError, match="column EPR is constant"):
+        identify(bad, [dyn], alpha=plant.alpha, scaling="minmax")
+    bad = Table((k, v.copy()) for k, v in steady.items())
+    bad["A_n"][:] = 0.5
+    with pytest.raises(IdentificationError, match="A_n is constant"):
+        identify(bad, [dyn], alpha=plant.alpha, scaling="none")
+
+
+def test_missing_column_is_named(wf_data):
+    plant, steady, dyn = wf_data
+    short = Table((k, v) for k, v in dyn.items() if k != "n_LC")
+    with pytest.raises(IdentificationError, match="dynamic data 1: missing column.*n_LC"):
+        identify(steady, [short], alpha=plant.alpha, scaling="none")
+
+
+def test_a_single_diagonal_is_rank_deficient(wf_data):
+    """Along path1 W_f = A_n, so the alpha_1 and alpha_2 terms cannot be told apart (the
+    paper: "neither Path 1 nor Path 2 alone can identify stable dynamic parameters")."""
+    plant, steady, _ = wf_data
+    dyn = dynamic_of(plant, "path1", dt_s=0.02)
+    with pytest.raises(IdentificationError, match=r"rank deficient.*2 unexcited.*dn_HC\*W_f, dn_HC\*A_n.*k_a11, k_a12"):
+        identify(steady, [dyn], alpha=plant.alpha, scaling="none")

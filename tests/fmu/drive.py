@@ -1,0 +1,35 @@
+"""Helpers of the FMU tests: drive an FMU with fmpy over an input table."""
+
+import numpy as np
+
+from eme_cosim.cosim.runner import FmuRunner
+
+
+def run_fmpy(fmu_path, inputs, outputs, step_s, read_after_step=False, start=None):
+    """Run *fmu_path* over ``inputs[name][k]`` (one value per communication point).
+
+    With ``read_after_step`` False (the harness's order) row k holds the outputs read after
+    setting the inputs of point k, before stepping; with True, the outputs after the step
+    (libcosim's order).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, len(outputs))``.
+    """
+    names = list(inputs)
+    n = len(inputs[names[0]])
+    rows = []
+    with FmuRunner(fmu_path, logging_on=True) as runner:
+        runner.initialize(start or {k: inputs[k][0] for k in names})
+        for k in range(n):
+            runner.set({name: inputs[name][k] for name in names})
+            if read_after_step:
+                runner.step(k * step_s, step_s)
+                rows.append(runner.get(outputs))
+            else:
+                rows.append(runner.get(outputs))
+                if k + 1 < n:
+                    runner.step(k * step_s, step_s)
+        assert not [m for m in runner.messages if m[0] >= 2], runner.messages
+    return np.array(rows)
