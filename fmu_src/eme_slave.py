@@ -59,6 +59,9 @@ class EmeSlave(Fmi2Slave):
         self._version = 0
         self._cache_version = -1
         self._cache = {}
+        self._alpha = None
+        self._linear_version = -1
+        self._linear_cache = {}
         self._u_used = self._normalised(self._u_raw)
         try:
             self._x = self._model.steady_state(self._u_used)
@@ -82,9 +85,17 @@ class EmeSlave(Fmi2Slave):
         steps = [v for v in variables if v["role"] == "step"]
         self._dt_max = float(steps[0]["start"]) if steps else float("inf")
         self._normalised_only = bool(self._itf["normalised_only"])
+        if not self._normalised_only:
+            self._input_maps = [(self._model.scaling.ranges[n][0], self._model.scaling.span(n))
+                                for n in self._model.inputs]
         outputs, alpha = list(self._model.outputs), list(self._model.alpha)
-        self._phys_specs = [(v["name"], v["source"], outputs.index(v["source"]))
-                            for v in variables if v["role"] == "output"]
+        # (name, index, low, span): the same affine map as Normalisation.to_phys
+        self._phys_specs = []
+        for v in variables:
+            if v["role"] == "output":
+                low, high = self._model.scaling.ranges[v["source"]]
+                self._phys_specs.append((v["name"], outputs.index(v["source"]), low,
+                                         high - low))
         self._norm_specs = [(v["name"], outputs.index(v["source"]))
                             for v in variables if v["role"] == "output_norm"]
         self._alpha_specs = [(v["name"], alpha.index(v["source"]))
@@ -114,8 +125,11 @@ class EmeSlave(Fmi2Slave):
         return rules
 
     def _normalised(self, raw):
-        return np.array([float(self._model.to_norm(name, value))
-                         for name, value in zip(self._model.inputs, raw)])
+        """Normalised inputs: ``(x - low) / (high - low)`` as Normalisation.to_norm."""
+        if self._normalised_only:
+            return np.array(raw, dtype=float)
+        return np.array([(value - low) / span for value, (low, span)
+                         in zip(raw, self._input_maps)])
 
     def _getter_for(self, var):
         role, name = var["role"], var["name"]
@@ -129,7 +143,10 @@ class EmeSlave(Fmi2Slave):
         if role in ("scale_low", "scale_high"):
             value = float(var["start"])
             return lambda: value
-        # outputs: evaluated lazily from the state and the inputs now set; never raises
+        # outputs: evaluated lazily from the state and the inputs now set; never raise
+        if role == "linear":
+            return self._rt.safe_getter(lambda: self._linear()[name],
+                                        lambda: self._linear_cache.get(name, 0.0))
         return self._rt.safe_getter(lambda: self._evaluate()[name],
                                     lambda: self._cache.get(name, 0.0))
 
@@ -167,6 +184,7 @@ class EmeSlave(Fmi2Slave):
         return self._normalised(self._u_raw)
 
     def _evaluate(self):
+        """Outputs, normalised outputs and alpha at the current state and inputs (cached)."""
         if self._cache_version == self._version:
             return self._cache
         self._ensure_model()
@@ -175,20 +193,30 @@ class EmeSlave(Fmi2Slave):
         y_n = model.output(self._x, u_n)
         alpha = model.scheduling(self._x, u_n)
         values = {}
-        for name, source, k in self._phys_specs:
-            values[name] = float(model.to_phys(source, y_n[k]))
+        for name, k, low, span in self._phys_specs:
+            values[name] = low + float(y_n[k]) * span
         for name, k in self._norm_specs:
             values[name] = float(y_n[k])
         for name, k in self._alpha_specs:
             values[name] = float(alpha[k])
-        if self._linear_specs:
-            lin = model.linearize(alpha)
-            for name, letter, i, j in self._linear_specs:
-                values[name] = float(getattr(lin, letter)[i, j])
         if all(np.isfinite(v) for v in values.values()):
             self._cache = values
             self._cache_version = self._version
+            self._alpha = alpha
         return self._cache
+
+    def _linear(self):
+        """Entries of the local linear model at the current alpha, computed only on demand
+        (``linearize`` costs more than a step, and most importers never read them)."""
+        self._evaluate()
+        if self._linear_version != self._cache_version:
+            lin = self._model.linearize(self._alpha)
+            values = {name: float(getattr(lin, letter)[i, j])
+                      for name, letter, i, j in self._linear_specs}
+            if all(np.isfinite(v) for v in values.values()):
+                self._linear_cache = values
+                self._linear_version = self._cache_version
+        return self._linear_cache
 
     def _ensure_model(self):
         """Rebuild the model after a coefficient was set (tunable parameters)."""

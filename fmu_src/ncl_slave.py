@@ -11,7 +11,11 @@ unique module name (pythonfmu issue 228) and puts beside it, in ``resources/``:
 Behaviour (README "FMUs and the validation harness"):
 
 - initialisation: at exit_initialization_mode the engine settles on the steady state of the
-  inputs held then (``engine.transient``), so constant inputs give constant outputs;
+  inputs held then (``engine.transient``). That state is an equilibrium to the solver's
+  tolerance only (|dn/dt| of order 1e-6 rpm/s), so integrating it would drift by about
+  1e-7 rpm over seconds; while the inputs keep their initial values the FMU therefore holds
+  the steady state, and a run with constant inputs stays exactly constant. The first step
+  with other inputs starts the integration (the hold is part of the FMU state);
 - each communication step is one ``TransientSimulator.step`` with the inputs held, which
   integrates in sub-steps of at most ``dt_max`` (the FMU parameter); outputs are evaluated
   at the current speeds with the inputs currently set (``TransientSimulator.set_inputs``,
@@ -63,6 +67,7 @@ class NclSlave(Fmi2Slave):
         self._values = {v["source"]: 0.0 for v in variables if v["role"] == "output"}
         self._time = 0.0
         self._dirty = False
+        self._rest_inputs = None  # inputs of the held initial steady state
         self._rt.register_interface(
             self, self._itf, Real, (Fmi2Causality, Fmi2Variability, Fmi2Initial),
             self._getter_for, self._setter_for)
@@ -169,6 +174,7 @@ class NclSlave(Fmi2Slave):
                 self._warning(f"at initialisation: {text}")
             self._sim = self._engine.transient(u[0], u[1], dt_max_s=self._dt_max)
             self._record()
+            self._rest_inputs = list(u) if not problems else None
         except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
             self._sim = None
             self._error(f"at initialisation: no steady state for W_f = {self._u_raw[0]!r} "
@@ -193,6 +199,11 @@ class NclSlave(Fmi2Slave):
             return False
         for text in self._guard.new_warnings(self._u_raw):
             self._warning(f"at t={current_time!r} s: {text}")
+        if self._rest_inputs is not None:
+            if list(self._u_raw) == self._rest_inputs:
+                self._time = current_time + step_size
+                return True
+            self._rest_inputs = None
         saved = copy.deepcopy(self._sim.get_state())
         try:
             self._sim.step(self._u_raw[0], self._u_raw[1], step_size)
@@ -212,7 +223,8 @@ class NclSlave(Fmi2Slave):
         # deep copies: the importer may restore one saved state several times
         return {"sim": None if self._sim is None else copy.deepcopy(self._sim.get_state()),
                 "u_raw": list(self._u_raw), "values": dict(self._values),
-                "dt_max": self._dt_max, "time": self._time, "warned": set(self._guard.warned)}
+                "dt_max": self._dt_max, "time": self._time, "warned": set(self._guard.warned),
+                "rest_inputs": None if self._rest_inputs is None else list(self._rest_inputs)}
 
     def _set_fmu_state(self, state):
         try:
@@ -226,6 +238,8 @@ class NclSlave(Fmi2Slave):
             self._dt_max = state["dt_max"]
             self._time = state["time"]
             self._guard.warned = set(state["warned"])
+            rest = state["rest_inputs"]
+            self._rest_inputs = None if rest is None else list(rest)
             self._dirty = True
         except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
             self._error(f"fmi2SetFMUstate: not a state of this FMU ({exc!r}); state unchanged")

@@ -63,6 +63,9 @@ def main(argv=None):
         level=logging.DEBUG if args.debug else logging.WARNING,
         format="eme-cosim: %(levelname)s: %(message)s",
     )
+    # third-party debug chatter (font matching, PIL) would drown our own --debug output
+    for noisy in ("matplotlib", "PIL"):
+        logging.getLogger(noisy).setLevel(logging.WARNING)
     try:
         status = args.handler(args)
     except (EmeCosimError, OSError) as exc:

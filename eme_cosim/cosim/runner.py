@@ -9,12 +9,33 @@ the same way. It also reads the normalisation ranges the eme-cosim FMUs carry as
 """
 
 import ctypes
+import itertools
 import shutil
 import tempfile
 
 from ..errors import EmeCosimError
 
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+
+# fmpy's logger proxy (it formats the variadic FMI message) keeps ONE process-wide target
+# function, so every runner shares one callback and messages are routed by the
+# componentEnvironment pointer, which FMUs pass back unchanged.
+_MESSAGES = {}
+_ENVIRONMENT_IDS = itertools.count(1)
+_SHARED = {}
+
+
+def _dispatch(environment, _instance, status, _category, message):
+    target = _MESSAGES.get(environment)
+    if target is not None:
+        target.append((int(status), message.decode("utf-8", "replace")))
+
+
+def _shared_logger():
+    if "logger" not in _SHARED:
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+        _SHARED["logger"] = fmi2CallbackLoggerTYPE(_dispatch)
+    return _SHARED["logger"]
 
 
 class StepRejected(EmeCosimError, RuntimeError):
@@ -69,6 +90,8 @@ class FmuRunner:
         self.inputs = [v.name for v in md.modelVariables if v.causality == "input"]
         self.outputs = [v.name for v in md.modelVariables if v.causality == "output"]
         self.messages = []
+        self._environment = next(_ENVIRONMENT_IDS)
+        _MESSAGES[self._environment] = self.messages
         self._unzip = extract(self.fmu_path, unzipdir=tempfile.mkdtemp(prefix="emecosim_run_"))
         self._callbacks = self._make_callbacks()
         name = instance_name or md.modelName
@@ -81,13 +104,11 @@ class FmuRunner:
     def _make_callbacks(self):
         from fmpy import calloc, free
         from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-
-        def logger(_env, _instance, status, _category, message):
-            self.messages.append((int(status), message.decode("utf-8", "replace")))
+                               fmi2CallbackFunctions)
 
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.logger = _shared_logger()
+        callbacks.componentEnvironment = self._environment
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         try:
@@ -169,6 +190,7 @@ class FmuRunner:
         except Exception:  # noqa: BLE001 - an instance after an error may refuse; still free
             pass
         self.fmu.freeInstance()
+        _MESSAGES.pop(self._environment, None)
         shutil.rmtree(self._unzip, ignore_errors=True)
 
     def __enter__(self):

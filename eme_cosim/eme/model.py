@@ -22,13 +22,12 @@ FMUs).
 
 import logging
 import math
-from operator import mul
 
 import numpy as np
 
 from ..data.table import Table
 from ..errors import ModelFileError, OutOfDomainError
-from . import completion, polynomial
+from . import completion, integrate, polynomial
 from .structure import Structure
 
 LOG = logging.getLogger(__name__)
@@ -143,7 +142,7 @@ class EMEModel:
         self._alpha_pos = np.array(s.alpha_pos, dtype=int)
         self._free_pos = np.array(s.free_pos, dtype=int)
         self._warned_domain = False
-        self._kernel = _Kernel(self)
+        self._kernel = integrate.Kernel(self)
 
     # ------------------------------------------------------------------ construction
     def _read_em(self, em_coefficients, problems):
@@ -322,6 +321,22 @@ class EMEModel:
         values.update(zip(self.states, x_n))
         return np.array([values[o] for o in self.outputs])
 
+    def outputs_along(self, states, inputs):
+        """:meth:`output` for every row of *states* ``(N, n)`` and *inputs* ``(N, m)``,
+        vectorised; returns ``(N, r)``."""
+        z = np.column_stack([states, inputs])
+        alpha = z[:, self._alpha_pos]
+        em = polynomial.monomials(alpha, self._exps) @ self._P.T
+        nf = len(self._free_pos)
+        dz = z[:, self._free_pos] - em[:, :nf]
+        phi = np.column_stack([alpha, np.ones(len(alpha))])
+        h = np.einsum("rjt,kt->krj", self._Kh, phi)
+        y_only = em[:, nf:] + np.einsum("krj,kj->kr", h, dz)
+        s = self.structure
+        cols = [states[:, s.states.index(o)] if o in s.states
+                else y_only[:, s.output_only.index(o)] for o in self.outputs]
+        return np.column_stack(cols) if cols else np.zeros((len(states), 0))
+
     def step(self, x_n, u_n, dt_s):
         """One classical fixed-step RK4 step with the inputs held.
 
@@ -355,6 +370,14 @@ class EMEModel:
             excess = max(low - value, value - high, 0.0) / (high - low)
             worst = max(worst, excess)
         return worst
+
+    def domain_excess_rows(self, alphas):
+        """:meth:`domain_excess` of every row of *alphas* ``(N, m)``, vectorised."""
+        lows = np.array([self.domain[a][0] for a in self.alpha])
+        highs = np.array([self.domain[a][1] for a in self.alpha])
+        alphas = np.asarray(alphas, dtype=float).reshape(-1, len(self.alpha))
+        excess = np.maximum(np.maximum(lows - alphas, alphas - highs), 0.0) / (highs - lows)
+        return excess.max(axis=1)
 
     def check_domain(self, alpha_n, context="alpha"):
         """Apply the domain policy at *alpha_n* (see the module docstring).
@@ -544,24 +567,20 @@ class EMEModel:
             raise InputDataError("simulate: input table has non-finite values")
         if dt_max_s is not None and not dt_max_s > 0:
             raise InputDataError(f"simulate: dt_max_s is {dt_max_s!r}; expected > 0")
-        x = self.steady_state(u[0]).tolist()
-        u_rows = u.tolist()
-        rk4, out_fn = self._kernel.rk4, self._kernel.output
-        y = np.empty((len(time_s), len(self.outputs)))
-        states = np.empty((len(time_s), self.structure.n))
-        for k in range(len(time_s)):
-            states[k] = x
-            y[k] = out_fn(x, u_rows[k])
-            if k + 1 < len(time_s):
-                dt = time_s[k + 1] - time_s[k]
-                n_sub = 1 if dt_max_s is None else max(1, int(math.ceil(dt / dt_max_s - 1e-9)))
-                h = dt / n_sub
-                uk = u_rows[k]
-                for _ in range(n_sub):
-                    x = rk4(x, uk, h)
-        z = np.column_stack([states, u])
-        alphas = z[:, self._alpha_pos]
-        worst = int(np.argmax([self.domain_excess(a) for a in alphas]))
+        x0 = self.steady_state(u[0])
+        dt = np.diff(time_s)
+        n_sub = (np.ones(dt.size, dtype=int) if dt_max_s is None
+                 else np.maximum(1, np.ceil(dt / dt_max_s - 1e-9).astype(int)))
+        if self._kernel.linear:
+            states = integrate.linear_rk4_path(self, x0, u, dt, n_sub)
+        elif self._kernel.one_state:
+            states = integrate.one_state_rk4_path(self, x0, u, dt, n_sub)
+        else:
+            states = integrate.rk4_path(self._kernel, x0, u, dt, n_sub)
+        y = self.outputs_along(states, u)
+        alphas = np.column_stack([states, u])[:, self._alpha_pos]
+        excess = self.domain_excess_rows(alphas)
+        worst = int(np.argmax(excess))
         self.check_domain(alphas[worst], context=f"simulate at t={time_s[worst]:.6g} s")
         out = Table(time=time_s.copy())
         for name in self.inputs:
@@ -569,83 +588,3 @@ class EMEModel:
         for j, name in enumerate(self.outputs):
             out[name] = self.to_phys(name, y[:, j])
         return out
-
-
-class _Kernel:
-    """The state derivative and RK4 step on plain Python floats.
-
-    For the model sizes of engine work (n, m <= a few) interpreted float arithmetic is about
-    three times faster than numpy's per-call overhead, and the RK4 loop is the whole cost of
-    a simulation (and of every FMU step). Same equations as :meth:`EMEModel.state_derivative`
-    (the tests compare them).
-    """
-
-    def __init__(self, model):
-        s = model.structure
-        self.n = s.n
-        self.alpha_pos = list(s.alpha_pos)
-        self.free_pos = list(s.free_pos)
-        self.order = model.em_order
-        self.exps = [tuple(int(v) for v in e) for e in model._exps]
-        self.p_free = model._P[:len(s.free_pos)].tolist()
-        self.kg = model._Kg.tolist()
-        self.p_out = model._P[len(s.free_pos):].tolist()
-        self.kh = model._Kh.tolist()
-        # where each output comes from: ("x", state index) or ("y", output-only index)
-        self.out_src = [("x", s.states.index(o)) if o in s.states
-                        else ("y", s.output_only.index(o)) for o in s.outputs]
-
-    def _alpha_mono_dz(self, z):
-        alpha = [z[p] for p in self.alpha_pos]
-        powers = []
-        for a in alpha:
-            row = [1.0]
-            for _ in range(self.order):
-                row.append(row[-1] * a)
-            powers.append(row)
-        if len(alpha) == 2:
-            p0, p1 = powers
-            mono = [p0[i] * p1[j] for i, j in self.exps]
-        else:
-            mono = []
-            for e in self.exps:
-                v = 1.0
-                for t, et in enumerate(e):
-                    v *= powers[t][et]
-                mono.append(v)
-        dz = [z[p] - sum(map(mul, coefs, mono))
-              for p, coefs in zip(self.free_pos, self.p_free)]
-        return alpha, mono, dz
-
-    @staticmethod
-    def _affine_times(rows, alpha, dz):
-        out = []
-        for row in rows:
-            acc = 0.0
-            for entry, d in zip(row, dz):
-                acc += (sum(map(mul, entry, alpha)) + entry[-1]) * d
-            out.append(acc)
-        return out
-
-    def output(self, x, u):
-        """Outputs in model order as a list, from lists *x* and *u* (normalised)."""
-        alpha, mono, dz = self._alpha_mono_dz(x + u)
-        lin = self._affine_times(self.kh, alpha, dz)
-        y_only = [sum(map(mul, coefs, mono)) + v
-                  for coefs, v in zip(self.p_out, lin)]
-        return [x[i] if kind == "x" else y_only[i] for kind, i in self.out_src]
-
-    def derivative(self, x, u):
-        """``x'`` as a list, from lists *x* and *u* (normalised)."""
-        alpha, _, dz = self._alpha_mono_dz(x + u)
-        return self._affine_times(self.kg, alpha, dz)
-
-    def rk4(self, x, u, h):
-        """One classical RK4 step of length *h* [s] with *u* held (lists in, list out)."""
-        f = self.derivative
-        k1 = f(x, u)
-        k2 = f([xi + 0.5 * h * ki for xi, ki in zip(x, k1)], u)
-        k3 = f([xi + 0.5 * h * ki for xi, ki in zip(x, k2)], u)
-        k4 = f([xi + h * ki for xi, ki in zip(x, k3)], u)
-        return [xi + (h / 6.0) * (a + 2.0 * b + 2.0 * c + d)
-                for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]

@@ -37,7 +37,7 @@ def mach_from_flow(q, g):
             new = 0.5 * mach
         elif new >= 1.0:
             new = 0.5 * (mach + 1.0)
-        if abs(new - mach) < 1e-13:
+        if abs(new - mach) < 1e-8:   # quadratic: remaining error ~1e-16
             return new, False
         mach = new
     return mach, False

@@ -162,6 +162,10 @@ def _delta(fuel):
 
 AIR = Mixture(0.0, AIR_LOW, AIR_HIGH, AIR_R)
 
+# Recently built mixtures by (far, fuel): the converged match is re-evaluated for outputs and
+# the linearisation revisits the same points, so repeats are common.
+_MIX_CACHE = {}
+
 
 def mixture(far, fuel=JET_A):
     """The :class:`Mixture` of dry air with the products of burning *far* kg fuel per kg air.
@@ -177,15 +181,19 @@ def mixture(far, fuel=JET_A):
     if not (0.0 < far < fuel.far_stoich):
         raise OutOfDomainError(f"fuel-air ratio is {far!r}; expected 0..{fuel.far_stoich:.4f} "
                                f"(lean combustion of {fuel.name})")
+    key = (far, id(fuel))
+    hit = _MIX_CACHE.get(key)
+    if hit is not None:
+        return hit
     dlow, dhigh, dR = _delta(fuel)
     inv = 1.0 / (1.0 + far)
     low = tuple((a + far * d) * inv for a, d in zip(AIR_LOW, dlow))
     high = tuple((a + far * d) * inv for a, d in zip(AIR_HIGH, dhigh))
-    return Mixture(far, low, high, (AIR_R + far * dR) * inv)
-
-
-def _coeffs(t_k, mix):
-    return mix.low if t_k < T_SWITCH_K else mix.high
+    mix = Mixture(far, low, high, (AIR_R + far * dR) * inv)
+    if len(_MIX_CACHE) > 64:
+        _MIX_CACHE.clear()
+    _MIX_CACHE[key] = mix
+    return mix
 
 
 def cp(t_k, mix):
@@ -236,7 +244,7 @@ def _check_t(t_k, what):
 
 
 def t_from_h(h_j_kg, mix, t_guess_k=1000.0):
-    """Temperature [K] with ``enthalpy(T) == h_j_kg`` (Newton, to 1e-10 K).
+    """Temperature [K] with ``enthalpy(T) == h_j_kg`` (Newton, to < 1e-10 K).
 
     Raises
     ------
@@ -250,28 +258,41 @@ def t_from_h(h_j_kg, mix, t_guess_k=1000.0):
         t += dt
         if t < T_MIN_K or t > T_MAX_K:
             _check_t(t, "t_from_h")
-        if -1e-10 < dt < 1e-10:
+        if -1e-6 < dt < 1e-6:     # quadratic convergence: remaining error < 1e-11 K
             return t
     raise OutOfDomainError(f"t_from_h: no temperature for h = {h_j_kg!r} J/kg")
 
 
-def t_isentropic(t1_k, pressure_ratio, mix):
+def s_cp(t_k, mix):
+    """``(s°(T) [J/(kg K)], cp [J/(kg K)])`` at *t_k* [K], sharing the work."""
+    a = mix.low if t_k < T_SWITCH_K else mix.high
+    ti = 1.0 / t_k
+    s = (-0.5 * a[0] * ti * ti - a[1] * ti + a[2] * math.log(t_k) + a[8]
+         + t_k * (a[3] + t_k * (a[4] / 2.0 + t_k * (a[5] / 3.0 + t_k * a[6] / 4.0))))
+    c = (a[0] * ti + a[1]) * ti + a[2] + t_k * (a[3] + t_k * (a[4] + t_k * (a[5] + t_k * a[6])))
+    return s, c
+
+
+def t_isentropic(t1_k, pressure_ratio, mix, t_guess_k=None):
     """Temperature [K] after an isentropic change by *pressure_ratio* (p2/p1) from *t1_k*.
 
-    Solves ``s°(T2) = s°(T1) + R ln(p2/p1)`` by Newton (ds/dT = cp/T).
+    Solves ``s°(T2) = s°(T1) + R ln(p2/p1)`` by Newton (ds/dT = cp/T). Newton converges
+    quadratically, so stopping once a correction is below 1e-6 K leaves an error < 1e-11 K.
     """
-    target = entropy0(t1_k, mix) + mix.R * math.log(pressure_ratio)
-    # perfect-gas first guess
-    g = gamma(t1_k, mix)
-    t = t1_k * pressure_ratio ** ((g - 1.0) / g)
+    s1, c1 = s_cp(t1_k, mix)
+    target = s1 + mix.R * math.log(pressure_ratio)
+    if t_guess_k is None:
+        # perfect-gas first guess with gamma at the inlet temperature
+        g = c1 / (c1 - mix.R)
+        t = t1_k * pressure_ratio ** ((g - 1.0) / g)
+    else:
+        t = t_guess_k
     for _ in range(30):
-        a = mix.low if t < T_SWITCH_K else mix.high
-        s = entropy0(t, mix)
-        c = cp(t, mix)
+        s, c = s_cp(t, mix)
         dt = (target - s) * t / c
         t += dt
         if t < T_MIN_K or t > T_MAX_K:
             _check_t(t, "t_isentropic")
-        if -1e-10 < dt < 1e-10:
+        if -1e-6 < dt < 1e-6:
             return t
     raise OutOfDomainError(f"t_isentropic: no solution from {t1_k!r} K, PR {pressure_ratio!r}")

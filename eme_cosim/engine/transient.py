@@ -7,9 +7,12 @@ inverse Jacobian kept; the speeds then follow from each shaft's power imbalance:
 
     dn/dt = (P_turb eta_mech - P_comp) / (J omega) * 60 / (2 pi)
 
-Integration is Heun's method (explicit trapezoidal, second order) with a fixed internal step
-of at most ``dt_max_s``; each step needs two matches (the match at the end of a step is the
-first stage of the next). ``method="rk4"`` is available for reference solutions.
+Integration uses a fixed internal step of at most ``dt_max_s``. The default ``"ab2"`` is the
+second-order Adams-Bashforth method, which needs one match per step (the derivative one step
+back is reused); after every input jump it restarts with one step of Heun's method (explicit
+trapezoidal, second order, two matches), since the old derivative belongs to other inputs.
+``"heun"`` and ``"rk4"`` are available as references. Each match is warm-started by a
+secant (Broyden) model of how the match unknowns move with speeds and inputs.
 """
 
 import math
@@ -18,6 +21,11 @@ from ..data.table import Table
 from ..errors import InputDataError
 from .solver import BroydenNewton
 from .turbofan import MATCH_UNKNOWNS, OUTPUTS, _MAX_STEP
+
+#: Integration methods: "ab2" (default) is the second-order Adams-Bashforth method with one
+#: match per step, restarted with a Heun step whenever an input jumps; "heun" is the explicit
+#: trapezoidal rule (two matches per step); "rk4" the classical fourth-order method.
+METHODS = ("ab2", "heun", "rk4")
 
 
 class TransientSimulator:
@@ -30,14 +38,14 @@ class TransientSimulator:
         Initial inputs [kg/s, m²]; the simulator starts on their steady state.
     dt_max_s : float
         Largest internal step [s].
-    method : {"heun", "rk4"}
+    method : {"ab2", "heun", "rk4"}
     """
 
-    def __init__(self, engine, W_f0, A_n0, dt_max_s=0.01, method="heun"):
+    def __init__(self, engine, W_f0, A_n0, dt_max_s=0.01, method="ab2"):
         if not (isinstance(dt_max_s, (int, float)) and math.isfinite(dt_max_s) and dt_max_s > 0):
             raise InputDataError(f"dt_max_s is {dt_max_s!r}; expected a positive step [s]")
-        if method not in ("heun", "rk4"):
-            raise InputDataError(f"method is {method!r}; expected 'heun' or 'rk4'")
+        if method not in METHODS:
+            raise InputDataError(f"method is {method!r}; expected one of {', '.join(METHODS)}")
         self.engine = engine
         self.dt_max_s = float(dt_max_s)
         self.method = method
@@ -48,7 +56,16 @@ class TransientSimulator:
         self.solver = BroydenNewton(4, tol=1e-9, max_step=_MAX_STEP[:4], names=MATCH_UNKNOWNS)
         self.solver.x = list(op.unknowns[:4])
         self._net = [0.0, 0.0]
+        # secant predictor of the match unknowns (see _predict); z = normalised (n, u)
+        sc = engine.scaling
+        self._zs = (1.0 / engine.hp_shaft.n_design, 1.0 / engine.lp_shaft.n_design,
+                    1.0 / sc.span("W_f"), 1.0 / sc.span("A_n"))
+        self._sens = [[0.0] * 4 for _ in range(4)]
+        self._z_last = None
+        self._x_last = None
         self._k = None          # derivative at the current state and inputs
+        self._k_prev = None     # derivative one step back (Adams-Bashforth), None to restart
+        self._h_prev = None
         self._outputs = None
         self.matches = 0
         self._k = self._derivative(self.n, self.u)
@@ -67,15 +84,47 @@ class TransientSimulator:
             return res
 
         inputs = {"W_f": w_f, "A_n": a_n, "n_HC": n_hc, "n_LC": n_lc, "time_s": self.time_s}
-        self.solver.solve(fun, None, inputs)
+        z = (n_hc * self._zs[0], n_lc * self._zs[1], w_f * self._zs[2], a_n * self._zs[3])
+        x_guess = self._predict(z)
+        x, _, _ = self.solver.solve(fun, x_guess, inputs)
+        self._learn(z, x)
         # the solver's last evaluation is the converged point, so net[] belongs to it
         self.matches += 1
         return (eng.hp_shaft.speed_derivative_net(n_hc, net[0]),
                 eng.lp_shaft.speed_derivative_net(n_lc, net[1]))
 
+    def _predict(self, z):
+        """Start point of the next match: last solution + secant sensitivity x (dn, du)."""
+        x = self.solver.x
+        if self._z_last is None:
+            return list(x)
+        dz = [a - b for a, b in zip(z, self._z_last)]
+        m = self._sens
+        return [x[i] + sum(m[i][j] * dz[j] for j in range(4)) for i in range(4)]
+
+    def _learn(self, z, x):
+        """Broyden (secant) update of d(match unknowns)/d(normalised speeds, inputs)."""
+        if self._z_last is not None:
+            dz = [a - b for a, b in zip(z, self._z_last)]
+            zz = sum(v * v for v in dz)
+            if zz > 1e-24:
+                m = self._sens
+                dx = [a - b for a, b in zip(x, self._x_last)]
+                for i in range(4):
+                    err = dx[i] - sum(m[i][j] * dz[j] for j in range(4))
+                    f = err / zz
+                    m[i] = [m[i][j] + f * dz[j] for j in range(4)]
+        self._z_last = z
+        self._x_last = list(x)
+
     def _substep(self, h, u0, u1):
         n, k1 = self.n, self._k
-        if self.method == "heun":
+        if self.method == "ab2" and self._k_prev is not None and u0 == self.u:
+            # variable-step Adams-Bashforth 2: one match per step
+            r = 0.5 * h / self._h_prev
+            kp = self._k_prev
+            new = [n[i] + h * ((1.0 + r) * k1[i] - r * kp[i]) for i in range(2)]
+        elif self.method in ("heun", "ab2"):
             n_p = [n[0] + h * k1[0], n[1] + h * k1[1]]
             k2 = self._derivative(n_p, u1)
             new = [n[0] + 0.5 * h * (k1[0] + k2[0]), n[1] + 0.5 * h * (k1[1] + k2[1])]
@@ -87,6 +136,7 @@ class TransientSimulator:
             new = [n[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(2)]
         self.n = new
         self.u = list(u1)
+        self._k_prev, self._h_prev = k1, h
         self._k = self._derivative(new, u1)
 
     def set_inputs(self, W_f, A_n):
@@ -95,6 +145,7 @@ class TransientSimulator:
         if u != self.u:
             self.u = u
             self._k = self._derivative(self.n, u)
+            self._k_prev = None        # inputs jumped: restart the multistep method
             self._outputs = None
 
     def step(self, W_f, A_n, dt_s):
@@ -124,8 +175,7 @@ class TransientSimulator:
         """Output name -> value (physical units) at the current time, states and inputs."""
         if self._outputs is None:
             eng = self.engine
-            _, _, _, info = eng.evaluate(self.solver.x, self.u[0], self.u[1], self.n[0],
-                                         self.n[1], full=True)
+            info = eng.last_info(self.solver.x, self.u[0], self.u[1], self.n[0], self.n[1])
             self._outputs = eng.output_values(info, self.n[0], self.n[1])
         return dict(self._outputs)
 
@@ -137,7 +187,11 @@ class TransientSimulator:
     def get_state(self):
         """Complete state (time, speeds, inputs, solver warm start): :meth:`set_state` repeats."""
         return {"time_s": self.time_s, "n": list(self.n), "u": list(self.u),
-                "k": tuple(self._k), "solver": self.solver.get_state()}
+                "k": tuple(self._k), "solver": self.solver.get_state(),
+                "k_prev": None if self._k_prev is None else tuple(self._k_prev),
+                "h_prev": self._h_prev,
+                "predictor": ([list(r) for r in self._sens], self._z_last,
+                              None if self._x_last is None else list(self._x_last))}
 
     def set_state(self, state):
         """Restore a state from :meth:`get_state`."""
@@ -145,11 +199,18 @@ class TransientSimulator:
         self.n = list(state["n"])
         self.u = list(state["u"])
         self._k = tuple(state["k"])
+        self._k_prev = None if state["k_prev"] is None else tuple(state["k_prev"])
+        self._h_prev = state["h_prev"]
         self.solver.set_state(state["solver"])
+        sens, z_last, x_last = state["predictor"]
+        self._sens = [list(r) for r in sens]
+        self._z_last = z_last
+        self._x_last = None if x_last is None else list(x_last)
         self._outputs = None
 
 
-def simulate(engine, time_s, W_f, A_n, dt_max_s=0.01, interp="zoh", progress=None):
+def simulate(engine, time_s, W_f, A_n, dt_max_s=0.01, interp="zoh", progress=None,
+             method="ab2"):
     """Transient response to sampled input histories.
 
     Parameters
@@ -163,6 +224,8 @@ def simulate(engine, time_s, W_f, A_n, dt_max_s=0.01, interp="zoh", progress=Non
         Inputs held from one sample to the next, or interpolated linearly.
     progress : eme_cosim.progress.Progress-like, optional
         Object with ``update(n)``; called once per row.
+    method : str
+        Integration method, see :data:`METHODS`.
 
     Returns
     -------
@@ -185,7 +248,8 @@ def simulate(engine, time_s, W_f, A_n, dt_max_s=0.01, interp="zoh", progress=Non
         r = int(np.flatnonzero(~(steps > 0))[0]) + 1
         raise InputDataError(f"time_s row {r + 1}: {t[r]!r} does not exceed {t[r - 1]!r}; "
                              f"expected strictly increasing time")
-    sim = TransientSimulator(engine, float(wf[0]), float(an[0]), dt_max_s=dt_max_s)
+    sim = TransientSimulator(engine, float(wf[0]), float(an[0]), dt_max_s=dt_max_s,
+                             method=method)
     out = {name: np.empty(t.size) for name in OUTPUTS}
     row = sim.outputs
     for name in OUTPUTS:

@@ -205,9 +205,9 @@ class Turbofan:
         """
         rl_fan, rl_hpc, pr_hpt_n, pr_lpt_n = x
         st2 = self.st2_ref
-        st13, p_fan, sm_fan, off_fan = self.fan.run(st2, n_lc, rl_fan)
+        st13, p_fan, _, off_fan = self.fan.run(st2, n_lc, rl_fan, False)
         st25 = self.duct25.run(st13)
-        st3, p_hpc, sm_hpc, off_hpc = self.hpc.run(st25, n_hc, rl_hpc)
+        st3, p_hpc, _, off_hpc = self.hpc.run(st25, n_hc, rl_hpc, False)
         w_bypass = st13.W - st3.W
         if w_bypass <= 1e-3 * st13.W or st3.W <= 0.0:
             raise InfeasibleIterate(f"bypass flow {w_bypass:.4g} kg/s not positive")
@@ -227,23 +227,45 @@ class Turbofan:
                (ps5 - ps16) / self._ps_ref, (st7.W - w_cap) / self._w7_ref]
         net_hp = self.hp_shaft.net_power(p_hpt, p_hpc)
         net_lp = self.lp_shaft.net_power(p_lpt, p_fan)
+        # everything the full info needs, kept so that the outputs of a converged match
+        # (the solver's last evaluation) cost no second cycle evaluation
+        self._last = ((tuple(x), w_f, a_n, n_hc, n_lc),
+                      (st2, st13, st25, st3, st4, st45, st5, st16, st6, st7, p_fan, p_hpc,
+                       p_hpt, p_lpt, pr_hpt, pr_lpt, w_bypass, mix_info,
+                       (off_fan, off_hpc, off_hpt, off_lpt)))
         if not full:
             return res, net_hp, net_lp, None
+        return res, net_hp, net_lp, self._info(self._last[1], a_n, n_hc, n_lc)
+
+    def last_info(self, x, w_f, a_n, n_hc, n_lc):
+        """Full info of the point (x, inputs, speeds): reused from the last evaluation if it
+        was exactly this point, else evaluated afresh."""
+        key = (tuple(x), w_f, a_n, n_hc, n_lc)
+        last = getattr(self, "_last", None)
+        if last is not None and last[0] == key:
+            return self._info(last[1], a_n, n_hc, n_lc)
+        return self.evaluate(x, w_f, a_n, n_hc, n_lc, full=True)[3]
+
+    def _info(self, cyc, a_n, n_hc, n_lc):
+        (st2, st13, st25, st3, st4, st45, st5, st16, st6, st7, p_fan, p_hpc, p_hpt, p_lpt,
+         pr_hpt, pr_lpt, w_bypass, mix_info, offs) = cyc
+        off_fan, off_hpc, off_hpt, off_lpt = offs
+        sm_fan, off_sf = self.fan.surge_margin(st2, n_lc, st13)
+        sm_hpc, off_sh = self.hpc.surge_margin(st25, n_hc, st3)
         fg, v8, p8, choked = self.nozzle.thrust(st7, a_n, self.p_amb_pa)
         # stations 2 and 25 carry the flows the fan and HPC maps pass at this point
         st2 = Station(st13.W, st2.Tt, st2.Pt, st2.ht, st2.mix)
         st25 = Station(st3.W, st25.Tt, st25.Pt, st25.ht, st25.mix)
-        info = {
+        return {
             "stations": {"2": st2, "13": st13, "16": st16, "25": st25, "3": st3, "4": st4,
                          "45": st45, "5": st5, "6": st6, "7": st7},
             "SM_fan": sm_fan, "SM_HPC": sm_hpc, "F_g": fg, "V8": v8, "p8": p8,
             "nozzle_choked": choked, "BPR": w_bypass / st3.W,
             "powers_W": {"fan": p_fan, "HPC": p_hpc, "HPT": p_hpt, "LPT": p_lpt},
             "PR_HPT": pr_hpt, "PR_LPT": pr_lpt, "mixer_mach": mix_info[:3],
-            "off_map": {"fan": off_fan, "HPC": off_hpc, "HPT": off_hpt, "LPT": off_lpt,
-                        "mixer": mix_info[3]},
+            "off_map": {"fan": off_fan or off_sf, "HPC": off_hpc or off_sh, "HPT": off_hpt,
+                        "LPT": off_lpt, "mixer": mix_info[3]},
         }
-        return res, net_hp, net_lp, info
 
     def match_residuals(self, w_f, a_n, n_hc, n_lc):
         """The 4-residual function of the match at fixed speeds (for the solver)."""
@@ -374,16 +396,17 @@ class Turbofan:
                                     x, inputs)
         return x, r, it
 
-    def transient(self, W_f0, A_n0, dt_max_s=0.01, method="heun"):
+    def transient(self, W_f0, A_n0, dt_max_s=0.01, method="ab2"):
         """A :class:`~.transient.TransientSimulator` starting on the steady state of the inputs."""
         from .transient import TransientSimulator
         return TransientSimulator(self, W_f0, A_n0, dt_max_s=dt_max_s, method=method)
 
-    def simulate(self, time_s, W_f, A_n, dt_max_s=0.01, interp="zoh", progress=None):
+    def simulate(self, time_s, W_f, A_n, dt_max_s=0.01, interp="zoh", progress=None,
+                 method="ab2"):
         """Transient response to input histories; see :func:`.transient.simulate`."""
         from .transient import simulate
         return simulate(self, time_s, W_f, A_n, dt_max_s=dt_max_s, interp=interp,
-                        progress=progress)
+                        progress=progress, method=method)
 
     def linearize(self, W_f, A_n, rel_step=1e-4):
         """Finite-difference linear model at the steady point; see :func:`.linearize.linearize`."""

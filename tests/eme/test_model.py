@@ -133,3 +133,30 @@ def test_simulate_holds_inputs_and_keeps_rows(preset_wf):
     assert list(result) == ["time", "W_f", "A_n", "n_HC", "n_LC", "EPR"]
     assert result.n_rows == t.size
     np.testing.assert_array_equal(result["W_f"], wf)
+
+
+@pytest.mark.parametrize("n_sub", [1, 3])
+def test_vectorised_linear_path_equals_step_by_step_rk4(preset_wf, n_sub):
+    """alpha = W_f, A_n takes the vectorised path; it must equal model.step repeated."""
+    from eme_cosim.eme import integrate
+    t, wf, an = normalised_path("path12-noise", dt_s=0.05)
+    u = np.column_stack([wf, an])
+    x0 = preset_wf.steady_state(u[0])
+    dt = np.diff(t)
+    fast = integrate.linear_rk4_path(preset_wf, x0, u, dt, np.full(dt.size, n_sub))
+    x, slow = x0, [x0]
+    for k in range(dt.size):
+        for _ in range(n_sub):
+            x = preset_wf.step(x, u[k], dt[k] / n_sub)
+        slow.append(x)
+    np.testing.assert_allclose(fast, np.array(slow), rtol=0, atol=1e-13)
+    assert preset_wf._kernel.linear
+
+
+def test_vectorised_outputs_equal_pointwise_outputs(any_model):
+    rng = np.random.default_rng(2)
+    x, u = rng.uniform(0, 1, (30, 2)), rng.uniform(0, 1, (30, 2))
+    batch = any_model.outputs_along(x, u)
+    for k in range(30):
+        np.testing.assert_allclose(batch[k], any_model.output(x[k], u[k]), rtol=1e-13,
+                                   atol=1e-15)

@@ -66,8 +66,10 @@ def test_shaft_power_balances(engine, point):
     p = point.info["powers_W"]
     hp = p["HPT"] * engine.hp_shaft.eta_mech - p["HPC"]
     lp = p["LPT"] * engine.lp_shaft.eta_mech - p["fan"]
-    assert abs(hp) / p["HPC"] < TOL
-    assert abs(lp) / p["fan"] < TOL
+    # residuals are normalised by the design compressor powers
+    assert abs(hp) < TOL * engine.design_point["P_HPC_W"]
+    assert abs(lp) < TOL * engine.design_point["P_fan_W"]
+    assert abs(hp) / p["HPC"] < 2 * TOL and abs(lp) / p["fan"] < 2 * TOL
 
 
 def test_combustor_energy_balance(engine, point):

@@ -5,8 +5,13 @@ import numpy as np
 from eme_cosim.cosim.runner import FmuRunner
 
 
-def run_fmpy(fmu_path, inputs, outputs, step_s, read_after_step=False, start=None):
+def run_fmpy(fmu_path, inputs, outputs, step_s, read_after_step=False, start=None,
+             time_s=None):
     """Run *fmu_path* over ``inputs[name][k]`` (one value per communication point).
+
+    Communication points are ``k * step_s``, or *time_s* when given (then step k is
+    ``time_s[k + 1] - time_s[k]``, exactly what an in-process simulation of the same table
+    integrates).
 
     With ``read_after_step`` False (the harness's order) row k holds the outputs read after
     setting the inputs of point k, before stepping; with True, the outputs after the step
@@ -19,17 +24,22 @@ def run_fmpy(fmu_path, inputs, outputs, step_s, read_after_step=False, start=Non
     """
     names = list(inputs)
     n = len(inputs[names[0]])
+    if time_s is None:
+        time_s = np.arange(n + 1) * step_s
+    time_s = np.asarray(time_s, dtype=float)
+    if read_after_step and len(time_s) == n:
+        time_s = np.append(time_s, time_s[-1] + step_s)
     rows = []
     with FmuRunner(fmu_path, logging_on=True) as runner:
         runner.initialize(start or {k: inputs[k][0] for k in names})
         for k in range(n):
             runner.set({name: inputs[name][k] for name in names})
             if read_after_step:
-                runner.step(k * step_s, step_s)
+                runner.step(time_s[k], time_s[k + 1] - time_s[k])
                 rows.append(runner.get(outputs))
             else:
                 rows.append(runner.get(outputs))
                 if k + 1 < n:
-                    runner.step(k * step_s, step_s)
+                    runner.step(time_s[k], time_s[k + 1] - time_s[k])
         assert not [m for m in runner.messages if m[0] >= 2], runner.messages
     return np.array(rows)

@@ -6,7 +6,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from conftest import PRESETS
+from fmu_fixtures import PRESETS
 from drive import run_fmpy
 from eme_cosim.cosim.runner import FmuRunner
 from eme_cosim.data.paths import normalised_path, standard_path

@@ -63,14 +63,15 @@ class Compressor:
         (wc, eff, pr), off = self.map.grid(nc_map, rline)
         return wc * self.s_wc, 1.0 + self.s_pr * (pr - 1.0), eff * self.s_eff, off
 
-    def run(self, st_in, n_rpm, rline):
+    def run(self, st_in, n_rpm, rline, surge_margin=True):
         """Evaluate the compressor at mechanical speed *n_rpm* and *rline*.
 
         Returns
         -------
         tuple
             ``(station_out, power_W, surge_margin_pct, off_map)``; ``station_out.W`` is the
-            flow the map passes (the solver matches it against the flow elsewhere).
+            flow the map passes (the solver matches it against the flow elsewhere). With
+            ``surge_margin=False`` the margin (an extra map lookup) is skipped and ``None``.
         """
         theta = st_in.Tt / T_REF_K
         sq = math.sqrt(theta)
@@ -82,7 +83,19 @@ class Compressor:
         h_s = thermo.enthalpy(t_s, mix)
         ht_out = st_in.ht + (h_s - st_in.ht) / eff
         tt_out = thermo.t_from_h(ht_out, mix, st_in.Tt + (t_s - st_in.Tt) / eff)
+        out = Station(w, tt_out, st_in.Pt * pr, ht_out, mix)
+        if not surge_margin:
+            return out, w * (ht_out - st_in.ht), None, off
         wc_s, pr_s, _, off_s = self.map_point(nc_map, self.map.rline_stall)
         sm = ((pr_s / wc_s) / (pr / wc) - 1.0) * 100.0
-        out = Station(w, tt_out, st_in.Pt * pr, ht_out, mix)
         return out, w * (ht_out - st_in.ht), sm, off or off_s
+
+    def surge_margin(self, st_in, n_rpm, st_out):
+        """Surge margin [%] (see module docstring) and off-map flag of an evaluated point."""
+        theta = st_in.Tt / T_REF_K
+        sq = math.sqrt(theta)
+        nc_map = n_rpm / sq / self.s_nc
+        wc = st_out.W * sq / (st_in.Pt / P_REF_PA)
+        pr = st_out.Pt / st_in.Pt
+        wc_s, pr_s, _, off = self.map_point(nc_map, self.map.rline_stall)
+        return ((pr_s / wc_s) / (pr / wc) - 1.0) * 100.0, off

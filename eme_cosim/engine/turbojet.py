@@ -1,0 +1,155 @@
+"""Single-spool turbojet assembled from the same component library as the turbofan.
+
+It reproduces NASA pyCycle's ``example_cycles/simple_turbojet.py`` benchmark
+(OpenMDAO/pyCycle, ``example_cycles/tests/benchmark_simple_turbojet.py``): SLS ISA, inlet,
+compressor on the AXI5 map, burner (dP/P 0.03, pyCycle's JP-7 with zero reactant enthalpy),
+turbine on the LPT2269 map, convergent-divergent nozzle ideally expanded with Cv 0.99, one
+shaft without losses.
+
+- Design (:meth:`Turbojet.design`): net thrust, T_t4, compressor PR and efficiency,
+  turbine efficiency given; airflow, FAR and turbine PR follow (thrust scales with airflow at
+  a fixed cycle, the turbine PR from the shaft balance); maps are scaled at their design
+  points and the nozzle throat area is fixed.
+- Off-design (:meth:`Turbojet.off_design`): net thrust given; the Newton-Broyden solver
+  finds compressor R-line, turbine PR, shaft speed and FAR from turbine flow continuity,
+  throat flow at the design area, shaft power balance and the thrust target.
+
+Inputs and outputs are SI; :data:`LBF_N`, :data:`LBM_KG`, :data:`DEGR_K` convert pyCycle's
+English units at the edge.
+"""
+
+import pathlib
+
+from ..data.locations import models_dir as default_models_dir
+from . import thermo
+from .components import Combustor, Compressor, Inlet, Nozzle, Shaft, Turbine
+from .components.turbine import pr_for_work
+from .maps import load_map
+from .solver import BroydenNewton
+
+LBF_N = 4.4482216152605
+LBM_KG = 0.45359237
+DEGR_K = 5.0 / 9.0
+T_SLS_K = 288.15
+P_SLS_PA = 101325.0
+
+
+def tsfc_lbm_lbf_h(w_fuel_kg_s, fn_n):
+    """Thrust-specific fuel consumption in lbm/(lbf h) from SI fuel flow and thrust."""
+    return (w_fuel_kg_s / LBM_KG * 3600.0) / (fn_n / LBF_N)
+
+
+class Turbojet:
+    """Single-spool turbojet.
+
+    Parameters
+    ----------
+    models_dir : path-like, optional
+        Folder with ``maps/`` (default :func:`eme_cosim.data.locations.models_dir`).
+    compressor_map, turbine_map : str
+        Map names (default pyCycle's AXI5 and LPT2269).
+    burner_dp_qp, nozzle_cv : float
+        Burner pressure loss and nozzle velocity coefficient.
+    fuel : thermo.Fuel
+        Default pyCycle's JP-7 convention (zero reactant enthalpy).
+    """
+
+    def __init__(self, models_dir=None, compressor_map="AXI5", turbine_map="LPT2269",
+                 burner_dp_qp=0.03, nozzle_cv=0.99, fuel=thermo.JP7_PYCYCLE):
+        root = pathlib.Path(models_dir) if models_dir is not None else default_models_dir()
+        maps = root / "maps"
+        self.inlet = Inlet(1.0)
+        self.comp = Compressor(load_map(maps, compressor_map), "compressor")
+        self.burner = Combustor(fuel, burner_dp_qp, 1.0)
+        self.turb = Turbine(load_map(maps, turbine_map), "turbine")
+        self.nozzle = Nozzle("cd", cv=nozzle_cv)
+        self.shaft = None
+        self.t_amb_k, self.p_amb_pa = T_SLS_K, P_SLS_PA
+        self.design_point = None
+
+    def _cycle_per_flow(self, w_kg_s, pr, eff_c, t4_k, eff_t, n_rpm):
+        st2, ram = self.inlet.run(w_kg_s, self.t_amb_k, self.p_amb_pa, 1e-6)
+        self.comp.size(st2, pr, eff_c, n_rpm)
+        st3, p_c, _, _ = self.comp.run(st2, n_rpm, self.comp.rline_design)
+        w_f = self._fuel_for_t4(st3, t4_k)
+        st4 = self.burner.run(st3, w_f)
+        pr_t = pr_for_work(st4, p_c / st4.W, eff_t)
+        self.turb.size(st4, pr_t, eff_t, n_rpm)
+        st5, p_t, _, _ = self.turb.run(st4, n_rpm, pr_t)
+        fg = self.nozzle.thrust(st5, 1.0, self.p_amb_pa)[0]
+        area = st5.W / self.nozzle.capacity(st5, 1.0, self.p_amb_pa)
+        return {"st2": st2, "st3": st3, "st4": st4, "st5": st5, "W_f": w_f, "PR_t": pr_t,
+                "F_n": fg - ram, "A_throat": area, "P_c": p_c, "P_t": p_t}
+
+    def _fuel_for_t4(self, st3, t4_k):
+        w_f = 0.02 * st3.W
+        for _ in range(50):
+            t = self.burner.run(st3, w_f).Tt
+            dt_dw = (self.burner.run(st3, w_f * (1 + 1e-6)).Tt - t) / (w_f * 1e-6)
+            step = (t4_k - t) / dt_dw
+            w_f += step
+            if abs(step) < 1e-13:
+                break
+        return w_f
+
+    def design(self, fn_n, t4_k, pr, eff_c, eff_t, n_rpm):
+        """Size the engine for net thrust *fn_n* [N] at SLS; returns the design summary (SI).
+
+        The cycle per unit airflow is independent of the airflow, so one evaluation at unit
+        flow gives the airflow that meets the thrust, then the cycle is re-run at that flow.
+        """
+        unit = self._cycle_per_flow(1.0, pr, eff_c, t4_k, eff_t, n_rpm)
+        w = fn_n / unit["F_n"]
+        c = self._cycle_per_flow(w, pr, eff_c, t4_k, eff_t, n_rpm)
+        self.shaft = Shaft(1.0, 1.0, n_rpm)
+        self.area_throat_m2 = c["A_throat"]
+        self._ref = {"W4": c["st4"].W, "P": c["P_c"], "F": fn_n, "far": c["st4"].mix.far,
+                     "pr_t": c["PR_t"]}
+        self.design_point = self._summary(c, n_rpm)
+        return self.design_point
+
+    def _summary(self, c, n_rpm):
+        return {"W_kg_s": c["st2"].W, "FAR": c["st4"].mix.far, "PR_turbine": c["PR_t"],
+                "OPR": c["st3"].Pt / c["st2"].Pt, "F_n_N": c["F_n"], "W_f_kg_s": c["W_f"],
+                "Tt3_K": c["st3"].Tt, "Tt4_K": c["st4"].Tt, "N_rpm": n_rpm,
+                "TSFC_lbm_lbf_h": tsfc_lbm_lbf_h(c["W_f"], c["F_n"]),
+                "A_throat_m2": c["A_throat"]}
+
+    def _off_design_cycle(self, x):
+        rline, prt_n, n_n, far_n = x
+        ref = self._ref
+        n_rpm = n_n * self.shaft.n_design
+        st2, ram_per_w = self.inlet.run(1.0, self.t_amb_k, self.p_amb_pa, 1e-6)
+        st3, p_c, _, _ = self.comp.run(st2, n_rpm, rline)
+        ram = ram_per_w * st3.W
+        w_f = far_n * ref["far"] * st3.W
+        st4 = self.burner.run(st3, w_f)
+        pr_t = 1.0 + (ref["pr_t"] - 1.0) * prt_n
+        st5, p_t, w_map, _ = self.turb.run(st4, n_rpm, pr_t)
+        fg = self.nozzle.thrust(st5, self.area_throat_m2, self.p_amb_pa)[0]
+        cap = self.nozzle.capacity(st5, self.area_throat_m2, self.p_amb_pa)
+        return {"st2": st3 and st2, "st3": st3, "st4": st4, "st5": st5, "W_f": w_f, "PR_t": pr_t,
+                "F_n": fg - ram, "A_throat": self.area_throat_m2, "P_c": p_c, "P_t": p_t,
+                "w_map": w_map, "cap": cap, "n_rpm": n_rpm}
+
+    def off_design(self, fn_n):
+        """Off-design SLS point at net thrust *fn_n* [N]; returns the summary (SI)."""
+        if self.design_point is None:
+            raise RuntimeError("call design() before off_design()")
+        ref = self._ref
+
+        def fun(x):
+            c = self._off_design_cycle(x)
+            return [(c["w_map"] - c["st4"].W) / ref["W4"], (c["st4"].W - c["cap"]) / ref["W4"],
+                    self.shaft.net_power(c["P_t"], c["P_c"]) / ref["P"],
+                    (c["F_n"] - fn_n) / ref["F"]]
+
+        solver = BroydenNewton(4, tol=1e-10, max_step=(0.2, 0.1, 0.05, 0.1),
+                               names=("Rline", "PR_t/des", "N/des", "FAR/des"))
+        x, _, _ = solver.solve(fun, [self.comp.rline_design, 1.0, 1.0, 1.0], {"F_n": fn_n})
+        c = self._off_design_cycle(x)
+        # station 2 carries the compressor flow
+        from .station import Station
+        st2 = c["st2"]
+        c["st2"] = Station(c["st3"].W, st2.Tt, st2.Pt, st2.ht, st2.mix)
+        return self._summary(c, c["n_rpm"])

@@ -1,0 +1,111 @@
+"""Settings, output folders and bookkeeping shared by the stages of the demo study."""
+
+import dataclasses
+import json
+import pathlib
+import shutil
+import time
+
+from ..progress import Progress, stage
+
+#: The identification cases of the paper's Table 3: (identification path, alpha).
+TABLE3_CASES = (("path12", "n_HC,A_n"), ("pathnew", "n_HC,A_n"),
+                ("path12-noise", "n_HC,A_n"), ("path12", "W_f,A_n"))
+
+#: The dynamic paths the NCL engine is run on.
+NCL_PATHS = ("path12", "pathnew", "path3", "path12-noise")
+
+#: Sub-folders of the output directory.
+SUBDIRS = ("data", "models", "figures", "fmus", "cosim")
+
+
+@dataclasses.dataclass
+class DemoSettings:
+    """What the demo computes.
+
+    Attributes
+    ----------
+    out_dir : pathlib.Path
+        Output folder (its generated sub-folders are recreated on every run).
+    fast : bool
+        Reduced run for the end-to-end test: coarser steady grid, shorter harness path,
+        fewer Jacobian points.
+    quiet : bool
+        No progress display.
+    grid_levels : int
+        Levels per input of the steady grid (paper: 10).
+    ncl_dt_s : float
+        Largest internal step of the NCL transient [s].
+    jacobian_points : int
+        Steady points at which NCL and EME Jacobians are compared.
+    """
+
+    out_dir: pathlib.Path
+    fast: bool = False
+    quiet: bool = False
+    grid_levels: int = 10
+    ncl_dt_s: float = 0.01
+    jacobian_points: int = 5
+
+    @classmethod
+    def create(cls, out_dir, fast=False, quiet=False):
+        """Settings for a full run, or the reduced one with *fast*."""
+        if fast:
+            return cls(pathlib.Path(out_dir), fast=True, quiet=quiet, grid_levels=6,
+                       jacobian_points=2)
+        return cls(pathlib.Path(out_dir), quiet=quiet)
+
+
+class DemoRun:
+    """Output folders, stage timings and the results every stage adds.
+
+    Parameters
+    ----------
+    settings : DemoSettings
+    """
+
+    def __init__(self, settings):
+        self.settings = settings
+        self.out = settings.out_dir
+        self.results = {}
+        self.timings_s = {}
+        self.figures = {}
+        self._prepare()
+
+    def _prepare(self):
+        # nothing stale survives: every generated folder is recreated
+        self.out.mkdir(parents=True, exist_ok=True)
+        for name in SUBDIRS:
+            shutil.rmtree(self.out / name, ignore_errors=True)
+            (self.out / name).mkdir()
+        for name in ("index.html", "metrics.json"):
+            (self.out / name).unlink(missing_ok=True)
+
+    def path(self, subdir, name):
+        """``out/subdir/name`` as a Path."""
+        return self.out / subdir / name
+
+    def progress(self, total, label):
+        """A progress bar honouring ``--quiet``."""
+        return Progress(total, label=label, quiet=self.settings.quiet)
+
+    def run_stage(self, number, title, function, *args):
+        """Run one stage, print its heading, record its wall time; return its result."""
+        stage(f"[{number}/7] {title}", quiet=self.settings.quiet)
+        start = time.perf_counter()
+        result = function(self, *args)
+        self.timings_s[title] = time.perf_counter() - start
+        return result
+
+    def write_json(self, name, data):
+        """Write ``out/name`` as indented JSON."""
+        path = self.out / name
+        path.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
+        return path
+
+
+def _json_default(value):
+    try:
+        return value.tolist()
+    except AttributeError:
+        return float(value)

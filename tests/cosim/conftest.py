@@ -1,0 +1,9 @@
+"""Fixtures of the harness tests: the FMU fixtures of tests/fmu, reused."""
+
+import pathlib
+import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "fmu"))
+
+from fmu_fixtures import (fmu_dir, ncl_fmu, preset_fmus, synthetic_fmu,  # noqa: E402,F401
+                          synthetic_model_path)

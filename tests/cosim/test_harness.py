@@ -1,0 +1,168 @@
+"""End-to-end side-by-side validation, checked against an independent computation."""
+
+import base64
+import csv
+import json
+import math
+import zipfile
+from xml.etree import ElementTree as ET
+
+import numpy as np
+import pytest
+
+from drive import run_fmpy
+from eme_cosim.cosim.harness import communication_grid, run_side_by_side, write_report
+from eme_cosim.data.paths import standard_path
+from eme_cosim.data.table import Table
+from eme_cosim.errors import InputDataError
+
+DURATION_S = 15.0
+STEP_S = 0.01
+REL_TOL = 1e-12
+
+
+def _short_table():
+    table = standard_path("path12", STEP_S)
+    keep = table["time"] <= DURATION_S + 1e-9
+    return Table((k, np.asarray(v)[keep]) for k, v in table.items())
+
+
+def _ranges_from_xml(fmu_path):
+    """norm.X.low/high straight from the modelDescription (not through the harness code)."""
+    with zipfile.ZipFile(fmu_path) as zf:
+        root = ET.fromstring(zf.read("modelDescription.xml"))
+    found = {}
+    for sv in root.iter("ScalarVariable"):
+        parts = sv.get("name").split(".")
+        if parts[0] == "norm":
+            found.setdefault(parts[1], {})[parts[2]] = float(sv.find("Real").get("start"))
+    return {k: (v["low"], v["high"]) for k, v in found.items()}
+
+
+def _read_csv(path):
+    with open(path) as handle:
+        rows = list(csv.reader(handle))
+    return {name: np.array([float(r[j]) for r in rows[1:]]) for j, name in enumerate(rows[0])}
+
+
+def _plateau_ends(time_s, wf, an):
+    ends, start = [], 0
+    for k in range(1, len(time_s) + 1):
+        if k == len(time_s) or wf[k] != wf[start] or an[k] != an[start]:
+            if time_s[k - 1] - time_s[start] >= 1.0:
+                ends.append(k - 1)
+            start = k
+    return ends
+
+
+def _independent_metrics(ref, cand, ends):
+    err = cand - ref
+    sse = float(np.sum(err ** 2))
+    sst = float(np.sum((ref - ref.mean()) ** 2))
+    return {"sse": sse, "rmse": math.sqrt(sse / len(ref)), "r2": 1 - sse / sst,
+            "max_abs": float(np.max(np.abs(err))),
+            "fit_percent": 100 * (1 - math.sqrt(sse) / math.sqrt(sst)),
+            "plateau_errors": [float(err[i]) for i in ends]}
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory, ncl_fmu, preset_fmus, synthetic_fmu):
+    out = tmp_path_factory.mktemp("report")
+    candidates = [r.path for r in preset_fmus.values()] + [synthetic_fmu.path]
+    result = run_side_by_side(ncl_fmu.path, candidates, _short_table(), STEP_S)
+    metrics = write_report(result, out, title="test report")
+    return out, metrics, result
+
+
+@pytest.mark.slow
+def test_report_files_exist(report):
+    out, _, _ = report
+    for name in ("timeseries.csv", "metrics.json", "metrics.csv", "index.html",
+                 "inputs.png", "plot_n_HC.png", "plot_n_LC.png", "plot_EPR.png"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+
+
+@pytest.mark.slow
+def test_metrics_match_an_independent_computation(report, ncl_fmu):
+    out, _, _ = report
+    metrics = json.loads((out / "metrics.json").read_text())
+    series = _read_csv(out / "timeseries.csv")
+    ranges = _ranges_from_xml(ncl_fmu.path)
+    ref_name = ncl_fmu.path.stem
+    ends = _plateau_ends(series["time"], series["W_f"], series["A_n"])
+    assert len(ends) == 2  # 0-10 s and the 5 s from 10 s to the end
+    assert set(metrics["candidates"]) == {"paper_nhc_an", "paper_wf_an", "synthetic"}
+    for name, entry in metrics["candidates"].items():
+        assert set(entry["outputs"]) == {"n_HC", "n_LC", "EPR"}
+        for output, got in entry["outputs"].items():
+            lo, hi = ranges[output]
+            ref = (series[f"{ref_name}.{output}"] - lo) / (hi - lo)
+            if f"{name}.{output}" in series:  # physical candidate: the reference's ranges
+                cand = (series[f"{name}.{output}"] - lo) / (hi - lo)
+            else:  # normalised-only candidate (paper preset)
+                cand = series[f"{name}.{output}_norm"]
+            expected = _independent_metrics(ref, cand, ends)
+            for key in ("sse", "rmse", "r2", "max_abs", "fit_percent"):
+                assert got[key] == pytest.approx(expected[key], rel=REL_TOL, abs=1e-14), \
+                    (name, output, key)
+            assert got["plateau_errors"] == pytest.approx(expected["plateau_errors"],
+                                                          rel=REL_TOL, abs=1e-14)
+
+
+@pytest.mark.slow
+def test_timing_and_csv_agree_with_json(report):
+    out, metrics, result = report
+    duration = result.time_s[-1] - result.time_s[0]
+    entries = [metrics["reference"], *metrics["candidates"].values()]
+    for entry in entries:
+        assert entry["wall_s"] > 0
+        assert entry["realtime_factor"] == pytest.approx(duration / entry["wall_s"])
+    rows = list(csv.DictReader(open(out / "metrics.csv")))
+    assert rows[0]["role"] == "reference"
+    cand_rows = [r for r in rows if r["role"] == "candidate"]
+    assert len(cand_rows) == 9
+    for row in cand_rows:
+        m = metrics["candidates"][row["fmu"]]["outputs"][row["output"]]
+        assert float(row["rmse"]) == m["rmse"] and float(row["sse"]) == m["sse"]
+        assert [float(v) for v in row["plateau_errors"].split(";")] == m["plateau_errors"]
+
+
+@pytest.mark.slow
+def test_lockstep_outputs_equal_a_single_fmu_run(report, preset_fmus):
+    out, _, _ = report
+    series = _read_csv(out / "timeseries.csv")
+    alone = run_fmpy(preset_fmus["paper_wf_an"].path,
+                     {"W_f_norm": (series["W_f"] - 1.5906) / (2.4060 - 1.5906),
+                      "A_n_norm": (series["A_n"] - 0.2577) / (0.3144 - 0.2577)},
+                     ["n_HC_norm", "EPR_norm"], STEP_S)
+    assert np.max(np.abs(alone[:, 0] - series["paper_wf_an.n_HC_norm"])) <= 1e-12
+    assert np.max(np.abs(alone[:, 1] - series["paper_wf_an.EPR_norm"])) <= 1e-12
+
+
+@pytest.mark.slow
+def test_html_report_is_self_contained(report):
+    out, metrics, _ = report
+    text = (out / "index.html").read_text()
+    images = text.count('src="data:image/png;base64,')
+    assert images == 4  # inputs + three outputs
+    assert "http://" not in text and "https://" not in text and "<script" not in text
+    start = text.index('src="data:image/png;base64,') + len('src="data:image/png;base64,')
+    data = base64.b64decode(text[start:text.index('"', start)])
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    rmse = metrics["candidates"]["paper_wf_an"]["outputs"]["n_HC"]["rmse"]
+    assert f"{rmse:.4g}" in text
+
+
+def test_communication_grid_holds_rows():
+    table = Table(time=np.array([0.0, 1.0, 2.5]), W_f=np.array([1.6, 2.0, 2.2]),
+                  A_n=np.array([0.26, 0.27, 0.28]))
+    grid, inputs = communication_grid(table, 0.5)
+    assert grid.tolist() == [0.0, 0.5, 1.0, 1.5, 2.0, 2.5]
+    assert inputs["W_f"].tolist() == [1.6, 1.6, 2.0, 2.0, 2.0, 2.2]
+    with pytest.raises(InputDataError, match="communication step"):
+        communication_grid(table, 0.0)
+
+
+def test_duplicate_candidate_names_are_refused(synthetic_fmu):
+    with pytest.raises(InputDataError, match="repeat"):
+        run_side_by_side(synthetic_fmu.path, [synthetic_fmu.path], _short_table(), STEP_S)

@@ -1,0 +1,144 @@
+"""Transient: step-size convergence, end on the steady state, full-range step, rollback."""
+
+import math
+
+import numpy as np
+import pytest
+
+from eme_cosim.data.paths import standard_path
+from eme_cosim.data.scaling import PAPER_INPUT_RANGES
+from eme_cosim.engine import OUTPUTS
+from eme_cosim.errors import InputDataError, OutOfDomainError
+
+WF_LO, WF_HI = PAPER_INPUT_RANGES["W_f"]
+AN_LO, AN_HI = PAPER_INPUT_RANGES["A_n"]
+
+
+def _norm(engine, table, name):
+    return engine.scaling.to_norm(name, table[name])
+
+
+@pytest.mark.slow
+def test_halving_the_step_changes_path12_by_less_than_1e3(engine):
+    path = standard_path("path12")
+    coarse = engine.simulate(path["time"], path["W_f"], path["A_n"], dt_max_s=0.01)
+    fine = engine.simulate(path["time"], path["W_f"], path["A_n"], dt_max_s=0.005)
+    worst = max(np.max(np.abs(_norm(engine, coarse, k) - _norm(engine, fine, k)))
+                for k in ("n_HC", "n_LC", "EPR"))
+    assert worst < 1e-3
+    # and the comparison is not vacuous: the path moves every output by O(1)
+    assert np.ptp(_norm(engine, fine, "n_LC")) > 0.8
+
+
+def test_step_halving_on_a_step_response(engine):
+    t = np.arange(0, 301) * 0.01
+    wf = np.where(t < 0.5, WF_LO, WF_HI)
+    an = np.where(t < 0.5, AN_HI, AN_LO)
+    a = engine.simulate(t, wf, an, dt_max_s=0.01)
+    b = engine.simulate(t, wf, an, dt_max_s=0.005)
+    worst = max(np.max(np.abs(_norm(engine, a, k) - _norm(engine, b, k))) for k in OUTPUTS)
+    assert worst < 1e-3
+    # Heun is second order: the error against a 4x finer step shrinks ~4x from dt to dt/2
+    c = engine.simulate(t, wf, an, dt_max_s=0.0025)
+    e1 = np.max(np.abs(_norm(engine, a, "n_LC") - _norm(engine, c, "n_LC")))
+    e2 = np.max(np.abs(_norm(engine, b, "n_LC") - _norm(engine, c, "n_LC")))
+    assert e2 < 0.45 * e1
+
+
+def test_held_input_ends_on_the_steady_state(engine):
+    sim = engine.transient(1.8, 0.30)
+    sim.step(2.2, 0.27, 0.5)      # move away
+    for _ in range(400):          # hold for 4 s (time constants < 0.6 s)
+        sim.step(2.2, 0.27, 0.01)
+    steady = engine.steady_state(2.2, 0.27)
+    out = sim.outputs
+    for k in OUTPUTS:
+        err = abs(engine.scaling.to_norm(k, out[k]) - engine.scaling.to_norm(k, steady[k]))
+        assert err < 1e-6, k
+    assert max(abs(d) for d in sim.derivatives) < 1e-3   # rpm/s
+
+
+def test_full_range_fuel_step_converges(engine):
+    t = np.arange(0, 501) * 0.01
+    wf = np.where(t < 0.1, WF_LO, WF_HI)
+    an = np.full_like(t, 0.5 * (AN_LO + AN_HI))
+    table = engine.simulate(t, wf, an)
+    end = engine.steady_state(WF_HI, an[-1])
+    assert table["n_LC"][-1] == pytest.approx(end["n_LC"], rel=1e-5)
+    assert table["n_HC"][-1] == pytest.approx(end["n_HC"], rel=1e-5)
+    # the acceleration is monotone in n_HC and overshoots in T_t4 as real engines do
+    assert np.all(np.diff(table["n_HC"][10:]) >= -1e-6)
+    assert table["T_t4"].max() > end["T_t4"]
+    assert np.all(table["SM_HPC"] > 0)
+
+
+def test_first_row_is_the_steady_state(engine):
+    t = np.array([0.0, 0.01])
+    table = engine.simulate(t, [2.0, 2.0], [0.29, 0.29])
+    op = engine.steady_state(2.0, 0.29)
+    for k in OUTPUTS:
+        assert table[k][0] == pytest.approx(op[k], rel=1e-9)
+    assert list(table)[:3] == ["time", "W_f", "A_n"]
+
+
+def test_zoh_and_linear_interpolation_differ_on_ramps(engine):
+    t = np.arange(0, 101) * 0.01
+    wf = np.linspace(WF_LO, WF_HI, t.size)
+    an = np.full_like(t, 0.29)
+    z = engine.simulate(t, wf, an, interp="zoh")
+    lin = engine.simulate(t, wf, an, interp="linear")
+    assert not np.allclose(z["n_HC"], lin["n_HC"])
+    assert z["n_HC"][-1] < lin["n_HC"][-1]     # zoh lags the ramp by half a sample
+
+
+def test_get_set_state_repeats_bit_exactly(engine):
+    sim = engine.transient(1.9, 0.28)
+    sim.step(2.3, 0.26, 0.2)
+    state = sim.get_state()
+    sim.step(1.7, 0.31, 0.3)
+    first = sim.outputs
+    sim.set_state(state)
+    sim.step(1.7, 0.31, 0.3)
+    again = sim.outputs
+    assert first == again
+
+
+def test_sub_stepping_respects_dt_max(engine):
+    sim = engine.transient(1.9, 0.28, dt_max_s=0.01, method="heun")
+    m0 = sim.matches
+    sim.step(2.0, 0.28, 0.05)
+    # 5 sub-steps of Heun: two matches each, plus one re-match for the new input
+    assert sim.matches - m0 == 11
+    assert sim.time_s == pytest.approx(0.05)
+    sim = engine.transient(1.9, 0.28, dt_max_s=0.01)
+    m0 = sim.matches
+    sim.step(2.0, 0.28, 0.05)
+    # Adams-Bashforth: re-match, one Heun restart step (2), then one match per step (4)
+    assert sim.matches - m0 == 7
+
+
+def test_ab2_agrees_with_rk4_reference(engine):
+    t = np.arange(0, 201) * 0.01
+    wf = np.where(t < 0.3, WF_LO, WF_HI)
+    an = np.where(t < 1.0, AN_LO, AN_HI)
+    ref = engine.simulate(t, wf, an, dt_max_s=0.0025, method="rk4")
+    ab2 = engine.simulate(t, wf, an)
+    heun = engine.simulate(t, wf, an, method="heun")
+    for table in (ab2, heun):
+        worst = max(np.max(np.abs(_norm(engine, table, k) - _norm(engine, ref, k)))
+                    for k in OUTPUTS)
+        assert worst < 1e-3
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -1.0])
+def test_bad_transient_inputs(engine, bad):
+    sim = engine.transient(1.9, 0.28)
+    with pytest.raises(OutOfDomainError, match="W_f"):
+        sim.step(bad, 0.28, 0.01)
+    with pytest.raises(InputDataError, match="dt_s"):
+        sim.step(1.9, 0.28, bad if bad != math.inf else 0.0)
+
+
+def test_simulate_rejects_unsorted_time(engine):
+    with pytest.raises(InputDataError, match="increasing"):
+        engine.simulate([0.0, 0.02, 0.01], [2.0] * 3, [0.29] * 3)

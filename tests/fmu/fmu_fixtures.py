@@ -1,0 +1,47 @@
+"""FMU fixtures shared by tests/fmu, tests/cosim and tests/cli: each FMU built once per session."""
+
+import pathlib
+
+import pytest
+
+from synthetic import write_synthetic_model
+
+HERE = pathlib.Path(__file__).resolve().parent
+
+REPO_ROOT = HERE.parents[1]
+PRESETS = REPO_ROOT / "models" / "presets"
+PRESET_NAMES = ("paper_nhc_an", "paper_wf_an")
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory):
+    """A session folder for built FMUs."""
+    return tmp_path_factory.mktemp("fmus")
+
+
+@pytest.fixture(scope="session")
+def synthetic_model_path(fmu_dir):
+    """A scaled synthetic EME model file (physical interface)."""
+    return write_synthetic_model(fmu_dir / "synthetic.json")
+
+
+@pytest.fixture(scope="session")
+def synthetic_fmu(fmu_dir, synthetic_model_path):
+    """BuildResult of the synthetic model's FMU."""
+    from eme_cosim.fmu.pythonfmu_build import build_eme_fmu
+    return build_eme_fmu(synthetic_model_path, fmu_dir / "synthetic.fmu")
+
+
+@pytest.fixture(scope="session")
+def preset_fmus(fmu_dir):
+    """``{preset name: BuildResult}`` of the paper presets' FMUs (normalised interface)."""
+    from eme_cosim.fmu.pythonfmu_build import build_eme_fmu
+    return {name: build_eme_fmu(PRESETS / f"{name}.json", fmu_dir / f"{name}.fmu")
+            for name in PRESET_NAMES}
+
+
+@pytest.fixture(scope="session")
+def ncl_fmu(fmu_dir):
+    """BuildResult of the NCL turbofan FMU."""
+    from eme_cosim.fmu.pythonfmu_build import build_ncl_fmu
+    return build_ncl_fmu(fmu_dir / "NCL.fmu", dt_s=0.01)

@@ -1,0 +1,47 @@
+"""A second FMI importer: libcosimpy (OSP libcosim on the FMI Library) gives fmpy's results."""
+
+import numpy as np
+import pytest
+
+from drive import run_fmpy
+from eme_cosim.cosim.libcosim_runner import run_libcosim
+from eme_cosim.data.paths import normalised_path, standard_path
+
+pytest.importorskip("libcosimpy")
+
+IMPORTER_TOL = 1e-9  # normalised units
+STEP_S = 0.01
+N_STEPS = 1300
+
+
+def _compare(fmu_path, inputs, outputs, spans):
+    lib = run_libcosim(fmu_path, inputs, outputs, STEP_S, N_STEPS)
+    fm = run_fmpy(fmu_path, inputs, outputs, STEP_S, read_after_step=True)
+    err = np.max(np.abs(lib - fm), axis=0) / np.asarray(spans)
+    assert np.all(err <= IMPORTER_TOL), dict(zip(outputs, err))
+    assert np.ptp(fm[:, 0]) > 0  # a real transient (the path steps at 10 s)
+
+
+@pytest.mark.parametrize("name", ["paper_nhc_an", "paper_wf_an"])
+def test_libcosim_equals_fmpy_for_eme_fmu(preset_fmus, name):
+    _, wf, an = normalised_path("path12", STEP_S)
+    outputs = ["n_HC_norm", "n_LC_norm", "EPR_norm", "alpha_A_n_norm", "A_1_1"]
+    _compare(preset_fmus[name].path, {"W_f_norm": wf[:N_STEPS], "A_n_norm": an[:N_STEPS]},
+             outputs, [1.0] * len(outputs))
+
+
+def test_libcosim_equals_fmpy_for_physical_eme_fmu(synthetic_fmu):
+    table = standard_path("path12", STEP_S)
+    outputs = ["n_HC", "n_LC", "EPR"]
+    ranges = synthetic_fmu.interface.normalisation_ranges()
+    _compare(synthetic_fmu.path, {"W_f": table["W_f"][:N_STEPS], "A_n": table["A_n"][:N_STEPS]},
+             outputs, [ranges[o][1] - ranges[o][0] for o in outputs])
+
+
+@pytest.mark.slow
+def test_libcosim_equals_fmpy_for_ncl_fmu(ncl_fmu):
+    table = standard_path("path12", STEP_S)
+    outputs = ["n_HC", "n_LC", "EPR", "T_t4", "F_n", "SM_HPC"]
+    ranges = ncl_fmu.interface.normalisation_ranges()
+    _compare(ncl_fmu.path, {"W_f": table["W_f"][:N_STEPS], "A_n": table["A_n"][:N_STEPS]},
+             outputs, [ranges[o][1] - ranges[o][0] for o in outputs])

@@ -1,0 +1,83 @@
+"""The pythonfmu NCL FMU: validation, equality with engine.simulate, state, sub-stepping."""
+
+import numpy as np
+import pytest
+
+from drive import run_fmpy
+from eme_cosim.cosim.runner import FmuRunner
+from eme_cosim.data.paths import standard_path
+from eme_cosim.engine import load_turbofan
+from eme_cosim.fmu.pythonfmu_build import validate
+
+EQUAL_TOL = 1e-9  # normalised units
+DURATION_S = 12.0
+
+
+@pytest.fixture(scope="module")
+def engine():
+    return load_turbofan()
+
+
+def _short_path(name="path12", dt_s=0.01, duration_s=DURATION_S):
+    table = standard_path(name, dt_s)
+    keep = table["time"] <= duration_s + 1e-9
+    return {k: np.asarray(v)[keep] for k, v in table.items()}
+
+
+def test_ncl_fmu_passes_fmpy_validate(ncl_fmu):
+    assert validate(ncl_fmu.path) == []
+    itf = ncl_fmu.interface
+    assert itf.by_name("T_t4").unit == "K" and itf.by_name("F_n").unit == "N"
+    assert itf.by_name("SM_HPC").unit == "%" and itf.by_name("dt_max").start == 0.01
+
+
+@pytest.mark.slow
+def test_ncl_fmu_equals_engine_simulate(ncl_fmu, engine):
+    table = _short_path()
+    expected = engine.simulate(table["time"], table["W_f"], table["A_n"], dt_max_s=0.01)
+    outputs = list(engine.OUTPUTS) + [f"{o}_norm" for o in engine.OUTPUTS]
+    got = run_fmpy(ncl_fmu.path, {"W_f": table["W_f"], "A_n": table["A_n"]}, outputs, 0.01,
+                   time_s=table["time"])
+    for j, name in enumerate(engine.OUTPUTS):
+        span = engine.scaling.span(name)
+        assert np.max(np.abs(got[:, j] - expected[name])) / span <= EQUAL_TOL, name
+        norm = engine.scaling.to_norm(name, expected[name])
+        assert np.max(np.abs(got[:, len(engine.OUTPUTS) + j] - norm)) <= EQUAL_TOL, name
+
+
+@pytest.mark.slow
+def test_ncl_fmu_sub_steps_a_large_communication_step(ncl_fmu, engine):
+    table = _short_path("path1", dt_s=0.5)
+    expected = engine.simulate(table["time"], table["W_f"], table["A_n"], dt_max_s=0.01)
+    got = run_fmpy(ncl_fmu.path, {"W_f": table["W_f"], "A_n": table["A_n"]}, ["n_HC"], 0.5,
+                   time_s=table["time"])
+    assert np.max(np.abs(got[:, 0] - expected["n_HC"])) / engine.scaling.span("n_HC") <= 1e-9
+
+
+def test_ncl_constant_inputs_stay_exactly_constant(ncl_fmu):
+    n = 200
+    got = run_fmpy(ncl_fmu.path, {"W_f": np.full(n, 2.05), "A_n": np.full(n, 0.29)},
+                   ["n_HC", "n_LC", "EPR", "T_t4", "F_n"], 0.01)
+    assert np.all(got == got[0])
+
+
+def test_ncl_rolled_back_run_repeats_exactly(ncl_fmu):
+    table = _short_path(duration_s=14.0)
+    with FmuRunner(ncl_fmu.path) as runner:
+        runner.initialize({"W_f": table["W_f"][0], "A_n": table["A_n"][0]})
+        for k in range(995):
+            runner.set({"W_f": table["W_f"][k], "A_n": table["A_n"][k]})
+            runner.step(k * 0.01, 0.01)
+        state = runner.get_state()
+        runs = []
+        for _ in range(2):
+            runner.set_state(state)
+            rows = []
+            for k in range(995, 1250):
+                runner.set({"W_f": table["W_f"][k], "A_n": table["A_n"][k]})
+                rows.append(runner.get(["n_HC", "n_LC", "F_n"]))
+                runner.step(k * 0.01, 0.01)
+            runs.append(np.array(rows))
+        runner.free_state(state)
+    assert np.array_equal(runs[0], runs[1])
+    assert np.ptp(runs[0][:, 0]) > 10.0  # the segment crosses the input step at 10 s

@@ -1,0 +1,120 @@
+"""End to end: ``eme-cosim demo --fast`` produces every artefact, its report agrees with its
+metrics.json, and the report renders in a real headless browser."""
+
+import html.parser
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from eme_cosim.report.html import number
+from eme_cosim.study.context import NCL_PATHS, TABLE3_CASES
+from eme_cosim.study.identification import case_label
+
+from . import chromium_check
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def demo_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo")
+    proc = subprocess.run([sys.executable, "-m", "eme_cosim", "demo", "--fast", "--quiet",
+                           "--out", str(out)], capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out
+
+
+class _Tables(html.parser.HTMLParser):
+    """Every table row of a page as a list of cell texts."""
+
+    def __init__(self):
+        super().__init__()
+        self.rows, self._row, self._cell = [], None, None
+
+    def handle_starttag(self, tag, attrs):
+        if tag == "tr":
+            self._row = []
+        elif tag in ("td", "th") and self._row is not None:
+            self._cell = ""
+
+    def handle_endtag(self, tag):
+        if tag in ("td", "th") and self._cell is not None:
+            self._row.append(self._cell.strip())
+            self._cell = None
+        elif tag == "tr" and self._row is not None:
+            self.rows.append(self._row)
+            self._row = None
+
+    def handle_data(self, data):
+        if self._cell is not None:
+            self._cell += data
+
+
+def _report_rows(demo_dir):
+    parser = _Tables()
+    parser.feed((demo_dir / "index.html").read_text())
+    return parser.rows
+
+
+def test_every_artefact_exists(demo_dir):
+    expected = ["index.html", "metrics.json", "data/steady.csv"]
+    expected += [f"data/{p}_ncl.csv" for p in NCL_PATHS]
+    expected += [f"models/{case_label(*c)}.json" for c in TABLE3_CASES]
+    expected += ["fmus/NCL.fmu", "fmus/EME_path12_nHC-An.fmu", "fmus/EME_path12_Wf-An.fmu"]
+    if shutil.which("cc") or shutil.which("gcc"):
+        expected += ["fmus/EME_path12_nHC-An_native.fmu", "fmus/EME_path12_Wf-An_native.fmu"]
+    for path in ("path12", "path3"):
+        expected += [f"cosim/{path}/{f}" for f in ("timeseries.csv", "metrics.json",
+                                                   "metrics.csv", "index.html")]
+    expected += [f"figures/steady_{o}.png" for o in ("n_HC", "n_LC", "EPR")]
+    expected += [f"figures/eig_{a}.png" for a in ("n_HC_A_n", "W_f_A_n")]
+    expected += [f"figures/fig{k}_{p}_{o}.png" for k, p in (("9", "path12"), ("13", "path12"),
+                                                             ("16", "path3"))
+                 for o in ("n_HC", "n_LC", "EPR")]
+    missing = [name for name in expected if not (demo_dir / name).is_file()]
+    assert not missing
+
+
+def test_report_table3_agrees_with_metrics_json(demo_dir):
+    metrics = json.loads((demo_dir / "metrics.json").read_text())
+    rows = _report_rows(demo_dir)
+    table3 = metrics["validation"]["table3"]
+    assert len(table3) == 12  # 4 cases x 3 outputs, every row of the paper's Table 3
+    for entry in table3:
+        matches = [r for r in rows if r[:3] == [entry["path"], entry["alpha"], entry["output"]]
+                   and len(r) == 11]
+        assert len(matches) == 1, entry
+        row = matches[0]
+        ours, paper = entry["ours"], entry["paper"]
+        assert row[3] == number(ours["sse"]) and row[5] == number(ours["rmse"])
+        assert row[7] == number(ours["r2"]) and row[9] == number(ours["max_abs"])
+        assert row[4] == number(paper["sse"]) and row[8] == number(paper["r2"])
+
+
+def test_report_fmu_and_timing_numbers_agree(demo_dir):
+    metrics = json.loads((demo_dir / "metrics.json").read_text())
+    rows = _report_rows(demo_dir)
+    for name, fmu in metrics["fmus"]["fmus"].items():
+        row = next(r for r in rows if r and r[0] == name)
+        assert row[2] == "none", f"{name}: validator problems {row[2]}"
+        assert fmu["validator_problems"] == []
+    for key, value in metrics["timing"].items():
+        assert [key, number(value)] in rows
+    lin = metrics["linearization"]
+    for alpha, entry in lin.items():
+        row = next(r for r in rows if r and r[0] == alpha and len(r) == 6)
+        assert row[3] == number(entry["dense_worst_real"])
+
+
+def test_report_renders_in_headless_chromium(demo_dir, tmp_path):
+    if chromium_check.find_chromium() is None:
+        pytest.skip("chromium is not installed (make test installs Debian's chromium where "
+                    "apt-get is usable); the browser rendering check did not run")
+    result = chromium_check.render(demo_dir / "index.html", tmp_path / "report.png")
+    assert result["images"] >= 20
+    assert result["broken_images"] == []
+    assert result["console_errors"] == []
+    assert (tmp_path / "report.png").stat().st_size > 10_000
