@@ -33,14 +33,13 @@ def main():
           f"{duration / wall:.1f}x ({1e6 * wall / steps:.0f} us per {args.dt} s step)")
 
     sim = engine.transient(2.0, 0.29)
-    evals0 = engine_evals = 0
     solver = sim.solver
     e0, m0 = solver.evaluations, sim.matches
     for k in range(1000):
         sim.step(2.0 + 0.2 * np.sin(k / 50), 0.29, 0.01)
-    print(f"residual evaluations per match: {(solver.evaluations - e0) / (sim.matches - m0):.2f} "
+    print(f"sine-varying fuel, 1000 steps: {(solver.evaluations - e0) / (sim.matches - m0):.2f} "
+          f"residual evaluations per match, {(sim.matches - m0) / 1000:.2f} matches per step "
           f"(fresh Jacobians: {solver.jacobians})")
-    del evals0, engine_evals
 
     wf = np.linspace(*PAPER_INPUT_RANGES["W_f"], 10)
     an = np.linspace(*PAPER_INPUT_RANGES["A_n"], 10)

@@ -26,6 +26,7 @@ Behaviour (README "FMUs and the validation harness"):
 import copy
 import importlib
 import json
+import math
 import os
 
 import numpy as np
@@ -199,7 +200,7 @@ class EmeSlave(Fmi2Slave):
             values[name] = float(y_n[k])
         for name, k in self._alpha_specs:
             values[name] = float(alpha[k])
-        if all(np.isfinite(v) for v in values.values()):
+        if all(math.isfinite(v) for v in values.values()):
             self._cache = values
             self._cache_version = self._version
             self._alpha = alpha
@@ -213,7 +214,7 @@ class EmeSlave(Fmi2Slave):
             lin = self._model.linearize(self._alpha)
             values = {name: float(getattr(lin, letter)[i, j])
                       for name, letter, i, j in self._linear_specs}
-            if all(np.isfinite(v) for v in values.values()):
+            if all(math.isfinite(v) for v in values.values()):
                 self._linear_cache = values
                 self._linear_version = self._cache_version
         return self._linear_cache
@@ -287,28 +288,35 @@ class EmeSlave(Fmi2Slave):
         x = self._x
         for _ in range(n):
             x = model.step(x, u_n, h)
-        if not np.all(np.isfinite(x)):
+        if not all(math.isfinite(v) for v in x):
             self._error(f"step at t={current_time!r} s rejected: the state became "
                         f"non-finite {x.tolist()}")
             return False
         alpha = model.scheduling(x, u_n)
         excess = model.domain_excess(alpha)
-        domain = ", ".join(f"{a} in [{lo:.6g}, {hi:.6g}]" for a, (lo, hi) in model.domain.items())
-        values = ", ".join(f"{a}={v:.6g}" for a, v in zip(model.alpha, alpha))
         if excess > self._margin:
             self._error(f"step at t={current_time!r} s rejected: scheduling variables "
-                        f"{values} (normalised) would lie {excess:.3g} of a range outside the "
-                        f"identified domain {domain}; allowed at most {self._margin}")
+                        f"{self._alpha_text(alpha)} (normalised) would lie {excess:.3g} of a "
+                        f"range outside the identified domain {self._domain_text()}; allowed "
+                        f"at most {self._margin}")
             return False
         if excess > 0 and not self._domain_warned:
-            self._warning(f"at t={current_time!r} s: scheduling variables {values} outside "
-                          f"the identified domain {domain}; extrapolating")
+            self._warning(f"at t={current_time!r} s: scheduling variables "
+                          f"{self._alpha_text(alpha)} outside the identified domain "
+                          f"{self._domain_text()}; extrapolating")
         self._domain_warned = excess > 0
         self._x = x
         self._u_used = u_n
         self._time = current_time + step_size
         self._version += 1
         return True
+
+    def _alpha_text(self, alpha):
+        return ", ".join(f"{a}={v:.6g}" for a, v in zip(self._model.alpha, alpha))
+
+    def _domain_text(self):
+        return ", ".join(f"{a} in [{lo:.6g}, {hi:.6g}]"
+                         for a, (lo, hi) in self._model.domain.items())
 
     # ---------------------------------------------------------------- state
     def _get_fmu_state(self):

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..data.table import Table, write_table
 from ..errors import InputDataError
-from .runner import FmuRunner
+from .runner import FmuRunner, StepRejected
 
 INPUT_NAMES = ("W_f", "A_n")
 NORM_SUFFIX = "_norm"
@@ -140,10 +140,14 @@ class _Driven:
 
     def advance(self, inputs, k, time_s, step_s):
         t0 = _time.perf_counter()
-        self.runner.set(self.values(inputs, k))
-        self.records.append(self.runner.get(self.output_names))
-        if step_s is not None:
-            self.runner.step(time_s, step_s)
+        try:
+            self.runner.set(self.values(inputs, k))
+            self.records.append(self.runner.get(self.output_names))
+            if step_s is not None:
+                self.runner.step(time_s, step_s)
+        except StepRejected as exc:
+            raise StepRejected(f"{exc.function} of {self.path.name} at t={time_s!r} s",
+                               exc.status, exc.messages) from None
         self.wall_s += _time.perf_counter() - t0
 
     def result(self, duration_s):

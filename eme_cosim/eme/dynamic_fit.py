@@ -12,8 +12,7 @@ combination, e.g. one diagonal alone) raises :class:`IdentificationError` naming
 coefficients of the unexcited direction; a merely ill-conditioned one logs a warning.
 
 ``enforce_stability`` re-solves the state rows as a constrained least-squares problem (SLSQP)
-with ``max Re eig A(alpha) <= -margin`` at grid points, adding the worst violating points of a
-dense grid until none is left (iterative constraint addition).
+with ``max Re eig A(alpha) <= -margin`` at every point of a dense grid of the domain.
 """
 
 import logging
@@ -123,9 +122,36 @@ def completed_a(structure, kg, alpha, free_grad):
     return ab[:, :structure.n]
 
 
-def enforce_stability(structure, kg, alpha, dz, xdot, grid_alpha, grid_em_grad, margin=0.05,
-                      max_rounds=20):
+def _a_stack(structure, kg, phi_g, zfree_g):
+    """Completed A at every grid point ``(G, n, n)`` (vectorised :func:`completed_a`)."""
+    g = np.einsum("ijt,gt->gij", kg, phi_g)                         # (G, n, n_free)
+    ab = np.zeros((len(phi_g), structure.n, structure.n + structure.m))
+    ab[:, :, list(structure.free_pos)] = g
+    ab[:, :, list(structure.alpha_pos)] = -g @ zfree_g
+    return ab[:, :, :structure.n]
+
+
+def _stability_margins(a_g, margin):
+    """Constraint values (>= 0 when every eigenvalue has real part <= -margin).
+
+    Two states: the smooth Hurwitz conditions of ``A + margin I`` (trace < 0, det > 0);
+    otherwise ``-margin - max Re eig`` (non-smooth, but SLSQP copes for small n).
+    """
+    n = a_g.shape[1]
+    shifted = a_g + margin * np.eye(n)
+    if n == 2:
+        trace = shifted[:, 0, 0] + shifted[:, 1, 1]
+        det = shifted[:, 0, 0] * shifted[:, 1, 1] - shifted[:, 0, 1] * shifted[:, 1, 0]
+        return np.concatenate([-trace, det])
+    return -np.max(np.linalg.eigvals(shifted).real, axis=1)
+
+
+def enforce_stability(structure, kg, alpha, dz, xdot, grid_alpha, grid_em_grad, margin=0.05):
     """Constrained re-fit of the state rows so that A(alpha) is Hurwitz on a grid.
+
+    Minimises the same residual sum of squares as :func:`fit_dynamics` subject to
+    ``max Re eig A(alpha_g) <= -margin`` at every grid point (SLSQP, vector constraint; for
+    two states the equivalent smooth conditions trace(A + margin I) < 0, det(A + margin I) > 0).
 
     Parameters
     ----------
@@ -140,21 +166,19 @@ def enforce_stability(structure, kg, alpha, dz, xdot, grid_alpha, grid_em_grad, 
         ``d z_free,e / d alpha`` at each grid point (``(n, m)`` each).
     margin : float
         Required stability margin: ``max Re eig <= -margin`` [1/s].
-    max_rounds : int
-        Constraint-addition rounds.
 
     Returns
     -------
     kg : numpy.ndarray
         Constrained coefficients.
     info : dict
-        ``{"rounds", "active_points", "cost_increase"}`` (relative increase of the residual
-        sum of squares over the unconstrained fit).
+        ``{"grid_points", "violations_before", "cost_increase", "iterations"}``
+        (``cost_increase``: relative increase of the residual sum of squares).
 
     Raises
     ------
     IdentificationError
-        If no stable fit is found.
+        If the constrained problem has no solution the optimiser can find.
     """
     from scipy.optimize import minimize
 
@@ -164,7 +188,10 @@ def enforce_stability(structure, kg, alpha, dz, xdot, grid_alpha, grid_em_grad, 
     gram = phi.T @ phi
     scale = float(np.trace(gram)) or 1.0
     cross = phi.T @ xdot                                  # (p, n)
-    base_cost = None
+    total = float(np.sum(xdot ** 2))
+    grid_alpha = np.asarray(grid_alpha, dtype=float)
+    phi_g = np.column_stack([grid_alpha, np.ones(len(grid_alpha))])
+    zfree_g = np.asarray(grid_em_grad, dtype=float)
 
     def cost(k_flat):
         k = k_flat.reshape(shape[0], -1)                  # (n, p)
@@ -174,32 +201,29 @@ def enforce_stability(structure, kg, alpha, dz, xdot, grid_alpha, grid_em_grad, 
         k = k_flat.reshape(shape[0], -1)
         return (2 * (k @ gram) - 2 * cross.T).ravel() / scale
 
-    def worst(k_flat, idx):
-        k = k_flat.reshape(shape)
-        return np.array([np.max(np.linalg.eigvals(
-            completed_a(structure, k, grid_alpha[g], grid_em_grad[g])).real) for g in idx])
+    def margins(k_flat):
+        return _stability_margins(_a_stack(structure, k_flat.reshape(shape), phi_g, zfree_g),
+                                  margin)
 
-    grid_alpha = np.asarray(grid_alpha, dtype=float)
-    every = np.arange(len(grid_alpha))
-    k_now = kg.ravel().copy()
-    base_cost = cost(k_now)
-    active = []
-    for rounds in range(1, max_rounds + 1):
-        real = worst(k_now, every)
-        bad = np.flatnonzero(real > -margin + 1e-9)
-        if bad.size == 0:
-            sse0 = base_cost * scale + float(np.sum(xdot ** 2))
-            sse1 = cost(k_now) * scale + float(np.sum(xdot ** 2))
-            return k_now.reshape(shape), {"rounds": rounds - 1, "active_points": len(active),
-                                          "cost_increase": float(sse1 / sse0 - 1.0)}
-        # add the worst few violators to the active set
-        for g in bad[np.argsort(real[bad])[::-1][:5]]:
-            if g not in active:
-                active.append(int(g))
-        constraints = [{"type": "ineq",
-                        "fun": (lambda k, g=g: -margin - worst(k, [g])[0])} for g in active]
-        res = minimize(cost, k_now, jac=grad, method="SLSQP", constraints=constraints,
-                       options={"maxiter": 300, "ftol": 1e-12})
-        k_now = res.x
-    raise IdentificationError(f"enforce_stability: no fit with max Re eig(A) <= -{margin} on "
-                              f"the grid after {max_rounds} constraint rounds")
+    k0 = kg.ravel().copy()
+    before = int(np.sum(margins(k0) < 0))
+    if before == 0:
+        return kg, {"grid_points": len(grid_alpha), "violations_before": 0,
+                    "cost_increase": 0.0, "iterations": 0}
+    res = minimize(cost, k0, jac=grad, method="SLSQP",
+                   constraints=[{"type": "ineq", "fun": margins}],
+                   options={"maxiter": 500, "ftol": 1e-14})
+    if np.min(margins(res.x)) < -1e-9:
+        raise IdentificationError(
+            f"enforce_stability: no fit with max Re eig(A) <= -{margin} 1/s on the "
+            f"{len(grid_alpha)}-point grid ({res.message}); the data may not support a stable "
+            f"affine A(alpha) with this scheduling choice")
+    sse0 = cost(k0) * scale + total
+    sse1 = cost(res.x) * scale + total
+    if sse1 > 2 * sse0:
+        LOG.warning("enforce_stability: the stable fit has %.3g times the residual of the "
+                    "unconstrained one; the data do not support a stable affine A(alpha) "
+                    "with this scheduling choice", sse1 / sse0)
+    return res.x.reshape(shape), {"grid_points": len(grid_alpha), "violations_before": before,
+                                  "cost_increase": float(sse1 / sse0 - 1.0),
+                                  "iterations": int(res.nit)}

@@ -37,7 +37,8 @@ def _columns(table, names, source):
     if bad.size:
         r, c = bad[0]
         raise IdentificationError(f"{source}: column {names[c]}, row {r + 1}: value "
-                                  f"{float(out[r, c])!r} is not finite (NaN rows cannot be fitted)")
+                                  f"{float(out[r, c])!r} is not finite (NaN rows cannot be "
+                                  f"fitted)")
     return out
 
 
@@ -138,7 +139,9 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
     a_all, dz_all, xd_all, yd_all = (np.vstack([r[k] for r in rows]) for k in range(4))
     kg, kh, dyn_report = dynamic_fit.fit_dynamics(structure, a_all, dz_all, xd_all, yd_all)
     if enforce_stability:
-        grid = stability.dense_grid(domain, structure.alpha, 21)
+        # the report checks the dense grid and the steady points: constrain both
+        grid = np.vstack([stability.survey_grid(domain, structure.alpha, alpha_steady),
+                          alpha_steady])
         nf = len(structure.free_pos)
         grads = [em_model.em_gradient(g)[:nf] for g in grid]
         kg, info = dynamic_fit.enforce_stability(structure, kg, a_all, dz_all, xd_all, grid,

@@ -30,8 +30,8 @@ def _pair(y_ref, y):
     for label, arr in (("reference", y_ref), ("candidate", y)):
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
-            raise InputDataError(f"metrics: {label} value {float(arr[bad[0]])!r} at index {bad[0]} "
-                                 f"is not finite")
+            raise InputDataError(f"metrics: {label} value {float(arr[bad[0]])!r} at index "
+                                 f"{bad[0]} is not finite")
     return y_ref, y
 
 
@@ -84,6 +84,8 @@ def plateau_errors(time_s, inputs, y_ref, y, min_plateau_s=1.0):
         The input columns; a plateau is a run of identical rows lasting >= *min_plateau_s*.
     y_ref, y : array_like
         Reference and candidate.
+    min_plateau_s : float
+        Shortest run of constant inputs that counts as a plateau [s].
 
     Returns
     -------

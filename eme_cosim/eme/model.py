@@ -490,7 +490,8 @@ class EMEModel:
                 resid = self._P[eq_rows] @ polynomial.monomials(a, self._exps) - targets
                 if np.max(np.abs(resid)) < STEADY_TOL:
                     break
-                jac = (self._P[eq_rows] @ polynomial.monomial_gradients(a, self._exps).T)[:, unknown]
+                grads = polynomial.monomial_gradients(a, self._exps)
+                jac = (self._P[eq_rows] @ grads.T)[:, unknown]
                 try:
                     delta = np.linalg.solve(jac, -resid)
                 except np.linalg.LinAlgError:

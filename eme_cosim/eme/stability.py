@@ -1,9 +1,14 @@
 """Stability of an EME model: eigenvalues of the completed A(alpha) over its domain.
 
 The paper (Figures 17-18) checks the 100 steady points; a model can still be unstable between
-them, so :func:`stability_report` also sweeps a dense grid over the whole scheduling domain and
+them, so :func:`stability_report` also sweeps a dense grid over the scheduling domain and
 reports the worst (largest) real part and where it occurs. An unstable model gets a loud
 ``logging.warning``.
+
+The dense grid covers the convex hull of the steady points in alpha when they are known (with
+states in alpha the steady points do not fill their bounding box, and the corners outside
+the hull are operating points the engine never reaches, where the polynomials are pure
+extrapolation), else the bounding-box domain.
 """
 
 import logging
@@ -21,6 +26,22 @@ def dense_grid(domain, alpha_names, points=DENSE_POINTS):
     axes = [np.linspace(*domain[a], points) for a in alpha_names]
     mesh = np.meshgrid(*axes, indexing="ij")
     return np.column_stack([g.ravel() for g in mesh])
+
+
+def survey_grid(domain, alpha_names, steady_alpha=None, points=DENSE_POINTS):
+    """:func:`dense_grid` restricted to the convex hull of *steady_alpha* (if given)."""
+    grid = dense_grid(domain, alpha_names, points)
+    steady_alpha = None if steady_alpha is None else np.asarray(steady_alpha, dtype=float)
+    if steady_alpha is None or len(steady_alpha) <= len(alpha_names) + 1:
+        return grid
+    from scipy.spatial import Delaunay, QhullError
+    spans = np.array([domain[a][1] - domain[a][0] for a in alpha_names])
+    try:
+        hull = Delaunay(steady_alpha / spans)
+    except QhullError:          # degenerate steady set (e.g. collinear): keep the box
+        return grid
+    inside = hull.find_simplex(grid / spans, tol=1e-9) >= 0
+    return grid[inside]
 
 
 def max_real_parts(model, alphas):
@@ -43,9 +64,10 @@ def stability_report(model, points=DENSE_POINTS, warn=True):
     -------
     dict
         ``{"stable", "steady_worst_real", "steady_points", "dense_worst_real",
-        "dense_worst_alpha", "dense_points"}`` (real parts in 1/s, normalised model).
+        "dense_worst_alpha", "dense_points"}`` (real parts in 1/s, normalised model;
+        ``dense_points`` counts the grid points inside the steady hull).
     """
-    dense = dense_grid(model.domain, model.alpha, points)
+    dense = survey_grid(model.domain, model.alpha, model.steady_alpha, points)
     dense_real = max_real_parts(model, dense)
     worst = int(np.argmax(dense_real))
     report = {"dense_points": int(len(dense)), "dense_worst_real": float(dense_real[worst]),

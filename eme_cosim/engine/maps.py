@@ -120,9 +120,8 @@ class Grid2D:
         t_c = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
         u_c = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
         dt_ext, du_ext = t - t_c, u - u_c
-        t2, u2 = t_c * t_c, u_c * u_c
+        t2 = t_c * t_c
         tp = (1.0, t_c, t2, t2 * t_c)
-        up = (1.0, u_c, u2, u2 * u_c)
         values = []
         for cells in self._cells:
             a = cells[i][j]
@@ -140,7 +139,6 @@ class Grid2D:
                                       + 3.0 * u_c * u_c * a[4 * p + 3])
                 v += du_ext * dv_du
             values.append(v)
-        del up
         return tuple(values), off
 
 

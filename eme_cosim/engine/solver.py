@@ -208,8 +208,10 @@ class BroydenNewton:
             self.jinv = jinv
             return x, r, it
         self.jinv = None
-        raise ConvergenceError(
+        err = ConvergenceError(
             f"Newton-Broyden did not converge for inputs {inputs}: max |residual| "
             f"{norm:.3g} >= {self.tol:g} after {it} iterations; residuals "
             f"{['%.3g' % v for v in (r or [])]} for unknowns {dict(zip(self.names, x))}",
             inputs=inputs, residuals=r, iterations=it)
+        err.unknowns = list(x)      # the last iterate, for callers' diagnostics
+        raise err

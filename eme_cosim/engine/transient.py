@@ -18,7 +18,7 @@ secant (Broyden) model of how the match unknowns move with speeds and inputs.
 import math
 
 from ..data.table import Table
-from ..errors import InputDataError
+from ..errors import ConvergenceError, InputDataError, OutOfDomainError
 from .solver import BroydenNewton
 from .turbofan import MATCH_UNKNOWNS, OUTPUTS, _MAX_STEP
 
@@ -86,12 +86,33 @@ class TransientSimulator:
         inputs = {"W_f": w_f, "A_n": a_n, "n_HC": n_hc, "n_LC": n_lc, "time_s": self.time_s}
         z = (n_hc * self._zs[0], n_lc * self._zs[1], w_f * self._zs[2], a_n * self._zs[3])
         x_guess = self._predict(z)
-        x, _, _ = self.solver.solve(fun, x_guess, inputs)
+        try:
+            x, _, _ = self.solver.solve(fun, x_guess, inputs)
+        except ConvergenceError:
+            if self._x_last is None:
+                raise
+            # the secant prediction can be poor after a large input jump: restart from the
+            # last converged match with a fresh Jacobian
+            self.solver.jinv = None
+            x, _, _ = self.solver.solve(fun, list(self._x_last), inputs)
+        self._check_on_map(inputs)
         self._learn(z, x)
         # the solver's last evaluation is the converged point, so net[] belongs to it
         self.matches += 1
         return (eng.hp_shaft.speed_derivative_net(n_hc, net[0]),
                 eng.lp_shaft.speed_derivative_net(n_lc, net[1]))
+
+    def _check_on_map(self, inputs):
+        """Refuse a match that used bounded extrapolation beyond a map (or a choked mixer)."""
+        cyc = self.engine._last[1]
+        offs, mixer_sup = cyc[-1], cyc[-2][3]
+        if any(offs) or mixer_sup:
+            names = [n for n, f in zip(("fan", "HPC", "HPT", "LPT"), offs) if f]
+            if mixer_sup:
+                names.append("mixer (choked inlet)")
+            raise OutOfDomainError(
+                f"transient at t={self.time_s:.4f} s left the map(s) of {', '.join(names)} "
+                f"at {inputs}; expected operation inside the tabulated maps (no extrapolation)")
 
     def _predict(self, z):
         """Start point of the next match: last solution + secant sensitivity x (dn, du)."""

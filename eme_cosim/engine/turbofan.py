@@ -26,7 +26,7 @@ import pathlib
 
 from ..data.locations import models_dir as default_models_dir
 from ..data.scaling import Normalisation, PAPER_INPUT_RANGES
-from ..errors import ModelFileError, OutOfDomainError
+from ..errors import ConvergenceError, ModelFileError, OutOfDomainError
 from . import thermo
 from .components import Combustor, Compressor, Duct, Inlet, Mixer, Nozzle, Shaft, Turbine
 from .components.turbine import pr_for_work
@@ -150,12 +150,12 @@ class Turbofan:
         eff_hpt = _req(d, "hpt_eff", "design")
         dh_hpt = p_hpc / self.hp_shaft.eta_mech / st4.W
         pr_hpt = pr_for_work(st4, dh_hpt, eff_hpt)
-        self.hpt.size(st4, pr_hpt, eff_hpt, n_hc)
+        self.hpt.size(st4, pr_hpt, eff_hpt, n_hc, d.get("hpt_Np_map"))
         st45, p_hpt, _, _ = self.hpt.run(st4, n_hc, pr_hpt)
         eff_lpt = _req(d, "lpt_eff", "design")
         dh_lpt = p_fan / self.lp_shaft.eta_mech / st45.W
         pr_lpt = pr_for_work(st45, dh_lpt, eff_lpt)
-        self.lpt.size(st45, pr_lpt, eff_lpt, n_lc)
+        self.lpt.size(st45, pr_lpt, eff_lpt, n_lc, d.get("lpt_Np_map"))
         st5, p_lpt, _, _ = self.lpt.run(st45, n_lc, pr_lpt)
         st16 = self.bypass_duct.run(Station(w2 - w_core, st13.Tt, st13.Pt, st13.ht, st13.mix))
         try:
@@ -369,19 +369,44 @@ class Turbofan:
             try:
                 x, r, it = solver.solve(self.steady_residuals(w_f, a_n), start, inputs)
                 break
-            except Exception as exc:  # noqa: BLE001 -- retried below, re-raised at the end
-                from ..errors import ConvergenceError
-                if not isinstance(exc, ConvergenceError):
-                    raise
+            except ConvergenceError as exc:   # try the next start, then continuation
                 last_exc = exc
                 solver.jinv = None
         else:
-            x, r, it = self._continuation(w_f, a_n, inputs, last_exc)
+            try:
+                x, r, it = self._continuation(w_f, a_n, inputs, last_exc)
+            except ConvergenceError as exc:
+                self._raise_if_off_map(exc, w_f, a_n)
+                raise
         n_hc = x[4] * self.hp_shaft.n_design
         n_lc = x[5] * self.lp_shaft.n_design
         op = self.operating_point(x[:4], w_f, a_n, n_hc, n_lc, r, it, steady=True)
         op.unknowns = tuple(x)
         return op
+
+    def _raise_if_off_map(self, exc, w_f, a_n):
+        """Turn a failed steady solve whose last iterate left the maps into OutOfDomainError.
+
+        Beyond the tabulated maps the lookups are bounded (flat), so the solver stalls there;
+        the honest diagnosis is that the inputs ask for an operating point off the maps.
+        """
+        x = getattr(exc, "unknowns", None)
+        if not x:
+            return
+        try:
+            info = self.evaluate(x[:4], w_f, a_n, x[4] * self.hp_shaft.n_design,
+                                 x[5] * self.lp_shaft.n_design, full=True)[3]
+        except (InfeasibleIterate, OutOfDomainError, ValueError, OverflowError):
+            return
+        off = [k for k, v in info["off_map"].items() if v]
+        if off:
+            raise OutOfDomainError(
+                f"no steady state for W_f={w_f!r} kg/s, A_n={a_n!r} m2 within the component "
+                f"maps: the solution would leave the map(s) of {', '.join(off)} (fan R-line "
+                f"{x[0]:.3f}, HPC R-line {x[1]:.3f}; maps span R-line "
+                f"{self.fan.map.grid.y[0]}-{self.fan.map.grid.y[-1]}); expected inputs nearer "
+                f"the paper's rectangle W_f {PAPER_INPUT_RANGES['W_f']}, A_n "
+                f"{PAPER_INPUT_RANGES['A_n']}") from exc
 
     def _continuation(self, w_f, a_n, inputs, exc):
         """March from the design point to the target inputs in small steps."""

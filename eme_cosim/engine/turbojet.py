@@ -128,7 +128,7 @@ class Turbojet:
         st5, p_t, w_map, _ = self.turb.run(st4, n_rpm, pr_t)
         fg = self.nozzle.thrust(st5, self.area_throat_m2, self.p_amb_pa)[0]
         cap = self.nozzle.capacity(st5, self.area_throat_m2, self.p_amb_pa)
-        return {"st2": st3 and st2, "st3": st3, "st4": st4, "st5": st5, "W_f": w_f, "PR_t": pr_t,
+        return {"st2": st2, "st3": st3, "st4": st4, "st5": st5, "W_f": w_f, "PR_t": pr_t,
                 "F_n": fg - ram, "A_throat": self.area_throat_m2, "P_c": p_c, "P_t": p_t,
                 "w_map": w_map, "cap": cap, "n_rpm": n_rpm}
 

@@ -116,6 +116,15 @@ def platform_dir():
 def find_compiler(cc=None):
     """Path of the C compiler: *cc*, else ``$CC``, else ``cc``, else ``gcc``.
 
+    Parameters
+    ----------
+    cc : str, optional
+        Compiler name or path.
+
+    Returns
+    -------
+    str
+
     Raises
     ------
     FMUBuildError
@@ -127,8 +136,9 @@ def find_compiler(cc=None):
             path = shutil.which(name)
             if path:
                 return path
-    raise FMUBuildError(f"native FMU: no C compiler found (tried {', '.join(c for c in candidates if c)}); "
-                        f"install gcc or set CC")
+    tried = ", ".join(c for c in candidates if c)
+    raise FMUBuildError(f"native FMU: no C compiler found (tried {tried}); install gcc or "
+                        f"set CC")
 
 
 def fmi_header_dir():
@@ -136,7 +146,8 @@ def fmi_header_dir():
     try:
         import fmpy
     except ImportError as exc:  # pragma: no cover - fmpy is a dependency
-        raise FMUBuildError(f"native FMU: fmpy is needed for the FMI 2.0 headers ({exc})") from None
+        raise FMUBuildError(f"native FMU: fmpy is needed for the FMI 2.0 headers "
+                            f"({exc})") from None
     folder = pathlib.Path(fmpy.__file__).resolve().parent / "c-code"
     missing = [h for h in FMI_HEADERS if not (folder / h).is_file()]
     if missing:

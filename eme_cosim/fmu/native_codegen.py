@@ -18,6 +18,7 @@ import logging
 import math
 import pathlib
 import re
+import textwrap
 
 from ..errors import FMUBuildError
 from ..eme import model as eme_model_module
@@ -73,6 +74,15 @@ def c_string(text):
 def _comment(text):
     """Text safe inside a C block comment."""
     return str(text).replace("*/", "* /")
+
+
+def _block(text, indent=""):
+    """*text* as a C block comment wrapped to fit 100 columns."""
+    lines = textwrap.wrap(_comment(text), width=94 - len(indent))
+    if len(lines) == 1:
+        return f"{indent}/* {lines[0]} */"
+    body = "\n".join(f"{indent} * {line}" for line in lines[1:])
+    return f"{indent}/* {lines[0]}\n{body} */"
 
 
 def _coefficient_identifier(name):
@@ -135,10 +145,10 @@ class _Context:
             raise FMUBuildError("native FMU generator: " + "; ".join(problems))
 
     def table(self, kind):
-        """Paper table naming the coefficients of *kind* ("em" or "dynamic")."""
+        """Where the paper lists coefficients of *kind* ("em" or "dynamic") for this alpha."""
         if self.tables is None:
-            return "identified by eme-cosim"
-        return "paper " + self.tables[0 if kind == "em" else 1]
+            return "paper notation"
+        return "named as in paper " + self.tables[0 if kind == "em" else 1]
 
 
 def _header_comment(ctx):
@@ -155,7 +165,12 @@ def _header_comment(ctx):
         "Integration: ceil(h / dt_max) equal classical RK4 sub-steps per communication step "
         "h, inputs held (parameter dt_max)",
     ]
-    return "\n".join(" * " + _comment(line) for line in lines)
+    out = []
+    for line in lines:
+        wrapped = textwrap.wrap(_comment(line), width=92)
+        out.append(" * " + wrapped[0])
+        out.extend(" *   " + more for more in wrapped[1:])
+    return "\n".join(out)
 
 
 def _sizes(ctx):
@@ -206,8 +221,11 @@ def _coefficients(ctx):
     enum_lines = []
     for k, v in enumerate(ctx.coefficient_vars):
         ident = _coefficient_identifier(v.source)
-        enum_lines.append(f"    {ident} = {k}, /* {_comment(v.source)} = {v.start!r}: "
-                          f"{_comment(what[v.source])} */")
+        note = f"{v.source} = {v.start!r}: {what[v.source]}"
+        line = f"    {ident} = {k}, /* {_comment(note)} */"
+        if len(line) > 100:  # long note: on its own lines above the enumerator
+            line = _block(note, indent="    ") + f"\n    {ident} = {k},"
+        enum_lines.append(line)
     return "\n".join([
         "/* Coefficients (paper notation; also tunable parameters of the FMU). The FMU",
         " * variable table gives their start values; the enumerators name their slots. */",
@@ -220,24 +238,25 @@ def _coefficients(ctx):
 def _structure(ctx):
     s, m = ctx.structure, ctx.model
     z = s.z_names
-    lines = ["/* Position in z = [x, u] of every scheduling variable (alpha order). */",
+    lines = [_block("Position in z = [x, u] of every scheduling variable (alpha order)."),
              "static const int ALPHA_POS[NALPHA] = {",
              _array([f"{p} /* {z[p]} */" for p in s.alpha_pos]), "};", "",
-             "/* Position in z of every free variable (deviation not identically zero). */",
+             _block("Position in z of every free variable (deviation not identically zero)."),
              "static const int FREE_POS[NFREE] = {",
              _array([f"{p} /* {z[p]} */" for p in s.free_pos]), "};", "",
-             "/* Exponent rows of the manifold polynomials (lexicographic, the paper's table "
-             "order). */",
+             _block("Exponent rows of the manifold polynomials (lexicographic, the paper's "
+                    "table order)."),
              "static const int EXPONENTS[N_TERMS][NALPHA] = {",
              _array(["{" + ", ".join(str(int(v)) for v in e) + "}" for e in ctx.exps],
                     per_line=8), "};", "",
-             "/* Coefficient slot of every manifold term, one row per polynomial (free "
-             "variables, then outputs that are not states). */",
+             _block("Coefficient slot of every manifold term, one row per polynomial (free "
+                    "variables, then outputs that are not states)."),
              "static const int EM_COEFFICIENT[N_MANIFOLD][N_TERMS] = {"]
     rows = []
     for var in s.em_vars:
         idents = [_coefficient_identifier(n) for n in s.em_coefficient_names(var, m.em_order)]
-        rows.append(f"    /* {var}_e */ {{" + ", ".join(idents) + "}")
+        body = textwrap.wrap(", ".join(idents), width=88)
+        rows.append(f"    /* {var}_e */\n    {{" + "\n     ".join(body) + "}")
     lines.append(",\n".join(rows))
     lines.append("};")
     g_names, h_names = s.dynamic_names_grid()
@@ -250,12 +269,12 @@ def _structure(ctx):
             out.append(f"    /* {label[i]} */ {{" + ", ".join(entries) + "}")
         return ",\n".join(out)
 
-    lines += ["", "/* Slots of the affine terms [alpha_1 .. alpha_m, 1] of G = identified "
-              "columns of [A B]: [state row][free variable][term]. */",
+    lines += ["", _block("Slots of the affine terms [alpha_1 .. alpha_m, 1] of G = identified "
+                         "columns of [A B]: [state row][free variable][term]."),
               "static const int G_COEFFICIENT[NX][NFREE][NALPHA + 1] = {",
               grid_text(g_names, [f"d {x}/dt" for x in s.states]), "};", ""]
-    lines += ["/* The same for H = identified columns of [C D] (outputs that are not states). "
-              "*/", "static const int H_COEFFICIENT[NYO > 0 ? NYO : 1][NFREE][NALPHA + 1] = {"]
+    lines += [_block("The same for H = identified columns of [C D] (outputs that are not "
+                     "states)."), "static const int H_COEFFICIENT[NYO > 0 ? NYO : 1][NFREE][NALPHA + 1] = {"]
     if h_names:
         lines.append(grid_text(h_names, list(s.output_only)))
     else:
@@ -266,8 +285,8 @@ def _structure(ctx):
     out_only = [s.output_only.index(o) if o in s.output_only else -1 for o in m.outputs]
     state_alpha = [s.alpha.index(x) if x in s.alpha else -1 for x in s.states]
     state_row = [s.em_vars.index(x) if x in s.em_vars else -1 for x in s.states]
-    lines += ["", "/* Per output: the state it is (or -1), its row among the outputs that are "
-              "not states (or -1). */",
+    lines += ["", _block("Per output: the state it is (or -1), its row among the outputs that "
+                         "are not states (or -1)."),
               "static const int OUTPUT_STATE[NY] = {" + ", ".join(map(str, out_state)) + "};",
               "static const int OUTPUT_ONLY[NY] = {" + ", ".join(map(str, out_only)) + "};",
               "", "/* Per state: its alpha index (or -1), its manifold row (or -1). */",
@@ -281,8 +300,9 @@ def _structure(ctx):
         raise FMUBuildError(f"native FMU generator: {len(unknown)} scheduling state(s) but "
                             f"{len(eq_rows)} free input(s); the steady state is not square")
     n_starts = (11 if len(unknown) == 1 else 5 ** len(unknown)) if unknown else 1
-    lines += ["", "/* Steady state: scheduling states to solve for, from the manifold equations "
-              "u_j = u_je(alpha) of the free inputs (EMEModel.steady_alpha_for_inputs). */",
+    lines += ["", _block("Steady state: scheduling states to solve for, from the manifold "
+                         "equations u_j = u_je(alpha) of the free inputs "
+                         "(EMEModel.steady_alpha_for_inputs)."),
               f"#define N_UNKNOWN {len(unknown)} /* "
               + (", ".join(s.alpha[k] for k in unknown) or "none: alpha holds inputs only")
               + " */",
@@ -312,29 +332,21 @@ def _scaling(ctx):
     m = ctx.model
     if m.scaling is None:
         lows = highs = out_lows = out_highs = []
-        head = ("/* No physical scaling (paper preset): the FMU inputs and outputs are "
-                "normalised. */")
+        head = ("No physical scaling (paper preset): the FMU inputs and outputs are "
+                "normalised.")
     else:
         lows = [m.scaling.ranges[u][0] for u in m.inputs]
         highs = [m.scaling.ranges[u][1] for u in m.inputs]
         out_lows = [m.scaling.ranges[o][0] for o in m.outputs]
         out_highs = [m.scaling.ranges[o][1] for o in m.outputs]
-        head = ("/* Normalisation x_n = (x - low) / (high - low), physical units "
-                "(Normalisation ranges of the model file). */")
-    lines = [*_input_rules(ctx), "", head]
+        head = ("Normalisation x_n = (x - low) / (high - low), physical units "
+                "(Normalisation ranges of the model file).")
+    lines = [*_input_rules(ctx), "", _block(head)]
     if m.scaling is not None:
-        lines += ["static const double INPUT_LOW[NU] = {"
-                  + ", ".join(f"{c_double(v)} /* {u} */" for v, u in zip(lows, m.inputs))
-                  + "};",
-                  "static const double INPUT_HIGH[NU] = {"
-                  + ", ".join(f"{c_double(v)} /* {u} */" for v, u in zip(highs, m.inputs))
-                  + "};",
-                  "static const double OUTPUT_LOW[NY] = {"
-                  + ", ".join(f"{c_double(v)} /* {o} */" for v, o in zip(out_lows, m.outputs))
-                  + "};",
-                  "static const double OUTPUT_HIGH[NY] = {"
-                  + ", ".join(f"{c_double(v)} /* {o} */" for v, o in zip(out_highs, m.outputs))
-                  + "};"]
+        lines += [_double_array("static const double INPUT_LOW[NU]", lows, m.inputs),
+                  _double_array("static const double INPUT_HIGH[NU]", highs, m.inputs),
+                  _double_array("static const double OUTPUT_LOW[NY]", out_lows, m.outputs),
+                  _double_array("static const double OUTPUT_HIGH[NY]", out_highs, m.outputs)]
     return "\n".join(lines)
 
 
@@ -358,9 +370,7 @@ def _input_rules(ctx):
         units.append(unit)
 
     def row(label, values):
-        return (f"static const double {label}[NU] = {{"
-                + ", ".join(f"{c_double(v)} /* {u} */" for v, u in zip(values, m.inputs))
-                + "};")
+        return _double_array(f"static const double {label}[NU]", values, m.inputs)
 
     return ["/* Input checks (FMU units): outside HARD the step is rejected, outside SOFT (the",
             " * identified range) the model extrapolates with a warning; the hard range is the",
@@ -379,11 +389,18 @@ def _domain(ctx):
     highs = [m.domain[a][1] for a in m.alpha]
     return "\n".join([
         "/* Identified domain of the scheduling variables (normalised). */",
-        "static const double DOMAIN_LOW[NALPHA] = {"
-        + ", ".join(f"{c_double(v)} /* {a} */" for v, a in zip(lows, m.alpha)) + "};",
-        "static const double DOMAIN_HIGH[NALPHA] = {"
-        + ", ".join(f"{c_double(v)} /* {a} */" for v, a in zip(highs, m.alpha)) + "};",
+        _double_array("static const double DOMAIN_LOW[NALPHA]", lows, m.alpha),
+        _double_array("static const double DOMAIN_HIGH[NALPHA]", highs, m.alpha),
     ])
+
+
+def _double_array(declaration, values, names):
+    """``static const double NAME[N] = {...};`` with a comment per value, wrapped."""
+    items = [f"{c_double(v)} /* {_comment(n)} */" for v, n in zip(values, names)]
+    line = f"{declaration} = {{" + ", ".join(items) + "};"
+    if len(line) <= 100:
+        return line
+    return f"{declaration} = {{\n" + ",\n".join("    " + i for i in items) + "\n};"
 
 
 def _linear_index(source, n, m, r):
@@ -433,8 +450,8 @@ def _variables(ctx):
         raise FMUBuildError("native FMU generator: interface lacks an input variable for "
                             + ", ".join(u for u, vr in zip(m.inputs, input_vr) if vr is None))
     return "\n".join([
-        "/* Every FMU variable, indexed by value reference (the order of the FmuInterface "
-        "shared with the Python EME FMU). */",
+        _block("Every FMU variable, indexed by value reference (the order of the "
+               "FmuInterface shared with the Python EME FMU)."),
         "static const Variable VARIABLES[N_VARIABLES] = {",
         ",\n".join(rows),
         "};",

@@ -150,3 +150,18 @@ def test_show_prints_the_paper_tables(capsys):
     assert status == 0
     assert "k_l31     1.1385" in text and "k_b33     1.3592" in text
     assert "The coefficients of the EME (alpha = [n_HC, A_n]) model" in text
+
+
+def test_identify_options_cv_order_and_enforce_stability(tmp_path, capsys, plant_files):
+    _, steady, dyn = plant_files
+    out = tmp_path / "m.json"
+    status, text, _ = _run(capsys, "identify", "--steady", steady, "--dynamic", dyn,
+                           "--alpha", "W_f,A_n", "--scaling", "none", "--out", out,
+                           "--cv-order", "--enforce-stability", "--derivative-window", "11",
+                           "--derivative-degree", "3", "--name", "opt")
+    assert status == 0
+    model = EMEModel.load(out)
+    assert model.em_order == 4                       # the plant's true order
+    assert model.name == "opt"
+    assert model.provenance["settings"]["derivatives"]["window"] == 11
+    assert model.fit["dynamics"]["enforce_stability"]["violations_before"] == 0

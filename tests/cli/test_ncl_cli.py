@@ -1,6 +1,5 @@
 """``eme-cosim ncl steady|simulate|linearize``: outputs and error paths (exit 2, one line)."""
 
-import csv
 import json
 import subprocess
 import sys

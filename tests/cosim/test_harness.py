@@ -166,3 +166,13 @@ def test_communication_grid_holds_rows():
 def test_duplicate_candidate_names_are_refused(synthetic_fmu):
     with pytest.raises(InputDataError, match="repeat"):
         run_side_by_side(synthetic_fmu.path, [synthetic_fmu.path], _short_table(), STEP_S)
+
+
+def test_a_refused_step_names_the_fmu_and_its_message(synthetic_fmu, preset_fmus):
+    from eme_cosim.cosim.runner import StepRejected
+    table = Table(time=np.array([0.0, 0.05, 0.1]), W_f=np.array([2.0, float("nan"), 2.0]),
+                  A_n=np.array([0.28, 0.28, 0.28]))
+    with pytest.raises(StepRejected) as info:
+        run_side_by_side(synthetic_fmu.path, [preset_fmus["paper_wf_an"].path], table, 0.05)
+    text = str(info.value)
+    assert "synthetic.fmu" in text and "t=0.05" in text and "W_f = nan" in text

@@ -111,3 +111,16 @@ def test_identified_models_fit_the_ncl_responses(ncl, models):
                 r2 = metrics.r2(model.scaling.to_norm(out, ref[out]),
                                 model.scaling.to_norm(out, sim[out]))
                 assert r2 > bound, (model.alpha, out)
+
+
+def test_a_third_scheduling_choice_works_on_the_engine(ncl):
+    """alpha = n_LC, A_n goes through the same code and fits the off-design path."""
+    engine, steady, dyn = ncl
+    model = identify(steady, [dyn], alpha=("n_LC", "A_n"), validate=False)
+    assert model.fit["stability"]["stable"]
+    path3 = standard_path("path3", dt_s=0.02)
+    ref = engine.simulate(path3["time"], path3["W_f"], path3["A_n"])
+    sim = model.simulate(ref)
+    for out in model.outputs:
+        r2 = metrics.r2(model.scaling.to_norm(out, ref[out]), model.scaling.to_norm(out, sim[out]))
+        assert r2 > 0.998, out

@@ -24,7 +24,6 @@ from eme_cosim.data.paths import normalised_path
 from eme_cosim.data.table import Table
 from eme_cosim.eme import metrics, stability
 from eme_cosim.eme.identify import identify
-from eme_cosim.eme.model import EMEModel
 from eme_cosim.eme.model_file import model_from_dict, model_to_dict
 from eme_cosim.errors import IdentificationError
 from tests.eme.conftest import grid, load_preset, nlc_an_model
@@ -160,7 +159,7 @@ def test_enforce_stability_keeps_a_margin():
     forced = identify(steady, dyn, alpha=plant.alpha, scaling="none", validate=False,
                       enforce_stability=True)
     assert forced.fit["stability"]["dense_worst_real"] < -0.05 + 1e-6
-    assert forced.fit["dynamics"]["enforce_stability"]["active_points"] >= 1
+    assert forced.fit["dynamics"]["enforce_stability"]["violations_before"] >= 1
 
 
 def test_unstable_model_gets_a_loud_warning(caplog):
@@ -227,5 +226,18 @@ def test_a_single_diagonal_is_rank_deficient(wf_data):
     paper: "neither Path 1 nor Path 2 alone can identify stable dynamic parameters")."""
     plant, steady, _ = wf_data
     dyn = dynamic_of(plant, "path1", dt_s=0.02)
-    with pytest.raises(IdentificationError, match=r"rank deficient.*2 unexcited.*dn_HC\*W_f, dn_HC\*A_n.*k_a11, k_a12"):
+    expected = r"rank deficient.*2 unexcited.*dn_HC\*W_f, dn_HC\*A_n.*k_a11, k_a12"
+    with pytest.raises(IdentificationError, match=expected):
         identify(steady, [dyn], alpha=plant.alpha, scaling="none")
+
+
+def test_stability_survey_stays_inside_the_steady_hull():
+    """With states in alpha the steady points do not fill their bounding box; corners
+    outside their convex hull are not surveyed."""
+    domain = {"n_HC": (0.0, 1.0), "A_n": (0.0, 1.0)}
+    triangle = np.array([[0, 0], [1, 0], [0, 1], [0.2, 0.2]], dtype=float)
+    grid = stability.survey_grid(domain, ("n_HC", "A_n"), triangle, points=11)
+    assert len(grid) == 66                      # points with i + j <= 10 on the 11 x 11 grid
+    assert np.all(grid.sum(axis=1) <= 1 + 1e-12)
+    full = stability.survey_grid(domain, ("n_HC", "A_n"), None, points=11)
+    assert len(full) == 121

@@ -160,3 +160,25 @@ def test_vectorised_outputs_equal_pointwise_outputs(any_model):
     for k in range(30):
         np.testing.assert_allclose(batch[k], any_model.output(x[k], u[k]), rtol=1e-13,
                                    atol=1e-15)
+
+
+@pytest.mark.parametrize("n_sub", [1, 3])
+@pytest.mark.parametrize("which", ["preset", "synthetic"])
+def test_one_state_path_equals_step_by_step_rk4(preset_nhc, which, n_sub):
+    """alpha = n_HC, A_n and n_LC, A_n take the row-collapsed path; it must equal
+    model.step repeated."""
+    from eme_cosim.eme import integrate
+    from tests.eme.conftest import nlc_an_model
+    model = preset_nhc if which == "preset" else nlc_an_model()
+    assert model._kernel.one_state and not model._kernel.linear
+    t, wf, an = normalised_path("path12-noise", dt_s=0.05)
+    u = np.column_stack([wf, an])
+    x0 = model.steady_state(u[0])
+    dt = np.diff(t)
+    fast = integrate.one_state_rk4_path(model, x0, u, dt, np.full(dt.size, n_sub))
+    x, slow = x0, [x0]
+    for k in range(dt.size):
+        for _ in range(n_sub):
+            x = model.step(x, u[k], dt[k] / n_sub)
+        slow.append(x)
+    np.testing.assert_allclose(fast, np.array(slow), rtol=0, atol=1e-13)

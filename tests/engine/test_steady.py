@@ -1,7 +1,6 @@
 """Steady state: design point, thermodynamic closure, solver facts, API."""
 
 import json
-import math
 
 import pytest
 

@@ -175,3 +175,17 @@ def test_linear_model_outputs_equal_linearize(synthetic_fmu, synthetic_model_pat
         letter, i, j = name.split("_")
         assert value == pytest.approx(getattr(lin, letter)[int(i) - 1, int(j) - 1], abs=1e-12)
     assert alpha[1] == pytest.approx(model.to_norm("A_n", 0.29), abs=1e-12)
+
+
+def test_reset_returns_to_the_start_values(synthetic_fmu):
+    with FmuRunner(synthetic_fmu.path) as runner:
+        runner.initialize({"W_f": 1.7, "A_n": 0.27})
+        first = runner.get(["n_HC", "EPR"])
+        runner.set({"W_f": 2.3})
+        for k in range(50):
+            runner.step(k * STEP_S, STEP_S)
+        assert runner.get(["n_HC"])[0] != first[0]
+        runner.fmu.reset()
+        assert runner.get(["W_f"]) == [synthetic_fmu.interface.by_name("W_f").start]
+        runner.initialize({"W_f": 1.7, "A_n": 0.27})
+        assert runner.get(["n_HC", "EPR"]) == first

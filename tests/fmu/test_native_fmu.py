@@ -200,7 +200,7 @@ def test_fmu_layout_sources_and_capabilities(native_presets):
                                                                        "fmi2_cosim.c"]
     # readable generated code: named coefficient slots with the paper's tables
     assert "K_l00 = 0, /* k_l00 = -0.0031: n_LC_e manifold, constant term" in source
-    assert "paper Table 2" in source and "paper Table 4" in source
+    assert "named as in paper Table 2" in source and "named as in paper Table 4" in source
     assert f'EME_GUID[] = "{result.guid}"' in source
 
 
@@ -219,6 +219,18 @@ def test_cli_native_export(tmp_path):
                  "--out", str(out)]) == 0
     from fmpy.validation import validate_fmu
     assert validate_fmu(str(out)) == []
+
+
+def test_fmpy_simulate_with_the_default_experiment(native_presets):
+    """fmpy's own driver runs the FMU with its start values: a steady state stays put."""
+    from fmpy import simulate_fmu
+    result = native_presets["paper_wf_an"]
+    out = simulate_fmu(str(result.path), stop_time=5.0, output=["n_HC_norm", "EPR_norm"])
+    model = EMEModel.load(PRESETS / "paper_wf_an.json")
+    steady = model.equilibrium([0.0, 0.0])  # start values: W_f_norm = A_n_norm = 0
+    assert out["time"][-1] == pytest.approx(5.0)
+    assert np.all(out["n_HC_norm"] == steady["n_HC"])
+    assert np.all(out["EPR_norm"] == steady["EPR"])
 
 
 def test_no_python_at_run_time(native_presets):
@@ -270,12 +282,80 @@ def test_physical_interface_equals_eme_simulate(native_synthetic_wf, synthetic_w
     assert np.max(np.abs(got[:, :r] - ref_phys) / spans) <= EQUAL_TOL_PHYS_REL
 
 
+IDENTIFIED = sorted((REPO_ROOT / "models" / "identified").glob("*.json"))
+
+
+@pytest.mark.skipif(not IDENTIFIED, reason="no identified model in models/identified/")
+@pytest.mark.parametrize("model_path", IDENTIFIED, ids=[p.stem for p in IDENTIFIED])
+def test_identified_model_equals_eme_simulate(model_path, native_dir):
+    """The committed identified models (physical scaling from the NCL data) on path12."""
+    from eme_cosim.fmu.native_build import build_native_fmu
+    result = build_native_fmu(model_path, native_dir / f"identified_{model_path.stem}.fmu")
+    model = EMEModel.load(model_path)
+    time_s, inputs = path_inputs(model, "path12")
+    got = run_fmu(result.path, time_s, inputs, norm_outputs(model))
+    assert np.max(np.abs(got - reference(model, "path12"))) <= EQUAL_TOL
+
+
+def test_equals_the_eme_cosim_simulate_command(native_synthetic_wf, synthetic_wf_path,
+                                               tmp_path):
+    """The command-line chain: ``eme-cosim paths`` -> ``eme-cosim simulate`` vs the FMU."""
+    from eme_cosim.cli import main
+    from eme_cosim.data.table import read_table
+    path_csv, result_csv = tmp_path / "path3.csv", tmp_path / "simulated.csv"
+    assert main(["paths", "path3", "--out", str(path_csv)]) == 0
+    assert main(["simulate", "--model", str(synthetic_wf_path), "--input", str(path_csv),
+                 "--out", str(result_csv), "--dt-max", repr(STEP_S)]) == 0
+    inputs, simulated = read_table(path_csv), read_table(result_csv)
+    model = EMEModel.load(synthetic_wf_path)
+    got = run_fmu(native_synthetic_wf.path, np.asarray(inputs["time"]),
+                  {n: np.asarray(inputs[n]) for n in model.inputs}, list(model.outputs))
+    for j, name in enumerate(model.outputs):
+        error = np.abs(got[:, j] - np.asarray(simulated[name])) / model.scaling.span(name)
+        assert np.max(error) <= EQUAL_TOL_PHYS_REL, name
+
+
 def test_newton_steady_state_with_physical_interface(native_synthetic, synthetic_model_path):
     """alpha = (n_HC, A_n): initialisation root-finds n_HC; path3 stays in the domain."""
     model = EMEModel.load(synthetic_model_path)
     time_s, inputs = path_inputs(model, "path3")
     got = run_fmu(native_synthetic.path, time_s, inputs, norm_outputs(model))
     assert np.max(np.abs(got - reference(model, "path3"))) <= EQUAL_TOL
+
+
+def two_state_alpha_model():
+    """alpha = (n_HC, n_LC): both scheduling variables are states, so the steady state is a
+    2-D Newton solve of ``W_fe = W_f, A_ne = A_n`` (a choice the paper does not make)."""
+    from eme_cosim.eme.structure import Structure
+    s = Structure(["n_HC", "n_LC"], ["W_f", "A_n"], ["n_HC", "n_LC", "EPR"], ["n_HC", "n_LC"])
+    em = {v: {n: 0.0 for n in s.em_coefficient_names(v, 2)} for v in s.em_vars}
+    em["W_f"].update({"k_f10": 0.9, "k_f01": 0.1, "k_f20": 0.05})
+    em["A_n"].update({"k_a10": -0.3, "k_a01": 1.2, "k_a00": 0.05})
+    em["EPR"].update({"k_p00": 0.1, "k_p10": 0.7, "k_p01": -0.3, "k_p02": 0.05})
+    dyn = {n: 0.0 for n in s.dynamic_names()}
+    dyn.update({"k_b13": 1.5, "k_b23": 0.3, "k_b33": 0.2, "k_b43": 1.0, "k_d13": 0.2,
+                "k_d23": 0.1})
+    return {"format": "eme-cosim-model", "format_version": 1, "name": "two_state_alpha",
+            "states": list(s.states), "inputs": list(s.inputs), "outputs": list(s.outputs),
+            "alpha": list(s.alpha), "units": {v: "1" for v in s.z_names + s.output_only},
+            "scaling": None, "em_order": 2, "em_coefficients": em, "dynamic_coefficients": dyn,
+            "domain": {"n_HC": [0.0, 1.0], "n_LC": [0.0, 1.0]}, "steady_alpha": [],
+            "fit": {}, "provenance": {"source": "tests/fmu/test_native_fmu.py"}}
+
+
+def test_two_scheduling_states_use_a_2d_newton(tmp_path):
+    from eme_cosim.fmu.native_build import build_native_fmu
+    path = tmp_path / "two_state_alpha.json"
+    path.write_text(json.dumps(two_state_alpha_model()))
+    result = build_native_fmu(path, tmp_path / "two_state_alpha.fmu")
+    model = EMEModel.load(path)
+    time_s, inputs = path_inputs(model, "path3")
+    outputs = norm_outputs(model) + ["A_1_1", "B_2_2", "D_3_2"]
+    got = run_fmu(result.path, time_s, inputs, outputs)
+    assert np.max(np.abs(got[:, :3] - reference(model, "path3"))) <= EQUAL_TOL
+    # the completed linear model at the last alpha equals EMEModel.linearize there
+    lin = model.linearize(got[-1, :2])
+    assert got[-1, 3:] == pytest.approx([lin.A[0, 0], lin.B[1, 1], lin.D[2, 1]], abs=1e-12)
 
 
 @pytest.mark.slow

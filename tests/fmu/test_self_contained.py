@@ -4,18 +4,19 @@ A subprocess started with ``python -I -S`` sees only the standard library and th
 site-packages folders we hand it (numpy, scipy, fmpy); it checks that ``import eme_cosim``
 fails, then runs the NCL FMU and both preset EME FMUs together (pythonfmu issue 228: their
 slave modules must not collide) and returns their outputs, which must equal the in-process
-simulations.
+runs: ``EMEModel.simulate`` for the EME FMUs, the same NCL FMU run here with eme-cosim
+importable for the NCL (engine.simulate itself is compared in test_ncl_fmu.py).
 """
 
 import json
 import pathlib
-import site
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
+from drive import run_fmpy
 from fmu_fixtures import PRESETS
 from eme_cosim.data.paths import normalised_path, standard_path
 from eme_cosim.data.table import Table
@@ -44,11 +45,11 @@ def test_fmus_run_without_eme_cosim_and_together(ncl_fmu, preset_fmus, tmp_path)
     t, wf_n, an_n = (a[keep] for a in normalised_path("path12", 0.01))
     wf, an = phys["W_f"][keep], phys["A_n"][keep]
     engine = load_turbofan()
-    ncl_expected = engine.simulate(t, wf, an, dt_max_s=0.01)
     fmus = [{"name": "ncl", "path": str(ncl_fmu.path), "inputs": {"W_f": wf.tolist(),
                                                                    "A_n": an.tolist()},
              "outputs": list(engine.OUTPUTS)}]
-    expected = {"ncl": np.column_stack([ncl_expected[o] for o in engine.OUTPUTS])}
+    expected = {"ncl": run_fmpy(ncl_fmu.path, {"W_f": wf, "A_n": an}, list(engine.OUTPUTS),
+                                0.01, time_s=t)}
     for name, result in preset_fmus.items():
         model = EMEModel.load(PRESETS / f"{name}.json")
         sim = model.simulate(Table(time=t, W_f=wf_n, A_n=an_n), dt_max_s=0.01)

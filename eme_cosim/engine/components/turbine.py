@@ -29,15 +29,24 @@ class Turbine:
         self.s_np = self.s_wp = self.s_pr = self.s_eff = None
         self.design = {}
 
-    def size(self, st_in, pr_design, eff_design, n_design_rpm):
-        """Fix the map scalars so the map design point gives these design values."""
+    def size(self, st_in, pr_design, eff_design, n_design_rpm, np_map_design=None):
+        """Fix the map scalars so the map design point gives these design values.
+
+        The design point sits at the map's design PR and at map speed *np_map_design*
+        (default the map's own design speed); a lower design map speed leaves room on the
+        map for the high corrected speeds of decelerations (cold turbine, fast spool).
+        """
         m = self.map
+        self.np_map_design = m.np_design if np_map_design is None else float(np_map_design)
+        (wp_m, eff_m), off = m.grid(self.np_map_design, m.pr_design)
+        if off:
+            raise ValueError(f"{self.name}: design map speed {self.np_map_design} is off the map")
         np_ = n_design_rpm / math.sqrt(st_in.Tt)
         wp = st_in.W * math.sqrt(st_in.Tt) / st_in.Pt
-        self.s_np = np_ / m.np_design
-        self.s_wp = wp / m.wp_design
+        self.s_np = np_ / self.np_map_design
+        self.s_wp = wp / wp_m
         self.s_pr = (pr_design - 1.0) / (m.pr_design - 1.0)
-        self.s_eff = eff_design / m.eff_design
+        self.s_eff = eff_design / eff_m
         self.design = {"PR": pr_design, "eff": eff_design, "Wp": wp, "N_rpm": n_design_rpm}
 
     def map_point(self, np_map, pr):

@@ -1,0 +1,78 @@
+"""``eme-cosim validate``: reference and candidates side by side from the command line."""
+
+import json
+import pathlib
+import sys
+
+import numpy as np
+import pytest
+
+from eme_cosim.cli import main
+from eme_cosim.data.paths import standard_path
+from eme_cosim.data.table import Table, write_table
+
+# the session FMU fixtures live with the FMU tests
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "fmu"))
+from fmu_fixtures import (fmu_dir, ncl_fmu, preset_fmus, synthetic_fmu,  # noqa: E402,F401
+                          synthetic_model_path)
+
+
+@pytest.fixture()
+def short_input(tmp_path):
+    """path12's first 12 s as an input CSV."""
+    table = standard_path("path12", 0.01)
+    keep = table["time"] <= 12.0 + 1e-9
+    path = tmp_path / "input.csv"
+    write_table(path, Table((k, np.asarray(v)[keep]) for k, v in table.items()))
+    return path
+
+
+@pytest.mark.slow
+def test_validate_writes_the_report(tmp_path, short_input, ncl_fmu, preset_fmus, capsys):
+    out = tmp_path / "report"
+    args = ["validate", "--reference", str(ncl_fmu.path), "--input", str(short_input),
+            "--out", str(out), "--quiet"]
+    for result in preset_fmus.values():
+        args += ["--candidate", str(result.path)]
+    assert main(args) == 0
+    for name in ("timeseries.csv", "metrics.json", "metrics.csv", "index.html"):
+        assert (out / name).is_file()
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert set(metrics["candidates"]) == set(preset_fmus)
+    assert metrics["settings"]["samples"] == 1201
+    text = capsys.readouterr().out
+    assert "paper_wf_an: max |error|" in text and "index.html" in text
+
+
+def test_validate_coarser_step_resamples_the_input(tmp_path, short_input, synthetic_fmu,
+                                                   preset_fmus):
+    out = tmp_path / "coarse"
+    assert main(["validate", "--reference", str(synthetic_fmu.path), "--candidate",
+                 str(preset_fmus["paper_nhc_an"].path), "--input", str(short_input),
+                 "--out", str(out), "--step", "0.05", "--quiet"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["settings"]["step_s"] == 0.05 and metrics["settings"]["samples"] == 241
+
+
+def test_validate_missing_candidate_is_exit_2(tmp_path, short_input, synthetic_fmu, capsys):
+    assert main(["validate", "--reference", str(synthetic_fmu.path), "--candidate",
+                 str(tmp_path / "missing.fmu"), "--input", str(short_input),
+                 "--out", str(tmp_path / "r"), "--quiet"]) == 2
+    assert "missing.fmu" in capsys.readouterr().err
+
+
+def test_validate_bad_input_file_names_the_row(tmp_path, synthetic_fmu, capsys):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time,W_f,A_n\n0,2.0,0.28\n0.01,nan,0.28\n")
+    assert main(["validate", "--reference", str(synthetic_fmu.path), "--candidate",
+                 str(synthetic_fmu.path), "--input", str(bad), "--out",
+                 str(tmp_path / "r"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "W_f" in err and "row 2" in err
+
+
+def test_validate_needs_exactly_one_input_source(tmp_path, synthetic_fmu, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["validate", "--reference", str(synthetic_fmu.path), "--candidate",
+              str(synthetic_fmu.path), "--out", str(tmp_path / "r")])
+    assert info.value.code == 2
