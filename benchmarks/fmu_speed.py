@@ -103,6 +103,35 @@ def model_arithmetic_us(model_path, table, n_probe=3000):
     return 1e6 * (clock() - start) / n_probe
 
 
+#: A pythonfmu slave that does nothing: its time per step is the FMI call layers' floor.
+FLOOR_SLAVE = """
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class FloorSlave(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.W_f = self.A_n = 0.0
+        self.n_HC = self.n_LC = self.EPR = 0.0
+        for name in ("W_f", "A_n"):
+            self.register_variable(Real(name, causality=Fmi2Causality.input))
+        for name in ("n_HC", "n_LC", "EPR"):
+            self.register_variable(Real(name, causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        return True
+"""
+
+
+def build_floor(folder):
+    """The do-nothing pythonfmu FMU (same 2 inputs and 3 outputs as the EME FMUs)."""
+    from pythonfmu.builder import FmuBuilder
+
+    script = folder / "floor_slave.py"
+    script.write_text(FLOOR_SLAVE)
+    return pathlib.Path(FmuBuilder.build_FMU(script, dest=folder / "FloorSlave.fmu"))
+
+
 def build_all(folder):
     """Build the NCL FMU and every EME FMU; ``[(label, kind, fmu, model file or None)]``."""
     from eme_cosim.fmu.pythonfmu_build import build_eme_fmu, build_ncl_fmu
@@ -126,6 +155,8 @@ def main(argv=None):
     results = []
     with tempfile.TemporaryDirectory(prefix="fmu_speed_") as tmp:
         entries = build_all(pathlib.Path(tmp))
+        entries.append(("pythonfmu floor (no-op)", "floor", build_floor(pathlib.Path(tmp)),
+                        None))
         entries += [(label, "extra", pathlib.Path(p), None) for label, p in EXTRA_FMUS]
         entries += [(pathlib.Path(p).stem, "extra", pathlib.Path(p), None) for p in args.fmu]
         for label, kind, path, model in entries:
@@ -134,6 +165,8 @@ def main(argv=None):
                 row["us_model_arithmetic"] = model_arithmetic_us(model, table)
             results.append(row)
     ncl = next(r for r in results if r["kind"] == "ncl")
+    if "floor" not in [r["kind"] for r in results]:
+        raise RuntimeError("the floor FMU is missing from the run")
     print(f"path12: {ncl['steps']} steps of {STEP_S} s through fmpy "
           f"(set 2 inputs, get 3 outputs, fmi2DoStep)\n")
     print(f"{'FMU':28s} {'us/step':>9s} {'RTF':>8s} {'NCL/this':>9s} {'set':>6s} {'get':>6s} "
@@ -149,11 +182,15 @@ def main(argv=None):
         worst = min(r["speedup_vs_ncl"] for r in eme)
         print(f"\nEME FMUs are {worst:.1f}x faster than the NCL FMU or more "
               f"(target {TARGET_RATIO:.0f}x: {'met' if worst >= TARGET_RATIO else 'NOT met'}).")
-        r = eme[0]
-        layers = r["us_per_step"] - r["us_model_arithmetic"]
-        print(f"Where an EME step goes ({r['label']}): {r['us_model_arithmetic']:.1f} us model "
-              f"arithmetic (numpy RK4 + output on 2-element arrays), {layers:.1f} us FMI call "
-              f"layers (fmpy ctypes, pythonfmu C++ -> Python, interface bookkeeping).")
+        floor = next(r for r in results if r["kind"] == "floor")
+        print(f"A do-nothing pythonfmu FMU takes {floor['us_per_step']:.1f} us per step (fmpy "
+              f"ctypes + pythonfmu C++ -> Python calls): at most "
+              f"{ncl['us_per_step'] / floor['us_per_step']:.1f}x the NCL with zero model cost.")
+        for r in eme:
+            rest = r["us_per_step"] - r["us_model_arithmetic"] - floor["us_per_step"]
+            print(f"Where a step of {r['label']} goes: {floor['us_per_step']:.1f} us call "
+                  f"layers, {r['us_model_arithmetic']:.1f} us model arithmetic (RK4 + output), "
+                  f"{rest:.1f} us slave bookkeeping (input checks, domain check, caching).")
     if args.json:
         pathlib.Path(args.json).write_text(json.dumps(results, indent=1))
     return results

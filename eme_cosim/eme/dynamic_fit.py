@@ -112,18 +112,9 @@ def fit_dynamics(structure, alpha, dz, xdot, y_dev):
     return kg, kh, report
 
 
-def completed_a(structure, kg, alpha, free_grad):
-    """Completed ``A(alpha)`` from the state-row coefficients *kg* (Eq. 6, as
-    :func:`.completion.complete`); *free_grad* is ``d z_free,e / d alpha`` ``(n, m)``."""
-    g = kg @ np.append(alpha, 1.0)
-    ab = np.zeros((structure.n, structure.n + structure.m))
-    ab[:, list(structure.free_pos)] = g
-    ab[:, list(structure.alpha_pos)] = -g @ free_grad
-    return ab[:, :structure.n]
-
-
 def _a_stack(structure, kg, phi_g, zfree_g):
-    """Completed A at every grid point ``(G, n, n)`` (vectorised :func:`completed_a`)."""
+    """Completed A at every grid point ``(G, n, n)`` from the state-row coefficients *kg*
+    (Eq. 6 as in :func:`.completion.complete`; *zfree_g* = ``d z_free,e / d alpha``)."""
     g = np.einsum("ijt,gt->gij", kg, phi_g)                         # (G, n, n_free)
     ab = np.zeros((len(phi_g), structure.n, structure.n + structure.m))
     ab[:, :, list(structure.free_pos)] = g

@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from ..data.table import Table
-from ..errors import ModelFileError, OutOfDomainError
+from ..errors import InputDataError, ModelFileError, OutOfDomainError
 from . import completion, integrate, polynomial
 from .structure import Structure
 
@@ -554,10 +554,12 @@ class EMEModel:
 
         Raises
         ------
+        InputDataError
+            On a missing column, a non-finite value or a bad *dt_max_s*.
         OutOfDomainError
-            If the scheduling variables leave the domain by more than :data:`DOMAIN_MARGIN`.
+            If the scheduling variables leave the domain by more than :data:`DOMAIN_MARGIN`,
+            or the states diverge.
         """
-        from ..errors import InputDataError
         missing = [c for c in ("time",) + self.inputs if c not in table]
         if missing:
             raise InputDataError(f"simulate: input table lacks column(s) {', '.join(missing)}; "
@@ -578,6 +580,11 @@ class EMEModel:
             states = integrate.one_state_rk4_path(self, x0, u, dt, n_sub)
         else:
             states = integrate.rk4_path(self._kernel, x0, u, dt, n_sub)
+        bad = np.flatnonzero(~np.all(np.isfinite(states), axis=1))
+        if bad.size:
+            raise OutOfDomainError(
+                f"simulate: the states became non-finite at t={time_s[bad[0]]:.6g} s (the "
+                f"model diverged: check its stability report)")
         y = self.outputs_along(states, u)
         alphas = np.column_stack([states, u])[:, self._alpha_pos]
         excess = self.domain_excess_rows(alphas)

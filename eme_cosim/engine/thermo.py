@@ -154,10 +154,10 @@ _DELTA_CACHE = {}
 
 
 def _delta(fuel):
-    key = id(fuel)
-    if key not in _DELTA_CACHE:
-        _DELTA_CACHE[key] = _combine(fuel.delta_mol_kg)
-    return _DELTA_CACHE[key]
+    # keyed by the Fuel object itself (identity hash; the key keeps it alive, so no id reuse)
+    if fuel not in _DELTA_CACHE:
+        _DELTA_CACHE[fuel] = _combine(fuel.delta_mol_kg)
+    return _DELTA_CACHE[fuel]
 
 
 AIR = Mixture(0.0, AIR_LOW, AIR_HIGH, AIR_R)
@@ -181,7 +181,7 @@ def mixture(far, fuel=JET_A):
     if not (0.0 < far < fuel.far_stoich):
         raise OutOfDomainError(f"fuel-air ratio is {far!r}; expected 0..{fuel.far_stoich:.4f} "
                                f"(lean combustion of {fuel.name})")
-    key = (far, id(fuel))
+    key = (far, fuel)
     hit = _MIX_CACHE.get(key)
     if hit is not None:
         return hit

@@ -94,13 +94,32 @@ class TransientSimulator:
             # the secant prediction can be poor after a large input jump: restart from the
             # last converged match with a fresh Jacobian
             self.solver.jinv = None
-            x, _, _ = self.solver.solve(fun, list(self._x_last), inputs)
+            try:
+                x, _, _ = self.solver.solve(fun, list(self._x_last), inputs)
+            except ConvergenceError as exc:
+                self._diagnose(exc, inputs)
+                raise
         self._check_on_map(inputs)
         self._learn(z, x)
         # the solver's last evaluation is the converged point, so net[] belongs to it
         self.matches += 1
         return (eng.hp_shaft.speed_derivative_net(n_hc, net[0]),
                 eng.lp_shaft.speed_derivative_net(n_lc, net[1]))
+
+    def _diagnose(self, exc, inputs):
+        """Raise OutOfDomainError when a failed match stalled beyond the maps."""
+        x = getattr(exc, "unknowns", None)
+        if not x:
+            return
+        try:
+            self.engine.evaluate(x, inputs["W_f"], inputs["A_n"], inputs["n_HC"],
+                                 inputs["n_LC"])
+        except Exception:    # noqa: BLE001 -- diagnosis only; the ConvergenceError stands
+            return
+        try:
+            self._check_on_map(inputs)
+        except OutOfDomainError as off:
+            raise off from exc
 
     def _check_on_map(self, inputs):
         """Refuse a match that used bounded extrapolation beyond a map (or a choked mixer)."""

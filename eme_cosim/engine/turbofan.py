@@ -364,17 +364,15 @@ class Turbofan:
         if solver.x is not None:
             starts.append(list(solver.x))
         starts.append(list(self._x_design))
-        last_exc = None
         for start in starts:
             try:
                 x, r, it = solver.solve(self.steady_residuals(w_f, a_n), start, inputs)
                 break
-            except ConvergenceError as exc:   # try the next start, then continuation
-                last_exc = exc
+            except ConvergenceError:   # try the next start, then continuation
                 solver.jinv = None
         else:
             try:
-                x, r, it = self._continuation(w_f, a_n, inputs, last_exc)
+                x, r, it = self._continuation(w_f, a_n, inputs)
             except ConvergenceError as exc:
                 self._raise_if_off_map(exc, w_f, a_n)
                 raise
@@ -408,7 +406,7 @@ class Turbofan:
                 f"the paper's rectangle W_f {PAPER_INPUT_RANGES['W_f']}, A_n "
                 f"{PAPER_INPUT_RANGES['A_n']}") from exc
 
-    def _continuation(self, w_f, a_n, inputs, exc):
+    def _continuation(self, w_f, a_n, inputs):
         """March from the design point to the target inputs in small steps."""
         solver = self._steady_solver
         solver.jinv = None

@@ -8,7 +8,6 @@ optional digest of the FMU's resources), so rebuilding the same model gives the 
 and any change gives a new one. No generation date is written, for the same reason.
 """
 
-import hashlib
 import io
 import uuid
 import zipfile

@@ -148,7 +148,7 @@ class _Context:
         """Where the paper lists coefficients of *kind* ("em" or "dynamic") for this alpha."""
         if self.tables is None:
             return "paper notation"
-        return "named as in paper " + self.tables[0 if kind == "em" else 1]
+        return "cf. paper " + self.tables[0 if kind == "em" else 1]
 
 
 def _header_comment(ctx):

@@ -162,7 +162,7 @@ def _build(script, module_name, package_name, package_entries, data_entries, int
         (stage / "slave.json").write_text(json.dumps({"package": package_name,
                                                       **slave_config}, indent=1))
         project = sorted(stage.iterdir())
-        with _isolated_import(src, module_name, package_name):
+        with _isolated_import(module_name, package_name):
             built = _pythonfmu_build(slave_script, tmp / "out", project)
         guid = replace_in_fmu(built, interface, content_digest=content)
         shutil.move(str(built), out_path)
@@ -186,7 +186,7 @@ def _pythonfmu_build(slave_script, dest, project_files):
 
 
 @contextlib.contextmanager
-def _isolated_import(script_dir, module_name, package_name):
+def _isolated_import(module_name, package_name):
     """Undo what pythonfmu's build leaves in this process (sys.path entries, modules).
 
     pythonfmu imports the slave to write its XML; left in ``sys.modules`` the build-time copy
@@ -200,7 +200,6 @@ def _isolated_import(script_dir, module_name, package_name):
         for name in list(sys.modules):
             if name == module_name or name == package_name or name.startswith(package_name + "."):
                 del sys.modules[name]
-        del script_dir
 
 
 def validate(fmu_path):

@@ -241,3 +241,19 @@ def test_stability_survey_stays_inside_the_steady_hull():
     assert np.all(grid.sum(axis=1) <= 1 + 1e-12)
     full = stability.survey_grid(domain, ("n_HC", "A_n"), None, points=11)
     assert len(full) == 121
+
+
+def test_near_rank_deficiency_warns_with_the_condition_number(caplog):
+    """Regressors that are nearly but not exactly collinear: a warning naming the condition
+    number, not an error."""
+    from eme_cosim.eme import dynamic_fit
+    from eme_cosim.eme.structure import Structure
+    s = Structure(["n_HC", "n_LC"], ["W_f", "A_n"], ["n_HC", "n_LC", "EPR"], ["W_f", "A_n"])
+    rng = np.random.default_rng(0)
+    alpha = rng.uniform(0, 1, (500, 2))
+    alpha[:, 1] = alpha[:, 0] + 1e-7 * rng.standard_normal(500)   # almost one diagonal
+    dz = rng.standard_normal((500, 2))
+    with caplog.at_level(logging.WARNING):
+        cond = dynamic_fit._check_rank(dynamic_fit.regressors(alpha, dz), s)
+    assert 1e6 < cond < 1e10
+    assert "ill conditioned (condition number" in caplog.text

@@ -182,3 +182,14 @@ def test_one_state_path_equals_step_by_step_rk4(preset_nhc, which, n_sub):
             x = model.step(x, u[k], dt[k] / n_sub)
         slow.append(x)
     np.testing.assert_allclose(fast, np.array(slow), rtol=0, atol=1e-13)
+
+
+def test_a_diverging_model_fails_clearly():
+    from eme_cosim.eme.model_file import model_from_dict, model_to_dict
+    from tests.eme.conftest import load_preset
+    data = model_to_dict(load_preset("paper_wf_an"))
+    data["dynamic_coefficients"]["k_a13"] = 400.0        # violently unstable
+    model = model_from_dict(data)
+    t, wf, an = normalised_path("path1", dt_s=0.1)
+    with pytest.raises(OutOfDomainError, match="states became non-finite at t="):
+        model.simulate(Table(time=t, W_f=wf, A_n=an))

@@ -142,3 +142,11 @@ def test_bad_transient_inputs(engine, bad):
 def test_simulate_rejects_unsorted_time(engine):
     with pytest.raises(InputDataError, match="increasing"):
         engine.simulate([0.0, 0.02, 0.01], [2.0] * 3, [0.29] * 3)
+
+
+@pytest.mark.parametrize("w_f_end", [0.5, 1.0])
+def test_transient_leaving_the_maps_is_a_clear_error(engine, w_f_end):
+    """A deceleration far below the rectangle would need the maps beyond their grids."""
+    sim = engine.transient(WF_HI, AN_HI)
+    with pytest.raises(OutOfDomainError, match="map"):
+        sim.step(w_f_end, AN_HI, 1.0)

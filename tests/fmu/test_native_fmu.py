@@ -200,7 +200,7 @@ def test_fmu_layout_sources_and_capabilities(native_presets):
                                                                        "fmi2_cosim.c"]
     # readable generated code: named coefficient slots with the paper's tables
     assert "K_l00 = 0, /* k_l00 = -0.0031: n_LC_e manifold, constant term" in source
-    assert "named as in paper Table 2" in source and "named as in paper Table 4" in source
+    assert "cf. paper Table 2" in source and "cf. paper Table 4" in source
     assert f'EME_GUID[] = "{result.guid}"' in source
 
 
