@@ -20,7 +20,8 @@ Behaviour (README "FMUs and the validation harness"):
   fmi2Discard with an error message in the FMI log; the state is kept unchanged. Inside the
   margin the model extrapolates with a warning (the EME domain policy);
 - fmi2GetFMUstate/SetFMUstate save and restore the whole state (states, inputs,
-  coefficients, warnings already given).
+  coefficients, warnings already given) as plain JSON-able data, so pythonfmu's
+  fmi2SerializeFMUstate works too; a state of another FMU is refused.
 """
 
 import copy
@@ -320,9 +321,13 @@ class EmeSlave(Fmi2Slave):
 
     # ---------------------------------------------------------------- state
     def _get_fmu_state(self):
-        return {"x": self._x.copy(), "u_raw": list(self._u_raw), "u_used": self._u_used.copy(),
-                "coeffs": dict(self._coeffs), "dt_max": self._dt_max, "time": self._time,
-                "warned": set(self._guard.warned), "domain_warned": self._domain_warned}
+        # plain lists and numbers: pythonfmu serialises states with JSON, which keeps floats
+        # exact (17 significant digits)
+        return {"x": [float(v) for v in self._x], "u_raw": list(self._u_raw),
+                "u_used": [float(v) for v in self._u_used], "coeffs": dict(self._coeffs),
+                "dt_max": self._dt_max, "time": self._time,
+                "warned": sorted(self._guard.warned), "domain_warned": self._domain_warned,
+                "guid": self._itf["model_identifier"]}
 
     def _set_fmu_state(self, state):
         try:
@@ -331,12 +336,14 @@ class EmeSlave(Fmi2Slave):
             self._error(f"fmi2SetFMUstate: not a state of this FMU ({exc!r}); state unchanged")
 
     def _restore(self, state):
+        if state.get("guid") != self._itf["model_identifier"]:
+            raise ValueError(f"state of FMU {state.get('guid')!r}")
         if state["coeffs"] != self._coeffs:
             self._coeffs = dict(state["coeffs"])
             self._model_dirty = True
-        self._x = state["x"].copy()
+        self._x = np.array(state["x"], dtype=float)
         self._u_raw = list(state["u_raw"])
-        self._u_used = state["u_used"].copy()
+        self._u_used = np.array(state["u_used"], dtype=float)
         self._dt_max = state["dt_max"]
         self._time = state["time"]
         self._guard.warned = set(state["warned"])

@@ -24,7 +24,8 @@ Behaviour (README "FMUs and the validation harness"):
   failures make the step return fmi2Discard with an error message in the FMI log; the state
   is restored to the start of the step, so the instance stays usable;
 - fmi2GetFMUstate/SetFMUstate save and restore the whole simulator state, including the
-  solver's warm start, so a rolled-back run repeats exactly.
+  solver's warm start, so a rolled-back run repeats exactly; states are plain JSON-able
+  data, so pythonfmu's fmi2SerializeFMUstate works too; a state of another FMU is refused.
 """
 
 import copy
@@ -220,19 +221,23 @@ class NclSlave(Fmi2Slave):
 
     # ---------------------------------------------------------------- state
     def _get_fmu_state(self):
-        # deep copies: the importer may restore one saved state several times
-        return {"sim": None if self._sim is None else copy.deepcopy(self._sim.get_state()),
+        # plain JSON-able data (pythonfmu serialises states with JSON); deep copies, since
+        # the importer may restore one saved state several times
+        return {"sim": None if self._sim is None else _plain(self._sim.get_state()),
                 "u_raw": list(self._u_raw), "values": dict(self._values),
-                "dt_max": self._dt_max, "time": self._time, "warned": set(self._guard.warned),
-                "rest_inputs": None if self._rest_inputs is None else list(self._rest_inputs)}
+                "dt_max": self._dt_max, "time": self._time, "warned": sorted(self._guard.warned),
+                "rest_inputs": None if self._rest_inputs is None else list(self._rest_inputs),
+                "guid": self._itf["model_identifier"]}
 
     def _set_fmu_state(self, state):
         try:
+            if state.get("guid") != self._itf["model_identifier"]:
+                raise ValueError(f"state of FMU {state.get('guid')!r}")
             if state["sim"] is not None:
                 if self._sim is None:
                     u = state["u_raw"]
                     self._sim = self._engine.transient(u[0], u[1], dt_max_s=state["dt_max"])
-                self._sim.set_state(copy.deepcopy(state["sim"]))
+                self._sim.set_state(_from_plain(state["sim"]))
             self._u_raw = list(state["u_raw"])
             self._values = dict(state["values"])
             self._dt_max = state["dt_max"]
@@ -243,3 +248,31 @@ class NclSlave(Fmi2Slave):
             self._dirty = True
         except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
             self._error(f"fmi2SetFMUstate: not a state of this FMU ({exc!r}); state unchanged")
+
+
+def _plain(value):
+    """*value* (the simulator state: dicts, tuples, lists, numbers) as JSON-able data.
+
+    Tuples become ``{"tuple": [...]}`` so :func:`_from_plain` gives back exactly what
+    ``TransientSimulator.get_state`` returned.
+    """
+    if isinstance(value, dict):
+        return {"dict": [[k, _plain(v)] for k, v in value.items()]}
+    if isinstance(value, tuple):
+        return {"tuple": [_plain(v) for v in value]}
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    if hasattr(value, "tolist"):  # numpy arrays and scalars
+        return _plain(value.tolist())
+    return copy.deepcopy(value)
+
+
+def _from_plain(value):
+    """Inverse of :func:`_plain`."""
+    if isinstance(value, dict):
+        if "tuple" in value:
+            return tuple(_from_plain(v) for v in value["tuple"])
+        return {k: _from_plain(v) for k, v in value["dict"]}
+    if isinstance(value, list):
+        return [_from_plain(v) for v in value]
+    return value

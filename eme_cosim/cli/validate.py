@@ -23,6 +23,9 @@ def register(subparsers):
     p.add_argument("--seed", type=int, default=0, help="noise seed (path12-noise)")
     p.add_argument("--noise", type=float, default=0.01,
                    help="noise standard deviation, normalised (path12-noise; default 0.01)")
+    p.add_argument("--skip-linear", action="store_true",
+                   help="do not record the EME FMUs' local linear model outputs (A_i_j ...): "
+                   "faster, and the timing then excludes their linearization")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(handler=run)
 
@@ -46,7 +49,7 @@ def run(args):
     n_points = len(communication_grid(table, args.step)[0])
     with Progress(n_points, label="validate", quiet=args.quiet) as progress:
         result = run_side_by_side(args.reference, args.candidate, table, step_s=args.step,
-                                  progress=progress)
+                                  progress=progress, record_linear=not args.skip_linear)
     metrics = write_report(result, args.out, title=f"FMU side-by-side validation: {source}")
     for name, entry in metrics["candidates"].items():
         worst = max(m["max_abs"] for m in entry["outputs"].values())

@@ -17,6 +17,7 @@ import dataclasses
 import json
 import math
 import pathlib
+import re
 import time as _time
 
 import numpy as np
@@ -27,6 +28,8 @@ from .runner import FmuRunner, StepRejected
 
 INPUT_NAMES = ("W_f", "A_n")
 NORM_SUFFIX = "_norm"
+#: Names of the EME FMUs' local-linear-model outputs (A_1_2, ...), optional in a run.
+LINEAR_OUTPUT = re.compile(r"^[ABCD]_\d+_\d+$")
 
 
 @dataclasses.dataclass
@@ -99,12 +102,13 @@ def communication_grid(table, step_s):
 class _Driven:
     """One FMU in the lockstep loop, with its input mapping and timing."""
 
-    def __init__(self, path, input_ranges):
+    def __init__(self, path, input_ranges, record_linear=True):
         self.path = pathlib.Path(path)
         self.runner = FmuRunner(path, instance_name=self.path.stem, logging_on=True)
         self.ranges = self.runner.normalisation_ranges()
         self.input_map = self._input_map(input_ranges)
-        self.output_names = list(self.runner.outputs)
+        self.output_names = [o for o in self.runner.outputs
+                             if record_linear or not LINEAR_OUTPUT.match(o)]
         self.records = []
         self.wall_s = 0.0
 
@@ -127,6 +131,7 @@ class _Driven:
         return mapping
 
     def values(self, inputs, k):
+        """This FMU's input values at grid point *k* (normalised where it wants that)."""
         out = {}
         for name, (base, rng) in self.input_map.items():
             v = float(inputs[base][k])
@@ -134,11 +139,13 @@ class _Driven:
         return out
 
     def initialize(self, inputs, start_s, stop_s):
+        """Set up and initialise on the first grid point's inputs (timed)."""
         t0 = _time.perf_counter()
         self.runner.initialize(self.values(inputs, 0), start_time_s=start_s, stop_time_s=stop_s)
         self.wall_s += _time.perf_counter() - t0
 
     def advance(self, inputs, k, time_s, step_s):
+        """Set the inputs of point *k*, record every output, then step (timed)."""
         t0 = _time.perf_counter()
         try:
             self.runner.set(self.values(inputs, k))
@@ -151,6 +158,7 @@ class _Driven:
         self.wall_s += _time.perf_counter() - t0
 
     def result(self, duration_s):
+        """The :class:`FmuRun` of this FMU over *duration_s* simulated seconds."""
         data = np.array(self.records, dtype=float).reshape(len(self.records), -1)
         outputs = {name: data[:, j] for j, name in enumerate(self.output_names)}
         units = {name: self.runner.unit(name) for name in self.output_names}
@@ -159,7 +167,8 @@ class _Driven:
                       rtf, list(self.runner.messages))
 
 
-def run_side_by_side(reference, candidates, table, step_s=0.01, progress=None):
+def run_side_by_side(reference, candidates, table, step_s=0.01, progress=None,
+                     record_linear=True):
     """Drive *reference* and *candidates* in lockstep on the inputs of *table*.
 
     Parameters
@@ -175,6 +184,9 @@ def run_side_by_side(reference, candidates, table, step_s=0.01, progress=None):
         Communication step [s].
     progress : eme_cosim.progress.Progress, optional
         Advanced once per communication point.
+    record_linear : bool
+        Also read the EME FMUs' local linear model outputs (``A_1_1`` ...) at every point;
+        they cost a linearization per read, so the timing is lower with them.
 
     Returns
     -------
@@ -195,10 +207,10 @@ def run_side_by_side(reference, candidates, table, step_s=0.01, progress=None):
     grid, inputs = communication_grid(table, step_s)
     driven = []
     try:
-        ref = _Driven(reference, {})
+        ref = _Driven(reference, {}, record_linear)
         driven.append(ref)
         for path in candidates:
-            driven.append(_Driven(path, ref.ranges))
+            driven.append(_Driven(path, ref.ranges, record_linear))
         for d in driven:
             d.initialize(inputs, grid[0], grid[-1])
         for k in range(len(grid)):

@@ -19,7 +19,7 @@ import math
 
 from ..data.table import Table
 from ..errors import ConvergenceError, InputDataError, OutOfDomainError
-from .solver import BroydenNewton
+from .solver import BroydenNewton, InfeasibleIterate
 from .turbofan import MATCH_UNKNOWNS, OUTPUTS, _MAX_STEP
 
 #: Integration methods: "ab2" (default) is the second-order Adams-Bashforth method with one
@@ -68,7 +68,7 @@ class TransientSimulator:
         self._h_prev = None
         self._outputs = None
         self.matches = 0
-        self._k = self._derivative(self.n, self.u)
+        self._k = self._derivative(self.n, self.u)      # also checks the start on the maps
 
     # -- core ---------------------------------------------------------------------------
     def _derivative(self, n, u):
@@ -114,8 +114,9 @@ class TransientSimulator:
         try:
             self.engine.evaluate(x, inputs["W_f"], inputs["A_n"], inputs["n_HC"],
                                  inputs["n_LC"])
-        except Exception:    # noqa: BLE001 -- diagnosis only; the ConvergenceError stands
-            return
+        except (InfeasibleIterate, OutOfDomainError, ValueError, OverflowError,
+                ZeroDivisionError):
+            return      # diagnosis only; the ConvergenceError stands
         try:
             self._check_on_map(inputs)
         except OutOfDomainError as off:
@@ -157,8 +158,16 @@ class TransientSimulator:
         self._z_last = z
         self._x_last = list(x)
 
+    def _current_k(self):
+        """Derivative at the current state and inputs, matched lazily: after a step it is
+        only needed if the next step keeps the inputs or the outputs are read, so an input
+        jump right after a step costs no wasted match."""
+        if self._k is None:
+            self._k = self._derivative(self.n, self.u)
+        return self._k
+
     def _substep(self, h, u0, u1):
-        n, k1 = self.n, self._k
+        n, k1 = self.n, self._current_k()
         if self.method == "ab2" and self._k_prev is not None and u0 == self.u:
             # variable-step Adams-Bashforth 2: one match per step
             r = 0.5 * h / self._h_prev
@@ -177,14 +186,14 @@ class TransientSimulator:
         self.n = new
         self.u = list(u1)
         self._k_prev, self._h_prev = k1, h
-        self._k = self._derivative(new, u1)
+        self._k = None
 
     def set_inputs(self, W_f, A_n):
         """Change the inputs at the current instant (speeds continuous; match re-solved)."""
         u = list(self.engine.check_inputs(W_f, A_n))
         if u != self.u:
             self.u = u
-            self._k = self._derivative(self.n, u)
+            self._k = None             # re-matched lazily at the new inputs
             self._k_prev = None        # inputs jumped: restart the multistep method
             self._outputs = None
 
@@ -214,6 +223,7 @@ class TransientSimulator:
     def outputs(self):
         """Output name -> value (physical units) at the current time, states and inputs."""
         if self._outputs is None:
+            self._current_k()
             eng = self.engine
             info = eng.last_info(self.solver.x, self.u[0], self.u[1], self.n[0], self.n[1])
             self._outputs = eng.output_values(info, self.n[0], self.n[1])
@@ -222,12 +232,13 @@ class TransientSimulator:
     @property
     def derivatives(self):
         """(dn_HC/dt, dn_LC/dt) [rpm/s] at the current state and inputs."""
-        return tuple(self._k)
+        return tuple(self._current_k())
 
     def get_state(self):
         """Complete state (time, speeds, inputs, solver warm start): :meth:`set_state` repeats."""
         return {"time_s": self.time_s, "n": list(self.n), "u": list(self.u),
-                "k": tuple(self._k), "solver": self.solver.get_state(),
+                "k": None if self._k is None else tuple(self._k),
+                "solver": self.solver.get_state(),
                 "k_prev": None if self._k_prev is None else tuple(self._k_prev),
                 "h_prev": self._h_prev,
                 "predictor": ([list(r) for r in self._sens], self._z_last,
@@ -238,7 +249,7 @@ class TransientSimulator:
         self.time_s = state["time_s"]
         self.n = list(state["n"])
         self.u = list(state["u"])
-        self._k = tuple(state["k"])
+        self._k = None if state["k"] is None else tuple(state["k"])
         self._k_prev = None if state["k_prev"] is None else tuple(state["k_prev"])
         self._h_prev = state["h_prev"]
         self.solver.set_state(state["solver"])

@@ -238,15 +238,18 @@ class _Builder:
 
     def add(self, name, causality, variability, initial, unit, description, start, role,
             source):
+        """Append one variable; its value reference is its position."""
         self.variables.append(FmuVariable(
             name=name, value_reference=len(self.variables), causality=causality,
             variability=variability, initial=initial, unit=unit, description=description,
             start=None if start is None else float(start), role=role, source=source))
 
     def add_input(self, name, unit, description, start, source):
+        """A continuous input with a start value."""
         self.add(name, "input", "continuous", None, unit, description, start, "input", source)
 
     def add_output(self, name, unit, description, role, source):
+        """A continuous output, calculated (no start value)."""
         self.add(name, "output", "continuous", "calculated", unit, description, None, role,
                  source)
 

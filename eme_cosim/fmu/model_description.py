@@ -49,7 +49,7 @@ PYTHONFMU_CAPABILITIES = {
     "canBeInstantiatedOnlyOncePerProcess": "false",
     "canNotUseMemoryManagementFunctions": "true",
     "canGetAndSetFMUstate": "true",
-    "canSerializeFMUstate": "false",
+    "canSerializeFMUstate": "true",
     "providesDirectionalDerivative": "false",
 }
 

@@ -52,6 +52,19 @@ def test_validate_coarser_step_resamples_the_input(tmp_path, short_input, synthe
                  "--out", str(out), "--step", "0.05", "--quiet"]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["settings"]["step_s"] == 0.05 and metrics["settings"]["samples"] == 241
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert "paper_nhc_an.A_1_1" in header
+
+
+def test_validate_skip_linear_drops_the_linear_model_columns(tmp_path, short_input,
+                                                             synthetic_fmu, preset_fmus):
+    out = tmp_path / "nolinear"
+    assert main(["validate", "--reference", str(synthetic_fmu.path), "--candidate",
+                 str(preset_fmus["paper_nhc_an"].path), "--input", str(short_input),
+                 "--out", str(out), "--step", "0.05", "--skip-linear", "--quiet"]) == 0
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert "paper_nhc_an.A_1_1" not in header and "paper_nhc_an.alpha_A_n_norm" in header
+    assert "synthetic.n_HC" in header
 
 
 def test_validate_missing_candidate_is_exit_2(tmp_path, short_input, synthetic_fmu, capsys):

@@ -107,14 +107,31 @@ def test_sub_stepping_respects_dt_max(engine):
     sim = engine.transient(1.9, 0.28, dt_max_s=0.01, method="heun")
     m0 = sim.matches
     sim.step(2.0, 0.28, 0.05)
+    sim.outputs
     # 5 sub-steps of Heun: two matches each, plus one re-match for the new input
     assert sim.matches - m0 == 11
     assert sim.time_s == pytest.approx(0.05)
     sim = engine.transient(1.9, 0.28, dt_max_s=0.01)
     m0 = sim.matches
     sim.step(2.0, 0.28, 0.05)
+    sim.outputs
     # Adams-Bashforth: re-match, one Heun restart step (2), then one match per step (4)
     assert sim.matches - m0 == 7
+
+
+def test_jumping_inputs_cost_two_matches_per_step(engine):
+    sim = engine.transient(1.9, 0.28)
+    sim.set_inputs(1.91, 0.28)
+    sim.outputs
+    m0 = sim.matches
+    for k in range(10):
+        # the order simulate() uses: advance with the held input, then switch and read
+        sim.step(sim.u[0], 0.28, 0.01)
+        sim.set_inputs(1.9 + 0.01 * (k % 2), 0.28)
+        sim.outputs
+    # Heun restart predictor + the match at the new input (read as outputs, reused as the
+    # next step's first stage); the end-of-step match at the old input is never computed
+    assert sim.matches - m0 == 20
 
 
 def test_ab2_agrees_with_rk4_reference(engine):

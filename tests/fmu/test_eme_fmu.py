@@ -189,3 +189,41 @@ def test_reset_returns_to_the_start_values(synthetic_fmu):
         assert runner.get(["W_f"]) == [synthetic_fmu.interface.by_name("W_f").start]
         runner.initialize({"W_f": 1.7, "A_n": 0.27})
         assert runner.get(["n_HC", "EPR"]) == first
+
+
+def test_serialized_state_restores_exactly(synthetic_fmu):
+    table = _short(standard_path("path12", STEP_S), 14.0)
+    with FmuRunner(synthetic_fmu.path) as runner:
+        runner.initialize({"W_f": table["W_f"][0], "A_n": table["A_n"][0]})
+        for k in range(990):
+            runner.set({"W_f": table["W_f"][k], "A_n": table["A_n"][k]})
+            runner.step(k * STEP_S, STEP_S)
+        state = runner.get_state()
+        data = runner.fmu.serializeFMUstate(state)
+        runner.free_state(state)
+        runs = []
+        for _ in range(2):
+            restored = runner.fmu.deSerializeFMUstate(data)
+            runner.set_state(restored)
+            runner.free_state(restored)
+            rows = []
+            for k in range(990, 1200):
+                runner.set({"W_f": table["W_f"][k], "A_n": table["A_n"][k]})
+                runner.step(k * STEP_S, STEP_S)
+                rows.append(runner.get(["n_HC", "EPR"]))
+            runs.append(rows)
+    assert runs[0] == runs[1]
+    assert json.loads(bytes(data))["guid"] == synthetic_fmu.interface.model_identifier
+
+
+def test_state_of_another_fmu_is_refused(synthetic_fmu, preset_fmus):
+    with FmuRunner(preset_fmus["paper_wf_an"].path) as other:
+        other.initialize({"W_f_norm": 0.5, "A_n_norm": 0.5})
+        foreign = other.fmu.serializeFMUstate(other.get_state())
+    with FmuRunner(synthetic_fmu.path, logging_on=True) as runner:
+        runner.initialize({"W_f": 2.0, "A_n": 0.3})
+        before = runner.get(["n_HC", "EPR"])
+        runner.set_state(runner.fmu.deSerializeFMUstate(foreign))
+        assert runner.get(["n_HC", "EPR"]) == before
+        assert any("not a state of this FMU" in m for _, m in runner.messages)
+        runner.step(0.0, STEP_S)  # still usable

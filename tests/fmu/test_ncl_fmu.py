@@ -109,3 +109,24 @@ def test_ncl_rolled_back_run_repeats_exactly(ncl_fmu):
         runner.free_state(state)
     assert np.array_equal(runs[0], runs[1])
     assert np.ptp(runs[0][:, 0]) > 10.0  # the segment crosses the input step at 10 s
+
+
+def test_ncl_serialized_state_restores_exactly(ncl_fmu):
+    table = _short_path(duration_s=11.0)
+    with FmuRunner(ncl_fmu.path) as runner:
+        runner.initialize({"W_f": table["W_f"][0], "A_n": table["A_n"][0]})
+        for k in range(1000):
+            runner.set({"W_f": table["W_f"][k], "A_n": table["A_n"][k]})
+            runner.step(k * 0.01, 0.01)
+        data = runner.fmu.serializeFMUstate(runner.get_state())
+        runs = []
+        for _ in range(2):
+            runner.set_state(runner.fmu.deSerializeFMUstate(data))
+            rows = []
+            for k in range(1000, 1100):
+                runner.set({"W_f": table["W_f"][k], "A_n": table["A_n"][k]})
+                runner.step(k * 0.01, 0.01)
+                rows.append(runner.get(["n_HC", "T_t4", "F_n"]))
+            runs.append(rows)
+    assert runs[0] == runs[1]
+    assert runs[0][0] != runs[0][-1]
