@@ -17,7 +17,7 @@ JANAF_1500 = (0.78084 * 34.851 + 0.20946 * 36.544 + 0.00934 * 20.786 + 0.00036 *
 
 @pytest.mark.parametrize("t_k,ref", sorted(CENGEL_AIR_CP.items()))
 def test_cp_air_against_cengel(t_k, ref):
-    assert thermo.cp(t_k, thermo.AIR) / 1000.0 == pytest.approx(ref, rel=1.5e-3)
+    assert thermo.cp(t_k, thermo.AIR) / 1000.0 == pytest.approx(ref, rel=1e-3)
 
 
 def test_cp_air_1500K_against_janaf():
