@@ -26,21 +26,63 @@ def mach_from_flow(q, g):
     mach = q / q_max * 0.5 if q < 0.5 * q_max else 0.5
     gm = 0.5 * (g - 1.0)
     expo = -0.5 * (g + 1.0) / (g - 1.0)
-    for _ in range(50):
-        base = 1.0 + gm * mach * mach
-        f = mach * base ** expo
+
+    def residual_and_slope(m):
+        base = 1.0 + gm * m * m
         # d/dM [M base^e] = base^(e-1) (base + 2 e gm M^2)
-        df = base ** (expo - 1.0) * (base + 2.0 * expo * gm * mach * mach)
-        step = (f - q) / df
-        new = mach - step
+        return m * base ** expo - q, base ** (expo - 1.0) * (base + 2.0 * expo * gm * m * m)
+
+    return subsonic_newton(residual_and_slope, mach, 50), False
+
+
+def mach_from_impulse(phi, g):
+    """Subsonic M with ``(1 + g M²) / (M sqrt(1 + (g-1)/2 M²)) == phi`` (decreasing in M).
+
+    *phi* is the impulse function ``(ps A + W V) / (W sqrt(R Tt) / sqrt(g))`` of a stream.
+    Returns ``(mach, supercritical)``: below the sonic value the result is M = 1 with
+    ``supercritical=True``.
+    """
+    phi_1 = math.sqrt(2.0 * (g + 1.0))
+    if phi <= phi_1:
+        return 1.0, True
+    gm = 0.5 * (g - 1.0)
+
+    def residual_and_slope(m):
+        b = 1.0 + gm * m * m
+        sb = math.sqrt(b)
+        f = (1.0 + g * m * m) / (m * sb)
+        df = (2.0 * g * m * m * sb - (1.0 + g * m * m) * (sb + m * m * gm / sb)) / (m * m * b)
+        return f - phi, df
+
+    return subsonic_newton(residual_and_slope, min(0.9, 1.0 / phi * 2.0), 60), False
+
+
+def subsonic_newton(residual_and_slope, mach, iterations):
+    """Newton iteration for a Mach number kept inside (0, 1).
+
+    A step that would leave the subsonic interval is replaced by bisection towards the
+    violated bound, so the iterate never reaches the singular M = 0 or the sonic point.
+
+    Parameters
+    ----------
+    residual_and_slope : callable
+        ``M -> (residual, d residual / dM)``.
+    mach : float
+        Starting value in (0, 1).
+    iterations : int
+        Iteration limit; the last iterate is returned when it is reached.
+    """
+    for _ in range(iterations):
+        f, df = residual_and_slope(mach)
+        new = mach - f / df
         if new <= 0.0:
             new = 0.5 * mach
         elif new >= 1.0:
             new = 0.5 * (mach + 1.0)
         if abs(new - mach) < 1e-8:   # quadratic: remaining error ~1e-16
-            return new, False
+            return new
         mach = new
-    return mach, False
+    return mach
 
 
 def static_pressure(pt_pa, mach, g):

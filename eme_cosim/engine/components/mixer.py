@@ -32,31 +32,6 @@ def _stream_static(st, area_m2):
     return ps, ps * area_m2 + st.W * v, mach, sup
 
 
-def _mach_from_impulse(phi, g):
-    """Subsonic M with (1 + g M²) / (M sqrt(1 + (g-1)/2 M²)) == phi (decreasing in M)."""
-    phi_1 = math.sqrt(2.0 * (g + 1.0))
-    if phi <= phi_1:
-        return 1.0, True
-    gm = 0.5 * (g - 1.0)
-    mach = min(0.9, 1.0 / phi * 2.0)
-    for _ in range(60):
-        b = 1.0 + gm * mach * mach
-        sb = math.sqrt(b)
-        f = (1.0 + g * mach * mach) / (mach * sb)
-        # derivative of f with respect to M
-        df = (2.0 * g * mach * mach * sb - (1.0 + g * mach * mach) * (sb + mach * mach * gm / sb)) \
-            / (mach * mach * b)
-        new = mach - (f - phi) / df
-        if new <= 0.0:
-            new = 0.5 * mach
-        elif new >= 1.0:
-            new = 0.5 * (mach + 1.0)
-        if abs(new - mach) < 1e-8:   # quadratic: remaining error ~1e-16
-            return new, False
-        mach = new
-    return mach, False
-
-
 class Mixer:
     """Constant-area mixer.
 
@@ -116,7 +91,7 @@ class Mixer:
         a6 = self.area_core_m2 + self.area_bypass_m2
         impulse = imp5 + imp16
         phi = impulse / w6 / math.sqrt(mix6.R * tt6 / g6)
-        m6, sup6 = _mach_from_impulse(phi, g6)
+        m6, sup6 = flow.mach_from_impulse(phi, g6)
         ps6 = impulse / (a6 * (1.0 + g6 * m6 * m6))
         pt6 = ps6 * (1.0 + 0.5 * (g6 - 1.0) * m6 * m6) ** (g6 / (g6 - 1.0))
         out = Station(w6, tt6, pt6, h6, mix6)
