@@ -55,6 +55,15 @@ class FMUBuildError(EmeCosimError, RuntimeError):
     """Building, compiling or post-processing an FMU failed."""
 
 
+class NativeBackendError(FMUBuildError):
+    """The compiled EME simulation backend cannot be built or loaded.
+
+    Raised by ``EMEModel.simulate(..., backend="native")`` (no C compiler, a compiler error,
+    an unwritable cache folder, a library that does not fit the model); with
+    ``backend="auto"`` the simulation falls back to the Python backend instead.
+    """
+
+
 class ValidationError(EmeCosimError, ValueError):
     """A collection of validation problems, raised once with the full list.
 

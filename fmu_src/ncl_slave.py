@@ -12,10 +12,11 @@ Behaviour (README "FMUs and the validation harness"):
 
 - initialisation: at exit_initialization_mode the engine settles on the steady state of the
   inputs held then (``engine.transient``). That state is an equilibrium to the solver's
-  tolerance only (|dn/dt| of order 1e-6 rpm/s), so integrating it would drift by about
-  1e-7 rpm over seconds; while the inputs keep their initial values the FMU therefore holds
-  the steady state, and a run with constant inputs stays exactly constant. The first step
-  with other inputs starts the integration (the hold is part of the FMU state);
+  tolerance only (|dn/dt| up to ~1e-5 rpm/s), so the integrated speeds drift by up to ~1e-6
+  rpm over a plateau. While the inputs keep their initial values the FMU reports the steady
+  state's outputs, so a run with constant inputs stays exactly constant; it still integrates
+  underneath, so from the first input change on its outputs are those of
+  ``engine.simulate`` bit for bit (the hold is part of the FMU state);
 - each communication step is one ``TransientSimulator.step`` with the inputs held, which
   integrates in sub-steps of at most ``dt_max`` (the FMU parameter); outputs are evaluated
   at the current speeds with the inputs currently set (``TransientSimulator.set_inputs``,
@@ -69,6 +70,8 @@ class NclSlave(Fmi2Slave):
         self._time = 0.0
         self._dirty = False
         self._rest_inputs = None  # inputs of the held initial steady state
+        self._held = dict(self._values)  # its outputs
+        self._reported = self._values  # what the output getters returned last
         self._rt.register_interface(
             self, self._itf, Real, (Fmi2Causality, Fmi2Variability, Fmi2Initial),
             self._getter_for, self._setter_for)
@@ -132,24 +135,32 @@ class NclSlave(Fmi2Slave):
     def _current(self):
         """Outputs at the current speeds and the inputs now set; never raises.
 
-        Invalid inputs, or inputs for which the match does not solve, leave the outputs of
-        the last good evaluation (the next fmi2DoStep reports the problem).
+        The engine is evaluated lazily, once per new (speeds, inputs), exactly where
+        ``engine.simulate`` evaluates it: its output evaluation is not free of side effects
+        on later matches (a last-digit difference that grows), so an extra evaluation would
+        make the FMU drift from the in-process simulation. While the inputs are the initial
+        ones the held steady-state outputs are reported. Invalid inputs, or inputs for which
+        the match does not solve, leave the outputs last reported (the next fmi2DoStep
+        reports the problem).
         """
-        if not self._dirty or self._sim is None:
-            return self._values
-        self._dirty = False
-        if self._guard.problems(self._u_raw):
-            return self._values
-        saved = None
-        try:
-            if list(self._u_raw) != list(self._sim.u):
-                saved = copy.deepcopy(self._sim.get_state())
-                self._sim.set_inputs(self._u_raw[0], self._u_raw[1])
-            self._record()
-        except Exception:  # noqa: BLE001 - reported by the next step, which re-solves
-            if saved is not None:
-                self._sim.set_state(saved)
-        return self._values
+        valid = not self._guard.problems(self._u_raw)
+        if self._sim is not None and self._dirty and valid:
+            self._dirty = False
+            saved = None
+            try:
+                if list(self._u_raw) != list(self._sim.u):
+                    saved = copy.deepcopy(self._sim.get_state())
+                    self._sim.set_inputs(self._u_raw[0], self._u_raw[1])
+                self._record()
+            except Exception:  # noqa: BLE001 - reported by the next step, which re-solves
+                if saved is not None:
+                    self._sim.set_state(saved)
+                valid = False
+        if self._rest_inputs is not None and list(self._u_raw) == self._rest_inputs:
+            self._reported = self._held
+        elif valid and self._sim is not None:
+            self._reported = self._values
+        return self._reported
 
     def _record(self):
         """Copy the simulator's outputs, refusing non-finite ones."""
@@ -176,6 +187,8 @@ class NclSlave(Fmi2Slave):
             self._sim = self._engine.transient(u[0], u[1], dt_max_s=self._dt_max)
             self._record()
             self._rest_inputs = list(u) if not problems else None
+            self._held = dict(self._values)
+            self._reported = self._held
         except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
             self._sim = None
             self._error(f"at initialisation: no steady state for W_f = {self._u_raw[0]!r} "
@@ -200,23 +213,22 @@ class NclSlave(Fmi2Slave):
             return False
         for text in self._guard.new_warnings(self._u_raw):
             self._warning(f"at t={current_time!r} s: {text}")
-        if self._rest_inputs is not None:
-            if list(self._u_raw) == self._rest_inputs:
-                self._time = current_time + step_size
-                return True
-            self._rest_inputs = None
         saved = copy.deepcopy(self._sim.get_state())
         try:
             self._sim.step(self._u_raw[0], self._u_raw[1], step_size)
-            self._record()
+            bad = [v for v in self._sim.n if not math.isfinite(v)]
+            if bad:
+                raise ArithmeticError(f"non-finite spool speeds {self._sim.n}")
         except Exception as exc:  # noqa: BLE001 - solver failure: restore, report, go on
             self._sim.set_state(saved)
             self._error(f"step at t={current_time!r} s rejected: the engine solver failed "
                         f"for W_f = {self._u_raw[0]!r} kg/s, A_n = {self._u_raw[1]!r} m2: "
                         f"{exc}; state restored to the start of the step")
             return False
+        if self._rest_inputs is not None and list(self._u_raw) != self._rest_inputs:
+            self._rest_inputs = None  # the inputs moved: report the integration from now on
         self._time = current_time + step_size
-        self._dirty = False
+        self._dirty = True  # outputs are evaluated when read (see _current)
         return True
 
     # ---------------------------------------------------------------- state
@@ -227,7 +239,7 @@ class NclSlave(Fmi2Slave):
                 "u_raw": list(self._u_raw), "values": dict(self._values),
                 "dt_max": self._dt_max, "time": self._time, "warned": sorted(self._guard.warned),
                 "rest_inputs": None if self._rest_inputs is None else list(self._rest_inputs),
-                "guid": self._itf["model_identifier"]}
+                "held": dict(self._held), "reported": dict(self._reported), "guid": self._itf["model_identifier"]}
 
     def _set_fmu_state(self, state):
         try:
@@ -245,6 +257,8 @@ class NclSlave(Fmi2Slave):
             self._guard.warned = set(state["warned"])
             rest = state["rest_inputs"]
             self._rest_inputs = None if rest is None else list(rest)
+            self._held = dict(state["held"])
+            self._reported = dict(state["reported"])
             self._dirty = True
         except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
             self._error(f"fmi2SetFMUstate: not a state of this FMU ({exc!r}); state unchanged")

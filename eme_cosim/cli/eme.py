@@ -54,6 +54,9 @@ def register(subparsers):
     p.add_argument("--out", required=True, help="result CSV")
     p.add_argument("--dt-max", type=float, default=None,
                    help="largest RK4 step [s] (default: one step per input row)")
+    p.add_argument("--backend", choices=("auto", "python", "native"), default="auto",
+                   help="integration loop: compiled C when a C compiler is available, else "
+                   "Python (auto, default); python; native (an error without a compiler)")
     p.set_defaults(handler=run_simulate)
 
     p = subparsers.add_parser(
@@ -165,7 +168,7 @@ def run_simulate(args):
 
     model = EMEModel.load(args.model)
     table = read_table(args.input, required=["time"] + list(model.inputs), time_column="time")
-    result = model.simulate(table, dt_max_s=args.dt_max)
+    result = model.simulate(table, dt_max_s=args.dt_max, backend=args.backend)
     write_table(args.out, result)
 
 

@@ -10,7 +10,8 @@ communication grid. A candidate with the normalised interface of the paper prese
 
 :func:`compare` turns the runs into the per-output metrics of ``metrics.json`` in normalised
 units (:func:`eme_cosim.eme.metrics.compare_responses`); :func:`write_report` writes
-``timeseries.csv``, ``metrics.json``, ``metrics.csv``, the PNG plots and ``index.html``.
+``timeseries.csv``, ``metrics.json``, ``metrics.csv``, ``fmu_log.txt`` (the FMUs' FMI log
+messages, e.g. extrapolation warnings), the PNG plots and ``index.html``.
 """
 
 import dataclasses
@@ -230,24 +231,26 @@ def run_side_by_side(reference, candidates, table, step_s=0.01, progress=None,
 def normalised_outputs(run, reference):
     """The outputs of *run* that *reference* also has, normalised with FMU metadata.
 
-    A physical output ``X`` is normalised with the reference FMU's ``norm.X`` range (so
-    reference and candidate share one scale); a candidate with only ``X_norm`` (the paper
+    The compared outputs are those the reference has in normalised form (``X_norm``). A
+    physical output ``X`` of *run* is normalised with the reference FMU's ``norm.X`` range
+    (so reference and candidate share one scale); a run with only ``X_norm`` (the paper
     presets) contributes that directly.
 
     Returns
     -------
     dict
-        ``X -> normalised array`` for every comparable physical output name ``X``.
+        ``X -> normalised array`` for every comparable output name ``X``.
     """
     out = {}
     for name in reference.outputs:
-        if name.endswith(NORM_SUFFIX) or name + NORM_SUFFIX not in reference.outputs:
+        if not name.endswith(NORM_SUFFIX) or name.startswith("alpha_"):
             continue
-        rng = reference.ranges.get(name)
-        if name in run.outputs and rng is not None:
-            out[name] = (run.outputs[name] - rng[0]) / (rng[1] - rng[0])
-        elif name + NORM_SUFFIX in run.outputs:
-            out[name] = np.asarray(run.outputs[name + NORM_SUFFIX], dtype=float)
+        base = name[:-len(NORM_SUFFIX)]
+        rng = reference.ranges.get(base)
+        if base in run.outputs and rng is not None:
+            out[base] = (np.asarray(run.outputs[base], dtype=float) - rng[0]) / (rng[1] - rng[0])
+        elif name in run.outputs:
+            out[base] = np.asarray(run.outputs[name], dtype=float)
     return out
 
 
@@ -349,5 +352,15 @@ def write_report(result, out_dir, title="FMU side-by-side validation"):
     cand_norm = {c.name: normalised_outputs(c, result.reference) for c in result.candidates}
     images = plot_side_by_side(result.time_s, result.inputs, result.reference.name, ref_norm,
                                cand_norm, out_dir)
-    (out_dir / "index.html").write_text(validation_page(title, metrics, images))
+    log = fmu_log(result)
+    (out_dir / "fmu_log.txt").write_text("".join(f"{line}\n" for line in log))
+    (out_dir / "index.html").write_text(validation_page(title, metrics, images, log))
     return metrics
+
+
+def fmu_log(result):
+    """Every FMI log message of the run as ``"<fmu>: <status>: <text>"`` lines."""
+    from .runner import STATUS_NAMES
+
+    return [f"{run.name}: {STATUS_NAMES[status]}: {text}"
+            for run in [result.reference, *result.candidates] for status, text in run.messages]

@@ -6,6 +6,12 @@ calls fmi2DoStep, then the observer samples the outputs, so an output sampled af
 was computed with the inputs of step k. :func:`run_libcosim` therefore returns, for every
 step, the outputs *after* the step; :func:`eme_cosim.cosim.runner.FmuRunner` reproduces that
 order for the comparison (set inputs, step, read).
+
+libcosim keeps time in integer nanoseconds and hands the FMU ``t_k = ns_k / 1e9`` and the
+step ``t_{k+1} - t_k`` computed in doubles, which differs from the nominal step in the last
+bits. The NCL's iterative match amplifies such a last-bit difference to ~1e-9 (normalised)
+after a few thousand steps, so a comparison must drive fmpy with the same time points:
+:func:`libcosim_time_points`.
 """
 
 import numpy as np
@@ -17,6 +23,18 @@ NANOSECONDS_PER_SECOND = 1_000_000_000
 
 class LibcosimError(EmeCosimError, RuntimeError):
     """libcosim refused an FMU or a step."""
+
+
+def libcosim_time_points(step_s, n_steps):
+    """The communication points [s] libcosim uses for *n_steps* steps of *step_s* seconds.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``n_steps + 1`` times ``k * step_ns / 1e9``; libcosim's step k is their difference.
+    """
+    step_ns = int(round(step_s * NANOSECONDS_PER_SECOND))
+    return np.array([k * step_ns / NANOSECONDS_PER_SECOND for k in range(n_steps + 1)])
 
 
 def run_libcosim(fmu_path, inputs, outputs, step_s, n_steps, instance_name="fmu"):

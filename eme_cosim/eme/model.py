@@ -17,7 +17,8 @@ alpha lies outside the identified :attr:`EMEModel.domain` as a fraction of each 
 never checks (it is the inner loop of the FMUs, which apply the policy per communication step).
 
 Runtime module: numpy, the standard library, ``..errors`` and ``..data`` only (vendored into
-FMUs).
+FMUs). The optional compiled backend of :meth:`EMEModel.simulate` (``..fmu.native_sim``) is
+imported only when a simulation asks for it, and its absence means the Python backend.
 """
 
 import logging
@@ -26,7 +27,7 @@ import math
 import numpy as np
 
 from ..data.table import Table
-from ..errors import InputDataError, ModelFileError, OutOfDomainError
+from ..errors import InputDataError, ModelFileError, NativeBackendError, OutOfDomainError
 from . import completion, integrate, polynomial
 from .structure import Structure
 
@@ -37,6 +38,9 @@ DOMAIN_MARGIN = 0.1
 
 #: Newton tolerance of :meth:`EMEModel.steady_state` on the manifold residual (normalised).
 STEADY_TOL = 1e-12
+
+#: Integration backends of :meth:`EMEModel.simulate`.
+BACKENDS = ("auto", "python", "native")
 
 
 def model_file_error(problems, source=None):
@@ -533,7 +537,7 @@ class EMEModel:
         return np.asarray(value_n, dtype=float) if self.scaling is None else \
             self.scaling.to_phys(name, value_n)
 
-    def simulate(self, table, dt_max_s=None):
+    def simulate(self, table, dt_max_s=None, backend="auto"):
         """Simulate from an input table (physical units in and out).
 
         Starts on the manifold at the first input row (:meth:`steady_state`); each row's
@@ -546,6 +550,13 @@ class EMEModel:
             Columns ``time`` [s] and every input, physical units.
         dt_max_s : float, optional
             Largest RK4 step [s].
+        backend : {"auto", "python", "native"}
+            Where the integration loop runs. ``"python"``: :mod:`.integrate`. ``"native"``:
+            compiled C (:mod:`eme_cosim.fmu.native_sim`: the native FMU's generated model,
+            compiled once per model structure and cached). ``"auto"`` (default): native when
+            it can be built (a C compiler is available), else Python, with the reason logged
+            at debug level. Both give the same result to rounding (~1e-14, tested) and the
+            same checks, warnings and errors.
 
         Returns
         -------
@@ -555,11 +566,16 @@ class EMEModel:
         Raises
         ------
         InputDataError
-            On a missing column, a non-finite value or a bad *dt_max_s*.
+            On a missing column, a non-finite value, a bad *dt_max_s* or *backend*.
         OutOfDomainError
             If the scheduling variables leave the domain by more than :data:`DOMAIN_MARGIN`,
             or the states diverge.
+        NativeBackendError
+            With ``backend="native"``, if the compiled backend cannot be built or loaded.
         """
+        if backend not in BACKENDS:
+            raise InputDataError(f"simulate: backend is {backend!r}; expected one of "
+                                 f"{', '.join(map(repr, BACKENDS))}")
         missing = [c for c in ("time",) + self.inputs if c not in table]
         if missing:
             raise InputDataError(f"simulate: input table lacks column(s) {', '.join(missing)}; "
@@ -574,18 +590,18 @@ class EMEModel:
         dt = np.diff(time_s)
         n_sub = (np.ones(dt.size, dtype=int) if dt_max_s is None
                  else np.maximum(1, np.ceil(dt / dt_max_s - 1e-9).astype(int)))
-        if self._kernel.linear:
-            states = integrate.linear_rk4_path(self, x0, u, dt, n_sub)
-        elif self._kernel.one_state:
-            states = integrate.one_state_rk4_path(self, x0, u, dt, n_sub)
-        else:
-            states = integrate.rk4_path(self._kernel, x0, u, dt, n_sub)
+        states = y = None
+        if backend != "python":
+            states, y = self._simulate_native(x0, u, dt, n_sub, required=backend == "native")
+        if states is None:
+            states = self._simulate_python(x0, u, dt, n_sub)
         bad = np.flatnonzero(~np.all(np.isfinite(states), axis=1))
         if bad.size:
             raise OutOfDomainError(
                 f"simulate: the states became non-finite at t={time_s[bad[0]]:.6g} s (the "
                 f"model diverged: check its stability report)")
-        y = self.outputs_along(states, u)
+        if y is None:
+            y = self.outputs_along(states, u)
         alphas = np.column_stack([states, u])[:, self._alpha_pos]
         excess = self.domain_excess_rows(alphas)
         worst = int(np.argmax(excess))
@@ -596,3 +612,36 @@ class EMEModel:
         for j, name in enumerate(self.outputs):
             out[name] = self.to_phys(name, y[:, j])
         return out
+
+    def _simulate_python(self, x0, u, dt, n_sub):
+        """States at every row by the Python RK4 of :mod:`.integrate` (fastest variant)."""
+        if self._kernel.linear:
+            return integrate.linear_rk4_path(self, x0, u, dt, n_sub)
+        if self._kernel.one_state:
+            return integrate.one_state_rk4_path(self, x0, u, dt, n_sub)
+        return integrate.rk4_path(self._kernel, x0, u, dt, n_sub)
+
+    def _simulate_native(self, x0, u, dt, n_sub, required):
+        """States and outputs at every row from the compiled backend, or ``(None, None)``
+        when it is unavailable and not *required*.
+
+        The backend is imported here, not at module level: this runtime module is vendored
+        into FMUs without the ``fmu`` package and must work without a compiler.
+        """
+        try:
+            from ..fmu import native_sim
+        except ImportError as exc:
+            if required:
+                raise NativeBackendError(f"simulate: the compiled backend is not available "
+                                         f"in this installation ({exc})") from None
+            LOG.debug("simulate: compiled backend not importable (%s); using the Python "
+                      "backend", exc)
+            return None, None
+        try:
+            return native_sim.simulate_path(self, x0, u, dt, n_sub)
+        except NativeBackendError as exc:
+            if required:
+                raise
+            LOG.debug("simulate: compiled backend unavailable (%s); using the Python backend",
+                      exc)
+            return None, None

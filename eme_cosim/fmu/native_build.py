@@ -113,13 +113,16 @@ def platform_dir():
                         f"with `fmpy compile X.fmu`")
 
 
-def find_compiler(cc=None):
+def find_compiler(cc=None, label="native FMU"):
     """Path of the C compiler: *cc*, else ``$CC``, else ``cc``, else ``gcc``.
 
     Parameters
     ----------
     cc : str, optional
         Compiler name or path.
+    label : str
+        What needs the compiler, for the message (the FMU builder or the compiled
+        simulation backend).
 
     Returns
     -------
@@ -137,7 +140,7 @@ def find_compiler(cc=None):
             if path:
                 return path
     tried = ", ".join(c for c in candidates if c)
-    raise FMUBuildError(f"native FMU: no C compiler found (tried {tried}); install gcc or "
+    raise FMUBuildError(f"{label}: no C compiler found (tried {tried}); install gcc or "
                         f"set CC")
 
 
@@ -226,22 +229,59 @@ def compile_binary(sources_dir, out_file, cc=None, extra_flags=()):
         command and the compiler's output.
     """
     sources_dir = pathlib.Path(sources_dir)
+    return run_compiler([sources_dir / name for name in native_codegen.SOURCE_FILES],
+                        out_file, include_dirs=[sources_dir], cc=cc, extra_flags=extra_flags)
+
+
+def run_compiler(sources, out_file, include_dirs=(), cc=None, extra_flags=(),
+                 label="native FMU"):
+    """Compile C *sources* into the shared library *out_file* with :data:`CFLAGS`.
+
+    The one compile step of the native FMU and of the compiled simulation backend
+    (:mod:`eme_cosim.fmu.native_sim`), so both get the same flags and the same strictness.
+
+    Parameters
+    ----------
+    sources : sequence of path-like
+        C files, in compile order.
+    out_file : path-like
+        The shared library to write (parent folders are created).
+    include_dirs : sequence of path-like
+        ``-I`` folders.
+    cc : str, optional
+        Compiler (see :func:`find_compiler`).
+    extra_flags : sequence of str
+        Appended to :data:`CFLAGS`.
+    label : str
+        What is being built, at the start of every message.
+
+    Returns
+    -------
+    tuple
+        ``(command, output)``: the command run and what the compiler printed (empty).
+
+    Raises
+    ------
+    FMUBuildError
+        If no compiler is found, the compiler fails or it prints anything (``-Werror``
+        makes warnings fatal); the message holds the command and the compiler's output.
+    """
     out_file = pathlib.Path(out_file)
     out_file.parent.mkdir(parents=True, exist_ok=True)
-    command = [find_compiler(cc), *CFLAGS, *extra_flags, f"-I{sources_dir}",
-               *[str(sources_dir / name) for name in native_codegen.SOURCE_FILES],
-               *LDFLAGS, "-o", str(out_file)]
+    command = [find_compiler(cc, label=label), *CFLAGS, *extra_flags,
+               *[f"-I{folder}" for folder in include_dirs],
+               *[str(source) for source in sources], *LDFLAGS, "-o", str(out_file)]
     try:
         proc = subprocess.run(command, capture_output=True, text=True, timeout=300)
     except (OSError, subprocess.TimeoutExpired) as exc:
-        raise FMUBuildError(f"native FMU: running the C compiler failed: {exc}") from None
+        raise FMUBuildError(f"{label}: running the C compiler failed: {exc}") from None
     output = (proc.stdout + proc.stderr).strip()
     if proc.returncode != 0 or not out_file.is_file():
-        raise FMUBuildError(f"native FMU: the C compiler failed (exit status "
+        raise FMUBuildError(f"{label}: the C compiler failed (exit status "
                             f"{proc.returncode}) for {' '.join(command)}:\n{output}")
     if output:
         # -Werror makes warnings fatal; anything else printed is still unexpected
-        raise FMUBuildError(f"native FMU: the C compiler printed messages for "
+        raise FMUBuildError(f"{label}: the C compiler printed messages for "
                             f"{' '.join(command)}:\n{output}")
     return tuple(command), output
 

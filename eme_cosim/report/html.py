@@ -77,7 +77,7 @@ def page(title, sections):
             + "\n".join(parts) + "</body></html>\n")
 
 
-def validation_page(title, metrics, images):
+def validation_page(title, metrics, images, log=()):
     """The report of a side-by-side validation (see :mod:`eme_cosim.cosim.harness`).
 
     Parameters
@@ -87,6 +87,8 @@ def validation_page(title, metrics, images):
         As in ``metrics.json``.
     images : sequence of (str, path)
         Captions and PNG files.
+    log : sequence of str
+        The FMUs' log messages (shown, at most :data:`MAX_LOG_LINES` of them).
     """
     ref = metrics["reference"]
     settings = metrics.get("settings", {})
@@ -114,5 +116,18 @@ def validation_page(title, metrics, images):
         ("Speed", table(["FMU", "role", "wall time [s]", "real-time factor"], timing_rows,
                         name_columns=2)),
         ("Figures", "".join(image(path, caption) for caption, path in images)),
+        ("FMU log", _log_html(log)),
     ]
     return page(title, sections)
+
+
+MAX_LOG_LINES = 50
+
+
+def _log_html(log):
+    if not log:
+        return "<p>No FMU logged a message.</p>"
+    shown = "\n".join(escape(line) for line in log[:MAX_LOG_LINES])
+    more = (f"<p>... and {len(log) - MAX_LOG_LINES} more in fmu_log.txt.</p>"
+            if len(log) > MAX_LOG_LINES else "")
+    return f"<pre>{shown}</pre>{more}"

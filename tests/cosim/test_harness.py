@@ -77,9 +77,10 @@ def report(tmp_path_factory, ncl_fmu, preset_fmus, synthetic_fmu):
 @pytest.mark.slow
 def test_report_files_exist(report):
     out, _, _ = report
-    for name in ("timeseries.csv", "metrics.json", "metrics.csv", "index.html",
+    for name in ("timeseries.csv", "metrics.json", "metrics.csv", "index.html", "fmu_log.txt",
                  "inputs.png", "plot_n_HC.png", "plot_n_LC.png", "plot_EPR.png"):
-        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+        assert (out / name).is_file(), name
+        assert name == "fmu_log.txt" or (out / name).stat().st_size > 0, name
 
 
 @pytest.mark.slow
@@ -176,3 +177,28 @@ def test_a_refused_step_names_the_fmu_and_its_message(synthetic_fmu, preset_fmus
         run_side_by_side(synthetic_fmu.path, [preset_fmus["paper_wf_an"].path], table, 0.05)
     text = str(info.value)
     assert "synthetic.fmu" in text and "t=0.05" in text and "W_f = nan" in text
+
+
+def test_normalised_inputs_need_ranges_from_an_fmu(preset_fmus):
+    """Two presets: no FMU carries the input ranges, and the harness does not guess them."""
+    table = Table(time=np.array([0.0, 1.0]), W_f=np.array([2.0, 2.0]),
+                  A_n=np.array([0.28, 0.28]))
+    with pytest.raises(InputDataError, match="no FMU carries the range of W_f"):
+        run_side_by_side(preset_fmus["paper_nhc_an"].path, [preset_fmus["paper_wf_an"].path],
+                         table, 0.5)
+
+
+def test_normalised_outputs_prefer_the_reference_ranges():
+    from eme_cosim.cosim.harness import FmuRun, normalised_outputs
+    ref = FmuRun("ref", "ref.fmu", {"n_HC": np.array([10.0, 20.0]),
+                                    "n_HC_norm": np.array([0.0, 1.0]),
+                                    "alpha_n_HC_norm": np.array([0.0, 1.0])},
+                 {}, {"n_HC": (10.0, 20.0)}, 1.0, 1.0, [])
+    physical = FmuRun("c1", "c1.fmu", {"n_HC": np.array([15.0, 20.0]),
+                                       "n_HC_norm": np.array([9.0, 9.0])},
+                      {}, {"n_HC": (0.0, 100.0)}, 1.0, 1.0, [])
+    normalised = FmuRun("c2", "c2.fmu", {"n_HC_norm": np.array([0.25, 0.75])}, {}, {}, 1.0,
+                        1.0, [])
+    assert normalised_outputs(physical, ref)["n_HC"].tolist() == [0.5, 1.0]
+    assert normalised_outputs(normalised, ref)["n_HC"].tolist() == [0.25, 0.75]
+    assert list(normalised_outputs(ref, ref)) == ["n_HC"]

@@ -9,9 +9,9 @@ def run_fmpy(fmu_path, inputs, outputs, step_s, read_after_step=False, start=Non
              time_s=None):
     """Run *fmu_path* over ``inputs[name][k]`` (one value per communication point).
 
-    Communication points are ``k * step_s``, or *time_s* when given (then step k is
-    ``time_s[k + 1] - time_s[k]``, exactly what an in-process simulation of the same table
-    integrates).
+    Communication points are ``k * step_s`` with steps of exactly ``step_s``, or *time_s*
+    when given (then step k is ``time_s[k + 1] - time_s[k]``, exactly what an in-process
+    simulation of the same table integrates).
 
     With ``read_after_step`` False (the harness's order) row k holds the outputs read after
     setting the inputs of point k, before stepping; with True, the outputs after the step
@@ -25,21 +25,22 @@ def run_fmpy(fmu_path, inputs, outputs, step_s, read_after_step=False, start=Non
     names = list(inputs)
     n = len(inputs[names[0]])
     if time_s is None:
-        time_s = np.arange(n + 1) * step_s
-    time_s = np.asarray(time_s, dtype=float)
-    if read_after_step and len(time_s) == n:
-        time_s = np.append(time_s, time_s[-1] + step_s)
+        # a fixed communication step, as libcosim and most importers use
+        starts, steps = np.arange(n) * step_s, np.full(n, float(step_s))
+    else:
+        time_s = np.asarray(time_s, dtype=float)
+        starts, steps = time_s[:-1], np.diff(time_s)
     rows = []
     with FmuRunner(fmu_path, logging_on=True) as runner:
         runner.initialize(start or {k: inputs[k][0] for k in names})
         for k in range(n):
             runner.set({name: inputs[name][k] for name in names})
             if read_after_step:
-                runner.step(time_s[k], time_s[k + 1] - time_s[k])
+                runner.step(starts[k], steps[k])
                 rows.append(runner.get(outputs))
             else:
                 rows.append(runner.get(outputs))
                 if k + 1 < n:
-                    runner.step(time_s[k], time_s[k + 1] - time_s[k])
+                    runner.step(starts[k], steps[k])
         assert not [m for m in runner.messages if m[0] >= 2], runner.messages
     return np.array(rows)

@@ -4,19 +4,21 @@ import numpy as np
 import pytest
 
 from drive import run_fmpy
-from eme_cosim.cosim.libcosim_runner import run_libcosim
+from eme_cosim.cosim.libcosim_runner import libcosim_time_points, run_libcosim
 from eme_cosim.data.paths import normalised_path, standard_path
 
 pytest.importorskip("libcosimpy")
 
 IMPORTER_TOL = 1e-9  # normalised units
 STEP_S = 0.01
-N_STEPS = 1300
+N_STEPS = 3000  # 30 s: through the 10-s and 20-s steps of path12
 
 
 def _compare(fmu_path, inputs, outputs, spans):
     lib = run_libcosim(fmu_path, inputs, outputs, STEP_S, N_STEPS)
-    fm = run_fmpy(fmu_path, inputs, outputs, STEP_S, read_after_step=True)
+    # the same communication points as libcosim (see libcosim_runner)
+    fm = run_fmpy(fmu_path, inputs, outputs, STEP_S, read_after_step=True,
+                  time_s=libcosim_time_points(STEP_S, N_STEPS))
     err = np.max(np.abs(lib - fm), axis=0) / np.asarray(spans)
     assert np.all(err <= IMPORTER_TOL), dict(zip(outputs, err))
     assert np.ptp(fm[:, 0]) > 0  # a real transient (the path steps at 10 s)

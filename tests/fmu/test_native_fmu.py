@@ -112,11 +112,14 @@ def path_inputs(model, name):
 
 
 def reference(model, name):
-    """``EMEModel.simulate`` on the path, normalised outputs ``(n, r)``."""
+    """``EMEModel.simulate`` on the path, normalised outputs ``(n, r)``.
+
+    The Python backend: the compiled one runs the same generated C as the FMU, so it would
+    not be an independent reference."""
     time_s, inputs = path_inputs(model, name)
     table = Table(time=time_s, **{n: inputs[n if model.scaling is not None else n + "_norm"]
                                   for n in model.inputs})
-    out = model.simulate(table, dt_max_s=STEP_S)
+    out = model.simulate(table, dt_max_s=STEP_S, backend="python")
     return np.column_stack([model.to_norm(o, out[o]) for o in model.outputs])
 
 
@@ -417,7 +420,7 @@ def test_large_communication_step_is_sub_stepped(native_presets):
     time_s, wf, an = normalised_path("path1", dt_s=0.1)
     got = run_fmu(native_presets["paper_nhc_an"].path, time_s,
                   {"W_f_norm": wf, "A_n_norm": an}, norm_outputs(model))
-    ref = model.simulate(Table(time=time_s, W_f=wf, A_n=an), dt_max_s=0.01)
+    ref = model.simulate(Table(time=time_s, W_f=wf, A_n=an), dt_max_s=0.01, backend="python")
     want = np.column_stack([ref[o] for o in model.outputs])
     assert np.max(np.abs(got - want)) <= EQUAL_TOL
 
@@ -431,7 +434,7 @@ def test_tuned_coefficient_changes_the_model(native_presets):
     got = run_fmu(native_presets["paper_nhc_an"].path, time_s, inputs, norm_outputs(tuned),
                   start_values={"k_a43": -3.0, **{n: v[0] for n, v in inputs.items()}})
     ref = tuned.simulate(Table(time=time_s, W_f=inputs["W_f_norm"], A_n=inputs["A_n_norm"]),
-                         dt_max_s=STEP_S)
+                         dt_max_s=STEP_S, backend="python")
     want = np.column_stack([ref[o] for o in tuned.outputs])
     assert np.max(np.abs(got - want)) <= EQUAL_TOL
     untuned = run_fmu(native_presets["paper_nhc_an"].path, time_s, inputs, norm_outputs(tuned))

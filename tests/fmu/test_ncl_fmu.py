@@ -32,13 +32,9 @@ def test_ncl_fmu_passes_fmpy_validate(ncl_fmu):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "engine.simulate drifts off its own steady state (|dn_HC/dt| ~1e-5 rpm/s at the path's "
-    "low corner, steady-state solver tolerance 1e-9) by 1.5e-6 rpm = 2e-9 normalised over the "
-    "first 10-s plateau, where the FMU holds the steady state exactly; passes once the "
-    "engine's steady state is a fixed point of TransientSimulator"))
 def test_ncl_fmu_equals_engine_simulate(ncl_fmu, engine):
-    table = _short_path()
+    """The whole of path12 (180 s, both staircases and the full deceleration)."""
+    table = _short_path(duration_s=180.0)
     expected = engine.simulate(table["time"], table["W_f"], table["A_n"], dt_max_s=0.01)
     outputs = list(engine.OUTPUTS) + [f"{o}_norm" for o in engine.OUTPUTS]
     got = run_fmpy(ncl_fmu.path, {"W_f": table["W_f"], "A_n": table["A_n"]}, outputs, 0.01,
@@ -52,21 +48,20 @@ def test_ncl_fmu_equals_engine_simulate(ncl_fmu, engine):
 
 @pytest.mark.slow
 def test_ncl_fmu_equals_engine_simulate_after_the_first_input_change(ncl_fmu, engine):
-    """From the first input step on, the FMU and engine.simulate agree within 1e-9.
+    """From the first input step on, the FMU's outputs are engine.simulate's, bit for bit.
 
-    Both start from the same steady state; the FMU holds it exactly during the first
-    plateau while engine.simulate drifts by its solver tolerance (see the xfail above), and
-    the engine's stable dynamics damp that difference after the step at 10 s.
+    Both start from the same steady state; during the first plateau the FMU reports that
+    steady state while integrating underneath exactly as engine.simulate does (which drifts
+    by its solver tolerance: ~1e-10 normalised over the first plateau).
     """
-    table = _short_path()
+    table = _short_path(duration_s=100.0)
     expected = engine.simulate(table["time"], table["W_f"], table["A_n"], dt_max_s=0.01)
     got = run_fmpy(ncl_fmu.path, {"W_f": table["W_f"], "A_n": table["A_n"]},
                    list(engine.OUTPUTS), 0.01, time_s=table["time"])
-    late = table["time"] >= 11.0
+    moved = table["time"] >= 10.0 - 1e-9
     for j, name in enumerate(engine.OUTPUTS):
-        err = np.max(np.abs(got[late, j] - expected[name][late])) / engine.scaling.span(name)
-        assert err <= EQUAL_TOL, (name, err)
-    assert np.all(got[0] == [expected[o][0] for o in engine.OUTPUTS])  # same steady state
+        assert np.array_equal(got[moved, j], expected[name][moved]), name
+        assert np.all(got[~moved, j] == expected[name][0]), name  # held steady state
 
 
 @pytest.mark.slow
