@@ -279,7 +279,6 @@ def test_cache_is_reused_across_processes_and_models(tmp_path, monkeypatch):
         native_sim.simulator_for(MODELS["paper_wf_an"]())
 
 
-@needs_cc
 def test_cache_folder_defaults(monkeypatch, tmp_path):
     monkeypatch.delenv(native_sim.CACHE_ENV)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
