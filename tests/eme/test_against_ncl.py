@@ -124,3 +124,26 @@ def test_a_third_scheduling_choice_works_on_the_engine(ncl):
     for out in model.outputs:
         r2 = metrics.r2(model.scaling.to_norm(out, ref[out]), model.scaling.to_norm(out, sim[out]))
         assert r2 > 0.998, out
+
+
+@pytest.mark.parametrize("alpha,file_name", [(("n_HC", "A_n"), "ncl_nhc_an.json"),
+                                             (("W_f", "A_n"), "ncl_wf_an.json")])
+def test_committed_identified_models_are_not_stale(ncl, models, alpha, file_name, repo_root):
+    """``models/identified/`` must be what the current engine gives (regenerate with
+    ``python models/identified/generate_identified.py`` after any engine change).
+
+    The tolerances allow for the engine's solver history only: the steady and transient
+    solves converge to 1e-9 normalised residuals from warm starts, so a different call order
+    moves the data by ~1e-10 and the dynamic coefficients by up to ~2e-7 (measured); an
+    engine change that matters (e.g. a 0.05 % change of the grid) moves them by ~1e-3.
+    """
+    from eme_cosim.eme.model import EMEModel
+
+    committed = EMEModel.load(repo_root / "models" / "identified" / file_name)
+    fresh = models[alpha]
+    assert committed.alpha == fresh.alpha
+    for var, table in fresh.em_coefficients.items():
+        for name, value in table.items():
+            assert committed.em_coefficients[var][name] == pytest.approx(value, abs=1e-8), name
+    for name, value in fresh.dynamic_coefficients.items():
+        assert committed.dynamic_coefficients[name] == pytest.approx(value, abs=1e-5), name
