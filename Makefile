@@ -4,8 +4,8 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 # Debian packages the tests need (C toolchain for the native FMU, valgrind for its memory check,
-# chromium for the report rendering check). Installed only where missing and apt is usable.
-SYSTEM_PACKAGES := gcc make valgrind chromium
+# chromium for the report rendering check) are installed by `system-deps` where missing and
+# apt-get is usable; elsewhere the tests that need them skip with a message.
 
 .PHONY: demo test test-fast venv system-deps clean
 
