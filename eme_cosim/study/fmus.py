@@ -51,9 +51,11 @@ def export_and_cosimulate(run, data, models):
                                  validate(path)}
     for path_name in HARNESS_PATHS:
         table = data["inputs"][path_name]
+        # the linear-model outputs cost a linearization per read and are not compared: leave
+        # them out so the FMU timings measure the engine outputs only
         with run.progress(len(table["time"]), f"harness {path_name}") as bar:
             result = run_side_by_side(run.path("fmus", "NCL.fmu"), candidates, table,
-                                      step_s=0.01, progress=bar)
+                                      step_s=0.01, progress=bar, record_linear=False)
         summary["harness"][path_name] = write_report(
             result, run.path("cosim", path_name), title=f"FMU side-by-side validation, "
                                                         f"{path_name}")
