@@ -5,10 +5,23 @@ and of every identified model in ``models/identified/``, then drives each one al
 fmpy on path12 (180 s, communication step 0.01 s, 18 000 steps), setting both inputs, reading
 the three main outputs (n_HC, n_LC, EPR, physical or normalised) and calling fmi2DoStep at
 every point, exactly as the validation harness does. All FMUs are measured in one run and
-the EME/NCL speed ratio is printed per EME FMU. For the EME FMUs it also splits the time per
-step into fmi2SetReal, fmi2GetReal and fmi2DoStep, and measures the model arithmetic alone
-(``EMEModel.step`` sub-steps and ``EMEModel.output`` in-process) to say how much of the FMU
-time is the model and how much the pythonfmu/fmpy call layers.
+the EME/NCL speed ratio is printed per EME FMU.
+
+path12 holds its inputs between steps (17 plateaus), which lets an EME model scheduled on
+inputs only use its held-input constants (``fmu_src/eme_slave.py``). So every FMU is also run
+on a "varying" copy of path12 whose fuel flow carries a 1e-9 relative dither, so that the
+inputs change at every step (the general RK4 kernel on every step: the worst case).
+
+For the EME FMUs it also splits the time per step into fmi2SetReal, fmi2GetReal and
+fmi2DoStep, and into parts:
+
+- kernel: ``EMEModel.step_floats`` and ``EMEModel.output_floats`` in-process, what the slave
+  computes at every step when the inputs change;
+- slave: the slave class driven directly in this process (``set_real``, ``get_real``,
+  ``do_step``, no FMI layer), on path12 and on the varying path; on the varying path, slave
+  minus kernel is the bookkeeping (input and domain checks, normalisation, output caching);
+- call layers: the FMU through fmpy minus the slave driven directly (fmpy's ctypes calls and
+  pythonfmu's C++ -> Python calls); the do-nothing pythonfmu FMU measures the same floor.
 
 Usage::
 
@@ -19,6 +32,7 @@ may also append ``(label, path)`` pairs to :data:`EXTRA_FMUS` before calling :fu
 """
 
 import argparse
+import importlib
 import json
 import logging
 import pathlib
@@ -39,9 +53,22 @@ LOG = logging.getLogger("fmu_speed")
 STEP_S = 0.01
 MAIN_OUTPUTS = ("n_HC", "n_LC", "EPR")
 TARGET_RATIO = 20.0
+#: Relative fuel-flow dither of the varying path: inputs differ at every step, and by far
+#: less than any tolerance, so the trajectory is path12's.
+DITHER = 1e-9
+#: Repeats of the in-process measurements (kernel, slave), of which the fastest counts.
+REPEATS = 3
 
 #: ``(label, path)`` of further FMUs to measure in the same run (native FMU extension hook).
 EXTRA_FMUS = []
+
+
+def varying(table):
+    """*table* with the fuel flow dithered by :data:`DITHER` on every other row."""
+    out = dict(table)
+    wf = np.asarray(table["W_f"], dtype=float)
+    out["W_f"] = wf * (1.0 + DITHER * (np.arange(len(wf)) % 2))
+    return out
 
 
 def _io_names(runner):
@@ -86,21 +113,72 @@ def measure(fmu_path, table):
             "us_set": 1e6 * t_set / n, "us_get": 1e6 * t_get / n, "us_step": 1e6 * t_step / n}
 
 
-def model_arithmetic_us(model_path, table, n_probe=3000):
-    """Microseconds per step of the EME arithmetic alone (one RK4 step + one output)."""
+def model_arithmetic_us(model_path, table, n_probe=6000):
+    """Microseconds per step of the EME arithmetic alone: one RK4 step and one output on
+    plain floats, as the slave calls them (``step_floats``, ``output_floats``)."""
     from eme_cosim.eme.model import EMEModel
 
     model = EMEModel.load(model_path)
     # paper presets have no scaling: their inputs are the paper's normalised ones
     scaling = model.scaling or Normalisation(PAPER_INPUT_RANGES)
-    u = np.column_stack([scaling.to_norm(name, table[name]) for name in model.inputs])
-    x = model.steady_state(u[0])
+    u = np.column_stack([scaling.to_norm(name, table[name]) for name in model.inputs]).tolist()
+    x = model.steady_state(u[0]).tolist()
+    step, output = model.step_floats, model.output_floats
     clock = time.perf_counter
     start = clock()
     for k in range(n_probe):
-        model.output(x, u[k])
-        x = model.step(x, u[k], STEP_S)
+        output(x, u[k])
+        x = step(x, u[k], STEP_S)
     return 1e6 * (clock() - start) / n_probe
+
+
+def slave_direct_us(fmu_path, table, n_probe=6000):
+    """Microseconds per step of the FMU's slave class driven in this process, no FMI layer.
+
+    The slave is instantiated from the FMU's own extracted resources, as pythonfmu does, and
+    gets the harness's calls per step: ``set_real`` (2 inputs), ``get_real`` (3 outputs),
+    ``do_step``.
+    """
+    from fmpy import extract, read_model_description
+
+    md = read_model_description(str(fmu_path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    names = [v.name for v in md.modelVariables]
+    normalised = "W_f_norm" in names
+    inputs = ["W_f_norm", "A_n_norm"] if normalised else ["W_f", "A_n"]
+    outputs = [o if o in names else f"{o}_norm" for o in MAIN_OUTPUTS]
+    wf, an = np.asarray(table["W_f"]), np.asarray(table["A_n"])
+    if normalised:
+        scaling = Normalisation(PAPER_INPUT_RANGES)
+        wf, an = scaling.to_norm("W_f", wf), scaling.to_norm("A_n", an)
+    rows = np.column_stack([wf, an]).tolist()
+    with tempfile.TemporaryDirectory(prefix="fmu_direct_") as tmp:
+        resources = pathlib.Path(extract(str(fmu_path), unzipdir=tmp)) / "resources"
+        module_name = (resources / "slavemodule.txt").read_text().strip()
+        path_before = list(sys.path)
+        sys.path.insert(0, str(resources))
+        try:
+            module = importlib.import_module(module_name)
+            slave_cls = next(obj for obj in vars(module).values() if isinstance(obj, type)
+                             and obj.__module__ == module_name)
+            slave = slave_cls(instance_name="direct", resources=str(resources))
+        finally:
+            sys.path[:] = path_before
+        in_refs, out_refs = [vr[n] for n in inputs], [vr[n] for n in outputs]
+        slave.setup_experiment(0.0)
+        slave.enter_initialization_mode()
+        slave.set_real(in_refs, rows[0])
+        slave.exit_initialization_mode()
+        n = min(n_probe, len(rows) - 1)
+        clock = time.perf_counter
+        start = clock()
+        for k in range(n):
+            slave.set_real(in_refs, rows[k])
+            slave.get_real(out_refs)
+            if not slave.do_step(k * STEP_S, STEP_S):
+                raise RuntimeError(f"{fmu_path}: direct step {k} rejected: "
+                                   f"{[m.msg for m in slave.log_queue]}")
+        return 1e6 * (clock() - start) / n
 
 
 #: A pythonfmu slave that does nothing: its time per step is the FMI call layers' floor.
@@ -152,6 +230,7 @@ def main(argv=None):
                         help="an already-built FMU to measure as well")
     args = parser.parse_args(argv)
     table = standard_path("path12", STEP_S)
+    table_varying = varying(table)
     results = []
     with tempfile.TemporaryDirectory(prefix="fmu_speed_") as tmp:
         entries = build_all(pathlib.Path(tmp))
@@ -161,36 +240,60 @@ def main(argv=None):
         entries += [(pathlib.Path(p).stem, "extra", pathlib.Path(p), None) for p in args.fmu]
         for label, kind, path, model in entries:
             row = {"label": label, "kind": kind, **measure(path, table)}
+            row["us_per_step_varying"] = measure(path, table_varying)["us_per_step"]
             if model is not None:
-                row["us_model_arithmetic"] = model_arithmetic_us(model, table)
+                # in-process parts: the best of REPEATS (the machine is shared)
+                row["us_model_arithmetic"] = min(model_arithmetic_us(model, table_varying)
+                                                 for _ in range(REPEATS))
+                row["us_slave_direct"] = min(slave_direct_us(path, table)
+                                             for _ in range(REPEATS))
+                row["us_slave_direct_varying"] = min(slave_direct_us(path, table_varying)
+                                                     for _ in range(REPEATS))
             results.append(row)
     ncl = next(r for r in results if r["kind"] == "ncl")
     if "floor" not in [r["kind"] for r in results]:
         raise RuntimeError("the floor FMU is missing from the run")
-    print(f"path12: {ncl['steps']} steps of {STEP_S} s through fmpy "
-          f"(set 2 inputs, get 3 outputs, fmi2DoStep)\n")
-    print(f"{'FMU':28s} {'us/step':>9s} {'RTF':>8s} {'NCL/this':>9s} {'set':>6s} {'get':>6s} "
-          f"{'doStep':>7s} {'model':>6s}")
+    print(f"path12: {ncl['steps']} steps of {STEP_S} s through fmpy (set 2 inputs, get 3 "
+          f"outputs, fmi2DoStep); 'varying': the same with inputs changing at every step\n")
+    print(f"{'FMU':26s} {'us/step':>8s} {'RTF':>7s} {'NCL/this':>8s} {'varying':>8s} "
+          f"{'NCL/this':>8s} {'set':>5s} {'get':>5s} {'doStep':>6s} {'kernel':>6s} "
+          f"{'slave':>6s} {'slave,v':>7s}")
+
+    def cell(r, key, width):
+        return f"{r[key]:{width}.1f}" if key in r else " " * (width - 1) + "-"
+
     for r in results:
         r["speedup_vs_ncl"] = ncl["us_per_step"] / r["us_per_step"]
-        model = f"{r['us_model_arithmetic']:6.1f}" if "us_model_arithmetic" in r else "     -"
-        print(f"{r['label']:28s} {r['us_per_step']:9.1f} {r['realtime_factor']:8.1f} "
-              f"{r['speedup_vs_ncl']:9.2f} {r['us_set']:6.1f} {r['us_get']:6.1f} "
-              f"{r['us_step']:7.1f} {model}")
+        r["speedup_vs_ncl_varying"] = ncl["us_per_step_varying"] / r["us_per_step_varying"]
+        print(f"{r['label']:26s} {r['us_per_step']:8.1f} {r['realtime_factor']:7.1f} "
+              f"{r['speedup_vs_ncl']:8.2f} {r['us_per_step_varying']:8.1f} "
+              f"{r['speedup_vs_ncl_varying']:8.2f} {r['us_set']:5.1f} {r['us_get']:5.1f} "
+              f"{r['us_step']:6.1f} {cell(r, 'us_model_arithmetic', 6)} "
+              f"{cell(r, 'us_slave_direct', 6)} {cell(r, 'us_slave_direct_varying', 7)}")
     eme = [r for r in results if r["kind"] == "eme"]
     if eme:
         worst = min(r["speedup_vs_ncl"] for r in eme)
-        print(f"\nEME FMUs are {worst:.1f}x faster than the NCL FMU or more "
-              f"(target {TARGET_RATIO:.0f}x: {'met' if worst >= TARGET_RATIO else 'NOT met'}).")
+        worst_varying = min(r["speedup_vs_ncl_varying"] for r in eme)
+        met = min(worst, worst_varying) >= TARGET_RATIO
+        print(f"\nEME FMUs are {worst:.1f}x faster than the NCL FMU or more on path12, "
+              f"{worst_varying:.1f}x or more with inputs changing at every step "
+              f"(target {TARGET_RATIO:.0f}x: {'met' if met else 'NOT met'}).")
         floor = next(r for r in results if r["kind"] == "floor")
         print(f"A do-nothing pythonfmu FMU takes {floor['us_per_step']:.1f} us per step (fmpy "
               f"ctypes + pythonfmu C++ -> Python calls): at most "
-              f"{ncl['us_per_step'] / floor['us_per_step']:.1f}x the NCL with zero model cost.")
+              f"{ncl['us_per_step'] / floor['us_per_step']:.1f}x the NCL with zero model cost; "
+              f"{TARGET_RATIO:.0f}x leaves "
+              f"{ncl['us_per_step'] / TARGET_RATIO - floor['us_per_step']:.1f} us per step "
+              f"for the slave and the model.")
         for r in eme:
-            rest = r["us_per_step"] - r["us_model_arithmetic"] - floor["us_per_step"]
-            print(f"Where a step of {r['label']} goes: {floor['us_per_step']:.1f} us call "
-                  f"layers, {r['us_model_arithmetic']:.1f} us model arithmetic (RK4 + output), "
-                  f"{rest:.1f} us slave bookkeeping (input checks, domain check, caching).")
+            layers = r["us_per_step"] - r["us_slave_direct"]
+            bookkeeping = r["us_slave_direct_varying"] - r["us_model_arithmetic"]
+            print(f"Where a step of {r['label']} goes: {layers:.1f} us call layers (floor "
+                  f"{floor['us_per_step']:.1f}) + {r['us_slave_direct']:.1f} us in the slave "
+                  f"on path12; with varying inputs {r['us_slave_direct_varying']:.1f} us in "
+                  f"the slave = {r['us_model_arithmetic']:.1f} us model kernel (RK4 + "
+                  f"output) + {bookkeeping:.1f} us bookkeeping (input and domain checks, "
+                  f"normalisation, output caching).")
     if args.json:
         pathlib.Path(args.json).write_text(json.dumps(results, indent=1))
     return results

@@ -13,8 +13,8 @@ Behaviour (README "FMUs and the validation harness"):
 - initialisation: at exit_initialization_mode the state settles on the model's steady state
   for the inputs held then, so constant inputs give constant outputs;
 - each communication step of h seconds is ceil(h / dt_max) equal RK4 steps with the inputs
-  held (``EMEModel.step``); outputs are evaluated from the state and the inputs currently set,
-  exactly as ``EMEModel.simulate`` records a row;
+  held (``EMEModel.step_floats``, the kernel of ``EMEModel.step``); outputs are evaluated from
+  the state and the inputs currently set, exactly as ``EMEModel.simulate`` records a row;
 - bad inputs (not finite, negative fuel or area, beyond the domain margin) and scheduling
   variables leaving the domain by more than ``DOMAIN_MARGIN`` make the step return
   fmi2Discard with an error message in the FMI log; the state is kept unchanged. Inside the
@@ -22,6 +22,21 @@ Behaviour (README "FMUs and the validation harness"):
 - fmi2GetFMUstate/SetFMUstate save and restore the whole state (states, inputs,
   coefficients, warnings already given) as plain JSON-able data, so pythonfmu's
   fmi2SerializeFMUstate works too; a state of another FMU is refused.
+
+The per-step path (fmi2SetReal, fmi2GetReal, fmi2DoStep) works on plain Python floats: for two
+states and two inputs numpy's per-call overhead costs more than the arithmetic. States,
+inputs and cached outputs are lists, checks are float comparisons, and ``get_real`` /
+``set_real`` go straight to per-value-reference getters and setters.
+
+Held inputs of a model scheduled on inputs only (alpha = W_f, A_n): alpha, the manifold point
+``x_e``, ``A(alpha)`` and ``C(alpha)`` are then fixed and the model is linear in x,
+``x' = A (x - x_e)``, ``y = y_e + C (x - x_e)``, so one RK4 step is exactly
+``x + Q (x - x_e)`` with ``Q = M (I + M/2 + M^2/6 + M^3/24)``, ``M = h A`` (the same identity
+``integrate.linear_rk4_path`` uses for ``EMEModel.simulate``). When the inputs of a step or an
+output read equal the last accepted ones (part of the FMU state, so a rolled-back run takes
+the same path), the slave uses these constants (from ``EMEModel.equilibrium`` and
+``EMEModel.linearize``, computed once per held input); otherwise the general float kernel.
+Both agree to rounding (~1e-16 per step).
 """
 
 import copy
@@ -29,8 +44,8 @@ import importlib
 import json
 import math
 import os
+from operator import mul
 
-import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Status
 
@@ -60,18 +75,26 @@ class EmeSlave(Fmi2Slave):
         self._domain_warned = False
         self._version = 0
         self._cache_version = -1
-        self._cache = {}
         self._alpha = None
         self._linear_version = -1
         self._linear_cache = {}
+        self._warned_inputs = None   # inputs the guard's warnings were last updated for
+        self._inputs_version = 0     # changes whenever an input is set or restored
+        self._checked = (-1, False, None)   # (inputs version, acceptable, normalised)
+        self._substeps = (None, None, None)  # (step size, dt_max, (n, h))
+        self._held = None            # linear-in-x constants of the last held inputs
         self._u_used = self._normalised(self._u_raw)
         try:
-            self._x = self._model.steady_state(self._u_used)
+            self._x = self._model.steady_state(self._u_used).tolist()
         except Exception:  # noqa: BLE001 - start values off the manifold: init will say so
-            self._x = np.zeros(len(self._model.states))
+            self._x = [0.0] * len(self._model.states)
         self._rt.register_interface(
             self, self._itf, Real, (Fmi2Causality, Fmi2Variability, Fmi2Initial),
             self._getter_for, self._setter_for)
+        # the getters and setters pythonfmu holds, by value reference (get_real, set_real)
+        variables = [self.vars[vr] for vr in range(len(self.vars))]
+        self._getters = [var.getter for var in variables]
+        self._setters = [var.setter for var in variables]
 
     # ---------------------------------------------------------------- variables
     def _setup_variables(self):
@@ -91,17 +114,23 @@ class EmeSlave(Fmi2Slave):
             self._input_maps = [(self._model.scaling.ranges[n][0], self._model.scaling.span(n))
                                 for n in self._model.inputs]
         outputs, alpha = list(self._model.outputs), list(self._model.alpha)
-        # (name, index, low, span): the same affine map as Normalisation.to_phys
+        # (value reference, index, low, span): the same affine map as Normalisation.to_phys
         self._phys_specs = []
         for v in variables:
             if v["role"] == "output":
                 low, high = self._model.scaling.ranges[v["source"]]
-                self._phys_specs.append((v["name"], outputs.index(v["source"]), low,
+                self._phys_specs.append((v["value_reference"], outputs.index(v["source"]), low,
                                          high - low))
-        self._norm_specs = [(v["name"], outputs.index(v["source"]))
+        self._norm_specs = [(v["value_reference"], outputs.index(v["source"]))
                             for v in variables if v["role"] == "output_norm"]
-        self._alpha_specs = [(v["name"], alpha.index(v["source"]))
+        self._alpha_specs = [(v["value_reference"], alpha.index(v["source"]))
                              for v in variables if v["role"] == "alpha"]
+        # cached outputs by value reference (None: not an output, or never evaluated)
+        self._row = [None] * len(variables)
+        self._row_vrs = ([vr for vr, _, _, _ in self._phys_specs]
+                         + [vr for vr, _ in self._norm_specs]
+                         + [vr for vr, _ in self._alpha_specs])
+        self._set_domain_tables()
         self._linear_specs = []
         for v in variables:
             if v["role"] == "linear":
@@ -126,12 +155,39 @@ class EmeSlave(Fmi2Slave):
                                                 physical=True))
         return rules
 
+    def _set_domain_tables(self):
+        """Positions of alpha in ``z = x + u`` and the domain, as plain numbers.
+
+        ``(position, low, high, span)`` per scheduling variable gives the model's
+        ``scheduling`` and ``domain_excess`` with the same float operations, without numpy.
+        """
+        structure = self._model.structure
+        self._alpha_pos = list(structure.alpha_pos)
+        self._domain_rows = [(structure.z_names.index(a), lo, hi, hi - lo)
+                             for a, (lo, hi) in self._model.domain.items()]
+        n = len(structure.states)
+        #: every scheduling variable is an input: linear in x while the inputs are held
+        self._linear_in_x = all(p >= n for p in structure.alpha_pos)
+        # where each output comes from: (True, state index) or (False, output-only index)
+        self._out_src = [(True, structure.states.index(o)) if o in structure.states
+                         else (False, structure.output_only.index(o))
+                         for o in structure.outputs]
+
     def _normalised(self, raw):
-        """Normalised inputs: ``(x - low) / (high - low)`` as Normalisation.to_norm."""
+        """Normalised inputs (list): ``(x - low) / (high - low)`` as Normalisation.to_norm."""
         if self._normalised_only:
-            return np.array(raw, dtype=float)
-        return np.array([(value - low) / span for value, (low, span)
-                         in zip(raw, self._input_maps)])
+            return [float(value) for value in raw]
+        return [(value - low) / span for value, (low, span) in zip(raw, self._input_maps)]
+
+    def _domain_excess(self, z):
+        """``EMEModel.domain_excess`` of the scheduling variables of ``z = x + u``."""
+        worst = 0.0
+        for pos, low, high, span in self._domain_rows:
+            value = z[pos]
+            excess = max(low - value, value - high, 0.0) / span
+            if excess > worst:
+                worst = excess
+        return worst
 
     def _getter_for(self, var):
         role, name = var["role"], var["name"]
@@ -149,8 +205,14 @@ class EmeSlave(Fmi2Slave):
         if role == "linear":
             return self._rt.safe_getter(lambda: self._linear()[name],
                                         lambda: self._linear_cache.get(name, 0.0))
-        return self._rt.safe_getter(lambda: self._evaluate()[name],
-                                    lambda: self._cache.get(name, 0.0))
+        vr = var["value_reference"]
+
+        def get_output():
+            if self._cache_version != self._version:
+                self._evaluate()            # never raises; keeps the last finite values
+            value = self._row[vr]
+            return 0.0 if value is None else value
+        return get_output
 
     def _setter_for(self, var):
         role, name = var["role"], var["name"]
@@ -159,6 +221,7 @@ class EmeSlave(Fmi2Slave):
 
             def set_input(value):
                 self._u_raw[k] = float(value)
+                self._inputs_version += 1
                 self._version += 1
             return set_input
         if role == "coefficient":
@@ -170,7 +233,7 @@ class EmeSlave(Fmi2Slave):
         if role == "step":
             def set_step(value):
                 value = float(value)
-                if value > 0 and np.isfinite(value):
+                if value > 0 and math.isfinite(value):
                     self._dt_max = value
                 else:
                     self.log(f"{self._rt.MESSAGE_PREFIX}: parameter dt_max = {value!r} s "
@@ -178,34 +241,134 @@ class EmeSlave(Fmi2Slave):
             return set_step
         return None
 
+    # ---------------------------------------------------------------- FMI values
+    def get_real(self, vrs):
+        """fmi2GetReal: the variables' getters by value reference (pythonfmu's own
+        ``get_real`` looks each variable up and type-checks it on every call)."""
+        getters = self._getters
+        if vrs and min(vrs) < 0:
+            return super().get_real(vrs)     # not a reference (a list would index from the end)
+        try:
+            return [getters[vr]() for vr in vrs]
+        except IndexError:
+            return super().get_real(vrs)     # an unknown reference: pythonfmu's own error
+
+    def set_real(self, vrs, values):
+        """fmi2SetReal: the variables' setters by value reference."""
+        setters = self._setters
+        for vr, value in zip(vrs, values):
+            setter = setters[vr] if 0 <= vr < len(setters) else None
+            if setter is None:
+                # unknown or not settable: pythonfmu's own handling (and error) as before
+                return super().set_real(vrs, values)
+            setter(value)
+        return None
+
     # ---------------------------------------------------------------- evaluation
+    def _checked_inputs(self):
+        """``(acceptable, normalised)`` of the inputs now set (normalised None when not
+        acceptable); computed once per input change, since an output read and the step
+        after it both need them."""
+        version, ok, u_n = self._checked
+        if version != self._inputs_version:
+            ok = self._guard.accepts(self._u_raw)
+            u_n = self._normalised(self._u_raw) if ok else None
+            self._checked = (self._inputs_version, ok, u_n)
+        return ok, u_n
+
     def _current_inputs(self):
         """Normalised inputs now set, or the last accepted ones when those are invalid."""
-        if self._guard.problems(self._u_raw):
-            return self._u_used
-        return self._normalised(self._u_raw)
+        ok, u_n = self._checked_inputs()
+        return u_n if ok else self._u_used
+
+    def _held_constants(self, u_n):
+        """Constants of a model linear in x at held inputs *u_n*, or None.
+
+        ``(x_e, y_e, C, A, Q by step size)``: ``x_e`` and ``y_e`` (the outputs that are not
+        states) as lists, the rows of ``C`` for those outputs as lists, ``A`` as an array and
+        a dict filled by :meth:`_held_step_matrix`; cached for the last inputs. None when the
+        model is not linear in x or *u_n* are not the last accepted inputs: the choice
+        depends on the FMU state only, so a rolled-back run takes the same path.
+        """
+        if not self._linear_in_x or u_n != self._u_used:
+            return None
+        held = self._held
+        if held is not None and held[0] is self._model and held[1] == u_n:
+            return held[2]
+        model = self._model
+        structure = model.structure
+        alpha = [u_n[p - len(structure.states)] for p in structure.alpha_pos]
+        point = model.equilibrium(alpha)
+        lin = model.linearize(alpha)
+        # all states are free variables here, so A and the state columns of C are the
+        # identified G(alpha) and H(alpha) themselves (no completion terms)
+        only = [structure.outputs.index(o) for o in structure.output_only]
+        constants = ([float(point[x]) for x in structure.states],
+                     [float(point[o]) for o in structure.output_only],
+                     lin.C[only].tolist(), lin.A, {})
+        self._held = (model, list(u_n), constants)
+        return constants
+
+    def _held_step_matrix(self, constants, h):
+        """``Q = M (I + M/2 + M^2/6 + M^3/24)``, ``M = h A``, as row lists (cached per h):
+        one RK4 step of ``x' = A (x - x_e)`` is ``x + Q (x - x_e)``."""
+        by_h = constants[4]
+        q = by_h.get(h)
+        if q is None:
+            m = h * constants[3]
+            m2 = m @ m
+            q = (m + m2 / 2.0 + (m2 @ m) / 6.0 + (m2 @ m2) / 24.0).tolist()
+            by_h[h] = q
+        return q
+
+    def _outputs(self, x, u_n):
+        """Outputs in model order (normalised), from the held-input constants when they
+        apply, else from the general float kernel."""
+        constants = self._held_constants(u_n)
+        if constants is None:
+            return self._model.output_floats(x, u_n)
+        x_e, y_e, c_rows, _, _ = constants
+        d = [xi - ei for xi, ei in zip(x, x_e)]
+        y_only = [e + sum(map(mul, row, d)) for e, row in zip(y_e, c_rows)]
+        return [x[i] if is_state else y_only[i] for is_state, i in self._out_src]
+
+    def _advance(self, x, u_n, h, n_steps):
+        """*n_steps* RK4 steps of *h* seconds with *u_n* held (see the module docstring)."""
+        constants = self._held_constants(u_n)
+        if constants is None:
+            return self._model.step_floats(x, u_n, h, n_steps)
+        x_e = constants[0]
+        q = self._held_step_matrix(constants, h)
+        for _ in range(n_steps):
+            d = [xi - ei for xi, ei in zip(x, x_e)]
+            x = [xi + sum(map(mul, row, d)) for xi, row in zip(x, q)]
+        return x
 
     def _evaluate(self):
-        """Outputs, normalised outputs and alpha at the current state and inputs (cached)."""
+        """Outputs, normalised outputs and alpha at the current state and inputs, cached by
+        value reference in ``self._row``; never raises (the last finite values stay)."""
         if self._cache_version == self._version:
-            return self._cache
-        self._ensure_model()
-        model = self._model
-        u_n = self._current_inputs()
-        y_n = model.output(self._x, u_n)
-        alpha = model.scheduling(self._x, u_n)
-        values = {}
-        for name, k, low, span in self._phys_specs:
-            values[name] = low + float(y_n[k]) * span
-        for name, k in self._norm_specs:
-            values[name] = float(y_n[k])
-        for name, k in self._alpha_specs:
-            values[name] = float(alpha[k])
-        if all(math.isfinite(v) for v in values.values()):
-            self._cache = values
+            return self._row
+        try:
+            self._ensure_model()
+            x = self._x
+            u_n = self._current_inputs()
+            y_n = self._outputs(x, u_n)
+            z = x + u_n
+            alpha = [z[p] for p in self._alpha_pos]
+            # in the order of self._row_vrs
+            values = [low + y_n[k] * span for _, k, low, span in self._phys_specs]
+            values += [y_n[k] for _, k in self._norm_specs]
+            values += [alpha[k] for _, k in self._alpha_specs]
+        except Exception:  # noqa: BLE001 - an exception here would kill the FMU instance
+            return self._row
+        if all(map(math.isfinite, values)):
+            row = self._row
+            for vr, v in zip(self._row_vrs, values):
+                row[vr] = v
             self._cache_version = self._version
             self._alpha = alpha
-        return self._cache
+        return self._row
 
     def _linear(self):
         """Entries of the local linear model at the current alpha, computed only on demand
@@ -259,9 +422,10 @@ class EmeSlave(Fmi2Slave):
                 return
             for text in self._guard.new_warnings(self._u_raw):
                 self._warning(f"at initialisation: {text}")
+            self._warned_inputs = list(self._u_raw)
             self._ensure_model()
             u_n = self._normalised(self._u_raw)
-            self._x = self._model.steady_state(u_n)
+            self._x = self._model.steady_state(u_n).tolist()
             self._u_used = u_n
             self._version += 1
         except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
@@ -275,36 +439,42 @@ class EmeSlave(Fmi2Slave):
             return False
 
     def _step(self, current_time, step_size):
-        problems = self._guard.problems(self._u_raw)
-        if problems:
-            for text in problems:
+        u_raw = self._u_raw
+        ok, u_n = self._checked_inputs()
+        if not ok:
+            for text in self._guard.problems(u_raw):
                 self._error(f"step at t={current_time!r} s rejected: {text}")
             return False
-        for text in self._guard.new_warnings(self._u_raw):
-            self._warning(f"at t={current_time!r} s: {text}")
+        if u_raw != self._warned_inputs:
+            # the warnings depend on the input values only: same values, nothing new to say
+            for text in self._guard.new_warnings(u_raw):
+                self._warning(f"at t={current_time!r} s: {text}")
+            self._warned_inputs = list(u_raw)
         self._ensure_model()
-        model = self._model
-        u_n = self._normalised(self._u_raw)
-        n, h = self._rt.substeps(step_size, self._dt_max)
-        x = self._x
-        for _ in range(n):
-            x = model.step(x, u_n, h)
-        if not all(math.isfinite(v) for v in x):
+        size, dt_max, split = self._substeps
+        if size != step_size or dt_max != self._dt_max:
+            split = self._rt.substeps(step_size, self._dt_max)
+            self._substeps = (step_size, self._dt_max, split)
+        n, h = split
+        x = self._advance(self._x, u_n, h, n)
+        if not all(map(math.isfinite, x)):
             self._error(f"step at t={current_time!r} s rejected: the state became "
-                        f"non-finite {x.tolist()}")
+                        f"non-finite {x}")
             return False
-        alpha = model.scheduling(x, u_n)
-        excess = model.domain_excess(alpha)
-        if excess > self._margin:
-            self._error(f"step at t={current_time!r} s rejected: scheduling variables "
-                        f"{self._alpha_text(alpha)} (normalised) would lie {excess:.3g} of a "
-                        f"range outside the identified domain {self._domain_text()}; allowed "
-                        f"at most {self._margin}")
-            return False
-        if excess > 0 and not self._domain_warned:
-            self._warning(f"at t={current_time!r} s: scheduling variables "
-                          f"{self._alpha_text(alpha)} outside the identified domain "
-                          f"{self._domain_text()}; extrapolating")
+        z = x + u_n
+        excess = self._domain_excess(z)
+        if excess > 0:
+            alpha = [z[p] for p in self._alpha_pos]
+            if excess > self._margin:
+                self._error(f"step at t={current_time!r} s rejected: scheduling variables "
+                            f"{self._alpha_text(alpha)} (normalised) would lie {excess:.3g} "
+                            f"of a range outside the identified domain {self._domain_text()}; "
+                            f"allowed at most {self._margin}")
+                return False
+            if not self._domain_warned:
+                self._warning(f"at t={current_time!r} s: scheduling variables "
+                              f"{self._alpha_text(alpha)} outside the identified domain "
+                              f"{self._domain_text()}; extrapolating")
         self._domain_warned = excess > 0
         self._x = x
         self._u_used = u_n
@@ -341,11 +511,13 @@ class EmeSlave(Fmi2Slave):
         if state["coeffs"] != self._coeffs:
             self._coeffs = dict(state["coeffs"])
             self._model_dirty = True
-        self._x = np.array(state["x"], dtype=float)
+        self._x = [float(v) for v in state["x"]]
         self._u_raw = list(state["u_raw"])
-        self._u_used = np.array(state["u_used"], dtype=float)
+        self._inputs_version += 1
+        self._u_used = [float(v) for v in state["u_used"]]
         self._dt_max = state["dt_max"]
         self._time = state["time"]
         self._guard.warned = set(state["warned"])
+        self._warned_inputs = None
         self._domain_warned = state["domain_warned"]
         self._version += 1

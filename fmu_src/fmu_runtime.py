@@ -61,6 +61,13 @@ class InputRule:
         self.soft_low, self.soft_high = soft_low, soft_high
         self.physical = physical
         self.soft_label = soft_label
+        # accepted values: [low, high] of the hard range, cut at 0 for a physical amount
+        self._accept_low = max(hard_low, 0.0) if physical else hard_low
+
+    def accepts(self, value):
+        """True when :meth:`problem` would find nothing (its fast path, no message built)."""
+        return (isinstance(value, float) and math.isfinite(value)
+                and self._accept_low <= value <= self.hard_high)
 
     def problem(self, value):
         """A message if *value* must be rejected, else None."""
@@ -93,6 +100,13 @@ class InputGuard:
     def __init__(self, rules):
         self.rules = list(rules)
         self.warned = set()
+
+    def accepts(self, values):
+        """True when :meth:`problems` would be empty (the per-step fast path)."""
+        for rule, value in zip(self.rules, values):
+            if not rule.accepts(value):
+                return False
+        return True
 
     def problems(self, values):
         """Messages of every rejected input (empty list when all are acceptable)."""

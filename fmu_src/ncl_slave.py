@@ -11,16 +11,20 @@ unique module name (pythonfmu issue 228) and puts beside it, in ``resources/``:
 Behaviour (README "FMUs and the validation harness"):
 
 - initialisation: at exit_initialization_mode the engine settles on the steady state of the
-  inputs held then (``engine.transient``). That state is an equilibrium to the solver's
-  tolerance only (|dn/dt| up to ~1e-5 rpm/s), so the integrated speeds drift by up to ~1e-6
-  rpm over a plateau. While the inputs keep their initial values the FMU reports the steady
-  state's outputs, so a run with constant inputs stays exactly constant; it still integrates
-  underneath, so from the first input change on its outputs are those of
-  ``engine.simulate`` bit for bit (the hold is part of the FMU state);
+  inputs held then (``engine.transient``, which polishes it to an equilibrium of the
+  transient to round-off: |dn/dt| <= ~5e-10 rpm/s). At that level a 0.01-s step still moves
+  a spool speed by one ulp now and then at some inputs (outputs within ~1e-13 normalised
+  over 20 s), so the outputs would not be exactly constant. While the inputs keep their
+  initial values the FMU therefore reports the initial outputs, so a run with constant
+  inputs stays exactly constant; it integrates underneath, so from the first input change
+  on its outputs are those of ``engine.simulate`` bit for bit (the hold is part of the FMU
+  state);
 - each communication step is one ``TransientSimulator.step`` with the inputs held, which
   integrates in sub-steps of at most ``dt_max`` (the FMU parameter); outputs are evaluated
   at the current speeds with the inputs currently set (``TransientSimulator.set_inputs``,
-  the engine's direct feedthrough), exactly as ``engine.simulate`` records a row;
+  the engine's direct feedthrough), as ``engine.simulate`` records a row. Reading the
+  simulator has no side effects, so the importer may read whenever and as often as it
+  likes, also at inputs it then changes, without changing the results;
 - bad inputs (not finite, negative, outside the engine's hard input limits) and solver
   failures make the step return fmi2Discard with an error message in the FMI log; the state
   is restored to the start of the step, so the instance stays usable;
@@ -135,31 +139,26 @@ class NclSlave(Fmi2Slave):
     def _current(self):
         """Outputs at the current speeds and the inputs now set; never raises.
 
-        The engine is evaluated lazily, once per new (speeds, inputs), exactly where
-        ``engine.simulate`` evaluates it: its output evaluation is not free of side effects
-        on later matches (a last-digit difference that grows), so an extra evaluation would
-        make the FMU drift from the in-process simulation. While the inputs are the initial
-        ones the held steady-state outputs are reported. Invalid inputs, or inputs for which
-        the match does not solve, leave the outputs last reported (the next fmi2DoStep
-        reports the problem).
+        While the inputs are the initial ones the held initial outputs are reported. Else
+        the simulator is evaluated once per new (speeds, inputs); its reads have no side
+        effects (``set_inputs`` and ``outputs`` leave later steps unchanged), so nothing
+        needs saving around them. Invalid inputs, or inputs for which the match does not
+        solve, leave the outputs last reported, held or not (the next fmi2DoStep reports
+        the problem).
         """
-        valid = not self._guard.problems(self._u_raw)
-        if self._sim is not None and self._dirty and valid:
-            self._dirty = False
-            saved = None
-            try:
-                if list(self._u_raw) != list(self._sim.u):
-                    saved = copy.deepcopy(self._sim.get_state())
-                    self._sim.set_inputs(self._u_raw[0], self._u_raw[1])
-                self._record()
-            except Exception:  # noqa: BLE001 - reported by the next step, which re-solves
-                if saved is not None:
-                    self._sim.set_state(saved)
-                valid = False
-        if self._rest_inputs is not None and list(self._u_raw) == self._rest_inputs:
+        u = self._u_raw
+        if self._rest_inputs is not None and u == self._rest_inputs:
             self._reported = self._held
-        elif valid and self._sim is not None:
-            self._reported = self._values
+        elif self._dirty and self._sim is not None and not self._guard.problems(u):
+            # not dirty means this state and these inputs were tried: _reported holds the
+            # outcome (so a failing match is not retried by every getter)
+            self._dirty = False
+            try:
+                self._sim.set_inputs(u[0], u[1])
+                self._record()
+                self._reported = self._values
+            except Exception:  # noqa: BLE001 - reported by the next step, which re-solves
+                pass
         return self._reported
 
     def _record(self):
@@ -213,7 +212,7 @@ class NclSlave(Fmi2Slave):
             return False
         for text in self._guard.new_warnings(self._u_raw):
             self._warning(f"at t={current_time!r} s: {text}")
-        saved = copy.deepcopy(self._sim.get_state())
+        saved = self._sim.get_state()  # fresh copies, not shared with the simulator
         try:
             self._sim.step(self._u_raw[0], self._u_raw[1], step_size)
             bad = [v for v in self._sim.n if not math.isfinite(v)]

@@ -67,7 +67,9 @@ class FmuRunner:
     instance_name : str, optional
         FMI instance name (default the file stem).
     logging_on : bool
-        FMI debug logging (errors and warnings are delivered either way).
+        FMI debug logging. The native FMU delivers errors and warnings either way;
+        pythonfmu 0.7 FMUs deliver no message at all unless it is on, so the harness
+        keeps it on.
 
     Attributes
     ----------

@@ -362,6 +362,40 @@ class EMEModel:
         u = [float(v) for v in np.ravel(u_n)]
         return np.array(self._kernel.rk4(x, u, float(dt_s)))
 
+    def step_floats(self, x_n, u_n, dt_s, n_steps=1):
+        """:meth:`step` on plain floats, *n_steps* times: the FMUs' per-step path.
+
+        The same RK4 kernel as :meth:`step` (bit for bit), without numpy: for a few states
+        and inputs, converting to and from arrays costs more than the arithmetic.
+
+        Parameters
+        ----------
+        x_n : list of float
+            States at the start (normalised).
+        u_n : list of float
+            Inputs held over the steps (normalised).
+        dt_s : float
+            Length of each step [s].
+        n_steps : int
+            Number of equal steps.
+
+        Returns
+        -------
+        list of float
+            States at the end.
+        """
+        rk4 = self._kernel.rk4
+        for _ in range(n_steps):
+            x_n = rk4(x_n, u_n, dt_s)
+        return x_n
+
+    def output_floats(self, x_n, u_n):
+        """:meth:`output` on plain floats (lists in, list in :attr:`outputs` order out).
+
+        Equal to :meth:`output` to rounding (the float kernel sums in another order).
+        """
+        return self._kernel.output(x_n, u_n)
+
     # ------------------------------------------------------------------ domain
     def domain_excess(self, alpha_n):
         """How far *alpha_n* lies outside :attr:`domain`, as the largest fraction of a range.

@@ -13,19 +13,86 @@ back is reused); after every input jump it restarts with one step of Heun's meth
 trapezoidal, second order, two matches), since the old derivative belongs to other inputs.
 ``"heun"`` and ``"rk4"`` are available as references. Each match is warm-started by a
 secant (Broyden) model of how the match unknowns move with speeds and inputs.
+
+Two properties make the simulator usable behind an FMI interface:
+
+- the start is an equilibrium of the transient to round-off (see
+  :meth:`TransientSimulator._polish_start`), not only to the steady solver's tolerance;
+- reading (:attr:`~TransientSimulator.outputs`, :attr:`~TransientSimulator.derivatives`)
+  never changes later results: the warm start moves only when a step uses a match, so an
+  importer may read whenever it likes (a read's match is kept *pending* and reused by the
+  next step if the inputs are then the same).
 """
 
 import math
 
 from ..data.table import Table
 from ..errors import ConvergenceError, InputDataError, OutOfDomainError
-from .solver import BroydenNewton, InfeasibleIterate
+from .solver import BroydenNewton, InfeasibleIterate, invert
 from .turbofan import MATCH_UNKNOWNS, OUTPUTS, _MAX_STEP
 
 #: Integration methods: "ab2" (default) is the second-order Adams-Bashforth method with one
 #: match per step, restarted with a Heun step whenever an input jumps; "heun" is the explicit
 #: trapezoidal rule (two matches per step); "rk4" the classical fourth-order method.
 METHODS = ("ab2", "heun", "rk4")
+
+#: Newton iterations allowed in each stage of the start polish (each stage stops as soon as
+#: an iteration no longer lowers its residual: from the steady solver's 1e-9 the round-off
+#: floor is reached in one to four).
+POLISH_MAX_ITER = 8
+#: Relative speed step of the polish's 2x2 finite-difference Jacobian of dn/dt: 1e-3 rpm,
+#: large against the round-off of dn/dt (~1e-10 rpm/s against a change of ~1e-2 rpm/s).
+POLISH_REL_STEP = 1e-7
+#: Forward-difference step of the six-unknown polish stage, as the steady solver's.
+POLISH_FD_STEP = 1e-6
+
+_EVALUATION_ERRORS = (InfeasibleIterate, OutOfDomainError, ZeroDivisionError, OverflowError,
+                      ValueError)
+
+
+def _newton_to_roundoff(fun, x, steps, max_iter=POLISH_MAX_ITER):
+    """Newton iterations on ``fun(x) = 0`` while they lower ``max |fun|``.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(list_of_float) -> list_of_float``, as many values as unknowns.
+    x : sequence of float
+        Start point (already close to the root).
+    steps : sequence of float
+        Forward-difference step of each unknown for the Jacobian.
+    max_iter : int
+        Newton iterations allowed.
+
+    Returns
+    -------
+    tuple
+        ``(x, f)``: the point with the smallest ``max |fun|`` met and its values. An
+        iteration that cannot be evaluated (or a singular Jacobian) ends the polish there.
+    """
+    x = list(x)
+    f = fun(x)
+    norm = max(abs(v) for v in f)
+    size = len(x)
+    for _ in range(max_iter):
+        if norm == 0.0:
+            break
+        try:
+            cols = []
+            for j in range(size):
+                xp = list(x)
+                xp[j] += steps[j]
+                cols.append([(a - b) / steps[j] for a, b in zip(fun(xp), f)])
+            jinv = invert([[cols[j][i] for j in range(size)] for i in range(size)])
+            xn = [a - sum(p * q for p, q in zip(row, f)) for a, row in zip(x, jinv)]
+            fn = fun(xn)
+        except _EVALUATION_ERRORS:
+            break
+        nn = max(abs(v) for v in fn)
+        if not nn < norm:       # round-off floor reached (or NaN): keep the best point
+            break
+        x, f, norm = xn, fn, nn
+    return x, f
 
 
 class TransientSimulator:
@@ -35,7 +102,8 @@ class TransientSimulator:
     ----------
     engine : Turbofan
     W_f0, A_n0 : float
-        Initial inputs [kg/s, m²]; the simulator starts on their steady state.
+        Initial inputs [kg/s, m²]; the simulator starts on their steady state, polished to
+        an equilibrium of the transient to round-off (:meth:`_polish_start`).
     dt_max_s : float
         Largest internal step [s].
     method : {"ab2", "heun", "rk4"}
@@ -51,10 +119,10 @@ class TransientSimulator:
         self.method = method
         op = engine.steady_state(W_f0, A_n0)
         self.time_s = 0.0
-        self.n = [op["n_HC"], op["n_LC"]]
         self.u = [op.inputs["W_f"], op.inputs["A_n"]]
         self.solver = BroydenNewton(4, tol=1e-9, max_step=_MAX_STEP[:4], names=MATCH_UNKNOWNS)
-        self.solver.x = list(op.unknowns[:4])
+        x4, self.n = self._polish_start(op)
+        self.solver.x = x4
         self._net = [0.0, 0.0]
         # secant predictor of the match unknowns (see _predict); z = normalised (n, u)
         sc = engine.scaling
@@ -63,12 +131,64 @@ class TransientSimulator:
         self._sens = [[0.0] * 4 for _ in range(4)]
         self._z_last = None
         self._x_last = None
-        self._k = None          # derivative at the current state and inputs
+        # Every cache below belongs to the current speeds and names the inputs it was made
+        # for, so set_inputs only changes self.u, and setting inputs back undoes a change.
+        self._k = None          # (k, x, u): committed match at the current speeds, inputs u
+        self._pending = None    # (k, x, u, match state after it): a read's match, uncommitted
+        self._outputs = None    # (u, outputs)
         self._k_prev = None     # derivative one step back (Adams-Bashforth), None to restart
         self._h_prev = None
-        self._outputs = None
+        self._u_end = None      # inputs at the end of the last sub-step (AB2 continues there)
         self.matches = 0
-        self._k = self._derivative(self.n, self.u)      # also checks the start on the maps
+        self._current_k()       # also checks the start on the maps
+
+    def _polish_start(self, op):
+        """Match unknowns and speeds of an equilibrium of the transient itself, next to *op*.
+
+        The steady solve stops at max |residual| < 1e-9, which leaves |dn/dt| up to 1.9e-5
+        rpm/s: a transient held at the start inputs drifted by up to 6.4e-9 (normalised) in
+        20 s over the 10 x 10 grid. Two Newton stages take the start to round-off. First the
+        six steady residuals (match and shaft power balances) to their floor (~1e-14). Then
+        the speeds alone, with the match unknowns held, on dn/dt itself (the transient's own
+        derivative, 2x2 finite-difference Jacobian): the match residual stays ~1e-14, far
+        below the match tolerance, so the first match accepts the unknowns as they are, and
+        |dn/dt| ends at the round-off of the cycle evaluation (~1e-10 rpm/s; the
+        thermodynamic inversions are not smoother than that). A 0.01-s step then moves a
+        speed by at most about an ulp (held 20 s: <= 1e-13 normalised; measured in
+        tests/engine/test_transient.py).
+
+        Parameters
+        ----------
+        op : OperatingPoint
+            The steady state of the start inputs (with ``op.unknowns``).
+
+        Returns
+        -------
+        tuple
+            ``(x4, n)``: the four match unknowns and the speeds ``[n_HC, n_LC]`` [rpm].
+        """
+        eng = self.engine
+        w_f, a_n = self.u
+        x6 = list(op.unknowns)
+        x6, _ = _newton_to_roundoff(eng.steady_residuals(w_f, a_n), x6,
+                                    [POLISH_FD_STEP * max(1.0, abs(v)) for v in x6])
+        x4 = x6[:4]
+        n = [x6[4] * eng.hp_shaft.n_design, x6[5] * eng.lp_shaft.n_design]
+        match = [0.0]
+
+        def dn_dt(speeds):
+            res, net_hp, net_lp, _ = eng.evaluate(x4, w_f, a_n, speeds[0], speeds[1])
+            match[0] = max(abs(v) for v in res)
+            return [eng.hp_shaft.speed_derivative_net(speeds[0], net_hp),
+                    eng.lp_shaft.speed_derivative_net(speeds[1], net_lp)]
+
+        polished, _ = _newton_to_roundoff(dn_dt, n, [POLISH_REL_STEP * v for v in n])
+        dn_dt(polished)
+        # keep the speeds only if the held unknowns still match there with a wide margin
+        # (always so far: ~1e-14), so that the first match takes them without iterating
+        if match[0] < 1e-3 * self.solver.tol:
+            n = polished
+        return x4, n
 
     # -- core ---------------------------------------------------------------------------
     def _derivative(self, n, u):
@@ -144,31 +264,92 @@ class TransientSimulator:
         return [x[i] + sum(m[i][j] * dz[j] for j in range(4)) for i in range(4)]
 
     def _learn(self, z, x):
-        """Broyden (secant) update of d(match unknowns)/d(normalised speeds, inputs)."""
+        """Broyden (secant) update of d(match unknowns)/d(normalised speeds, inputs).
+
+        The matrix is rebuilt, not changed in place: :meth:`_match_state` keeps references.
+        """
         if self._z_last is not None:
             dz = [a - b for a, b in zip(z, self._z_last)]
             zz = sum(v * v for v in dz)
             if zz > 1e-24:
                 m = self._sens
                 dx = [a - b for a, b in zip(x, self._x_last)]
+                new = []
                 for i in range(4):
                     err = dx[i] - sum(m[i][j] * dz[j] for j in range(4))
                     f = err / zz
-                    m[i] = [m[i][j] + f * dz[j] for j in range(4)]
+                    new.append([m[i][j] + f * dz[j] for j in range(4)])
+                self._sens = new
         self._z_last = z
         self._x_last = list(x)
 
+    # -- the match state: what a match reads and updates -------------------------------------
+    def _match_state(self):
+        """Snapshot of the warm start, by reference: a match replaces the solver's ``x`` and
+        ``jinv`` and the predictor's parts with new lists and never changes them in place (a
+        snapshot a step would corrupt shows in the bit-identity tests of reads)."""
+        solver = self.solver
+        return ((solver.x, solver.jinv), self._sens, self._z_last, self._x_last)
+
+    def _restore_match_state(self, state):
+        (self.solver.x, self.solver.jinv), self._sens, self._z_last, self._x_last = state
+
+    @staticmethod
+    def _copy_match_state(state):
+        (x, jinv), sens, z_last, x_last = state
+        return ((None if x is None else list(x),
+                 None if jinv is None else [list(r) for r in jinv]),
+                [list(r) for r in sens], None if z_last is None else tuple(z_last),
+                None if x_last is None else list(x_last))
+
     def _current_k(self):
-        """Derivative at the current state and inputs, matched lazily: after a step it is
-        only needed if the next step keeps the inputs or the outputs are read, so an input
-        jump right after a step costs no wasted match."""
-        if self._k is None:
-            self._k = self._derivative(self.n, self.u)
-        return self._k
+        """Derivative at the current state and inputs, committed to the match state.
+
+        Matched lazily: after a step it is only needed if the next step keeps the inputs or
+        the outputs are read, so an input jump right after a step costs no wasted match. A
+        pending read at these inputs is committed instead of matching again, which is exactly
+        the match this call would have made (same warm start, same inputs).
+        """
+        k = self._k
+        if k is not None and k[2] == self.u:
+            return k[0]
+        pending = self._pending
+        if pending is not None and pending[2] == self.u:
+            self._restore_match_state(pending[3])
+            k, x = pending[0], pending[1]
+        else:
+            k = self._derivative(self.n, self.u)
+            x = list(self.solver.x)
+        # a pending read at other inputs started from the warm start this commit replaced
+        self._pending = None
+        self._k = (k, x, list(self.u))
+        return k
+
+    def _peek(self):
+        """``(k, x)`` at the current state and inputs without moving the warm start.
+
+        A read that needs a match solves it from the committed warm start, keeps the result
+        and the warm start after it as pending (see :meth:`_current_k`) and restores the
+        warm start: whether and when an importer reads cannot change later results.
+        """
+        k = self._k
+        if k is not None and k[2] == self.u:
+            return k[0], k[1]
+        pending = self._pending
+        if pending is not None and pending[2] == self.u:
+            return pending[0], pending[1]
+        before = self._match_state()
+        try:
+            k = self._derivative(self.n, self.u)
+            self._pending = (k, list(self.solver.x), list(self.u), self._match_state())
+        finally:
+            self._restore_match_state(before)
+        return k, self._pending[1]
 
     def _substep(self, h, u0, u1):
         n, k1 = self.n, self._current_k()
-        if self.method == "ab2" and self._k_prev is not None and u0 == self.u:
+        if (self.method == "ab2" and self._k_prev is not None and self._u_end == self.u
+                and u0 == self.u):
             # variable-step Adams-Bashforth 2: one match per step
             r = 0.5 * h / self._h_prev
             kp = self._k_prev
@@ -185,17 +366,18 @@ class TransientSimulator:
             new = [n[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(2)]
         self.n = new
         self.u = list(u1)
+        self._u_end = list(u1)
         self._k_prev, self._h_prev = k1, h
-        self._k = None
+        self._k = self._pending = self._outputs = None     # all belonged to the old speeds
 
     def set_inputs(self, W_f, A_n):
-        """Change the inputs at the current instant (speeds continuous; match re-solved)."""
-        u = list(self.engine.check_inputs(W_f, A_n))
-        if u != self.u:
-            self.u = u
-            self._k = None             # re-matched lazily at the new inputs
-            self._k_prev = None        # inputs jumped: restart the multistep method
-            self._outputs = None
+        """Change the inputs at the current instant (speeds continuous).
+
+        The match at new inputs is solved lazily, when a step or a read needs it. Inputs that
+        differ from those the last sub-step ended with restart the multistep method (an input
+        jump); setting them back before the next step undoes the jump.
+        """
+        self.u = list(self.engine.check_inputs(W_f, A_n))
 
     def step(self, W_f, A_n, dt_s):
         """Advance by *dt_s* [s] with the inputs held at (W_f, A_n), in sub-steps <= dt_max_s."""
@@ -216,47 +398,65 @@ class TransientSimulator:
             ub = [a + f1 * (b - a) for a, b in zip(u0, u1)]
             self._substep(h, ua, ub)
         self.time_s += dt_s
-        self._outputs = None
 
     # -- results ------------------------------------------------------------------------
     @property
     def outputs(self):
-        """Output name -> value (physical units) at the current time, states and inputs."""
-        if self._outputs is None:
-            self._current_k()
+        """Output name -> value (physical units) at the current time, states and inputs.
+
+        Reading has no effect on later results (see :meth:`_peek`).
+        """
+        cached = self._outputs
+        if cached is None or cached[0] != self.u:
+            _, x = self._peek()
             eng = self.engine
-            info = eng.last_info(self.solver.x, self.u[0], self.u[1], self.n[0], self.n[1])
-            self._outputs = eng.output_values(info, self.n[0], self.n[1])
-        return dict(self._outputs)
+            info = eng.last_info(x, self.u[0], self.u[1], self.n[0], self.n[1])
+            cached = self._outputs = (list(self.u), eng.output_values(info, self.n[0],
+                                                                       self.n[1]))
+        return dict(cached[1])
 
     @property
     def derivatives(self):
-        """(dn_HC/dt, dn_LC/dt) [rpm/s] at the current state and inputs."""
-        return tuple(self._current_k())
+        """(dn_HC/dt, dn_LC/dt) [rpm/s] at the current state and inputs (a read, as
+        :attr:`outputs`)."""
+        return tuple(self._peek()[0])
 
     def get_state(self):
-        """Complete state (time, speeds, inputs, solver warm start): :meth:`set_state` repeats."""
+        """Complete state (time, speeds, inputs, solver warm start, pending read):
+        :meth:`set_state` repeats bit for bit. Everything is a fresh copy (tuples of floats
+        aside), so the simulator can go on while the state is kept."""
+        k, pending = self._k, self._pending
         return {"time_s": self.time_s, "n": list(self.n), "u": list(self.u),
-                "k": None if self._k is None else tuple(self._k),
+                "u_end": None if self._u_end is None else list(self._u_end),
+                "k": None if k is None else (tuple(k[0]), list(k[1]), list(k[2])),
                 "solver": self.solver.get_state(),
                 "k_prev": None if self._k_prev is None else tuple(self._k_prev),
                 "h_prev": self._h_prev,
                 "predictor": ([list(r) for r in self._sens], self._z_last,
-                              None if self._x_last is None else list(self._x_last))}
+                              None if self._x_last is None else list(self._x_last)),
+                "pending": None if pending is None else (
+                    tuple(pending[0]), list(pending[1]), list(pending[2]),
+                    self._copy_match_state(pending[3]))}
 
     def set_state(self, state):
         """Restore a state from :meth:`get_state`."""
         self.time_s = state["time_s"]
         self.n = list(state["n"])
         self.u = list(state["u"])
-        self._k = None if state["k"] is None else tuple(state["k"])
+        self._u_end = None if state["u_end"] is None else list(state["u_end"])
+        k = state["k"]
+        self._k = None if k is None else (tuple(k[0]), list(k[1]), list(k[2]))
         self._k_prev = None if state["k_prev"] is None else tuple(state["k_prev"])
         self._h_prev = state["h_prev"]
         self.solver.set_state(state["solver"])
         sens, z_last, x_last = state["predictor"]
         self._sens = [list(r) for r in sens]
-        self._z_last = z_last
+        self._z_last = None if z_last is None else tuple(z_last)
         self._x_last = None if x_last is None else list(x_last)
+        pending = state["pending"]
+        self._pending = None if pending is None else (
+            tuple(pending[0]), list(pending[1]), list(pending[2]),
+            self._copy_match_state(pending[3]))
         self._outputs = None
 
 

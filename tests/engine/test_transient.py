@@ -1,9 +1,11 @@
-"""Transient: step-size convergence, end on the steady state, full-range step, rollback."""
+"""Transient: step-size convergence, end on the steady state, full-range step, rollback,
+an exact equilibrium at the start, reads without side effects."""
 
 import math
 
 import numpy as np
 import pytest
+from scipy.optimize import fsolve
 
 from eme_cosim.data.paths import standard_path
 from eme_cosim.data.scaling import PAPER_INPUT_RANGES
@@ -72,13 +74,59 @@ def test_full_range_fuel_step_converges(engine):
     assert np.all(table["SM_HPC"] > 0)
 
 
-def test_first_row_is_the_steady_state(engine):
+# The transient starts on the equilibrium polished to round-off; steady_state stops at
+# residuals < 1e-9, which leaves its outputs up to 1.6e-9 (relative) off that equilibrium
+# (measured at the corners of the input rectangle), so it is compared with that tolerance.
+STEADY_SOLVE_REL = 1e-8
+# MINPACK's hybrd (scipy fsolve) on the same six residuals, from the steady state, with
+# xtol 1e-14: the two equilibria agree to <= 6.4e-14 (relative) at these points.
+EQUILIBRIUM_REL = 1e-12
+# Outputs of a transient held 20 s at its start inputs, largest deviation from the start:
+# <= 7.2e-14 (normalised) at these points over six different steady warm starts, <= 9.6e-14
+# over the 10 x 10 grid (speeds moving by an ulp now and then); the tolerance leaves 2x for
+# the warm start (the unpolished start drifted by up to 6.4e-9). dn/dt at the start:
+# <= 5e-10 rpm/s over the grid (unpolished: up to 1.9e-5 rpm/s).
+HELD_DRIFT_NORM = 2e-13
+START_DN_DT_RPM_S = 1e-9
+START_POINTS = [(WF_LO, AN_LO), (WF_LO, AN_HI), (2.0, 0.29), (WF_HI, AN_LO), (WF_HI, AN_HI)]
+
+
+def _fsolve_equilibrium(engine, w_f, a_n):
+    """Outputs of the steady state solved independently (MINPACK hybrd) to round-off."""
+    fun = engine.steady_residuals(w_f, a_n)
+    start = np.array(engine.steady_state(w_f, a_n).unknowns)
+    x = [float(v) for v in fsolve(lambda v: fun(list(v)), start, xtol=1e-14,
+                                  full_output=True)[0]]  # status: residuals checked below
+    assert max(abs(r) for r in fun(x)) < 1e-13
+    n = (x[4] * engine.hp_shaft.n_design, x[5] * engine.lp_shaft.n_design)
+    info = engine.evaluate(x[:4], w_f, a_n, *n, full=True)[3]
+    return engine.output_values(info, *n)
+
+
+@pytest.mark.parametrize("w_f, a_n", [(2.0, 0.29), (WF_LO, AN_LO), (WF_HI, AN_HI)])
+def test_first_row_is_the_steady_state(engine, w_f, a_n):
     t = np.array([0.0, 0.01])
-    table = engine.simulate(t, [2.0, 2.0], [0.29, 0.29])
-    op = engine.steady_state(2.0, 0.29)
+    table = engine.simulate(t, [w_f, w_f], [a_n, a_n])
+    op = engine.steady_state(w_f, a_n)
+    exact = _fsolve_equilibrium(engine, w_f, a_n)
     for k in OUTPUTS:
-        assert table[k][0] == pytest.approx(op[k], rel=1e-9)
+        assert table[k][0] == pytest.approx(op[k], rel=STEADY_SOLVE_REL), k
+        assert table[k][0] == pytest.approx(exact[k], rel=EQUILIBRIUM_REL), k
     assert list(table)[:3] == ["time", "W_f", "A_n"]
+
+
+@pytest.mark.parametrize("w_f, a_n", START_POINTS)
+def test_held_transient_stays_on_its_start(engine, w_f, a_n):
+    sim = engine.transient(w_f, a_n)
+    assert max(abs(d) for d in sim.derivatives) < START_DN_DT_RPM_S
+    start = sim.outputs
+    worst = 0.0
+    for _ in range(2000):       # 20 s
+        sim.step(w_f, a_n, 0.01)
+        out = sim.outputs
+        worst = max(worst, max(abs(engine.scaling.to_norm(k, out[k])
+                                   - engine.scaling.to_norm(k, start[k])) for k in OUTPUTS))
+    assert worst < HELD_DRIFT_NORM
 
 
 def test_zoh_and_linear_interpolation_differ_on_ramps(engine):
@@ -101,6 +149,73 @@ def test_get_set_state_repeats_bit_exactly(engine):
     sim.step(1.7, 0.31, 0.3)
     again = sim.outputs
     assert first == again
+
+
+def _run_path(engine, path, read_after_step=False, probe_other_inputs=False):
+    """Rows of the simulate() loop driven by hand, optionally with extra reads between."""
+    t, wf, an = path["time"], path["W_f"], path["A_n"]
+    sim = engine.transient(float(wf[0]), float(an[0]))
+    rows = [sim.outputs]
+    for i in range(1, t.size):
+        sim.step(float(wf[i - 1]), float(an[i - 1]), float(t[i] - t[i - 1]))
+        if read_after_step:
+            sim.outputs           # at the old inputs: a match the next step does not use
+            sim.derivatives
+        if probe_other_inputs:    # an importer trying inputs, reading, then setting others
+            sim.set_inputs(float(wf[i]) * 1.01, float(an[i]))
+            sim.outputs
+        sim.set_inputs(float(wf[i]), float(an[i]))
+        rows.append(sim.outputs)
+    return np.array([[row[k] for k in OUTPUTS] for row in rows])
+
+
+@pytest.mark.slow
+def test_reading_outputs_does_not_change_path12(engine):
+    """Extra reads (each a match at inputs the next step does not keep) change nothing."""
+    path = standard_path("path12")
+    plain = _run_path(engine, path)
+    read = _run_path(engine, path, read_after_step=True)
+    assert np.array_equal(plain, read)
+    table = engine.simulate(path["time"], path["W_f"], path["A_n"])
+    assert np.array_equal(plain, np.column_stack([table[k] for k in OUTPUTS]))
+
+
+def test_trying_other_inputs_does_not_change_results(engine):
+    """Inputs set, read and replaced before the next step are no input jump."""
+    path = standard_path("path12")
+    keep = (path["time"] >= 8.0) & (path["time"] <= 12.0)   # crosses the step at 10 s
+    path = {k: np.asarray(v)[keep] - (8.0 if k == "time" else 0.0) for k, v in path.items()}
+    plain = _run_path(engine, path)
+    probed = _run_path(engine, path, read_after_step=True, probe_other_inputs=True)
+    assert np.array_equal(plain, probed)
+    assert np.ptp(plain[:, OUTPUTS.index("n_LC")]) > 10.0
+
+
+def test_get_set_state_repeats_with_a_pending_read(engine):
+    sim = engine.transient(1.9, 0.28)
+    sim.step(2.3, 0.26, 0.2)
+    sim.set_inputs(2.1, 0.27)
+    sim.outputs                         # a read's match, pending until the next step
+    state = sim.get_state()
+    assert state["pending"] is not None
+
+    def run(sim):
+        rows = []
+        for k in range(30):
+            sim.step(2.1 if k < 15 else 1.8, 0.27, 0.01)
+            rows.append(sim.outputs)
+        return rows
+
+    runs = []
+    for _ in range(2):
+        sim.set_state(state)
+        runs.append(run(sim))
+    assert runs[0] == runs[1]
+    # the step commits the pending match: the same run without the read gives the same rows
+    unread = engine.transient(1.9, 0.28)
+    unread.step(2.3, 0.26, 0.2)
+    unread.set_inputs(2.1, 0.27)
+    assert run(unread) == runs[0]
 
 
 def test_sub_stepping_respects_dt_max(engine):

@@ -8,7 +8,7 @@ import pytest
 
 from fmu_fixtures import PRESETS
 from drive import run_fmpy
-from eme_cosim.cosim.runner import FmuRunner
+from eme_cosim.cosim.runner import FmuRunner, StepRejected
 from eme_cosim.data.paths import normalised_path, standard_path
 from eme_cosim.data.table import Table
 from eme_cosim.eme.model import EMEModel
@@ -227,3 +227,81 @@ def test_state_of_another_fmu_is_refused(synthetic_fmu, preset_fmus):
         assert runner.get(["n_HC", "EPR"]) == before
         assert any("not a state of this FMU" in m for _, m in runner.messages)
         runner.step(0.0, STEP_S)  # still usable
+
+
+def test_rejections_reach_the_importer_only_with_debug_logging(synthetic_fmu):
+    """pythonfmu 0.7 forwards log messages only with debug logging on (README, "Bad inputs").
+
+    The step is refused either way; its message arrives with loggingOn=True or after
+    fmi2SetDebugLogging(True), and not at all otherwise. Should a pythonfmu release lift the
+    limitation, this test fails and the README must say so.
+    """
+    def rejected_step(logging_on, switch_on_later=False):
+        with FmuRunner(synthetic_fmu.path, logging_on=logging_on) as runner:
+            runner.initialize({"W_f": 2.0, "A_n": 0.28})
+            if switch_on_later:
+                runner.fmu.setDebugLogging(True, [])
+            runner.set({"W_f": float("nan")})
+            with pytest.raises(StepRejected) as info:
+                runner.step(0.0, STEP_S)
+            return info.value
+
+    off = rejected_step(False)
+    assert off.status == 2 and off.messages == []      # fmi2Discard, nothing logged
+    for rejection in (rejected_step(True), rejected_step(False, switch_on_later=True)):
+        assert rejection.status == 2
+        assert [status for status, _ in rejection.messages] == [3]    # one fmi2Error
+        assert "input W_f = nan kg/s is not finite" in rejection.messages[0][1]
+
+
+def test_held_inputs_of_a_model_scheduled_on_inputs(preset_fmus):
+    """paper_wf_an (alpha = W_f, A_n) steps held inputs with its linear-in-x constants
+    (``x + Q (x - x_e)``): sub-stepped 0.5-s communication steps equal the in-process
+    simulation with 0.01-s RK4 steps, and a rolled-back run through an input change repeats
+    bit for bit."""
+    model = EMEModel.load(PRESETS / "paper_wf_an.json")
+    t, wf, an = normalised_path("path1", 0.5)
+    table = _short(Table(time=t, W_f=wf, A_n=an), 40.0)
+    expected = model.simulate(table, dt_max_s=STEP_S)
+    outputs = [f"{o}_norm" for o in model.outputs]
+    got = run_fmpy(preset_fmus["paper_wf_an"].path,
+                   {"W_f_norm": table["W_f"], "A_n_norm": table["A_n"]}, outputs, 0.5)
+    for j, o in enumerate(model.outputs):
+        assert np.max(np.abs(got[:, j] - expected[o])) <= EQUAL_TOL, o
+    assert np.ptp(got[:, 0]) > 0.1  # a real transient, not a plateau
+
+    path = _preset_table()
+    with FmuRunner(preset_fmus["paper_wf_an"].path) as runner:
+        runner.initialize({"W_f_norm": path["W_f"][0], "A_n_norm": path["A_n"][0]})
+        for k in range(900):
+            runner.set({"W_f_norm": path["W_f"][k], "A_n_norm": path["A_n"][k]})
+            runner.step(k * STEP_S, STEP_S)
+        state = runner.get_state()
+        runs = []
+        for _ in range(2):
+            runner.set_state(state)
+            rows = []
+            for k in range(900, 1300):   # the inputs change at k = 1000
+                runner.set({"W_f_norm": path["W_f"][k], "A_n_norm": path["A_n"][k]})
+                rows.append(runner.get(outputs + ["A_1_1"]))
+                runner.step(k * STEP_S, STEP_S)
+            runs.append(np.array(rows))
+        runner.free_state(state)
+    assert np.array_equal(runs[0], runs[1])
+    assert np.ptp(runs[0][:, 0]) > 0.01
+
+
+def test_float_api_is_the_array_api(synthetic_model_path):
+    """``EMEModel.step_floats`` / ``output_floats`` (the slaves' per-step path) are ``step``
+    (bit for bit) and ``output`` (to rounding) on plain floats."""
+    for path in (synthetic_model_path, PRESETS / "paper_wf_an.json"):
+        model = EMEModel.load(path)
+        u = [0.42, 0.57]
+        x = (model.steady_state([0.3, 0.6]) + 0.01).tolist()
+        stepped = model.step_floats(x, u, 0.004, 3)
+        reference = np.asarray(x)
+        for _ in range(3):
+            reference = model.step(reference, u, 0.004)
+        assert stepped == reference.tolist()
+        assert np.max(np.abs(np.array(model.output_floats(stepped, u))
+                             - model.output(reference, u))) <= 1e-14

@@ -11,6 +11,11 @@ from eme_cosim.fmu.pythonfmu_build import validate
 
 EQUAL_TOL = 1e-9  # normalised units
 DURATION_S = 12.0
+# The transient starts on an equilibrium polished to round-off: held 20 s, its outputs move
+# by <= 9.6e-14 (normalised) over the 10 x 10 grid, and not at all on path12's first plateau
+# (before the polish: ~1e-10 there). The FMU's held outputs hide only this round-off (the
+# bound of tests/engine/test_transient.py).
+HELD_ROUNDOFF_NORM = 2e-13
 
 
 @pytest.fixture(scope="module")
@@ -50,9 +55,9 @@ def test_ncl_fmu_equals_engine_simulate(ncl_fmu, engine):
 def test_ncl_fmu_equals_engine_simulate_after_the_first_input_change(ncl_fmu, engine):
     """From the first input step on, the FMU's outputs are engine.simulate's, bit for bit.
 
-    Both start from the same steady state; during the first plateau the FMU reports that
-    steady state while integrating underneath exactly as engine.simulate does (which drifts
-    by its solver tolerance: ~1e-10 normalised over the first plateau).
+    Both start from the same polished steady state; during the first plateau the FMU reports
+    that state while integrating underneath exactly as engine.simulate does (whose speeds
+    may move by an ulp now and then: round-off, HELD_ROUNDOFF_NORM).
     """
     table = _short_path(duration_s=100.0)
     expected = engine.simulate(table["time"], table["W_f"], table["A_n"], dt_max_s=0.01)
@@ -62,6 +67,29 @@ def test_ncl_fmu_equals_engine_simulate_after_the_first_input_change(ncl_fmu, en
     for j, name in enumerate(engine.OUTPUTS):
         assert np.array_equal(got[moved, j], expected[name][moved]), name
         assert np.all(got[~moved, j] == expected[name][0]), name  # held steady state
+        drift = np.max(np.abs(expected[name][~moved] - expected[name][0]))
+        assert drift / engine.scaling.span(name) < HELD_ROUNDOFF_NORM, name
+
+
+def test_ncl_fmu_reads_have_no_side_effects(ncl_fmu):
+    """Reading outputs after a step, or at inputs then replaced, changes no later result."""
+    table = _short_path(duration_s=14.0)
+    names = ["n_HC", "n_LC", "EPR", "T_t4", "F_n"]
+    plain = run_fmpy(ncl_fmu.path, {"W_f": table["W_f"], "A_n": table["A_n"]}, names, 0.01,
+                     time_s=table["time"])
+    rows = []
+    with FmuRunner(ncl_fmu.path) as runner:
+        runner.initialize({"W_f": table["W_f"][0], "A_n": table["A_n"][0]})
+        for k in range(table["time"].size):
+            runner.set({"W_f": table["W_f"][k] * 1.01, "A_n": table["A_n"][k]})
+            runner.get(names)                       # an input tried and replaced
+            runner.set({"W_f": table["W_f"][k], "A_n": table["A_n"][k]})
+            rows.append(runner.get(names))
+            if k + 1 < table["time"].size:
+                runner.step(table["time"][k], table["time"][k + 1] - table["time"][k])
+                runner.get(names)                   # at the old inputs, after the step
+    assert np.array_equal(np.array(rows), plain)
+    assert np.ptp(plain[:, 1]) > 10.0  # the run crosses the input step at 10 s
 
 
 @pytest.mark.slow
