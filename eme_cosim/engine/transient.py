@@ -154,7 +154,7 @@ class TransientSimulator:
         below the match tolerance, so the first match accepts the unknowns as they are, and
         |dn/dt| ends at the round-off of the cycle evaluation (~1e-10 rpm/s; the
         thermodynamic inversions are not smoother than that). A 0.01-s step then moves a
-        speed by at most about an ulp (held 20 s: <= 1e-13 normalised; measured in
+        speed by at most about an ulp (held 20 s: ~1e-13 normalised at most; measured in
         tests/engine/test_transient.py).
 
         Parameters
