@@ -424,3 +424,36 @@ def _add_linear(b, n, m, r):
                              f"local linear model {letter}[{i + 1},{j + 1}] at the current "
                              f"alpha (completed, normalised units; row/column 1-based)",
                              "linear", f"{letter}[{i},{j}]")
+
+
+def model_coefficients(model):
+    """Every coefficient of an :class:`EMEModel` as ``{name: value}`` (manifold first)."""
+    coefficients = {}
+    for table in model.em_coefficients.values():
+        coefficients.update(table)
+    coefficients.update(model.dynamic_coefficients)
+    return coefficients
+
+
+def model_interface(model, model_identifier, dt_max_s=0.01, linear_outputs=True):
+    """The interface of an EME model's FMU, the same for the Python and the native build.
+
+    Parameters
+    ----------
+    model : EMEModel
+    model_identifier : str
+        Unique C identifier of the FMU.
+    dt_max_s : float
+        Default of the ``dt_max`` parameter [s].
+    linear_outputs : bool
+        Output the completed linear model A, B, C, D.
+
+    Returns
+    -------
+    FmuInterface
+    """
+    return eme_interface(
+        model.inputs, model.outputs, model.alpha, model.units, model.scaling,
+        model_coefficients(model), model_identifier,
+        model_name=f"EME {model.name} (alpha = {', '.join(model.alpha)})",
+        n_states=len(model.states), linear_outputs=linear_outputs, dt_max_s=dt_max_s)

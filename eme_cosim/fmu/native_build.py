@@ -31,7 +31,7 @@ import zipfile
 
 from ..errors import FMUBuildError
 from . import native_codegen
-from .interface import eme_interface
+from .interface import model_interface
 from .model_description import model_description_xml
 
 LOG = logging.getLogger(__name__)
@@ -156,32 +156,6 @@ def fmi_header_dir():
     if missing:
         raise FMUBuildError(f"native FMU: fmpy's FMI headers {missing} not found in {folder}")
     return folder
-
-
-def native_interface(model, model_identifier, dt_max_s=0.01, linear_outputs=True):
-    """The FMU interface of *model*: the one the Python EME FMU gets.
-
-    Parameters
-    ----------
-    model : EMEModel
-    model_identifier : str
-        C identifier of the native FMU.
-    dt_max_s : float
-        Default of the ``dt_max`` parameter [s].
-    linear_outputs : bool
-        Output the completed linear model A, B, C, D.
-
-    Returns
-    -------
-    FmuInterface
-    """
-    from .pythonfmu_build import model_coefficients
-
-    return eme_interface(
-        model.inputs, model.outputs, model.alpha, model.units, model.scaling,
-        model_coefficients(model), model_identifier,
-        model_name=f"EME {model.name} (alpha = {', '.join(model.alpha)})",
-        n_states=len(model.states), linear_outputs=linear_outputs, dt_max_s=dt_max_s)
 
 
 def _digest(model_bytes, options):
@@ -339,7 +313,7 @@ def build_native_fmu(model_path, out_path, dt_max_s=0.01, linear_outputs=True, c
                          sort_keys=True)
     content = _digest(model_bytes, options)
     identifier = f"EME_native_{_c_identifier(model.name, 24)}_{content[:10]}"
-    interface = native_interface(model, identifier, dt_max_s=dt_max_s,
+    interface = model_interface(model, identifier, dt_max_s=dt_max_s,
                                  linear_outputs=linear_outputs)
     xml = model_description_xml(interface, capabilities=NATIVE_CAPABILITIES,
                                 source_files=native_codegen.SOURCE_FILES,

@@ -42,6 +42,7 @@ import numpy as np
 
 from ..errors import FMUBuildError, NativeBackendError
 from . import native_build, native_codegen
+from .interface import model_interface
 
 LOG = logging.getLogger(__name__)
 
@@ -286,7 +287,7 @@ def _build_or_load(model, compiler, folder):
     """Generate the structure's source, then load the cached library or compile it."""
     canonical = _canonical_model(model)
     try:
-        interface = native_build.native_interface(canonical, "eme_batch", linear_outputs=False)
+        interface = model_interface(canonical, "eme_batch", linear_outputs=False)
         c_source = native_codegen.generate_model_source(canonical, interface, "eme-batch")
         headers = native_build.fmi_header_dir()
         batch = (native_codegen.NATIVE_SOURCE_DIR / BATCH_SOURCE).read_bytes()

@@ -19,7 +19,7 @@ import tempfile
 
 from ..errors import FMUBuildError
 from . import vendor
-from .interface import eme_interface, ncl_interface
+from .interface import model_interface, ncl_interface
 from .model_description import replace_in_fmu
 
 LOG = logging.getLogger(__name__)
@@ -51,15 +51,6 @@ class BuildResult:
     guid: str
     module_name: str
     package_name: str
-
-
-def model_coefficients(model):
-    """Every coefficient of an :class:`EMEModel` as ``{name: value}`` (manifold first)."""
-    coefficients = {}
-    for table in model.em_coefficients.values():
-        coefficients.update(table)
-    coefficients.update(model.dynamic_coefficients)
-    return coefficients
 
 
 def build_eme_fmu(model_path, out_path, dt_max_s=0.01, linear_outputs=True):
@@ -97,11 +88,8 @@ def build_eme_fmu(model_path, out_path, dt_max_s=0.01, linear_outputs=True):
                           "linear_outputs": linear_outputs}, sort_keys=True)
     content = vendor.digest([*files, ("model.json", model_path), ("slave.py", script)], options)
     tag = content[:10]
-    interface = eme_interface(
-        model.inputs, model.outputs, model.alpha, model.units, model.scaling,
-        model_coefficients(model), f"EME_{vendor.c_identifier(model.name, 24)}_{tag}",
-        model_name=f"EME {model.name} (alpha = {', '.join(model.alpha)})",
-        n_states=len(model.states), linear_outputs=linear_outputs, dt_max_s=dt_max_s)
+    interface = model_interface(model, f"EME_{vendor.c_identifier(model.name, 24)}_{tag}",
+                                dt_max_s=dt_max_s, linear_outputs=linear_outputs)
     extra = {"model.json": model_path}
     return _build(script, f"eme_slave_{tag}", f"emecosim_eme_{tag}", files, extra, interface,
                   content, out_path, {"model_file": "model.json"})
