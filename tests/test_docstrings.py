@@ -1,5 +1,5 @@
 """Docstrings do not drift from signatures: every documented parameter exists and every
-parameter of a public function of the EME package is documented (numpydoc sections)."""
+parameter of a public function of the package is documented (numpydoc sections)."""
 
 import importlib
 import inspect
@@ -8,10 +8,11 @@ import re
 
 import pytest
 
-import eme_cosim.eme as package
+import eme_cosim as package
 
-MODULES = [importlib.import_module(f"eme_cosim.eme.{m.name}")
-           for m in pkgutil.iter_modules(package.__path__)]
+MODULES = [importlib.import_module(m.name)
+           for m in pkgutil.walk_packages(package.__path__, prefix="eme_cosim.")
+           if m.name != "eme_cosim.__main__"]
 
 
 def _documented(doc):
