@@ -120,9 +120,11 @@ def test_guess_argument(engine):
     assert b.iterations == 0 and b["n_HC"] == a["n_HC"]
 
 
-def test_steady_state_is_fast_enough(engine):
-    import time
-    t0 = time.perf_counter()
-    for k in range(10):
-        engine.steady_state(1.7 + 0.05 * k, 0.27 + 0.003 * k)
-    assert (time.perf_counter() - t0) / 10 < 0.05
+def test_warm_start_converges_in_few_iterations(engine):
+    """Warm starts pay off: neighbouring points converge in a few Broyden iterations (measured
+    7-9; the first, from the design point, 14). Speed itself is measured by
+    benchmarks/ncl_speed.py, not asserted here."""
+    engine.steady_state(1.7, 0.27)
+    iterations = [engine.steady_state(1.7 + 0.05 * k, 0.27 + 0.003 * k).iterations
+                  for k in range(1, 10)]
+    assert max(iterations) <= 12
