@@ -5,6 +5,7 @@ import pathlib
 import platform
 
 from .. import __version__
+from ..eme.show import format_model
 from ..report.html import escape, image, number, page, table
 from .paper_reference import EM_ERROR_RANGES
 
@@ -28,26 +29,23 @@ def _ncl_section(run):
 
 
 def _em_section(run, models):
+    # the manifold depends on the steady data only, so the path12 model of each alpha shows it
     rows = []
     for label, summary in run.results["identification"].items():
+        if not label.startswith("path12_"):
+            continue
         alpha = ",".join(summary["alpha"])
         for name, rep in summary["manifold"]["variables"].items():
-            paper = EM_ERROR_RANGES.get(alpha, {}).get(name) if label.startswith("path12_") \
-                else None
-            rows.append([label, name, rep["error_min"], rep["error_max"], rep["rmse"],
+            paper = EM_ERROR_RANGES.get(alpha, {}).get(name)
+            rows.append([alpha, name, rep["error_min"], rep["error_max"], rep["rmse"],
                          "" if paper is None else number(paper[0]),
                          "" if paper is None or paper[1] is None else number(paper[1])])
-    tables = "".join(f"<h3>{escape(m.name)}</h3><pre>{escape(_format(m))}</pre>"
+    tables = "".join(f"<h3>{escape(m.name)}</h3><pre>{escape(format_model(m))}</pre>"
                      for (p, _), m in models.items() if p == "path12")
-    return (table(["model", "EM of", "error min", "error max", "RMSE", "paper min",
+    return (table(["alpha", "EM of", "error min", "error max", "RMSE", "paper min",
                    "paper max"], rows, name_columns=2)
             + _figs(run, "em_", "EM fit and absolute error (paper Figs. 5-7, 10-12)")
             + "<p>Coefficient tables (layout of the paper's Tables 2, 4, 5, 6):</p>" + tables)
-
-
-def _format(model):
-    from ..eme.show import format_model
-    return format_model(model)
 
 
 def _table3_section(run):
