@@ -36,6 +36,12 @@ def number(value, digits=4):
     return f"{value:.{digits}g}"
 
 
+def r2_number(value):
+    """R² for a table cell: six significant digits, since the values of interest crowd
+    just below 1 (0.99997 would show as 1 with :func:`number`'s default four)."""
+    return number(value, digits=6)
+
+
 def table(headers, rows, name_columns=1):
     """An HTML table; the first *name_columns* cells of each row are left-aligned text."""
     head = "".join(f"<th>{escape(h)}</th>" for h in headers)
@@ -100,7 +106,7 @@ def validation_page(title, metrics, images, log=()):
         for output, m in entry["outputs"].items():
             plateaus = m["plateau_errors"]
             worst = max((abs(v) for v in plateaus), default=float("nan"))
-            metric_rows.append([name, output, m["sse"], m["rmse"], m["r2"], m["max_abs"],
+            metric_rows.append([name, output, m["sse"], m["rmse"], r2_number(m["r2"]), m["max_abs"],
                                 m["fit_percent"], len(plateaus), worst])
     intro = (f"<p>Reference <b>{escape(pathlib.Path(ref['fmu']).name)}</b> and "
              f"{len(metrics['candidates'])} candidate FMU(s) driven in lockstep with fmpy, "

@@ -6,7 +6,7 @@ import platform
 
 from .. import __version__
 from ..eme.show import format_model
-from ..report.html import escape, image, number, page, table
+from ..report.html import escape, image, number, page, r2_number, table
 from .paper_reference import EM_ERROR_RANGES
 
 PAPER_NOTE = ("Lv et al. 2021, Energies 14, 6277 (CC BY 4.0). The paper's Table 3 labels the "
@@ -54,10 +54,10 @@ def _table3_section(run):
     for r in val["table3"]:
         ours, paper = r["ours"], r["paper"] or {}
         rows.append([r["path"], r["alpha"], r["output"], ours["sse"], paper.get("sse", ""),
-                     ours["rmse"], paper.get("rmse", ""), ours["r2"], paper.get("r2", ""),
-                     ours["max_abs"], ours["fit_percent"]])
+                     ours["rmse"], paper.get("rmse", ""), r2_number(ours["r2"]),
+                     paper.get("r2", ""), ours["max_abs"], ours["fit_percent"]])
     path3 = [[r["path"], r["alpha"], r["output"], r["ours"]["sse"], r["ours"]["rmse"],
-              r["ours"]["r2"], r["ours"]["max_abs"], r["ours"]["fit_percent"]]
+              r2_number(r["ours"]["r2"]), r["ours"]["max_abs"], r["ours"]["fit_percent"]]
              for r in val["path3"]]
     return ("<p>" + escape(PAPER_NOTE) + " Each case is scored on its identification path "
             "(path12-noise on the noise-free path12), normalised units.</p>"
@@ -104,7 +104,7 @@ def _fmu_section(run):
         for cand, entry in metrics["candidates"].items():
             trows.append([cand, entry["wall_s"], entry["realtime_factor"]])
             for out, m in entry["outputs"].items():
-                mrows.append([cand, out, m["sse"], m["rmse"], m["r2"], m["max_abs"],
+                mrows.append([cand, out, m["sse"], m["rmse"], r2_number(m["r2"]), m["max_abs"],
                               m["fit_percent"]])
         parts.append(f"<h3>Harness on {escape(path_name)}</h3>"
                      + table(["candidate", "output", "SSE", "RMSE", "R²", "max |error|", "fit %"],

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from eme_cosim.report.html import number
+from eme_cosim.report.html import number, r2_number
 from eme_cosim.study.context import NCL_PATHS, TABLE3_CASES
 from eme_cosim.study.identification import case_label
 
@@ -90,7 +90,7 @@ def test_report_table3_agrees_with_metrics_json(demo_dir):
         row = matches[0]
         ours, paper = entry["ours"], entry["paper"]
         assert row[3] == number(ours["sse"]) and row[5] == number(ours["rmse"])
-        assert row[7] == number(ours["r2"]) and row[9] == number(ours["max_abs"])
+        assert row[7] == r2_number(ours["r2"]) and row[9] == number(ours["max_abs"])
         assert row[4] == number(paper["sse"]) and row[8] == number(paper["r2"])
 
 
