@@ -72,7 +72,7 @@ def register(subparsers):
 
     p = subparsers.add_parser(
         "metrics", help="accuracy metrics of a response against a reference",
-        description="SSE, RMSE, R^2, max abs error, fit %% and plateau end errors per output, "
+        description="SSE, RMSE, R^2, max abs error, fit % and plateau end errors per output, "
         "on the rows whose times both files share; normalised by the model's scaling when "
         "--model is given.")
     p.add_argument("--reference", required=True, help="reference response CSV")
