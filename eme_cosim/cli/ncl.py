@@ -70,14 +70,14 @@ def run_steady(args):
 
 def run_simulate(args):
     """Simulate an input file."""
-    from ..data.table import read_table, write_table
+    from ..data.paths import read_input_path
+    from ..data.table import write_table
     from ..errors import InputDataError
     from ..progress import Progress
 
     if not args.dt > 0:
         raise InputDataError(f"--dt is {args.dt!r}; expected a positive step [s]")
-    table = read_table(args.input, required=["time", "W_f", "A_n"],
-                       nonnegative=["W_f", "A_n"], time_column="time")
+    table = read_input_path(args.input)
     engine = _engine(args)
     with Progress(table.n_rows, "simulate", quiet=args.quiet) as bar:
         result = engine.simulate(table["time"], table["W_f"], table["A_n"], dt_max_s=args.dt,

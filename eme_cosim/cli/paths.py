@@ -12,10 +12,16 @@ def register(subparsers):
     p.add_argument("name", choices=PATH_NAMES, help="path name")
     p.add_argument("--out", required=True, help="output CSV file")
     p.add_argument("--dt", type=float, default=0.01, help="sample interval [s] (default 0.01)")
-    p.add_argument("--seed", type=int, default=0, help="noise seed (path12-noise)")
-    p.add_argument("--noise", type=float, default=0.01,
-                   help="noise standard deviation, normalised units (path12-noise; default 0.01)")
+    add_noise_arguments(p)
     p.set_defaults(handler=run)
+
+
+def add_noise_arguments(parser):
+    """``--seed`` and ``--noise`` of the ``path12-noise`` path (shared by ``validate``)."""
+    parser.add_argument("--seed", type=int, default=0, help="noise seed (path12-noise)")
+    parser.add_argument("--noise", type=float, default=0.01,
+                        help="noise standard deviation, normalised units (path12-noise; "
+                        "default 0.01)")
 
 
 def run(args):

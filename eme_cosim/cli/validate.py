@@ -1,6 +1,7 @@
 """CLI command ``eme-cosim validate``: reference and candidate FMUs side by side (fmpy)."""
 
 from ..data.paths import PATH_NAMES
+from .paths import add_noise_arguments
 
 
 def register(subparsers):
@@ -20,9 +21,7 @@ def register(subparsers):
     p.add_argument("--out", required=True, help="report folder")
     p.add_argument("--step", type=float, default=0.01,
                    help="communication step [s] (default 0.01)")
-    p.add_argument("--seed", type=int, default=0, help="noise seed (path12-noise)")
-    p.add_argument("--noise", type=float, default=0.01,
-                   help="noise standard deviation, normalised (path12-noise; default 0.01)")
+    add_noise_arguments(p)
     p.add_argument("--skip-linear", action="store_true",
                    help="do not record the EME FMUs' local linear model outputs (A_i_j ...): "
                    "faster, and the timing then excludes their linearization")
@@ -35,13 +34,11 @@ def run(args):
     import pathlib
 
     from ..cosim.harness import communication_grid, run_side_by_side, write_report
-    from ..data.paths import standard_path
-    from ..data.table import read_table
+    from ..data.paths import read_input_path, standard_path
     from ..progress import Progress
 
     if args.input:
-        table = read_table(args.input, required=("time", "W_f", "A_n"),
-                           nonnegative=("W_f", "A_n"), time_column="time")
+        table = read_input_path(args.input)
         source = pathlib.Path(args.input).name
     else:
         table = standard_path(args.path, dt_s=args.step, seed=args.seed, noise=args.noise)

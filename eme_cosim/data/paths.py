@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import InputDataError
 from .scaling import PAPER_INPUT_RANGES, Normalisation
-from .table import Table
+from .table import Table, read_table
 
 PLATEAU_S = 10.0
 
@@ -41,6 +41,9 @@ PATH3_SEGMENTS = (
     (10.0, "ramp", 0.95, 0.40),
     (10.0, "hold", 0.45, 0.60),
 )
+
+#: Columns of a path besides ``time``.
+INPUT_NAMES = ("W_f", "A_n")
 
 PATH_NAMES = ("path1", "path2", "path12", "pathnew", "path3", "path12-noise")
 
@@ -152,6 +155,18 @@ def standard_path(name, dt_s=0.01, seed=0, noise=0.01, input_ranges=None):
     scaling = Normalisation(input_ranges or PAPER_INPUT_RANGES)
     return Table(time=time_s, W_f=scaling.to_phys("W_f", wf_n),
                  A_n=scaling.to_phys("A_n", an_n))
+
+
+def read_input_path(path):
+    """Read an input-path CSV (``time [s], W_f [kg/s], A_n [m²]``, the format of
+    :func:`standard_path`), validated: time strictly increasing, inputs finite and >= 0.
+
+    Returns
+    -------
+    Table
+    """
+    return read_table(path, required=("time",) + INPUT_NAMES, nonnegative=INPUT_NAMES,
+                      time_column="time")
 
 
 def plateau_end_indices(time_s, *inputs, min_plateau_s=1.0):
