@@ -23,12 +23,12 @@ s_W = W_des/W_map_des, s_eff = eff_des/eff_map_des, s_N = N_des/N_map_des.
 """
 
 import bisect
-import json
 import pathlib
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
+from ..data.json_file import read_json
 from ..errors import ModelFileError
 
 #: How far beyond the grid a lookup may go, as a fraction of the axis span.
@@ -142,17 +142,6 @@ class Grid2D:
         return tuple(values), off
 
 
-def _load_json(path):
-    path = pathlib.Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except OSError as exc:
-        raise ModelFileError(f"map file {path}: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise ModelFileError(f"map file {path}: not valid JSON ({exc})") from None
-    return data
-
-
 def _field(data, name, path):
     if name not in data:
         raise ModelFileError(f"map file {path}: missing field {name!r}")
@@ -189,7 +178,7 @@ class CompressorMap:
     @classmethod
     def load(cls, path):
         """Read a compressor map JSON file (see ``models/maps``)."""
-        return cls(_load_json(path), path)
+        return cls(read_json(path, "map file"), path)
 
 
 class TurbineMap:
@@ -211,13 +200,13 @@ class TurbineMap:
     @classmethod
     def load(cls, path):
         """Read a turbine map JSON file (see ``models/maps``)."""
-        return cls(_load_json(path), path)
+        return cls(read_json(path, "map file"), path)
 
 
 def load_map(maps_dir, name):
     """Load the map ``<maps_dir>/<name>.json`` as a Compressor- or TurbineMap by its kind."""
     path = pathlib.Path(maps_dir) / f"{name}.json"
-    data = _load_json(path)
+    data = read_json(path, "map file")
     kind = data.get("kind")
     if kind == "compressor":
         return CompressorMap(data, path)

@@ -20,10 +20,10 @@ Design point: :meth:`Turbofan.design` runs the cycle once from the design values
 ``models/engine/turbofan.json`` and sizes map scalars, mixer areas and the nozzle area.
 """
 
-import json
 import math
 import pathlib
 
+from ..data.json_file import read_json
 from ..data.locations import models_dir as default_models_dir
 from ..data.scaling import Normalisation, PAPER_INPUT_RANGES
 from ..errors import ConvergenceError, ModelFileError, OutOfDomainError
@@ -452,18 +452,10 @@ def load_turbofan(models_dir=None):
     """
     root = pathlib.Path(models_dir) if models_dir is not None else default_models_dir()
     path = root / "engine" / "turbofan.json"
-    try:
-        definition = json.loads(path.read_text())
-    except OSError as exc:
-        raise ModelFileError(f"engine definition {path}: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise ModelFileError(f"engine definition {path}: not valid JSON ({exc})") from None
+    definition = read_json(path, "engine definition")
     scaling = None
     scale_path = root / "engine" / "turbofan_scaling.json"
     if scale_path.is_file():
-        try:
-            data = json.loads(scale_path.read_text())
-        except json.JSONDecodeError as exc:
-            raise ModelFileError(f"{scale_path}: not valid JSON ({exc})") from None
+        data = read_json(scale_path, "engine normalisation")
         scaling = Normalisation.from_dict(data.get("scaling"))
     return Turbofan(definition, root / "maps", scaling)
