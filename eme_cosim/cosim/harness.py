@@ -306,7 +306,7 @@ METRIC_COLUMNS = ("sse", "rmse", "r2", "max_abs", "fit_percent")
 def write_metrics(metrics, out_dir):
     """Write ``metrics.json`` and ``metrics.csv`` into *out_dir*."""
     out_dir = pathlib.Path(out_dir)
-    (out_dir / "metrics.json").write_text(json.dumps(_json_safe(metrics), indent=1) + "\n")
+    (out_dir / "metrics.json").write_text(json.dumps(json_safe(metrics), indent=1) + "\n")
     lines = ["fmu,role,output," + ",".join(METRIC_COLUMNS)
              + ",plateau_errors,wall_s,realtime_factor"]
     ref = metrics["reference"]
@@ -321,12 +321,17 @@ def write_metrics(metrics, out_dir):
     (out_dir / "metrics.csv").write_text("\n".join(lines) + "\n")
 
 
-def _json_safe(value):
-    """Non-finite floats as strings ("inf", "-inf", "nan") so the JSON stays standard."""
+def json_safe(value):
+    """*value* ready for standard JSON: numpy arrays and scalars as Python lists and floats,
+    non-finite floats as strings ("inf", "-inf", "nan")."""
     if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
+        return {k: json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
     if isinstance(value, float) and not math.isfinite(value):
         return str(value)
     return value

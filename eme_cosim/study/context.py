@@ -6,6 +6,7 @@ import pathlib
 import shutil
 import time
 
+from ..cosim.harness import json_safe
 from ..progress import Progress, stage
 
 #: The identification cases of the paper's Table 3: (identification path, alpha).
@@ -100,12 +101,5 @@ class DemoRun:
     def write_json(self, name, data):
         """Write ``out/name`` as indented JSON."""
         path = self.out / name
-        path.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
+        path.write_text(json.dumps(json_safe(data), indent=2) + "\n")
         return path
-
-
-def _json_default(value):
-    try:
-        return value.tolist()
-    except AttributeError:
-        return float(value)
