@@ -76,6 +76,14 @@ def main(argv=None):
     return 0 if status is None else int(status)
 
 
+def console_main():
+    """Entry point of the ``eme-cosim`` command and ``python -m eme_cosim``: :func:`main`,
+    then :func:`eme_cosim.cosim.runner.exit_process` (a safe exit after pythonfmu FMUs)."""
+    from ..cosim.runner import exit_process
+
+    exit_process(main())
+
+
 def _one_line(exc):
     text = str(exc) or type(exc).__name__
     if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in text:

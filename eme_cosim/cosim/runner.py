@@ -10,7 +10,11 @@ the same way. It also reads the normalisation ranges the eme-cosim FMUs carry as
 
 import ctypes
 import itertools
+import logging
+import os
+import pathlib
 import shutil
+import sys
 import tempfile
 
 from ..errors import EmeCosimError
@@ -23,6 +27,32 @@ STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 _MESSAGES = {}
 _ENVIRONMENT_IDS = itertools.count(1)
 _SHARED = {}
+
+#: Whether a pythonfmu FMU has been instantiated in this process (see :func:`exit_process`).
+_PYTHONFMU = {"loaded": False}
+
+
+def exit_process(status):
+    """End the process with exit *status*, safely also after pythonfmu FMUs were loaded.
+
+    pythonfmu 0.7's shared library runs a destructor at process exit
+    (``finalizePythonInterpreter``, from ``_dl_fini``) that reads an object its own static
+    destructor has already freed (valgrind: invalid read of a block freed in
+    ``__run_exit_handlers``). Usually harmless, now and then it corrupts the heap and the
+    process aborts after all its work is done ("corrupted double-linked list", status -6).
+    Where such an FMU was loaded, this flushes Python's streams and logging and leaves with
+    ``os._exit``, which skips the C exit handlers; otherwise it is ``sys.exit(status)``.
+    Call it last, from a program's entry point only (never from a library or a test process).
+    """
+    if not _PYTHONFMU["loaded"]:
+        sys.exit(status)
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(int(status or 0))
 
 
 def _dispatch(environment, _instance, status, _category, message):
@@ -95,6 +125,8 @@ class FmuRunner:
         self._environment = next(_ENVIRONMENT_IDS)
         _MESSAGES[self._environment] = self.messages
         self._unzip = extract(self.fmu_path, unzipdir=tempfile.mkdtemp(prefix="emecosim_run_"))
+        if (pathlib.Path(self._unzip) / "resources" / "slavemodule.txt").is_file():
+            _PYTHONFMU["loaded"] = True       # a pythonfmu FMU: see exit_process
         self._callbacks = self._make_callbacks()
         name = instance_name or md.modelName
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._unzip,

@@ -8,6 +8,7 @@ and the output file. Only fmpy's low-level API is used, nothing of eme-cosim.
 """
 
 import json
+import os
 import sys
 
 
@@ -56,3 +57,8 @@ def main(job_path):
 
 if __name__ == "__main__":
     main(sys.argv[1])
+    # pythonfmu 0.7's exit-time destructor reads freed memory (see
+    # eme_cosim.cosim.runner.exit_process, not importable here): skip the C exit handlers
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)

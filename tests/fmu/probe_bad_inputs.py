@@ -11,7 +11,7 @@ import json
 import math
 import sys
 
-from eme_cosim.cosim.runner import FmuRunner, StepRejected
+from eme_cosim.cosim.runner import FmuRunner, StepRejected, exit_process
 
 NAN, INF = float("nan"), float("inf")
 
@@ -138,3 +138,4 @@ def _init_with_nan(fmu, kind):
 
 if __name__ == "__main__":
     main(*sys.argv[1:4])
+    exit_process(0)
