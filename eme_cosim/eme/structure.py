@@ -16,6 +16,7 @@ so ``c12`` is ``k_c2*``). Indices of 10 or more are separated by ``_``.
 Runtime module: standard library and numpy only (vendored into FMUs).
 """
 
+from ..data.names import name_problem
 from . import polynomial
 
 
@@ -74,12 +75,12 @@ class Structure:
                              ("outputs", self.outputs), ("alpha", self.alpha)):
             if not names:
                 found.append(f"{field} is empty; expected at least one name")
-            dup = sorted({v for v in names if names.count(v) > 1})
+            found.extend(p for i, v in enumerate(names)
+                         if (p := name_problem(v, f"{field}[{i}]")) is not None)
+            # invalid names are reported above; repeats among the valid ones are safe to print
+            dup = sorted({v for v in names if name_problem(v) is None and names.count(v) > 1})
             if dup:
                 found.append(f"{field} repeats {', '.join(dup)}; expected distinct names")
-            bad = [v for v in names if not isinstance(v, str) or not v]
-            if bad:
-                found.append(f"{field} contains {bad!r}; expected non-empty strings")
         both = sorted(set(self.states) & set(self.inputs))
         if both:
             found.append(f"states and inputs share {', '.join(both)}; expected disjoint roles")
