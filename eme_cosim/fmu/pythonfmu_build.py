@@ -4,18 +4,22 @@
 temporary folder: the slave script from ``fmu_src/`` under a unique module name, the vendored
 runtime package (:mod:`.vendor`), ``interface.json`` (:mod:`.interface`), ``slave.json`` and
 the model or engine data files; pythonfmu packs them; :func:`.model_description.replace_in_fmu`
-writes the full modelDescription (units, InitialUnknowns, content-derived GUID); and fmpy's
-validator must find no problem, else :class:`FMUBuildError`.
+writes the full modelDescription (units, InitialUnknowns, content-derived GUID);
+:func:`add_guard_layer` puts the compiled guard layer ``fmu_src/native/pythonfmu_shim.c`` in
+front of pythonfmu's library (the FMI error policy pythonfmu 0.7 lacks, README "FMU error
+policy"); and fmpy's validator must find no problem, else :class:`FMUBuildError`.
 """
 
 import contextlib
 import dataclasses
+import io
 import json
 import logging
 import pathlib
 import shutil
 import sys
 import tempfile
+import zipfile
 
 from ..errors import FMUBuildError
 from . import vendor
@@ -25,7 +29,10 @@ from .model_description import replace_in_fmu
 LOG = logging.getLogger(__name__)
 
 #: Version of the build layout; part of every digest so a layout change renames the modules.
-BUILD_LAYOUT = "pythonfmu-1"
+BUILD_LAYOUT = "pythonfmu-2"
+
+#: The guard layer's C source (in ``fmu_src/``).
+SHIM_SOURCE = "native/pythonfmu_shim.c"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,13 +93,15 @@ def build_eme_fmu(model_path, out_path, dt_max_s=0.01, linear_outputs=True):
     script = vendor.fmu_source("eme_slave.py")
     options = json.dumps({"layout": BUILD_LAYOUT, "dt_max_s": dt_max_s,
                           "linear_outputs": linear_outputs}, sort_keys=True)
-    content = vendor.digest([*files, ("model.json", model_path), ("slave.py", script)], options)
+    shim = vendor.fmu_source(SHIM_SOURCE)
+    content = vendor.digest([*files, ("model.json", model_path), ("slave.py", script),
+                             ("shim.c", shim)], options)
     tag = content[:10]
     interface = model_interface(model, f"EME_{vendor.c_identifier(model.name, 24)}_{tag}",
                                 dt_max_s=dt_max_s, linear_outputs=linear_outputs)
     extra = {"model.json": model_path}
     return _build(script, f"eme_slave_{tag}", f"emecosim_eme_{tag}", files, extra, interface,
-                  content, out_path, {"model_file": "model.json"})
+                  content, out_path, {"model_file": "model.json"}, needs_scipy=False)
 
 
 def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None):
@@ -125,16 +134,17 @@ def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None):
     files = vendor.package_files("engine")
     script = vendor.fmu_source("ncl_slave.py")
     options = json.dumps({"layout": BUILD_LAYOUT, "dt_s": dt_s}, sort_keys=True)
-    content = vendor.digest([*files, *data, ("slave.py", script)], options)
+    shim = vendor.fmu_source(SHIM_SOURCE)
+    content = vendor.digest([*files, *data, ("slave.py", script), ("shim.c", shim)], options)
     tag = content[:10]
     interface = ncl_interface(engine.OUTPUTS, engine.UNITS, engine.scaling, dt_s,
                               f"NCL_turbofan_{tag}")
     return _build(script, f"ncl_slave_{tag}", f"emecosim_ncl_{tag}", files, dict(data),
-                  interface, content, out_path, {"models_dir": "models"})
+                  interface, content, out_path, {"models_dir": "models"}, needs_scipy=True)
 
 
 def _build(script, module_name, package_name, package_entries, data_entries, interface,
-           content, out_path, slave_config):
+           content, out_path, slave_config, needs_scipy):
     out_path = pathlib.Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="emecosim_fmu_") as tmp:
@@ -153,6 +163,7 @@ def _build(script, module_name, package_name, package_entries, data_entries, int
         with _isolated_import(module_name, package_name):
             built = _pythonfmu_build(slave_script, tmp / "out", project)
         guid = replace_in_fmu(built, interface, content_digest=content)
+        add_guard_layer(built, interface, guid, needs_scipy, tmp / "shim")
         shutil.move(str(built), out_path)
     problems = validate(out_path)
     if problems:
@@ -195,3 +206,106 @@ def validate(fmu_path):
     from fmpy.validation import validate_fmu
 
     return list(validate_fmu(str(fmu_path)))
+
+
+#: The platform whose pythonfmu library gets the guard layer (the one this builder compiles
+#: for); pythonfmu's Windows binary stays as it is (README "FMU error policy").
+GUARDED_PLATFORM = "linux64"
+
+_SHIM_KINDS = {("input", None): "SHIM_INPUT", ("parameter", "tunable"): "SHIM_TUNABLE",
+               ("parameter", "fixed"): "SHIM_FIXED"}
+
+
+def shim_config(interface, guid, inner_library, needs_scipy):
+    """The text of ``shim_config.h``: what the guard layer knows of one FMU.
+
+    Parameters
+    ----------
+    interface : FmuInterface
+        The FMU's variables (value reference = position).
+    guid : str
+        The modelDescription GUID.
+    inner_library : str
+        File name of pythonfmu's library beside the guard layer.
+    needs_scipy : bool
+        The slave imports scipy (named in the message when the slave cannot be created).
+
+    Returns
+    -------
+    str
+    """
+    def c_string(text):
+        return json.dumps(text)  # ASCII-only JSON string is a valid C string literal
+
+    rows = []
+    for v in interface.variables:
+        kind = _SHIM_KINDS.get((v.causality, None if v.causality == "input" else v.variability),
+                               "SHIM_NOT_SETTABLE")
+        rows.append(f"    {{{c_string(v.name)}, {kind}}}, /* {v.value_reference} */")
+    return "\n".join([
+        "/* GENERATED by eme_cosim.fmu.pythonfmu_build for the guard layer pythonfmu_shim.c */",
+        f"#define SHIM_GUID {c_string(guid)}",
+        f"#define SHIM_INNER_LIBRARY {c_string(inner_library)}",
+        f"#define SHIM_NEEDS_SCIPY {int(bool(needs_scipy))}",
+        f"#define SHIM_N_VARIABLES {len(interface.variables)}",
+        "static const ShimVariable SHIM_VARIABLES[SHIM_N_VARIABLES] = {",
+        *rows, "};", ""])
+
+
+def add_guard_layer(fmu_path, interface, guid, needs_scipy, work_dir):
+    """Compile the guard layer for *fmu_path* and put it in front of pythonfmu's library.
+
+    pythonfmu's ``binaries/linux64/<modelIdentifier>.so`` becomes
+    ``pythonfmu_<modelIdentifier>.so``; the guard layer, compiled with
+    :func:`eme_cosim.fmu.native_build.run_compiler` (same flags as the native FMU), takes its
+    name. The zip is rewritten with fixed timestamps (same content, same bytes).
+
+    Parameters
+    ----------
+    fmu_path : path-like
+        The FMU (zip) pythonfmu wrote; rewritten in place.
+    interface : FmuInterface
+        Its variables.
+    guid : str
+        Its GUID.
+    needs_scipy : bool
+        See :func:`shim_config`.
+    work_dir : path-like
+        An empty scratch folder.
+
+    Raises
+    ------
+    FMUBuildError
+        If the FMU holds no linux64 binary or the compiler fails (no C compiler found, or
+        any compiler message; the output is in the message).
+    """
+    from .native_build import fmi_header_dir, run_compiler
+
+    work_dir = pathlib.Path(work_dir)
+    work_dir.mkdir(parents=True, exist_ok=True)
+    identifier = interface.model_identifier
+    binary = f"binaries/{GUARDED_PLATFORM}/{identifier}.so"
+    inner = f"pythonfmu_{identifier}.so"
+    (work_dir / "shim_config.h").write_text(shim_config(interface, guid, inner, needs_scipy))
+    shim_binary = work_dir / f"{identifier}.so"
+    run_compiler([vendor.fmu_source(SHIM_SOURCE)], shim_binary,
+                 include_dirs=[work_dir, fmi_header_dir()],
+                 label="pythonfmu FMU guard layer")
+    fmu_path = str(fmu_path)
+    with zipfile.ZipFile(fmu_path) as zf:
+        entries = {info.filename: (info, zf.read(info)) for info in zf.infolist()}
+    if binary not in entries:
+        raise FMUBuildError(f"{fmu_path}: no {binary}; expected pythonfmu's Linux library")
+    info, data = entries.pop(binary)
+    entries[f"binaries/{GUARDED_PLATFORM}/{inner}"] = (info, data)
+    entries[binary] = (info, shim_binary.read_bytes())
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as out:
+        for name in sorted(entries):
+            info, data = entries[name]
+            fixed = zipfile.ZipInfo(name, date_time=(2021, 1, 1, 0, 0, 0))
+            fixed.external_attr = info.external_attr
+            fixed.compress_type = zipfile.ZIP_DEFLATED
+            out.writestr(fixed, data)
+    with open(fmu_path, "wb") as handle:
+        handle.write(buffer.getvalue())

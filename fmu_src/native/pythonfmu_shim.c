@@ -1,0 +1,1114 @@
+/*
+ * pythonfmu_shim.c - FMI 2.0 Co-Simulation guard layer in front of pythonfmu's library.
+ *
+ * The pythonfmu FMUs (Python EME, NCL) ship this file's binary as
+ * binaries/<platform>/<modelIdentifier>.so; pythonfmu's own library sits beside it as
+ * SHIM_INNER_LIBRARY and receives every call this layer lets through. pythonfmu 0.7 itself
+ * (issue 14) checks no GUID, fmuType, life-cycle order, value reference or step size, turns
+ * any Python exception into fmi2Fatal and then segfaults on the next call, segfaults on a
+ * resource location it cannot read, can return only fmi2OK or fmi2Discard from a step,
+ * answers fmi2Terminated = true after a Discard (fmpy then ends a run quietly) and forwards
+ * log messages only with debug logging on. This layer gives these FMUs the native FMU's
+ * error policy (fmu_src/native/fmi2_cosim.c, README "FMU error policy"):
+ *
+ * - a call that cannot be carried out logs a message naming the function and the problem
+ *   (always, whatever the debug-logging setting) and returns fmi2Error; the instance then
+ *   accepts only fmi2Get*, fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance (FMI 2.0, 2.1.3);
+ *   a call in the wrong phase is refused with fmi2Error without changing the phase;
+ * - the Python slave reports a rejected value or step by logging an error (it never raises):
+ *   a call during which the slave logged an error returns fmi2Error, one with a warning
+ *   returns fmi2Warning; a step the slave refused (pythonfmu's Discard) returns fmi2Error;
+ * - fmi2Instantiate refuses another fmuType or GUID and a resource location that is not the
+ *   file URI of a folder holding this FMU's resources, before pythonfmu sees it.
+ *
+ * Everything model-specific stays in Python; this file knows only the variable table
+ * generated into shim_config.h (names and which ones may be set when).
+ */
+#define _GNU_SOURCE /* dladdr */
+#include <dlfcn.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+typedef enum {
+    SHIM_NOT_SETTABLE, /* output, local constant */
+    SHIM_INPUT,        /* input: settable in every phase before termination */
+    SHIM_TUNABLE,      /* tunable parameter: likewise */
+    SHIM_FIXED         /* fixed parameter: before fmi2ExitInitializationMode only */
+} ShimKind;
+
+typedef struct {
+    const char *name;
+    ShimKind kind;
+} ShimVariable;
+
+#include "shim_config.h"
+
+#define MESSAGE_CAPACITY 2048
+#define MESSAGE_PREFIX "eme-cosim FMU"
+#define LOG_ERROR "logStatusError"
+#define LOG_WARNING "logStatusWarning"
+#define STATE_MAGIC 0x454D5053u /* "EMPS" */
+#define STATE_VERSION 1u
+
+typedef enum {
+    PHASE_INSTANTIATED,
+    PHASE_INITIALIZATION,
+    PHASE_STEPPING,
+    PHASE_TERMINATED,
+    PHASE_ERROR,
+    PHASE_FATAL /* pythonfmu lost its Python object: nothing may reach it any more */
+} Phase;
+
+#define PHASE(p) (1u << (p))
+#define ANY_PHASE                                                                          \
+    (PHASE(PHASE_INSTANTIATED) | PHASE(PHASE_INITIALIZATION) | PHASE(PHASE_STEPPING) |     \
+     PHASE(PHASE_TERMINATED) | PHASE(PHASE_ERROR))
+#define ANY_BUT_ERROR (ANY_PHASE & ~PHASE(PHASE_ERROR))
+#define SETTABLE (PHASE(PHASE_INSTANTIATED) | PHASE(PHASE_INITIALIZATION) | PHASE(PHASE_STEPPING))
+
+typedef struct {
+    fmi2CallbackFunctions user;  /* the importer's callbacks */
+    fmi2CallbackFunctions inner; /* what pythonfmu gets: our logger, this block as env */
+    char *name;
+    fmi2Boolean logging_on;
+    Phase phase;
+    fmi2Real time; /* last successful communication point */
+    fmi2Status last_step_status;
+    fmi2Status logged; /* worst status the slave logged during the current call */
+    fmi2Component inner_component;
+} Shim;
+
+/* A state handed out by fmi2GetFMUstate: our phase and time around pythonfmu's state. */
+typedef struct {
+    unsigned int magic;
+    Phase phase;
+    fmi2Real time;
+    fmi2Status last_step_status;
+    fmi2FMUstate inner;
+} ShimState;
+
+/* Serialised form: this header, then pythonfmu's bytes. */
+typedef struct {
+    unsigned int magic;
+    unsigned int version;
+    Phase phase;
+    fmi2Real time;
+    fmi2Status last_step_status;
+} ShimStateHeader;
+
+/* ------------------------------------------------------------------------------------- */
+/* pythonfmu's library (loaded once per process, never unloaded)                           */
+
+typedef struct {
+    void *handle;
+    fmi2InstantiateTYPE *instantiate;
+    fmi2FreeInstanceTYPE *free_instance;
+    fmi2SetupExperimentTYPE *setup_experiment;
+    fmi2EnterInitializationModeTYPE *enter_initialization_mode;
+    fmi2ExitInitializationModeTYPE *exit_initialization_mode;
+    fmi2TerminateTYPE *terminate;
+    fmi2ResetTYPE *reset;
+    fmi2GetRealTYPE *get_real;
+    fmi2SetRealTYPE *set_real;
+    fmi2GetFMUstateTYPE *get_fmu_state;
+    fmi2SetFMUstateTYPE *set_fmu_state;
+    fmi2FreeFMUstateTYPE *free_fmu_state;
+    fmi2SerializedFMUstateSizeTYPE *serialized_size;
+    fmi2SerializeFMUstateTYPE *serialize;
+    fmi2DeSerializeFMUstateTYPE *deserialize;
+    fmi2DoStepTYPE *do_step;
+} Inner;
+
+static Inner INNER; /* filled once by load_inner; read-only afterwards */
+
+static void *symbol(void *handle, const char *name, int *missing)
+{
+    void *address = dlsym(handle, name);
+    if (address == NULL) {
+        *missing = 1;
+    }
+    return address;
+}
+
+/* Load pythonfmu's library from the folder of this one; NULL on success, else a message. */
+static const char *load_inner(char *error, size_t capacity)
+{
+    Dl_info info;
+    char path[4096];
+    const char *slash;
+    void *handle;
+    int missing = 0;
+    if (INNER.handle != NULL) {
+        return NULL;
+    }
+    if (dladdr((void *)&INNER, &info) == 0 || info.dli_fname == NULL) {
+        snprintf(error, capacity, "cannot find the folder of this library");
+        return error;
+    }
+    slash = strrchr(info.dli_fname, '/');
+    if (slash == NULL || (size_t)(slash - info.dli_fname) + 2 + strlen(SHIM_INNER_LIBRARY) >=
+                             sizeof path) {
+        snprintf(error, capacity, "unusable library path '%s'", info.dli_fname);
+        return error;
+    }
+    memcpy(path, info.dli_fname, (size_t)(slash - info.dli_fname) + 1);
+    strcpy(path + (slash - info.dli_fname) + 1, SHIM_INNER_LIBRARY);
+    handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (handle == NULL) {
+        snprintf(error, capacity, "cannot load pythonfmu's library %s: %s", path, dlerror());
+        return error;
+    }
+    /* object-to-function pointer conversion through memcpy: ISO C has no cast for it */
+#define LOAD(field, name)                                                                  \
+    do {                                                                                   \
+        void *address = symbol(handle, name, &missing);                                    \
+        memcpy(&INNER.field, &address, sizeof address);                                    \
+    } while (0)
+    LOAD(instantiate, "fmi2Instantiate");
+    LOAD(free_instance, "fmi2FreeInstance");
+    LOAD(setup_experiment, "fmi2SetupExperiment");
+    LOAD(enter_initialization_mode, "fmi2EnterInitializationMode");
+    LOAD(exit_initialization_mode, "fmi2ExitInitializationMode");
+    LOAD(terminate, "fmi2Terminate");
+    LOAD(reset, "fmi2Reset");
+    LOAD(get_real, "fmi2GetReal");
+    LOAD(set_real, "fmi2SetReal");
+    LOAD(get_fmu_state, "fmi2GetFMUstate");
+    LOAD(set_fmu_state, "fmi2SetFMUstate");
+    LOAD(free_fmu_state, "fmi2FreeFMUstate");
+    LOAD(serialized_size, "fmi2SerializedFMUstateSize");
+    LOAD(serialize, "fmi2SerializeFMUstate");
+    LOAD(deserialize, "fmi2DeSerializeFMUstate");
+    LOAD(do_step, "fmi2DoStep");
+#undef LOAD
+    if (missing) {
+        snprintf(error, capacity, "pythonfmu's library %s lacks FMI functions", path);
+        return error;
+    }
+    INNER.handle = handle;
+    return NULL;
+}
+
+/* ------------------------------------------------------------------------------------- */
+/* Logging                                                                                 */
+
+static void emit(const Shim *s, fmi2Status status, const char *category, const char *text)
+{
+    if (s->user.logger == NULL || (status == fmi2OK && !s->logging_on)) {
+        return;
+    }
+    /* the importer's logger treats its message as a format: pass it through "%s" */
+    s->user.logger(s->user.componentEnvironment, s->name, status, category, "%s", text);
+}
+
+static void log_message(const Shim *s, fmi2Status status, const char *category,
+                        const char *format, va_list args)
+{
+    char message[MESSAGE_CAPACITY];
+    int prefix = snprintf(message, sizeof message, "%s %s: ", MESSAGE_PREFIX, s->name);
+    if (prefix < 0 || (size_t)prefix >= sizeof message) {
+        prefix = 0;
+    }
+    vsnprintf(message + prefix, sizeof message - (size_t)prefix, format, args);
+    emit(s, status, category, message);
+}
+
+#if defined(__GNUC__)
+static void shim_log(const Shim *s, fmi2Status status, const char *format, ...)
+    __attribute__((format(printf, 3, 4)));
+static fmi2Status fail(Shim *s, const char *format, ...) __attribute__((format(printf, 2, 3)));
+#endif
+
+static void shim_log(const Shim *s, fmi2Status status, const char *format, ...)
+{
+    va_list args;
+    va_start(args, format);
+    log_message(s, status, status == fmi2Warning ? LOG_WARNING : LOG_ERROR, format, args);
+    va_end(args);
+}
+
+/* Log an error, put the instance into the error phase, return fmi2Error. */
+static fmi2Status fail(Shim *s, const char *format, ...)
+{
+    va_list args;
+    va_start(args, format);
+    log_message(s, fmi2Error, LOG_ERROR, format, args);
+    va_end(args);
+    s->phase = PHASE_ERROR;
+    return fmi2Error;
+}
+
+/* The logger pythonfmu calls: records the worst status of the call, then forwards. Its
+ * messages (the slave's own start with MESSAGE_PREFIX) are printf formats. */
+static void inner_logger(fmi2ComponentEnvironment env, fmi2String instance_name,
+                         fmi2Status status, fmi2String category, fmi2String message, ...)
+{
+    Shim *s = (Shim *)env;
+    char text[MESSAGE_CAPACITY];
+    va_list args;
+    (void)instance_name;
+    if (s == NULL) {
+        return;
+    }
+    if (status > s->logged && status <= fmi2Fatal) {
+        s->logged = status;
+    }
+    va_start(args, message);
+    vsnprintf(text, sizeof text, message != NULL ? message : "", args);
+    va_end(args);
+    emit(s, status, category != NULL ? category : "", text);
+}
+
+static const char *phase_name(Phase phase)
+{
+    switch (phase) {
+    case PHASE_INSTANTIATED:
+        return "instantiated";
+    case PHASE_INITIALIZATION:
+        return "initialization mode";
+    case PHASE_STEPPING:
+        return "step mode";
+    case PHASE_TERMINATED:
+        return "terminated";
+    case PHASE_ERROR:
+        return "error state";
+    default:
+        return "a fatal state (the Python slave is lost; free the instance)";
+    }
+}
+
+/* Check that the call is allowed in the current phase; clears the logged status. */
+static int check_call(Shim *s, const char *function, unsigned int allowed)
+{
+    if (s == NULL) {
+        return 0;
+    }
+    if ((allowed & PHASE(s->phase)) == 0u) {
+        shim_log(s, fmi2Error, "%s: not allowed in %s", function, phase_name(s->phase));
+        return 0;
+    }
+    s->logged = fmi2OK;
+    return 1;
+}
+
+/* Combine pythonfmu's status with what the slave logged during the call. */
+static fmi2Status finish(Shim *s, fmi2Status inner)
+{
+    fmi2Status status = inner;
+    if (inner == fmi2Fatal || s->logged == fmi2Fatal) {
+        /* pythonfmu has dropped its Python object after an exception: any further call
+         * into it would dereference it */
+        s->phase = PHASE_FATAL;
+        return fmi2Fatal;
+    }
+    if (inner == fmi2Discard || s->logged == fmi2Error || s->logged == fmi2Discard) {
+        status = fmi2Error;
+    } else if (inner == fmi2OK && s->logged == fmi2Warning) {
+        status = fmi2Warning;
+    }
+    if (status == fmi2Error) {
+        s->phase = PHASE_ERROR;
+    }
+    return status;
+}
+
+/* ------------------------------------------------------------------------------------- */
+/* Inquiry, instantiation                                                                  */
+
+const char *fmi2GetTypesPlatform(void)
+{
+    return fmi2TypesPlatform;
+}
+
+const char *fmi2GetVersion(void)
+{
+    return fmi2Version;
+}
+
+static int hex_value(char c)
+{
+    if (c >= '0' && c <= '9') {
+        return c - '0';
+    }
+    if (c >= 'a' && c <= 'f') {
+        return c - 'a' + 10;
+    }
+    if (c >= 'A' && c <= 'F') {
+        return c - 'A' + 10;
+    }
+    return -1;
+}
+
+/* Is text valid UTF-8 (what Python needs to put the folder on sys.path)? */
+static int valid_utf8(const unsigned char *p)
+{
+    while (*p) {
+        int n = (*p < 0x80) ? 0 : ((*p >> 5) == 0x6) ? 1 : ((*p >> 4) == 0xE) ? 2
+              : ((*p >> 3) == 0x1E) ? 3 : -1;
+        if (n < 0) {
+            return 0;
+        }
+        p++;
+        while (n-- > 0) {
+            if ((*p & 0xC0) != 0x80) {
+                return 0;
+            }
+            p++;
+        }
+    }
+    return 1;
+}
+
+/* The folder of a resource location (a file URI, RFC 8089: file:///p, file://localhost/p,
+ * file:/p), percent-decoded into *folder*; NULL on success, else what is wrong. */
+static const char *resource_folder(const char *location, char *folder, size_t capacity)
+{
+    const char *p;
+    size_t n = 0;
+    if (location == NULL) {
+        return "is NULL";
+    }
+    if (strncmp(location, "file://localhost/", 17) == 0) {
+        p = location + 16;
+    } else if (strncmp(location, "file:///", 8) == 0) {
+        p = location + 7;
+    } else if (strncmp(location, "file:/", 6) == 0 && location[6] != '/') {
+        p = location + 5;
+    } else {
+        return "is not a file URI (expected file:///path/to/resources)";
+    }
+    for (; *p != '\0'; p++) {
+        char c = *p;
+        if (c == '%') {
+            int high = hex_value(p[1]), low = high < 0 ? -1 : hex_value(p[2]);
+            if (low < 0) {
+                return "has a malformed percent escape";
+            }
+            c = (char)(high * 16 + low);
+            p += 2;
+            if (c == '\0') {
+                return "encodes a NUL character";
+            }
+        }
+        if (n + 1 >= capacity) {
+            return "is too long";
+        }
+        folder[n++] = c;
+    }
+    folder[n] = '\0';
+    if (!valid_utf8((const unsigned char *)folder)) {
+        return "is not valid UTF-8 once decoded";
+    }
+    if (strstr(folder, "%20") != NULL) {
+        /* pythonfmu decodes %20 once more: such a folder cannot be named to it */
+        return "holds a literal '%20' in a folder name, which pythonfmu would misread";
+    }
+    return NULL;
+}
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation,
+                              const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                              fmi2Boolean loggingOn)
+{
+    Shim *s;
+    const char *name = (instanceName != NULL) ? instanceName : "";
+    size_t name_length = strlen(name);
+    char folder[4096], probe[4200], location[4200], error[4600];
+    const char *problem;
+    FILE *marker;
+
+    if (functions == NULL || functions->allocateMemory == NULL ||
+        functions->freeMemory == NULL) {
+        if (functions != NULL && functions->logger != NULL) {
+            functions->logger(functions->componentEnvironment, name, fmi2Error, LOG_ERROR,
+                              "%s", "fmi2Instantiate: allocateMemory and freeMemory "
+                              "callbacks are required");
+        }
+        return NULL;
+    }
+    s = (Shim *)functions->allocateMemory(1, sizeof(Shim));
+    if (s == NULL) {
+        return NULL;
+    }
+    memset(s, 0, sizeof *s);
+    s->user = *functions;
+    s->logging_on = loggingOn;
+    s->name = (char *)functions->allocateMemory(name_length + 1, 1);
+    if (s->name == NULL) {
+        functions->freeMemory(s);
+        return NULL;
+    }
+    memcpy(s->name, name, name_length + 1);
+    s->phase = PHASE_ERROR;
+
+    if (fmuType != fmi2CoSimulation) {
+        shim_log(s, fmi2Error, "fmi2Instantiate: this FMU supports Co-Simulation only "
+                 "(fmuType %d given)", (int)fmuType);
+        fmi2FreeInstance(s);
+        return NULL;
+    }
+    if (fmuGUID == NULL || strcmp(fmuGUID, SHIM_GUID) != 0) {
+        shim_log(s, fmi2Error, "fmi2Instantiate: GUID '%s' does not match this FMU's '%s'",
+                 fmuGUID != NULL ? fmuGUID : "(null)", SHIM_GUID);
+        fmi2FreeInstance(s);
+        return NULL;
+    }
+    problem = resource_folder(fmuResourceLocation, folder, sizeof folder);
+    if (problem == NULL) {
+        snprintf(probe, sizeof probe, "%s/slavemodule.txt", folder);
+        marker = fopen(probe, "r");
+        if (marker == NULL) {
+            problem = "names no folder holding this FMU's resources (no slavemodule.txt)";
+        } else {
+            fclose(marker);
+        }
+    }
+    if (problem != NULL) {
+        shim_log(s, fmi2Error, "fmi2Instantiate: resource location '%s' %s; expected the file "
+                 "URI of the extracted FMU's resources folder",
+                 fmuResourceLocation != NULL ? fmuResourceLocation : "(null)", problem);
+        fmi2FreeInstance(s);
+        return NULL;
+    }
+    if (load_inner(error, sizeof error) != NULL) {
+        shim_log(s, fmi2Error, "fmi2Instantiate: %s", error);
+        fmi2FreeInstance(s);
+        return NULL;
+    }
+    /* pythonfmu strips "file://" and decodes only %20: hand it the decoded folder */
+    snprintf(location, sizeof location, "file://%s", folder);
+    s->inner = *functions;
+    s->inner.logger = inner_logger;
+    s->inner.componentEnvironment = s;
+    s->logged = fmi2OK;
+    /* debug logging on: pythonfmu forwards no message at all otherwise; emit() filters */
+    s->inner_component = INNER.instantiate(name, fmuType, fmuGUID, location, &s->inner,
+                                           visible, fmi2True);
+    if (s->inner_component == NULL) {
+        shim_log(s, fmi2Error, "fmi2Instantiate: the Python slave could not be created (see "
+                 "the messages above); this FMU needs a Python 3 with numpy%s in the process "
+                 "that loads it", SHIM_NEEDS_SCIPY ? " and scipy" : "");
+        fmi2FreeInstance(s);
+        return NULL;
+    }
+    s->phase = PHASE_INSTANTIATED;
+    return s;
+}
+
+void fmi2FreeInstance(fmi2Component c)
+{
+    Shim *s = (Shim *)c;
+    fmi2CallbackFreeMemory free_memory;
+    if (s == NULL) {
+        return;
+    }
+    if (s->inner_component != NULL && s->phase != PHASE_FATAL) {
+        INNER.free_instance(s->inner_component);
+    }
+    free_memory = s->user.freeMemory;
+    free_memory(s->name);
+    free_memory(s);
+}
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                               const fmi2String categories[])
+{
+    Shim *s = (Shim *)c;
+    (void)nCategories;
+    (void)categories;
+    if (!check_call(s, "fmi2SetDebugLogging", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    /* errors and warnings are always forwarded; the switch controls the rest */
+    s->logging_on = loggingOn;
+    return fmi2OK;
+}
+
+/* ------------------------------------------------------------------------------------- */
+/* Life cycle                                                                              */
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
+                               fmi2Real tolerance, fmi2Real startTime,
+                               fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    Shim *s = (Shim *)c;
+    if (!check_call(s, "fmi2SetupExperiment", PHASE(PHASE_INSTANTIATED))) {
+        return fmi2Error;
+    }
+    if (!isfinite(startTime)) {
+        return fail(s, "fmi2SetupExperiment: startTime is %g; expected a finite number",
+                    startTime);
+    }
+    if (stopTimeDefined && !(stopTime >= startTime)) {
+        return fail(s, "fmi2SetupExperiment: stopTime %g is before startTime %g", stopTime,
+                    startTime);
+    }
+    s->time = startTime;
+    return finish(s, INNER.setup_experiment(s->inner_component, toleranceDefined, tolerance,
+                                            startTime, stopTimeDefined, stopTime));
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    Shim *s = (Shim *)c;
+    fmi2Status status;
+    if (!check_call(s, "fmi2EnterInitializationMode", PHASE(PHASE_INSTANTIATED))) {
+        return fmi2Error;
+    }
+    status = finish(s, INNER.enter_initialization_mode(s->inner_component));
+    if (status <= fmi2Warning) {
+        s->phase = PHASE_INITIALIZATION;
+    }
+    return status;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    Shim *s = (Shim *)c;
+    fmi2Status status;
+    if (!check_call(s, "fmi2ExitInitializationMode", PHASE(PHASE_INITIALIZATION))) {
+        return fmi2Error;
+    }
+    status = finish(s, INNER.exit_initialization_mode(s->inner_component));
+    if (status <= fmi2Warning) {
+        s->phase = PHASE_STEPPING;
+    }
+    return status;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c)
+{
+    Shim *s = (Shim *)c;
+    fmi2Status status;
+    if (!check_call(s, "fmi2Terminate", PHASE(PHASE_STEPPING))) {
+        return fmi2Error;
+    }
+    status = finish(s, INNER.terminate(s->inner_component));
+    if (status <= fmi2Warning) {
+        s->phase = PHASE_TERMINATED;
+    }
+    return status;
+}
+
+fmi2Status fmi2Reset(fmi2Component c)
+{
+    Shim *s = (Shim *)c;
+    fmi2Status status;
+    if (!check_call(s, "fmi2Reset", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    status = finish(s, INNER.reset(s->inner_component));
+    if (status <= fmi2Warning) {
+        s->phase = PHASE_INSTANTIATED;
+        s->time = 0.0;
+        s->last_step_status = fmi2OK;
+    }
+    return status;
+}
+
+/* ------------------------------------------------------------------------------------- */
+/* Variables                                                                               */
+
+static fmi2Status check_references(Shim *s, const char *function, const fmi2ValueReference vr[],
+                                   size_t nvr, const void *values)
+{
+    size_t i;
+    if (nvr > 0 && (vr == NULL || values == NULL)) {
+        return fail(s, "%s: NULL array with nvr = %lu", function, (unsigned long)nvr);
+    }
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] >= (fmi2ValueReference)SHIM_N_VARIABLES) {
+            return fail(s, "%s: unknown value reference %u; expected 0..%d", function,
+                        (unsigned int)vr[i], SHIM_N_VARIABLES - 1);
+        }
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                       fmi2Real value[])
+{
+    Shim *s = (Shim *)c;
+    if (!check_call(s, "fmi2GetReal", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    if (check_references(s, "fmi2GetReal", vr, nvr, value) != fmi2OK) {
+        return fmi2Error;
+    }
+    if (nvr == 0) {
+        return fmi2OK;
+    }
+    return finish(s, INNER.get_real(s->inner_component, vr, nvr, value));
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                       const fmi2Real value[])
+{
+    Shim *s = (Shim *)c;
+    int before_init;
+    size_t i;
+    if (!check_call(s, "fmi2SetReal", SETTABLE)) {
+        return fmi2Error;
+    }
+    if (check_references(s, "fmi2SetReal", vr, nvr, value) != fmi2OK) {
+        return fmi2Error;
+    }
+    before_init = s->phase == PHASE_INSTANTIATED || s->phase == PHASE_INITIALIZATION;
+    for (i = 0; i < nvr; i++) {
+        const ShimVariable *var = &SHIM_VARIABLES[vr[i]];
+        if (var->kind == SHIM_NOT_SETTABLE) {
+            return fail(s, "fmi2SetReal: %s (value reference %u) is not an input or a "
+                        "parameter; it cannot be set", var->name, (unsigned int)vr[i]);
+        }
+        if (var->kind == SHIM_FIXED && !before_init) {
+            return fail(s, "fmi2SetReal: parameter %s is fixed; it can only be set before "
+                        "fmi2ExitInitializationMode", var->name);
+        }
+    }
+    if (nvr == 0) {
+        return fmi2OK;
+    }
+    return finish(s, INNER.set_real(s->inner_component, vr, nvr, value));
+}
+
+/* Real variables only: other types accept empty requests and refuse any reference. */
+static fmi2Status no_variables_of_type(Shim *s, const char *function,
+                                       const fmi2ValueReference vr[], size_t nvr,
+                                       unsigned int allowed)
+{
+    if (!check_call(s, function, allowed)) {
+        return fmi2Error;
+    }
+    if (nvr == 0) {
+        return fmi2OK;
+    }
+    return fail(s, "%s: unknown value reference %u (this FMU has Real variables only)",
+                function, vr != NULL ? (unsigned int)vr[0] : 0u);
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          fmi2Integer value[])
+{
+    (void)value;
+    return no_variables_of_type((Shim *)c, "fmi2GetInteger", vr, nvr, ANY_PHASE);
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          fmi2Boolean value[])
+{
+    (void)value;
+    return no_variables_of_type((Shim *)c, "fmi2GetBoolean", vr, nvr, ANY_PHASE);
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                         fmi2String value[])
+{
+    (void)value;
+    return no_variables_of_type((Shim *)c, "fmi2GetString", vr, nvr, ANY_PHASE);
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Integer value[])
+{
+    (void)value;
+    return no_variables_of_type((Shim *)c, "fmi2SetInteger", vr, nvr, SETTABLE);
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Boolean value[])
+{
+    (void)value;
+    return no_variables_of_type((Shim *)c, "fmi2SetBoolean", vr, nvr, SETTABLE);
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                         const fmi2String value[])
+{
+    (void)value;
+    return no_variables_of_type((Shim *)c, "fmi2SetString", vr, nvr, SETTABLE);
+}
+
+/* ------------------------------------------------------------------------------------- */
+/* FMU states                                                                              */
+
+static ShimState *checked_state(Shim *s, const char *function, fmi2FMUstate state)
+{
+    ShimState *wrapped = (ShimState *)state;
+    if (wrapped == NULL || wrapped->magic != STATE_MAGIC) {
+        fail(s, "%s: not an FMU state of this FMU", function);
+        return NULL;
+    }
+    return wrapped;
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    Shim *s = (Shim *)c;
+    ShimState *wrapped;
+    fmi2FMUstate inner = NULL;
+    fmi2Status status;
+    if (!check_call(s, "fmi2GetFMUstate", ANY_BUT_ERROR)) {
+        return fmi2Error;
+    }
+    if (FMUstate == NULL) {
+        return fail(s, "fmi2GetFMUstate: FMUstate pointer is NULL");
+    }
+    wrapped = (ShimState *)*FMUstate;
+    if (wrapped != NULL && checked_state(s, "fmi2GetFMUstate", wrapped) == NULL) {
+        return fmi2Error;
+    }
+    status = finish(s, INNER.get_fmu_state(s->inner_component, &inner));
+    if (status > fmi2Warning) {
+        return status;
+    }
+    if (wrapped == NULL) {
+        wrapped = (ShimState *)s->user.allocateMemory(1, sizeof(ShimState));
+        if (wrapped == NULL) {
+            INNER.free_fmu_state(s->inner_component, &inner);
+            return fail(s, "fmi2GetFMUstate: out of memory");
+        }
+    } else if (wrapped->inner != NULL) {
+        /* overwriting a state: release pythonfmu's old one */
+        INNER.free_fmu_state(s->inner_component, &wrapped->inner);
+    }
+    wrapped->magic = STATE_MAGIC;
+    wrapped->phase = s->phase;
+    wrapped->time = s->time;
+    wrapped->last_step_status = s->last_step_status;
+    wrapped->inner = inner;
+    *FMUstate = wrapped;
+    return status;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
+{
+    Shim *s = (Shim *)c;
+    ShimState *wrapped;
+    fmi2Status status;
+    if (!check_call(s, "fmi2SetFMUstate", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    wrapped = checked_state(s, "fmi2SetFMUstate", FMUstate);
+    if (wrapped == NULL) {
+        return fmi2Error;
+    }
+    status = finish(s, INNER.set_fmu_state(s->inner_component, wrapped->inner));
+    if (status <= fmi2Warning) {
+        s->phase = wrapped->phase;
+        s->time = wrapped->time;
+        s->last_step_status = wrapped->last_step_status;
+    }
+    return status;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    Shim *s = (Shim *)c;
+    ShimState *wrapped;
+    if (!check_call(s, "fmi2FreeFMUstate", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    if (FMUstate == NULL || *FMUstate == NULL) {
+        return fmi2OK;
+    }
+    wrapped = checked_state(s, "fmi2FreeFMUstate", *FMUstate);
+    if (wrapped == NULL) {
+        return fmi2Error;
+    }
+    if (wrapped->inner != NULL) {
+        INNER.free_fmu_state(s->inner_component, &wrapped->inner);
+    }
+    wrapped->magic = 0u;
+    s->user.freeMemory(wrapped);
+    *FMUstate = NULL;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
+{
+    Shim *s = (Shim *)c;
+    ShimState *wrapped;
+    size_t inner_size = 0;
+    fmi2Status status;
+    if (!check_call(s, "fmi2SerializedFMUstateSize", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    if (size == NULL) {
+        return fail(s, "fmi2SerializedFMUstateSize: size pointer is NULL");
+    }
+    wrapped = checked_state(s, "fmi2SerializedFMUstateSize", FMUstate);
+    if (wrapped == NULL) {
+        return fmi2Error;
+    }
+    status = finish(s, INNER.serialized_size(s->inner_component, wrapped->inner, &inner_size));
+    *size = sizeof(ShimStateHeader) + inner_size;
+    return status;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
+                                 fmi2Byte serializedState[], size_t size)
+{
+    Shim *s = (Shim *)c;
+    ShimState *wrapped;
+    ShimStateHeader header;
+    size_t inner_size = 0;
+    fmi2Status status;
+    if (!check_call(s, "fmi2SerializeFMUstate", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    wrapped = checked_state(s, "fmi2SerializeFMUstate", FMUstate);
+    if (wrapped == NULL) {
+        return fmi2Error;
+    }
+    if (serializedState == NULL) {
+        return fail(s, "fmi2SerializeFMUstate: buffer is NULL");
+    }
+    status = finish(s, INNER.serialized_size(s->inner_component, wrapped->inner, &inner_size));
+    if (status > fmi2Warning) {
+        return status;
+    }
+    if (size != sizeof header + inner_size) {
+        return fail(s, "fmi2SerializeFMUstate: buffer has %lu bytes; expected %lu",
+                    (unsigned long)size, (unsigned long)(sizeof header + inner_size));
+    }
+    memset(&header, 0, sizeof header);
+    header.magic = STATE_MAGIC;
+    header.version = STATE_VERSION;
+    header.phase = wrapped->phase;
+    header.time = wrapped->time;
+    header.last_step_status = wrapped->last_step_status;
+    memcpy(serializedState, &header, sizeof header);
+    return finish(s, INNER.serialize(s->inner_component, wrapped->inner,
+                                     serializedState + sizeof header, inner_size));
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
+                                   size_t size, fmi2FMUstate *FMUstate)
+{
+    Shim *s = (Shim *)c;
+    ShimStateHeader header;
+    ShimState *wrapped;
+    fmi2FMUstate inner = NULL;
+    fmi2Status status;
+    if (!check_call(s, "fmi2DeSerializeFMUstate", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    if (serializedState == NULL || FMUstate == NULL) {
+        return fail(s, "fmi2DeSerializeFMUstate: NULL buffer or FMU state pointer");
+    }
+    if (size <= sizeof header) {
+        return fail(s, "fmi2DeSerializeFMUstate: serialised state has %lu bytes; expected "
+                    "more than %lu", (unsigned long)size, (unsigned long)sizeof header);
+    }
+    memcpy(&header, serializedState, sizeof header);
+    if (header.magic != STATE_MAGIC || header.version != STATE_VERSION ||
+        (unsigned int)header.phase > (unsigned int)PHASE_TERMINATED) {
+        return fail(s, "fmi2DeSerializeFMUstate: not a serialised state of this FMU (GUID %s)",
+                    SHIM_GUID);
+    }
+    status = finish(s, INNER.deserialize(s->inner_component, serializedState + sizeof header,
+                                         size - sizeof header, &inner));
+    if (status > fmi2Warning) {
+        return status;
+    }
+    wrapped = (ShimState *)*FMUstate;
+    if (wrapped != NULL) {
+        if (checked_state(s, "fmi2DeSerializeFMUstate", wrapped) == NULL) {
+            INNER.free_fmu_state(s->inner_component, &inner);
+            return fmi2Error;
+        }
+        if (wrapped->inner != NULL) {
+            INNER.free_fmu_state(s->inner_component, &wrapped->inner);
+        }
+    } else {
+        wrapped = (ShimState *)s->user.allocateMemory(1, sizeof(ShimState));
+        if (wrapped == NULL) {
+            INNER.free_fmu_state(s->inner_component, &inner);
+            return fail(s, "fmi2DeSerializeFMUstate: out of memory");
+        }
+    }
+    wrapped->magic = STATE_MAGIC;
+    wrapped->phase = header.phase;
+    wrapped->time = header.time;
+    wrapped->last_step_status = header.last_step_status;
+    wrapped->inner = inner;
+    *FMUstate = wrapped;
+    return status;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c,
+                                        const fmi2ValueReference vUnknown_ref[],
+                                        size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{
+    Shim *s = (Shim *)c;
+    (void)vUnknown_ref;
+    (void)nUnknown;
+    (void)vKnown_ref;
+    (void)nKnown;
+    (void)dvKnown;
+    (void)dvUnknown;
+    if (!check_call(s, "fmi2GetDirectionalDerivative", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    shim_log(s, fmi2Error, "fmi2GetDirectionalDerivative: not provided "
+             "(providesDirectionalDerivative is false)");
+    return fmi2Error;
+}
+
+/* ------------------------------------------------------------------------------------- */
+/* Co-Simulation                                                                           */
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                       size_t nvr, const fmi2Integer order[],
+                                       const fmi2Real value[])
+{
+    Shim *s = (Shim *)c;
+    (void)vr;
+    (void)order;
+    (void)value;
+    if (!check_call(s, "fmi2SetRealInputDerivatives", SETTABLE)) {
+        return fmi2Error;
+    }
+    if (nvr == 0) {
+        return fmi2OK;
+    }
+    shim_log(s, fmi2Error, "fmi2SetRealInputDerivatives: inputs are held constant over a "
+             "step (canInterpolateInputs is false)");
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                        size_t nvr, const fmi2Integer order[],
+                                        fmi2Real value[])
+{
+    Shim *s = (Shim *)c;
+    (void)vr;
+    (void)order;
+    (void)value;
+    if (!check_call(s, "fmi2GetRealOutputDerivatives", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    if (nvr == 0) {
+        return fmi2OK;
+    }
+    shim_log(s, fmi2Error, "fmi2GetRealOutputDerivatives: not provided "
+             "(maxOutputDerivativeOrder is 0)");
+    return fmi2Error;
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
+                      fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    Shim *s = (Shim *)c;
+    fmi2Status status;
+    if (!check_call(s, "fmi2DoStep", PHASE(PHASE_STEPPING))) {
+        return fmi2Error;
+    }
+    if (!(communicationStepSize > 0.0) || !isfinite(communicationStepSize)) {
+        s->last_step_status = fmi2Error;
+        return fail(s, "fmi2DoStep: communicationStepSize is %g; expected a finite value > 0",
+                    communicationStepSize);
+    }
+    if (!isfinite(currentCommunicationPoint)) {
+        s->last_step_status = fmi2Error;
+        return fail(s, "fmi2DoStep: currentCommunicationPoint is %g; expected a finite time",
+                    currentCommunicationPoint);
+    }
+    status = finish(s, INNER.do_step(s->inner_component, currentCommunicationPoint,
+                                     communicationStepSize, noSetFMUStatePriorToCurrentPoint));
+    s->last_step_status = status;
+    if (status <= fmi2Warning) {
+        s->time = currentCommunicationPoint + communicationStepSize;
+    }
+    return status;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c)
+{
+    Shim *s = (Shim *)c;
+    if (!check_call(s, "fmi2CancelStep", PHASE(PHASE_STEPPING))) {
+        return fmi2Error;
+    }
+    shim_log(s, fmi2Error,
+             "fmi2CancelStep: fmi2DoStep always completes synchronously; nothing to cancel");
+    return fmi2Error;
+}
+
+/* Status inquiry (every step completes inside fmi2DoStep). */
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s_kind, fmi2Status *value)
+{
+    Shim *s = (Shim *)c;
+    if (!check_call(s, "fmi2GetStatus", ANY_PHASE) || value == NULL) {
+        return fmi2Error;
+    }
+    if (s_kind == fmi2DoStepStatus) {
+        *value = s->last_step_status;
+        return fmi2OK;
+    }
+    shim_log(s, fmi2Discard, "fmi2GetStatus: status kind %d not provided", (int)s_kind);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s_kind, fmi2Real *value)
+{
+    Shim *s = (Shim *)c;
+    if (!check_call(s, "fmi2GetRealStatus", ANY_PHASE) || value == NULL) {
+        return fmi2Error;
+    }
+    if (s_kind == fmi2LastSuccessfulTime) {
+        *value = s->time;
+        return fmi2OK;
+    }
+    shim_log(s, fmi2Discard, "fmi2GetRealStatus: status kind %d not provided", (int)s_kind);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s_kind,
+                                fmi2Integer *value)
+{
+    Shim *s = (Shim *)c;
+    (void)value;
+    if (!check_call(s, "fmi2GetIntegerStatus", ANY_PHASE)) {
+        return fmi2Error;
+    }
+    shim_log(s, fmi2Discard, "fmi2GetIntegerStatus: status kind %d not provided", (int)s_kind);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s_kind,
+                                fmi2Boolean *value)
+{
+    Shim *s = (Shim *)c;
+    if (!check_call(s, "fmi2GetBooleanStatus", ANY_PHASE) || value == NULL) {
+        return fmi2Error;
+    }
+    if (s_kind == fmi2Terminated) {
+        /* the model never asks to end a simulation on its own */
+        *value = fmi2False;
+        return fmi2OK;
+    }
+    shim_log(s, fmi2Discard, "fmi2GetBooleanStatus: status kind %d not provided", (int)s_kind);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s_kind, fmi2String *value)
+{
+    Shim *s = (Shim *)c;
+    if (!check_call(s, "fmi2GetStringStatus", ANY_PHASE) || value == NULL) {
+        return fmi2Error;
+    }
+    if (s_kind == fmi2PendingStatus) {
+        *value = "no asynchronous step pending";
+        return fmi2OK;
+    }
+    shim_log(s, fmi2Discard, "fmi2GetStringStatus: status kind %d not provided", (int)s_kind);
+    return fmi2Discard;
+}
