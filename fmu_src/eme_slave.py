@@ -15,10 +15,15 @@ Behaviour (README "FMUs and the validation harness"):
 - each communication step of h seconds is ceil(h / dt_max) equal RK4 steps with the inputs
   held (``EMEModel.step_floats``, the kernel of ``EMEModel.step``); outputs are evaluated from
   the state and the inputs currently set, exactly as ``EMEModel.simulate`` records a row;
-- bad inputs (not finite, negative fuel or area, beyond the domain margin) and scheduling
-  variables leaving the domain by more than ``DOMAIN_MARGIN`` make the step return
-  fmi2Discard with an error message in the FMI log; the state is kept unchanged. Inside the
-  margin the model extrapolates with a warning (the EME domain policy);
+- before fmi2ExitInitializationMode the outputs are those of the steady state of the inputs
+  set so far (what the end of initialisation will settle on), so a master propagating
+  initial values sees a consistent point;
+- bad inputs (not finite, negative fuel or area, beyond the domain margin), scheduling
+  variables leaving the domain by more than ``DOMAIN_MARGIN``, a step needing more than
+  ``fmu_runtime.MAX_SUBSTEPS`` internal steps and bad parameter values are logged as errors
+  (never raised); the guard layer (``native/pythonfmu_shim.c``) turns such a call into
+  fmi2Error (README "FMU error policy"); the state is kept unchanged. Inside the margin the
+  model extrapolates with a warning (the EME domain policy);
 - fmi2GetFMUstate/SetFMUstate save and restore the whole state (states, inputs,
   coefficients, warnings already given) as plain JSON-able data, so pythonfmu's
   fmi2SerializeFMUstate works too; a state of another FMU is refused.
@@ -53,6 +58,9 @@ from pythonfmu.enums import Fmi2Status
 class EmeSlave(Fmi2Slave):
     """One EME model instance; every variable comes from ``interface.json``."""
 
+    #: the vendored fmu_runtime, for the class-level ``_fmu_state_from_bytes``
+    _runtime = None
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         resources = self.resources
@@ -60,6 +68,8 @@ class EmeSlave(Fmi2Slave):
             config = json.load(handle)
         package = config["package"]
         self._rt = importlib.import_module(package + ".fmu_runtime")
+        type(self)._runtime = self._rt
+        self._rt.require_packages(("numpy",))
         self._model_file = importlib.import_module(package + ".eme.model_file")
         self._model_module = importlib.import_module(package + ".eme.model")
         self._itf = self._rt.read_json(resources, "interface.json")
@@ -83,6 +93,8 @@ class EmeSlave(Fmi2Slave):
         self._checked = (-1, False, None)   # (inputs version, acceptable, normalised)
         self._substeps = (None, None, None)  # (step size, dt_max, (n, h))
         self._held = None            # linear-in-x constants of the last held inputs
+        self._initialized = False    # fmi2ExitInitializationMode done
+        self._init_point = (None, None, None)  # (inputs version, model, steady x) in init mode
         self._u_used = self._normalised(self._u_raw)
         try:
             self._x = self._model.steady_state(self._u_used).tolist()
@@ -226,18 +238,24 @@ class EmeSlave(Fmi2Slave):
             return set_input
         if role == "coefficient":
             def set_coefficient(value):
-                self._coeffs[name] = float(value)
+                value = float(value)
+                problem = self._rt.parameter_problem(name, value, var["unit"])
+                if problem:
+                    self._error(f"fmi2SetReal: {problem} (keeping {self._coeffs[name]!r})")
+                    return
+                self._coeffs[name] = value
                 self._model_dirty = True
                 self._version += 1
             return set_coefficient
         if role == "step":
             def set_step(value):
                 value = float(value)
-                if value > 0 and math.isfinite(value):
-                    self._dt_max = value
-                else:
-                    self.log(f"{self._rt.MESSAGE_PREFIX}: parameter dt_max = {value!r} s "
-                             f"rejected; expected a finite step > 0 s", Fmi2Status.error)
+                problem = self._rt.parameter_problem(name, value, "s", positive=True)
+                if problem:
+                    self._error(f"fmi2SetReal: {problem} (keeping {self._dt_max!r} s)")
+                    return
+                self._dt_max = value
+                self._version += 1
             return set_step
         return None
 
@@ -247,11 +265,12 @@ class EmeSlave(Fmi2Slave):
         ``get_real`` looks each variable up and type-checks it on every call)."""
         getters = self._getters
         if vrs and min(vrs) < 0:
-            return super().get_real(vrs)     # not a reference (a list would index from the end)
+            return self._rt.bad_references(self, "fmi2GetReal", vrs, len(getters))
         try:
             return [getters[vr]() for vr in vrs]
         except IndexError:
-            return super().get_real(vrs)     # an unknown reference: pythonfmu's own error
+            # the guard layer refuses unknown references first; never raise into pythonfmu
+            return self._rt.bad_references(self, "fmi2GetReal", vrs, len(getters))
 
     def set_real(self, vrs, values):
         """fmi2SetReal: the variables' setters by value reference."""
@@ -259,10 +278,20 @@ class EmeSlave(Fmi2Slave):
         for vr, value in zip(vrs, values):
             setter = setters[vr] if 0 <= vr < len(setters) else None
             if setter is None:
-                # unknown or not settable: pythonfmu's own handling (and error) as before
-                return super().set_real(vrs, values)
+                # the guard layer refuses these first; never raise into pythonfmu
+                self._error(f"fmi2SetReal: value reference {vr!r} is not an input or a "
+                            f"parameter; it cannot be set")
+                return None
             setter(value)
         return None
+
+    @classmethod
+    def _fmu_state_from_bytes(cls, state):
+        """pythonfmu's deserialiser, without raising (junk bytes become an invalid state
+        that fmi2SetFMUstate refuses)."""
+        if cls._runtime is None:
+            return {"invalid": "no instance of this FMU"}
+        return cls._runtime.state_from_bytes(state)
 
     # ---------------------------------------------------------------- evaluation
     def _checked_inputs(self):
@@ -351,7 +380,7 @@ class EmeSlave(Fmi2Slave):
             return self._row
         try:
             self._ensure_model()
-            x = self._x
+            x = self._x if self._initialized else self._initial_state()
             u_n = self._current_inputs()
             y_n = self._outputs(x, u_n)
             z = x + u_n
@@ -369,6 +398,24 @@ class EmeSlave(Fmi2Slave):
             self._cache_version = self._version
             self._alpha = alpha
         return self._row
+
+    def _initial_state(self):
+        """State in initialization mode: the steady state of the inputs now set (what
+        fmi2ExitInitializationMode will settle on), or ``self._x`` when they are not
+        acceptable or have none; cached per input change and model."""
+        version, model, x = self._init_point
+        if version != self._inputs_version or model is not self._model:
+            x = self._x
+            ok, u_n = self._checked_inputs()
+            if ok:
+                try:
+                    steady = self._model.steady_state(u_n).tolist()
+                    if all(map(math.isfinite, steady)):
+                        x = steady
+                except Exception:  # noqa: BLE001 - no steady state: exit will say so
+                    pass
+            self._init_point = (self._inputs_version, self._model, x)
+        return x
 
     def _linear(self):
         """Entries of the local linear model at the current alpha, computed only on demand
@@ -417,8 +464,8 @@ class EmeSlave(Fmi2Slave):
             problems = self._guard.problems(self._u_raw)
             if problems:
                 for text in problems:
-                    self._error(f"at initialisation: {text}; staying on the steady state of "
-                                f"the start values until valid inputs arrive")
+                    self._error(f"at initialisation: {text}; no steady state taken (the "
+                                f"instance needs fmi2Reset or fmi2SetFMUstate)")
                 return
             for text in self._guard.new_warnings(self._u_raw):
                 self._warning(f"at initialisation: {text}")
@@ -427,6 +474,7 @@ class EmeSlave(Fmi2Slave):
             u_n = self._normalised(self._u_raw)
             self._x = self._model.steady_state(u_n).tolist()
             self._u_used = u_n
+            self._initialized = True
             self._version += 1
         except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
             self._error(f"at initialisation: no steady state for the inputs: {exc}")
@@ -439,6 +487,10 @@ class EmeSlave(Fmi2Slave):
             return False
 
     def _step(self, current_time, step_size):
+        problem = self._rt.step_problem(step_size, self._dt_max)
+        if problem:
+            self._error(f"step at t={current_time!r} s rejected: {problem}; state unchanged")
+            return False
         u_raw = self._u_raw
         ok, u_n = self._checked_inputs()
         if not ok:
@@ -497,7 +549,7 @@ class EmeSlave(Fmi2Slave):
                 "u_used": [float(v) for v in self._u_used], "coeffs": dict(self._coeffs),
                 "dt_max": self._dt_max, "time": self._time,
                 "warned": sorted(self._guard.warned), "domain_warned": self._domain_warned,
-                "guid": self._itf["model_identifier"]}
+                "initialized": self._initialized, "guid": self._itf["model_identifier"]}
 
     def _set_fmu_state(self, state):
         try:
@@ -506,6 +558,8 @@ class EmeSlave(Fmi2Slave):
             self._error(f"fmi2SetFMUstate: not a state of this FMU ({exc!r}); state unchanged")
 
     def _restore(self, state):
+        if "invalid" in state:
+            raise ValueError(state["invalid"])
         if state.get("guid") != self._itf["model_identifier"]:
             raise ValueError(f"state of FMU {state.get('guid')!r}")
         if state["coeffs"] != self._coeffs:
@@ -520,4 +574,5 @@ class EmeSlave(Fmi2Slave):
         self._guard.warned = set(state["warned"])
         self._warned_inputs = None
         self._domain_warned = state["domain_warned"]
+        self._initialized = state["initialized"]
         self._version += 1

@@ -9,7 +9,14 @@ numpy and relative imports. It holds what both slaves do the same way:
   turned into fmi2Fatal and destroys the instance, so every failure is handled here),
 - check input values (finite, non-negative physical fuel and area, inside the allowed range)
   and describe what is wrong with a message naming variable, value, unit and range,
-- split a communication step into equal sub-steps of at most ``dt_max``.
+- split a communication step into equal sub-steps of at most ``dt_max``, refusing a step
+  that would need more than :data:`MAX_SUBSTEPS` of them (it would not return for minutes),
+- check parameter values when they are set (:func:`parameter_problem`),
+- turn serialised FMU state bytes back into a state without raising (:func:`state_from_bytes`).
+
+A value or step the slave refuses is logged as an error and never raised: the FMU's guard
+layer (``native/pythonfmu_shim.c``) turns a call during which an error was logged into
+fmi2Error, as the native FMU returns (README "FMU error policy").
 """
 
 import json
@@ -19,11 +26,78 @@ import os
 #: Values the harness and the tests use to recognise a message as ours.
 MESSAGE_PREFIX = "eme-cosim FMU"
 
+#: Largest number of internal steps in one communication step of a Python FMU. Python takes
+#: ~1-150 us per internal step, so this bounds one fmi2DoStep to seconds (the native FMU,
+#: ~0.1 us per step, allows 1e7); a 1000-s step at the default dt_max = 0.01 s fits.
+MAX_SUBSTEPS = 100_000
+
 
 def read_json(resources, name):
     """Parse ``resources/name`` (JSON)."""
     with open(os.path.join(resources, name)) as handle:
         return json.load(handle)
+
+
+def step_problem(step_size_s, dt_max_s):
+    """A message if a communication step of *step_size_s* cannot be taken, else None.
+
+    Parameters
+    ----------
+    step_size_s : float
+        The communication step size [s].
+    dt_max_s : float
+        The largest internal step [s].
+    """
+    if not (isinstance(step_size_s, float) and math.isfinite(step_size_s)
+            and step_size_s > 0.0):
+        return f"communicationStepSize is {step_size_s!r}; expected a finite value > 0 s"
+    if not step_size_s / dt_max_s <= MAX_SUBSTEPS:
+        return (f"a step of {step_size_s!r} s needs more than {MAX_SUBSTEPS} internal steps "
+                f"of dt_max = {dt_max_s!r} s; expected a step of at most "
+                f"{MAX_SUBSTEPS * dt_max_s:.6g} s")
+    return None
+
+
+def parameter_problem(name, value, unit, positive=False):
+    """A message if parameter *name* must not take *value*, else None.
+
+    Parameters
+    ----------
+    name : str
+        FMI variable name.
+    value : float
+        The value an importer set.
+    unit : str
+        Its unit, for the message.
+    positive : bool
+        The value must also be > 0 (a step size).
+    """
+    if not isinstance(value, float) or not math.isfinite(value):
+        expected = "a finite value > 0" if positive else "a finite value"
+        return f"parameter {name} = {value!r} {unit} rejected; expected {expected} {unit}"
+    if positive and not value > 0.0:
+        return f"parameter {name} = {value!r} {unit} rejected; expected a finite value > 0 {unit}"
+    return None
+
+
+def state_from_bytes(data):
+    """The FMU state serialised in *data* (JSON), or ``{"invalid": reason}``; never raises.
+
+    pythonfmu calls this without an instance to log to: the instance's fmi2SetFMUstate
+    refuses the ``invalid`` state with the reason.
+
+    Parameters
+    ----------
+    data : bytes
+        What fmi2DeSerializeFMUstate received (after the guard layer's header).
+    """
+    try:
+        state = json.loads(bytes(data).decode("utf-8"))
+    except Exception as exc:  # noqa: BLE001 - an exception here would be fmi2Fatal
+        return {"invalid": f"not a serialised state of an eme-cosim FMU ({exc})"}
+    if not isinstance(state, dict):
+        return {"invalid": f"not a serialised state of an eme-cosim FMU (a {type(state).__name__})"}
+    return state
 
 
 def substeps(step_size_s, dt_max_s):
@@ -182,3 +256,50 @@ def fmi_text(message):
     ``%%`` prints one ``%`` in every importer that formats the message (fmpy, libcosim).
     """
     return message.replace("%", "%%")
+
+
+def require_packages(names):
+    """Import *names* (``numpy``, ``scipy``) or raise ImportError naming the missing one.
+
+    Called first in a slave's constructor: pythonfmu turns the exception into a failed
+    fmi2Instantiate, and the guard layer forwards this message to the importer.
+
+    Parameters
+    ----------
+    names : sequence of str
+        Top-level packages the slave needs in the Python that loads the FMU.
+
+    Raises
+    ------
+    ImportError
+        If one cannot be imported.
+    """
+    for name in names:
+        try:
+            __import__(name)
+        except ImportError as exc:
+            raise ImportError(f"{MESSAGE_PREFIX}: this FMU needs the Python package {name!r} "
+                              f"in the Python that loads it ({exc}); install it there, e.g. "
+                              f"`python -m pip install {name}`") from None
+
+
+def bad_references(slave, function, vrs, count):
+    """Log the value references of *vrs* that are not variables; NaN for every one asked.
+
+    The guard layer refuses unknown references before they reach the slave; this keeps the
+    slave from raising into pythonfmu if it is loaded without it.
+
+    Parameters
+    ----------
+    slave : pythonfmu.Fmi2Slave
+        Logs the error.
+    function : str
+        ``fmi2GetReal``.
+    vrs : sequence of int
+        The references asked for.
+    count : int
+        Number of variables (references are 0..count-1).
+    """
+    bad = [vr for vr in vrs if not 0 <= vr < count]
+    slave._error(f"{function}: unknown value reference(s) {bad}; expected 0..{count - 1}")
+    return [float("nan")] * len(vrs)

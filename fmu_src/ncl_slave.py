@@ -25,9 +25,13 @@ Behaviour (README "FMUs and the validation harness"):
   the engine's direct feedthrough), as ``engine.simulate`` records a row. Reading the
   simulator has no side effects, so the importer may read whenever and as often as it
   likes, also at inputs it then changes, without changing the results;
-- bad inputs (not finite, negative, outside the engine's hard input limits) and solver
-  failures make the step return fmi2Discard with an error message in the FMI log; the state
-  is restored to the start of the step, so the instance stays usable;
+- before fmi2ExitInitializationMode the outputs are those of the steady state of the inputs
+  set so far (what the end of initialisation settles on; solved once per input change);
+- bad inputs (not finite, negative, outside the engine's hard input limits), a step needing
+  more than ``fmu_runtime.MAX_SUBSTEPS`` internal steps, bad parameter values and solver
+  failures are logged as errors (never raised); the guard layer (``native/pythonfmu_shim.c``)
+  turns such a call into fmi2Error (README "FMU error policy"); the state is restored to the
+  start of the step, so fmi2SetFMUstate or fmi2Reset can continue;
 - fmi2GetFMUstate/SetFMUstate save and restore the whole simulator state, including the
   solver's warm start, so a rolled-back run repeats exactly; states are plain JSON-able
   data, so pythonfmu's fmi2SerializeFMUstate works too; a state of another FMU is refused.
@@ -46,6 +50,9 @@ from pythonfmu.enums import Fmi2Status
 class NclSlave(Fmi2Slave):
     """One NCL turbofan instance; every variable comes from ``interface.json``."""
 
+    #: the vendored fmu_runtime, for the class-level ``_fmu_state_from_bytes``
+    _runtime = None
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         resources = self.resources
@@ -53,6 +60,8 @@ class NclSlave(Fmi2Slave):
             config = json.load(handle)
         package = config["package"]
         self._rt = importlib.import_module(package + ".fmu_runtime")
+        type(self)._runtime = self._rt
+        self._rt.require_packages(("numpy", "scipy"))
         engine_pkg = importlib.import_module(package + ".engine")
         self._turbofan_module = importlib.import_module(package + ".engine.turbofan")
         self._itf = self._rt.read_json(resources, "interface.json")
@@ -76,6 +85,7 @@ class NclSlave(Fmi2Slave):
         self._rest_inputs = None  # inputs of the held initial steady state
         self._held = dict(self._values)  # its outputs
         self._reported = self._values  # what the output getters returned last
+        self._init_point = (None, None, None)  # (inputs, dt_max, simulator) in init mode
         self._rt.register_interface(
             self, self._itf, Real, (Fmi2Causality, Fmi2Variability, Fmi2Initial),
             self._getter_for, self._setter_for)
@@ -120,13 +130,41 @@ class NclSlave(Fmi2Slave):
         if role == "step":
             def set_step(value):
                 value = float(value)
-                if value > 0 and math.isfinite(value):
-                    self._dt_max = value
-                else:
-                    self._error(f"parameter dt_max = {value!r} s rejected; expected a finite "
-                                f"step > 0 s")
+                problem = self._rt.parameter_problem(name, value, "s", positive=True)
+                if problem:
+                    self._error(f"fmi2SetReal: {problem} (keeping {self._dt_max!r} s)")
+                    return
+                self._dt_max = value
             return set_step
         return None
+
+    # ---------------------------------------------------------------- FMI values
+    def get_real(self, vrs):
+        """fmi2GetReal without raising (the guard layer refuses unknown references first)."""
+        count = len(self.vars)
+        if any(not 0 <= vr < count for vr in vrs):
+            return self._rt.bad_references(self, "fmi2GetReal", vrs, count)
+        return super().get_real(vrs)
+
+    def set_real(self, vrs, values):
+        """fmi2SetReal without raising (the guard layer refuses these first)."""
+        count = len(self.vars)
+        for vr, value in zip(vrs, values):
+            var = self.vars.get(vr) if 0 <= vr < count else None
+            if var is None or var.setter is None:
+                self._error(f"fmi2SetReal: value reference {vr!r} is not an input or a "
+                            f"parameter; it cannot be set")
+                return None
+            var.setter(value)
+        return None
+
+    @classmethod
+    def _fmu_state_from_bytes(cls, state):
+        """pythonfmu's deserialiser, without raising (junk bytes become an invalid state
+        that fmi2SetFMUstate refuses)."""
+        if cls._runtime is None:
+            return {"invalid": "no instance of this FMU"}
+        return cls._runtime.state_from_bytes(state)
 
     def _error(self, text):
         self.log(self._rt.fmi_text(f"{self._rt.MESSAGE_PREFIX} {self.instance_name}: {text}"),
@@ -147,6 +185,8 @@ class NclSlave(Fmi2Slave):
         the problem).
         """
         u = self._u_raw
+        if self._sim is None:
+            return self._initial_outputs()
         if self._rest_inputs is not None and u == self._rest_inputs:
             self._reported = self._held
         elif self._dirty and self._sim is not None and not self._guard.problems(u):
@@ -159,6 +199,33 @@ class NclSlave(Fmi2Slave):
                 self._reported = self._values
             except Exception:  # noqa: BLE001 - reported by the next step, which re-solves
                 pass
+        return self._reported
+
+    def _initial_simulator(self):
+        """Simulator on the steady state of the inputs now set and ``dt_max`` (solved once per
+        change); None when the inputs are invalid or the engine does not solve there."""
+        u, dt_max, sim = self._init_point
+        if u != self._u_raw or dt_max != self._dt_max:
+            sim = None
+            if not self._guard.problems(self._u_raw):
+                try:
+                    sim = self._engine.transient(self._u_raw[0], self._u_raw[1],
+                                                 dt_max_s=self._dt_max)
+                    outputs = sim.outputs
+                    if not all(math.isfinite(float(outputs[n])) for n in self._values):
+                        sim = None
+                except Exception:  # noqa: BLE001 - exit_initialization_mode reports it
+                    sim = None
+            self._init_point = (list(self._u_raw), self._dt_max, sim)
+        return sim
+
+    def _initial_outputs(self):
+        """Outputs before the end of initialisation: the steady state of the inputs now set;
+        the last ones reported when there is none (exit_initialization_mode says why)."""
+        sim = self._initial_simulator()
+        if sim is not None:
+            outputs = sim.outputs
+            self._reported = {name: float(outputs[name]) for name in self._values}
         return self._reported
 
     def _record(self):
@@ -178,12 +245,17 @@ class NclSlave(Fmi2Slave):
         try:
             problems = self._guard.problems(self._u_raw)
             for text in problems:
-                self._error(f"at initialisation: {text}; every step will be refused until "
-                            f"the inputs are valid")
-            u = self._u_raw if not problems else [float(v["start"]) for v in self._inputs]
+                self._error(f"at initialisation: {text}; no steady state taken (the "
+                            f"instance needs fmi2Reset or fmi2SetFMUstate)")
+            if problems:
+                return
+            u = self._u_raw
             for text in self._guard.new_warnings(u):
                 self._warning(f"at initialisation: {text}")
-            self._sim = self._engine.transient(u[0], u[1], dt_max_s=self._dt_max)
+            sim = self._initial_simulator()  # the one init-mode reads used, if any
+            self._init_point = (None, None, None)
+            self._sim = sim if sim is not None else self._engine.transient(
+                u[0], u[1], dt_max_s=self._dt_max)
             self._record()
             self._rest_inputs = list(u) if not problems else None
             self._held = dict(self._values)
@@ -201,6 +273,10 @@ class NclSlave(Fmi2Slave):
             return False
 
     def _step(self, current_time, step_size):
+        problem = self._rt.step_problem(step_size, self._dt_max)
+        if problem:
+            self._error(f"step at t={current_time!r} s rejected: {problem}; state unchanged")
+            return False
         if self._sim is None:
             self._error(f"step at t={current_time!r} s rejected: the engine has no valid "
                         f"initial state (see the initialisation error)")
@@ -242,6 +318,8 @@ class NclSlave(Fmi2Slave):
 
     def _set_fmu_state(self, state):
         try:
+            if "invalid" in state:
+                raise ValueError(state["invalid"])
             if state.get("guid") != self._itf["model_identifier"]:
                 raise ValueError(f"state of FMU {state.get('guid')!r}")
             if state["sim"] is not None:

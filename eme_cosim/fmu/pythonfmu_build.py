@@ -208,6 +208,12 @@ def validate(fmu_path):
     return list(validate_fmu(str(fmu_path)))
 
 
+#: A serialised FMU state starts with the guard layer's header (``ShimStateHeader`` in
+#: ``pythonfmu_shim.c``: tag, layout version, phase, time, last step status; 32 bytes on
+#: linux64), then pythonfmu's JSON.
+SERIALIZED_HEADER_BYTES = 32
+SERIALIZED_STATE_MAGIC = (0x454D5053).to_bytes(4, "little")
+
 #: The platform whose pythonfmu library gets the guard layer (the one this builder compiles
 #: for); pythonfmu's Windows binary stays as it is (README "FMU error policy").
 GUARDED_PLATFORM = "linux64"

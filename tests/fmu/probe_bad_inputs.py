@@ -1,9 +1,10 @@
 """Probe an FMU with bad inputs; run in a subprocess by test_bad_inputs.py.
 
 Usage: ``python probe_bad_inputs.py FMU KIND OUT.json`` with KIND ``physical`` (inputs W_f,
-A_n), ``normalised`` (W_f_norm, A_n_norm) or ``ncl``. Every case sets the inputs, calls
-fmi2DoStep and records the returned status, the FMI log messages, and whether the outputs
-stayed finite and unchanged. A second instance of the same FMU runs valid steps between the
+A_n), ``normalised`` (W_f_norm, A_n_norm) or ``ncl``. Every case saves the FMU state, sets the
+inputs, calls fmi2DoStep and records the returned status, the FMI log messages, and whether
+the outputs stayed finite and unchanged; it then restores the saved state (after fmi2Error
+the FMI 2.0 way to continue) and checks that a valid step works again. A second instance of the same FMU runs valid steps between the
 cases and must end exactly where a run on its own ends. Writes the results as JSON.
 """
 
@@ -58,6 +59,7 @@ def main(fmu, kind, out_path):
     t = 0.0
     done = 0
     for name, values in CASES[kind]:
+        saved = main_runner.get_state()
         before = main_runner.get(main_runner.outputs)
         main_runner.set(values)
         status, messages = _step(main_runner, t)
@@ -67,6 +69,9 @@ def main(fmu, kind, out_path):
             "message_status": [m[0] for m in messages],
             "outputs_finite": all(math.isfinite(v) for v in after),
             "outputs_unchanged": after == before})
+        if status != "OK":
+            main_runner.set_state(saved)
+        main_runner.free_state(saved)
         main_runner.set(GOOD[kind])
         status, _ = _step(main_runner, t)
         results["cases"][-1]["recovered"] = status == "OK"
@@ -96,9 +101,12 @@ def _solver_failure(fmu):
         runner.set({"dt_max": 2.0, "W_f": 1.6, "A_n": 0.26})
         runner.fmu.exitInitializationMode()
         before = runner.get(runner.outputs)
+        saved = runner.get_state()
         runner.set({"W_f": 2.4})
         status, messages = _step(runner, 0.0, 2.0)
         after = runner.get(runner.outputs)
+        if status != "OK":
+            runner.set_state(saved)
         runner.set({"W_f": 1.6})
         again, _ = _step(runner, 0.0, 0.01)
         return {"status": status, "messages": [m[1] for m in messages],

@@ -23,7 +23,7 @@ def _check_rejections(results, rejected, variable_of):
     by_case = {c["case"]: c for c in results["cases"]}
     for name in rejected:
         case = by_case[name]
-        assert case["status"] in ("Discard", "Error"), case
+        assert case["status"] == "Error", case  # README "FMU error policy"
         text = " ".join(case["messages"])
         assert variable_of[name] in text, case
         assert "expected" in text or "allowed" in text, case
@@ -36,8 +36,8 @@ def _check_rejections(results, rejected, variable_of):
     assert 1 in ok["message_status"]  # logged as fmi2Warning
     assert results["companion_equal"]
     init = results["init_with_nan"]
-    assert init["init_status"] == "OK" and any("nan" in m for m in init["init_messages"])
-    assert init["step_status"] in ("Discard", "Error") and init["outputs_finite"]
+    assert init["init_status"] == "Error" and any("nan" in m for m in init["init_messages"])
+    assert init["step_status"] == "Error" and init["outputs_finite"]
 
 
 def test_bad_inputs_physical_eme_fmu(synthetic_fmu, tmp_path):
@@ -49,7 +49,7 @@ def test_bad_inputs_physical_eme_fmu(synthetic_fmu, tmp_path):
     assert "is negative" in by_case["negative_fuel"]["messages"][0]
     assert "kg/s" in by_case["negative_fuel"]["messages"][0]
     alpha = results["alpha_leaves_domain"]
-    assert alpha["status"] in ("Discard", "Error"), alpha
+    assert alpha["status"] == "Error", alpha
     assert "n_HC" in alpha["messages"][0] and "domain" in alpha["messages"][0]
     assert alpha["alpha"] <= 1.1 + 1e-12  # the rejected state was not taken
 
@@ -67,6 +67,6 @@ def test_bad_inputs_ncl_fmu(ncl_fmu, tmp_path):
     names = {"nan": "W_f", "inf": "A_n", "negative_fuel": "W_f", "far_outside": "W_f"}
     _check_rejections(results, names, names)
     failure = results["solver_failure"]
-    assert failure["status"] in ("Discard", "Error"), failure
+    assert failure["status"] == "Error", failure
     assert "solver failed" in failure["messages"][0] and "W_f = 2.4" in failure["messages"][0]
     assert failure["outputs_finite"] and failure["recovered"]

@@ -12,7 +12,8 @@ from eme_cosim.cosim.runner import FmuRunner, StepRejected
 from eme_cosim.data.paths import normalised_path, standard_path
 from eme_cosim.data.table import Table
 from eme_cosim.eme.model import EMEModel
-from eme_cosim.fmu.pythonfmu_build import build_eme_fmu, validate
+from eme_cosim.fmu.pythonfmu_build import (SERIALIZED_HEADER_BYTES, SERIALIZED_STATE_MAGIC,
+                                           build_eme_fmu, validate)
 
 #: FMU vs in-process simulation of the same model on the same path (issue 4).
 EQUAL_TOL = 1e-9
@@ -213,7 +214,10 @@ def test_serialized_state_restores_exactly(synthetic_fmu):
                 rows.append(runner.get(["n_HC", "EPR"]))
             runs.append(rows)
     assert runs[0] == runs[1]
-    assert json.loads(bytes(data))["guid"] == synthetic_fmu.interface.model_identifier
+    # the guard layer's header, then pythonfmu's JSON
+    assert bytes(data)[:4] == SERIALIZED_STATE_MAGIC
+    header = SERIALIZED_HEADER_BYTES
+    assert json.loads(bytes(data)[header:])["guid"] == synthetic_fmu.interface.model_identifier
 
 
 def test_state_of_another_fmu_is_refused(synthetic_fmu, preset_fmus):
@@ -222,20 +226,21 @@ def test_state_of_another_fmu_is_refused(synthetic_fmu, preset_fmus):
         foreign = other.fmu.serializeFMUstate(other.get_state())
     with FmuRunner(synthetic_fmu.path, logging_on=True) as runner:
         runner.initialize({"W_f": 2.0, "A_n": 0.3})
+        own = runner.get_state()
         before = runner.get(["n_HC", "EPR"])
-        runner.set_state(runner.fmu.deSerializeFMUstate(foreign))
+        with pytest.raises(StepRejected) as info:
+            runner.set_state(runner.fmu.deSerializeFMUstate(foreign))
+        assert info.value.status == 3                    # fmi2Error (README "FMU error policy")
         assert runner.get(["n_HC", "EPR"]) == before
         assert any("not a state of this FMU" in m for _, m in runner.messages)
-        runner.step(0.0, STEP_S)  # still usable
+        runner.set_state(own)                            # the FMI 2.0 way on after fmi2Error
+        runner.step(0.0, STEP_S)
 
 
-def test_rejections_reach_the_importer_only_with_debug_logging(synthetic_fmu):
-    """pythonfmu 0.7 forwards log messages only with debug logging on (README, "Bad inputs").
-
-    The step is refused either way; its message arrives with loggingOn=True or after
-    fmi2SetDebugLogging(True), and not at all otherwise. Should a pythonfmu release lift the
-    limitation, this test fails and the README must say so.
-    """
+def test_rejections_reach_the_importer_with_or_without_debug_logging(synthetic_fmu):
+    """pythonfmu 0.7 alone forwards log messages only with debug logging on; the guard layer
+    takes them from it always and forwards errors and warnings whatever the setting, as the
+    native FMU does. A rejected step is fmi2Error with its one error message either way."""
     def rejected_step(logging_on, switch_on_later=False):
         with FmuRunner(synthetic_fmu.path, logging_on=logging_on) as runner:
             runner.initialize({"W_f": 2.0, "A_n": 0.28})
@@ -246,10 +251,9 @@ def test_rejections_reach_the_importer_only_with_debug_logging(synthetic_fmu):
                 runner.step(0.0, STEP_S)
             return info.value
 
-    off = rejected_step(False)
-    assert off.status == 2 and off.messages == []      # fmi2Discard, nothing logged
-    for rejection in (rejected_step(True), rejected_step(False, switch_on_later=True)):
-        assert rejection.status == 2
+    for rejection in (rejected_step(False), rejected_step(True),
+                      rejected_step(False, switch_on_later=True)):
+        assert rejection.status == 3
         assert [status for status, _ in rejection.messages] == [3]    # one fmi2Error
         assert "input W_f = nan kg/s is not finite" in rejection.messages[0][1]
 
