@@ -1,0 +1,237 @@
+"""The FMU conformance table (issue 14; README "FMU error policy"), for every FMU kind.
+
+The same importer mistakes and edge cases run against the Python EME FMU, the native C EME
+FMU (both of the same synthetic model) and the NCL FMU, each case in its own process
+(``conformance_child.py``), so a crash or a hang fails its test instead of taking pytest
+down. Every case asserts the documented status (fmi2Error = 3 for anything refused), the
+message naming the problem, and that the process survived to report. Debug logging is off:
+the errors reach the importer regardless.
+"""
+
+import json
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+CHILD = pathlib.Path(__file__).with_name("conformance_child.py")
+CASE_TIMEOUT_S = 180  # "never hangs": one case must finish well within this
+OK, ERROR = 0, 3
+KINDS = ("python_eme", "native_eme", pytest.param("ncl", marks=pytest.mark.slow))
+
+
+@pytest.fixture(scope="session")
+def native_conformance_fmu(fmu_dir, synthetic_model_path):
+    """The native FMU of the synthetic model (the same model as ``synthetic_fmu``)."""
+    from eme_cosim.fmu.native_build import build_native_fmu
+    return build_native_fmu(synthetic_model_path, fmu_dir / "conformance_native.fmu")
+
+
+@pytest.fixture(params=KINDS)
+def fmu(request):
+    """``(kind, path)`` of each FMU kind."""
+    kind = request.param
+    fixture = {"python_eme": "synthetic_fmu", "native_eme": "native_conformance_fmu",
+               "ncl": "ncl_fmu"}[kind]
+    return kind, request.getfixturevalue(fixture).path
+
+
+def run_case(fmu_path, case, tmp_path):
+    out = tmp_path / f"{case}.json"
+    proc = subprocess.run([sys.executable, str(CHILD), str(fmu_path), case, str(out)],
+                          capture_output=True, text=True, timeout=CASE_TIMEOUT_S)
+    # the host survived: exit status 0 (a segfault is -11, an abort -6)
+    assert proc.returncode == 0, (proc.returncode, proc.stdout[-2000:], proc.stderr[-3000:])
+    return json.loads(out.read_text())
+
+
+def statuses(result, label=None):
+    return [status for name, status in result["calls"] if label is None or name == label]
+
+
+def said(result, *words):
+    """One message holds every word (the problem, named)."""
+    return any(all(w in m for w in words) for m in result["messages"]), result["messages"]
+
+
+# ----------------------------------------------------------------- bad value references
+def test_unknown_value_reference_get(fmu, tmp_path):
+    r = run_case(fmu[1], "get_unknown_vr", tmp_path)
+    assert statuses(r, "getReal") == [ERROR, ERROR, OK], r
+    assert said(r, "unknown value reference 9999")[0], r
+    assert r["finite_after"]
+
+
+def test_unknown_value_reference_set(fmu, tmp_path):
+    r = run_case(fmu[1], "set_unknown_vr", tmp_path)
+    assert statuses(r, "setReal") == [ERROR, ERROR], r
+    assert said(r, "unknown value reference 9999")[0], r
+    assert said(r, "not allowed in error state")[0], r   # the instance is in error now
+    assert r["alive"]
+
+
+def test_set_output(fmu, tmp_path):
+    r = run_case(fmu[1], "set_output", tmp_path)
+    assert statuses(r, "setReal") == [ERROR], r
+    assert said(r, r["variable"], "cannot be set")[0], r
+    assert r["alive"]
+
+
+def test_set_constant(fmu, tmp_path):
+    r = run_case(fmu[1], "set_constant", tmp_path)
+    assert statuses(r, "setReal") == [ERROR], r
+    assert said(r, r["variable"], "cannot be set")[0], r
+
+
+def test_other_variable_types(fmu, tmp_path):
+    r = run_case(fmu[1], "other_types", tmp_path)
+    assert statuses(r)[-5:] == [ERROR, ERROR, ERROR, ERROR, OK], r
+    assert said(r, "fmi2GetBoolean", "Real variables only")[0], r
+    assert said(r, "fmi2GetInteger", "Real variables only")[0], r
+    assert r["alive"]
+
+
+# ----------------------------------------------------------------- states, instantiation
+def test_deserialize_junk(fmu, tmp_path):
+    r = run_case(fmu[1], "deserialize_junk", tmp_path)
+    assert statuses(r, "deSerializeFMUstate") == [ERROR], r
+    assert said(r, "fmi2DeSerializeFMUstate")[0], r
+    assert r["alive"]
+
+
+def test_wrong_guid(fmu, tmp_path):
+    r = run_case(fmu[1], "wrong_guid", tmp_path)
+    assert r["refused"], r
+    assert said(r, "GUID", "{00000000-0000-0000-0000-000000000001}")[0], r
+
+
+def test_model_exchange(fmu, tmp_path):
+    r = run_case(fmu[1], "model_exchange", tmp_path)
+    assert r["refused"], r
+    assert said(r, "Co-Simulation only")[0], r
+
+
+def test_resource_location_missing(fmu, tmp_path):
+    kind, path = fmu
+    r = run_case(path, "resource_missing", tmp_path)
+    if kind == "native_eme":
+        assert not r["refused"], r     # the model is compiled in; resources are documentation
+    else:
+        assert r["refused"], r
+        assert said(r, "resource location", "file:///nonexistent/eme-cosim/resources")[0], r
+
+
+def test_resource_location_non_ascii(fmu, tmp_path):
+    r = run_case(fmu[1], "resource_non_ascii", tmp_path)
+    assert statuses(r) and set(statuses(r)) == {OK}, r
+    assert r["finite"]
+
+
+# ----------------------------------------------------------------- steps
+@pytest.mark.parametrize("case, words", [
+    ("step_huge", ("1e+300", "needs more than")),
+    ("step_negative", ("communicationStepSize is -1",)),
+    ("step_zero", ("communicationStepSize is 0",)),
+    ("step_nan", ("communicationStepSize is nan",)),
+    ("step_inf", ("communicationStepSize is inf",)),
+])
+def test_bad_step_size(fmu, tmp_path, case, words):
+    r = run_case(fmu[1], case, tmp_path)
+    assert statuses(r, "doStep") == [ERROR], r
+    assert said(r, *words)[0], r
+    assert r["alive"]
+
+
+def test_bad_input_sample(fmu, tmp_path):
+    """A rejected input: fmi2Error with the message, the state unchanged, Terminated false,
+    LastSuccessfulTime at the start of the rejected step; fmi2SetFMUstate continues."""
+    r = run_case(fmu[1], "bad_input_step", tmp_path)
+    assert statuses(r, "doStep") == [OK, ERROR, OK], r
+    assert statuses(r, "setFMUstate") == [OK], r
+    assert said(r, "nan", "not finite")[0], r
+    assert r["terminated"] is False
+    assert r["last_successful_time"] == 0.01
+    assert r["outputs_unchanged"]
+    assert r["time_after_restore"] == 0.02
+
+
+def test_last_successful_time(fmu, tmp_path):
+    r = run_case(fmu[1], "last_successful_time", tmp_path)
+    assert r["initial"] == 0.0 and r["after_step"] == 0.01, r
+    assert r["terminated"] is False
+
+
+def test_life_cycle_out_of_order(fmu, tmp_path):
+    r = run_case(fmu[1], "step_before_init", tmp_path)
+    assert statuses(r) == [ERROR, ERROR, OK, OK, OK, OK], r
+    assert said(r, "fmi2DoStep", "not allowed in instantiated")[0], r
+
+
+def test_fmpy_simulate_with_a_bad_sample_fails_loudly(fmu, tmp_path):
+    """Never a silently short result: fmpy.simulate_fmu raises, and the reason is printed."""
+    r = run_case(fmu[1], "fmpy_simulate_bad_sample", tmp_path)
+    assert r["rows"] is None and r["error"] is not None, r
+    assert "fmi2DoStep failed with status 3" in r["error"], r
+    assert said(r, "nan", "not finite")[0], r
+
+
+# ----------------------------------------------------------------- parameters
+def test_fixed_parameter_after_initialisation(fmu, tmp_path):
+    r = run_case(fmu[1], "dt_max_after_init", tmp_path)
+    assert statuses(r, "setReal") == [ERROR], r
+    assert said(r, "dt_max", "fixed")[0], r
+    assert r["unchanged"]
+
+
+@pytest.mark.parametrize("case", ["dt_max_zero", "dt_max_nan"])
+def test_bad_dt_max(fmu, tmp_path, case):
+    r = run_case(fmu[1], case, tmp_path)
+    assert statuses(r, "setReal") == [ERROR], r
+    assert said(r, "dt_max", "rejected", "expected a finite")[0], r
+    assert r["dt_max"] == 0.01                  # the default is kept
+
+
+def test_tiny_dt_max_does_not_hang(fmu, tmp_path):
+    r = run_case(fmu[1], "dt_max_tiny", tmp_path)
+    assert statuses(r, "setReal") == [OK] and statuses(r, "doStep") == [ERROR], r
+    assert said(r, "needs more than", "dt_max = 1e-300")[0], r
+
+
+def test_coefficient_set_to_inf(fmu, tmp_path):
+    kind, path = fmu
+    if kind == "ncl":
+        pytest.skip("the NCL FMU has no tunable coefficients")
+    r = run_case(path, "coefficient_inf", tmp_path)
+    assert statuses(r, "setReal") == [ERROR], r
+    assert said(r, r["variable"], "inf")[0], r
+    assert r["unchanged"]
+
+
+# ----------------------------------------------------------------- values over the run
+def test_initialisation_mode_outputs_follow_the_inputs(fmu, tmp_path):
+    """Outputs read in initialization mode are the steady state of the inputs set there:
+    equal to those after fmi2ExitInitializationMode, which stay put while the inputs are
+    held, and not those of the start values."""
+    r = run_case(fmu[1], "init_mode_outputs", tmp_path)
+    assert set(statuses(r)) == {OK}, r
+    names = r["outputs"]
+    at_start, in_init = np.array(r["at_start"]), np.array(r["in_init"])
+    after_exit, after_steps = np.array(r["after_exit"]), np.array(r["after_steps"])
+    spool = names.index("n_HC")
+    assert in_init[spool] > at_start[spool] * 1.001, (at_start[spool], in_init[spool])
+    np.testing.assert_allclose(in_init, after_exit, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(after_steps, after_exit, rtol=1e-9, atol=1e-9)
+
+
+def test_reset_then_rerun(fmu, tmp_path):
+    r = run_case(fmu[1], "reset_rerun", tmp_path)
+    assert statuses(r, "reset") == [OK], r
+    assert r["equal"] and r["rows"] == 30
+
+
+def test_two_instances(fmu, tmp_path):
+    r = run_case(fmu[1], "two_instances", tmp_path)
+    assert set(statuses(r)) == {OK}, r
+    assert r["equal"]
