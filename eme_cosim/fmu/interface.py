@@ -91,6 +91,11 @@ class FmuVariable:
         What the variable is for the slave (see the module docstring).
     source : str
         The model variable it refers to (``n_HC`` for ``n_HC_norm``), or the coefficient name.
+    min, max : float or None
+        Inputs: the values the FMU accepts (outside, a step is refused); modelDescription
+        ``min``/``max``.
+    nominal : float or None
+        Inputs: a typical magnitude for importers' scaling (modelDescription ``nominal``).
     """
 
     name: str
@@ -103,6 +108,9 @@ class FmuVariable:
     start: object
     role: str
     source: str
+    min: object = None
+    max: object = None
+    nominal: object = None
 
     def to_dict(self):
         """JSON-ready dict (all fields)."""
@@ -226,6 +234,13 @@ def check_variables(variables):
         if not needs_start and v.start is not None:
             problems.append(f"{where}: start {v.start!r} given for initial={v.initial!r}; "
                             f"expected none")
+        if v.min is not None and v.max is not None:
+            if not (math.isfinite(v.min) and math.isfinite(v.max) and v.min < v.max):
+                problems.append(f"{where}: min {v.min!r}, max {v.max!r}; expected finite "
+                                f"min < max")
+            elif v.start is not None and not v.min <= v.start <= v.max:
+                problems.append(f"{where}: start {v.start!r} outside [min, max] = "
+                                f"[{v.min!r}, {v.max!r}]")
     if problems:
         raise FMUBuildError("FMU interface is inconsistent: " + "; ".join(problems))
 
@@ -237,16 +252,19 @@ class _Builder:
         self.variables = []
 
     def add(self, name, causality, variability, initial, unit, description, start, role,
-            source):
+            source, limits=None, nominal=None):
         """Append one variable; its value reference is its position."""
+        low, high = (None, None) if limits is None else (float(limits[0]), float(limits[1]))
         self.variables.append(FmuVariable(
             name=name, value_reference=len(self.variables), causality=causality,
             variability=variability, initial=initial, unit=unit, description=description,
-            start=None if start is None else float(start), role=role, source=source))
+            start=None if start is None else float(start), role=role, source=source,
+            min=low, max=high, nominal=None if nominal is None else float(nominal)))
 
-    def add_input(self, name, unit, description, start, source):
-        """A continuous input with a start value."""
-        self.add(name, "input", "continuous", None, unit, description, start, "input", source)
+    def add_input(self, name, unit, description, start, source, limits=None, nominal=None):
+        """A continuous input with a start value and, when known, its accepted range."""
+        self.add(name, "input", "continuous", None, unit, description, start, "input", source,
+                 limits, nominal)
 
     def add_output(self, name, unit, description, role, source):
         """A continuous output, calculated (no start value)."""
@@ -278,7 +296,8 @@ def _unit(units, name):
 
 
 def ncl_interface(outputs, units, scaling, dt_max_s, model_identifier,
-                  model_name="NCL turbofan", stop_time_s=180.0, step_size_s=0.01):
+                  model_name="NCL turbofan", stop_time_s=180.0, step_size_s=0.01,
+                  input_limits=None):
     """The interface of the NCL turbofan FMU.
 
     Parameters
@@ -297,6 +316,9 @@ def ncl_interface(outputs, units, scaling, dt_max_s, model_identifier,
         modelDescription modelName.
     stop_time_s, step_size_s : float
         DefaultExperiment stop time and communication step [s].
+    input_limits : mapping, optional
+        ``{input: (low, high)}`` the engine accepts (``engine.turbofan.INPUT_LIMITS``):
+        the inputs' ``min``/``max``.
 
     Returns
     -------
@@ -309,9 +331,10 @@ def ncl_interface(outputs, units, scaling, dt_max_s, model_identifier,
                             f"(models/engine/turbofan_scaling.json)")
     b = _Builder()
     for name in ("W_f", "A_n"):
-        low = scaling.ranges[name][0]
+        low, high = scaling.ranges[name]
         b.add_input(name, _unit(units, name), _describe(name) + "; starts at the low end of "
-                    "its normalisation range", low, name)
+                    "its normalisation range", low, name,
+                    limits=None if input_limits is None else input_limits[name], nominal=high)
     for name in outputs:
         b.add_output(name, _unit(units, name), _describe(name), "output", name)
     for name in outputs:
@@ -328,7 +351,8 @@ def ncl_interface(outputs, units, scaling, dt_max_s, model_identifier,
 
 def eme_interface(inputs, outputs, alpha, units, scaling, coefficients, model_identifier,
                   model_name="EME turbofan", n_states=None, linear_outputs=True,
-                  dt_max_s=0.01, stop_time_s=180.0, step_size_s=0.01, description=None):
+                  dt_max_s=0.01, stop_time_s=180.0, step_size_s=0.01, description=None,
+                  input_limits=None):
     """The interface of an EME model FMU (Python or native).
 
     Parameters
@@ -368,13 +392,16 @@ def eme_interface(inputs, outputs, alpha, units, scaling, coefficients, model_id
             raise FMUBuildError(f"model scaling has no range for {', '.join(missing)}; "
                                 f"expected ranges for every input and output")
     b = _Builder()
+    limits = input_limits or {}
     for name in inputs:
         if normalised_only:
             b.add_input(name + NORM_SUFFIX, "1", f"{_describe(name)}, normalised (paper "
-                        f"units, 0..1 over the identification range)", 0.0, name)
+                        f"units, 0..1 over the identification range)", 0.0, name,
+                        limits=limits.get(name), nominal=1.0)
         else:
             b.add_input(name, _unit(units, name), _describe(name) + "; starts at the low end "
-                        "of its normalisation range", scaling.ranges[name][0], name)
+                        "of its normalisation range", scaling.ranges[name][0], name,
+                        limits=limits.get(name), nominal=scaling.ranges[name][1])
     if not normalised_only:
         for name in outputs:
             b.add_output(name, _unit(units, name), _describe(name), "output", name)
@@ -456,4 +483,37 @@ def model_interface(model, model_identifier, dt_max_s=0.01, linear_outputs=True)
         model.inputs, model.outputs, model.alpha, model.units, model.scaling,
         model_coefficients(model), model_identifier,
         model_name=f"EME {model.name} (alpha = {', '.join(model.alpha)})",
-        n_states=len(model.states), linear_outputs=linear_outputs, dt_max_s=dt_max_s)
+        n_states=len(model.states), linear_outputs=linear_outputs, dt_max_s=dt_max_s,
+        input_limits=eme_input_limits(model))
+
+
+def eme_input_limits(model):
+    """``{input: (low, high)}``: the values the EME FMUs accept for each input.
+
+    The EME domain policy (README "Bad inputs"): a scheduling input's identified domain,
+    any other input's normalisation unit interval, widened by ``DOMAIN_MARGIN`` of the span
+    on each side, in the model's input units; a physical amount (a scaled model) is cut at
+    0. The slaves refuse values outside (``InputRule``); the modelDescription states it as
+    ``min``/``max``. (The runtime branch moves this rule into ``eme/domain.py``
+    ``input_ranges``; then this is ``(accept_low, hard_high)`` of each of its ranges.)
+
+    Parameters
+    ----------
+    model : EMEModel
+
+    Returns
+    -------
+    dict
+    """
+    from ..eme.model import DOMAIN_MARGIN
+
+    limits = {}
+    for name in model.inputs:
+        low, high = model.domain[name] if name in model.alpha else (0.0, 1.0)
+        span = high - low
+        hard = (low - DOMAIN_MARGIN * span, high + DOMAIN_MARGIN * span)
+        if model.scaling is not None:
+            hard = tuple(float(model.to_phys(name, v)) for v in hard)
+            hard = (max(hard[0], 0.0), hard[1])
+        limits[name] = (float(hard[0]), float(hard[1]))
+    return limits

@@ -158,6 +158,12 @@ def _add_variable(parent, v):
     real = {"unit": v.unit}
     if v.start is not None:
         real["start"] = repr(float(v.start))
+    # inputs: the accepted range and a typical magnitude (getattr: interfaces read from
+    # files written before these fields existed have none)
+    for key in ("min", "max", "nominal"):
+        value = getattr(v, key, None)
+        if value is not None:
+            real[key] = repr(float(value))
     ET.SubElement(node, "Real", real)
 
 

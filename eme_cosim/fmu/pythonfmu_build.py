@@ -123,6 +123,7 @@ def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None):
     """
     from ..data.locations import models_dir as default_models_dir
     from ..engine import load_turbofan
+    from ..engine.turbofan import INPUT_LIMITS
 
     models_dir = pathlib.Path(models_dir) if models_dir is not None else default_models_dir()
     engine = load_turbofan(models_dir=models_dir)
@@ -138,7 +139,7 @@ def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None):
     content = vendor.digest([*files, *data, ("slave.py", script), ("shim.c", shim)], options)
     tag = content[:10]
     interface = ncl_interface(engine.OUTPUTS, engine.UNITS, engine.scaling, dt_s,
-                              f"NCL_turbofan_{tag}")
+                              f"NCL_turbofan_{tag}", input_limits=INPUT_LIMITS)
     return _build(script, f"ncl_slave_{tag}", f"emecosim_ncl_{tag}", files, dict(data),
                   interface, content, out_path, {"models_dir": "models"}, needs_scipy=True)
 

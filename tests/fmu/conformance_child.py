@@ -389,6 +389,31 @@ def case_fmpy_simulate_bad_sample(path):
             "rows": rows}
 
 
+def case_input_limits(path):
+    """Each input a hair inside its modelDescription max and min, and a hair outside: is it
+    refused by the input range (a message naming the allowed range)?"""
+    p = Probe(path)
+    p.init()
+    md = {v.name: v for v in p.runner.model_description.modelVariables}
+    tried = []
+    for name in p.inputs:
+        low, high = float(md[name].min), float(md[name].max)
+        eps = 1e-9 * (high - low)  # a hair inside and outside (rounding of phys <-> norm)
+        for value in (high - eps, low + eps, high + eps, low - eps):
+            saved = p.runner.get_state()
+            p.call("setReal", p.runner.set, {name: value})
+            before = len(p.runner.messages)
+            p.call("doStep", p.runner.step, 0.0, STEP_S)
+            texts = [m for _, m in p.runner.messages[before:]]
+            tried.append({"input": name, "value": value, "status": p.calls[-1][1],
+                          "range_refused": any(f"input {name} = " in m and "allowed range" in m
+                                               for m in texts)})
+            p.call("setFMUstate", p.runner.set_state, saved)
+            p.runner.free_state(saved)
+            p.runner.set({name: p.start[name]})
+    return p.result(tried=tried)
+
+
 CASES = {name[len("case_"):]: function for name, function in globals().items()
          if name.startswith("case_")}
 

@@ -235,3 +235,21 @@ def test_two_instances(fmu, tmp_path):
     r = run_case(fmu[1], "two_instances", tmp_path)
     assert set(statuses(r)) == {OK}, r
     assert r["equal"]
+
+
+def test_input_min_max_are_the_accepted_range(fmu, tmp_path):
+    """modelDescription min/max of every input are exactly where the FMU's input range
+    starts refusing (the NCL's solver may still fail inside, far from its operating range:
+    that is another message)."""
+    kind, path = fmu
+    r = run_case(path, "input_limits", tmp_path)
+    tried = r["tried"]
+    assert len(tried) == 8, r
+    for k, t in enumerate(tried):
+        outside = k % 4 >= 2
+        assert t["range_refused"] == outside, t
+        if outside:
+            assert t["status"] == ERROR, t
+        elif kind != "ncl":
+            assert t["status"] == OK, t
+    assert statuses(r, "setFMUstate") == [OK] * 8, r
