@@ -148,6 +148,10 @@ def _build(script, module_name, package_name, package_entries, data_entries, int
            content, out_path, slave_config, needs_scipy):
     out_path = pathlib.Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
+    interface = dataclasses.replace(interface, description=interface.description + (
+        f". Runs in the importer's process on its Python 3 (pythonfmu), which needs numpy"
+        f"{' and scipy' if needs_scipy else ''} installed; Linux binary guarded "
+        f"(README \"FMU error policy\")"))
     with tempfile.TemporaryDirectory(prefix="emecosim_fmu_") as tmp:
         tmp = pathlib.Path(tmp)
         src = tmp / "src"

@@ -135,13 +135,15 @@ def case_deserialize_junk(path):
     return p.result(alive=p.call("getReal", p.outputs) is not None)
 
 
-def _raw_instantiate(path, kind=fmi2CoSimulation, guid=None, location=None):
+def _raw_instantiate(path, kind=fmi2CoSimulation, guid=None, location=None, prepare=None):
     md = read_model_description(path)
     unzip = extract(path)
     fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName="raw")
     if location is None:
         location = pathlib.Path(unzip, "resources").as_uri()
+    if prepare is not None:
+        prepare(md)
     printed = io.StringIO()
     with contextlib.redirect_stdout(printed):  # fmpy's default logger prints
         component = fmu.fmi2Instantiate(b"raw", kind, (guid or md.guid).encode(),
@@ -412,6 +414,35 @@ def case_input_limits(path):
             p.runner.free_state(saved)
             p.runner.set({name: p.start[name]})
     return p.result(tried=tried)
+
+
+class _Blocked:
+    """A meta-path finder that makes *package* unimportable (a host Python without it)."""
+
+    def __init__(self, package):
+        self.package = package
+
+    def find_spec(self, name, path=None, target=None):
+        if name == self.package or name.startswith(self.package + "."):
+            raise ImportError(f"No module named {name!r} (blocked by the test)")
+        return None
+
+
+def case_missing_package(path):
+    """Instantiate in a Python without numpy (EME) or scipy (NCL); fmpy has already imported
+    numpy for itself, so the package is blocked for imports from now on."""
+    chosen = {}
+
+    def block(md):
+        package = "scipy" if "NCL" in md.coSimulation.modelIdentifier else "numpy"
+        for name in [m for m in sys.modules if m == package or m.startswith(package + ".")]:
+            del sys.modules[name]
+        sys.meta_path.insert(0, _Blocked(package))
+        chosen["package"] = package
+
+    result = _raw_instantiate(path, prepare=block)
+    result["package"] = chosen["package"]
+    return result
 
 
 CASES = {name[len("case_"):]: function for name, function in globals().items()

@@ -253,3 +253,15 @@ def test_input_min_max_are_the_accepted_range(fmu, tmp_path):
         elif kind != "ncl":
             assert t["status"] == OK, t
     assert statuses(r, "setFMUstate") == [OK] * 8, r
+
+
+def test_host_python_without_numpy_or_scipy(fmu, tmp_path):
+    """A pythonfmu FMU in a Python lacking numpy (EME) or scipy (NCL): fmi2Instantiate fails
+    cleanly with a message naming the package (the native FMU needs no Python at all)."""
+    kind, path = fmu
+    r = run_case(path, "missing_package", tmp_path)
+    if kind == "native_eme":
+        assert not r["refused"], r
+        return
+    assert r["refused"], r
+    assert said(r, f"needs the Python package '{r['package']}'")[0], r
