@@ -97,9 +97,8 @@ class FmuRunner:
     instance_name : str, optional
         FMI instance name (default the file stem).
     logging_on : bool
-        FMI debug logging. The native FMU delivers errors and warnings either way;
-        pythonfmu 0.7 FMUs deliver no message at all unless it is on, so the harness
-        keeps it on.
+        FMI debug logging. Every eme-cosim FMU delivers errors and warnings either way
+        (README "FMU error policy"); it adds the debug messages.
 
     Attributes
     ----------
