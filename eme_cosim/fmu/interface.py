@@ -380,6 +380,9 @@ def eme_interface(inputs, outputs, alpha, units, scaling, coefficients, model_id
         DefaultExperiment [s].
     description : str, optional
         Model description (default names the scheduling variables).
+    input_limits : mapping, optional
+        ``{input: (low, high)}`` the FMU accepts (:func:`eme_input_limits`): the inputs'
+        ``min``/``max``.
 
     Returns
     -------
