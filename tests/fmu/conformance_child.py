@@ -168,16 +168,18 @@ def case_resource_missing(path):
 
 def case_resource_non_ascii(path):
     folder = tempfile.mkdtemp(prefix="J\u00fcrgen \u00e4 ")
+    tempfile.tempdir = folder  # FmuRunner extracts the FMU under it: a non-ASCII resources path
     try:
         copy = pathlib.Path(folder) / "M\u00fcller.fmu"
         shutil.copyfile(path, copy)
         p = Probe(copy)
+        location = pathlib.Path(p.runner._unzip).as_uri()
         p.init()
         p.call("doStep", p.runner.step, 0.0, STEP_S)
         values = p.call("getReal", p.outputs)
         p.runner.close()
         return p.result(finite=values is not None and all(map(math.isfinite, values)),
-                        location=str(copy))
+                        location=location)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
 

@@ -125,6 +125,7 @@ def test_resource_location_missing(fmu, tmp_path):
 
 def test_resource_location_non_ascii(fmu, tmp_path):
     r = run_case(fmu[1], "resource_non_ascii", tmp_path)
+    assert "J%C3%BCrgen%20%C3%A4%20" in r["location"], r   # what the importer passes
     assert statuses(r) and set(statuses(r)) == {OK}, r
     assert r["finite"]
 
