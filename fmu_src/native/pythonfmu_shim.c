@@ -122,9 +122,11 @@ typedef struct {
     fmi2SerializeFMUstateTYPE *serialize;
     fmi2DeSerializeFMUstateTYPE *deserialize;
     fmi2DoStepTYPE *do_step;
+    void (*finalize)(void); /* finalizePythonInterpreter */
 } Inner;
 
 static Inner INNER; /* filled once by load_inner; read-only afterwards */
+
 
 static void *symbol(void *handle, const char *name, int *missing)
 {
@@ -133,6 +135,21 @@ static void *symbol(void *handle, const char *name, int *missing)
         *missing = 1;
     }
     return address;
+}
+
+/* pythonfmu 0.7 releases its interpreter holder (a static shared_ptr) from a library
+ * destructor that _dl_fini runs after the C++ static destructors have already destroyed that
+ * shared_ptr: valgrind shows the invalid read, and a C host (now and then a Python host)
+ * aborts after its work is done (docs/pythonfmu_defects.md, item 7). Releasing it here, from
+ * an atexit handler registered after pythonfmu's library was loaded (so it runs before that
+ * library's static destructors), leaves both later calls with an empty shared_ptr. (In a C
+ * host this is where pythonfmu finalizes the interpreter it started; with scipy loaded,
+ * Py_Finalize itself crashes now and then: docs/pythonfmu_defects.md.) */
+static void release_interpreter(void)
+{
+    if (INNER.finalize != NULL) {
+        INNER.finalize();
+    }
 }
 
 /* Load pythonfmu's library from the folder of this one; NULL on success, else a message. */
@@ -189,6 +206,13 @@ static const char *load_inner(char *error, size_t capacity)
     if (missing) {
         snprintf(error, capacity, "pythonfmu's library %s lacks FMI functions", path);
         return error;
+    }
+    {
+        void *address = dlsym(handle, "finalizePythonInterpreter");
+        memcpy(&INNER.finalize, &address, sizeof address);
+        if (address != NULL) {
+            atexit(release_interpreter);
+        }
     }
     INNER.handle = handle;
     return NULL;

@@ -266,3 +266,54 @@ def test_host_python_without_numpy_or_scipy(fmu, tmp_path):
         return
     assert r["refused"], r
     assert said(r, f"needs the Python package '{r['package']}'")[0], r
+
+
+# ----------------------------------------------------------------- a plain C host
+HOST_SOURCE = pathlib.Path(__file__).with_name("c_driver") / "python_host.c"
+HOST_RUNS = 5  # pythonfmu 0.7 without the guard layer aborted every one of them at exit
+
+
+@pytest.fixture(scope="session")
+def python_host(tmp_path_factory):
+    """The C host ``c_driver/python_host.c``, compiled; skips without a shared libpython."""
+    import shutil
+    import sysconfig
+
+    from eme_cosim.fmu.native_build import fmi_header_dir
+
+    libpython = pathlib.Path(sysconfig.get_config_var("LIBDIR") or "",
+                             sysconfig.get_config_var("INSTSONAME") or "")
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if not libpython.is_file() or cc is None:
+        pytest.skip(f"needs a shared libpython ({libpython}) and a C compiler")
+    out = tmp_path_factory.mktemp("host") / "python_host"
+    subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{fmi_header_dir()}",
+                    str(HOST_SOURCE), "-o", str(out)], check=True, capture_output=True)
+    return out, libpython
+
+
+@pytest.mark.parametrize("kind", ["python_eme"])
+def test_c_host_with_libpython_exits_cleanly(python_host, kind, request, tmp_path):
+    """A C host that returns from main after fmi2FreeInstance exits with status 0, every
+    time (the guard layer releases pythonfmu's interpreter holder before its exit-time
+    destructor would read freed memory). Not the NCL FMU: there Py_Finalize of the
+    interpreter pythonfmu started crashes now and then in scipy's clean-up
+    (docs/pythonfmu_defects.md, item 7)."""
+    import os
+    import zipfile
+
+    import numpy
+
+    host, libpython = python_host
+    built = request.getfixturevalue({"python_eme": "synthetic_fmu", "ncl": "ncl_fmu"}[kind])
+    with zipfile.ZipFile(built.path) as zf:
+        zf.extractall(tmp_path)
+    library = tmp_path / "binaries" / "linux64" / f"{built.interface.model_identifier}.so"
+    env = dict(os.environ, LD_PRELOAD=str(libpython),
+               PYTHONPATH=str(pathlib.Path(numpy.__file__).resolve().parents[1]))
+    for _ in range(HOST_RUNS):
+        proc = subprocess.run([str(host), str(library), built.guid,
+                               (tmp_path / "resources").as_uri()],
+                              capture_output=True, text=True, timeout=CASE_TIMEOUT_S, env=env)
+        assert proc.returncode == 0, (proc.returncode, proc.stdout, proc.stderr[-2000:])
+        assert "host done ok" in proc.stdout
