@@ -12,6 +12,7 @@ policy"); and fmpy's validator must find no problem, else :class:`FMUBuildError`
 
 import contextlib
 import dataclasses
+import importlib.util
 import io
 import json
 import logging
@@ -146,6 +147,7 @@ def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None):
 
 def _build(script, module_name, package_name, package_entries, data_entries, interface,
            content, out_path, slave_config, needs_scipy):
+    _check_default_step(interface)
     out_path = pathlib.Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     interface = dataclasses.replace(interface, description=interface.description + (
@@ -176,6 +178,21 @@ def _build(script, module_name, package_name, package_entries, data_entries, int
                             + "; ".join(problems))
     LOG.info("wrote %s (GUID %s, module %s)", out_path, guid, module_name)
     return BuildResult(out_path, interface, guid, module_name, package_name)
+
+
+def _check_default_step(interface):
+    """Refuse a default ``dt_max`` with which the FMU could not take its own default
+    communication step (the slave refuses a step needing more than ``MAX_SUBSTEPS`` internal
+    steps, ``fmu_src/fmu_runtime.py``: e.g. ``--dt 1e-300``)."""
+    spec = importlib.util.spec_from_file_location("_emecosim_fmu_runtime",
+                                                  vendor.fmu_source("fmu_runtime.py"))
+    runtime = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(runtime)
+    dt_max = next(v.start for v in interface.variables if v.name == "dt_max")
+    problem = runtime.step_problem(float(interface.step_size_s), float(dt_max))
+    if problem:
+        raise FMUBuildError(f"dt_max {dt_max!r} s: the FMU could not take its default "
+                            f"communication step: {problem}")
 
 
 def _pythonfmu_build(slave_script, dest, project_files):

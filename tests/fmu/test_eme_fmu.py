@@ -309,3 +309,13 @@ def test_float_api_is_the_array_api(synthetic_model_path):
         assert stepped == reference.tolist()
         assert np.max(np.abs(np.array(model.output_floats(stepped, u))
                              - model.output(reference, u))) <= 1e-14
+
+
+def test_export_refuses_a_dt_max_too_small_for_the_default_step(synthetic_model_path, tmp_path):
+    """``export --dt 1e-300`` (issue 14): every step of such an FMU would be refused."""
+    from eme_cosim.errors import FMUBuildError
+
+    with pytest.raises(FMUBuildError, match=r"dt_max 1e-300 s.*needs more than 100000"):
+        build_eme_fmu(synthetic_model_path, tmp_path / "tiny.fmu", dt_max_s=1e-300)
+    assert not (tmp_path / "tiny.fmu").exists()
+    build_eme_fmu(synthetic_model_path, tmp_path / "small.fmu", dt_max_s=1e-7)  # 1e5 steps
