@@ -23,11 +23,12 @@ import textwrap
 from ..errors import FMUBuildError
 from ..eme import model as eme_model_module
 from ..eme import polynomial
+from .vendor import FMU_SRC
 
 LOG = logging.getLogger(__name__)
 
 #: Folder of the C template and the hand-written FMI layer.
-NATIVE_SOURCE_DIR = pathlib.Path(__file__).resolve().parents[2] / "fmu_src" / "native"
+NATIVE_SOURCE_DIR = FMU_SRC / "native"
 
 TEMPLATE_NAME = "eme_model.c.in"
 #: Files of an FMU's ``sources/`` folder, in compile order (listed in the modelDescription).

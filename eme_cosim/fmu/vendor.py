@@ -3,9 +3,10 @@
 An FMU must run where eme-cosim is not installed, and two FMUs in one process must not share
 module names (pythonfmu issue 228: the second one would silently get the first one's
 modules). So the builder copies ``eme_cosim/__init__.py``, ``errors.py``, ``data/`` and the
-model runtime (``eme/`` or ``engine/``), plus ``fmu_src/fmu_runtime.py``, into a package named
-after a digest of everything that defines the FMU's behaviour. Those modules use only
-relative imports (docs/CONTRACTS.md), so the copy works under any name.
+model runtime (``eme/`` or ``engine/``), plus ``fmu_src/fmu_runtime.py`` (the repository's
+folder, or the wheel's bundled copy: :func:`eme_cosim.data.locations.resource_dir`), into a
+package named after a digest of everything that defines the FMU's behaviour. Those modules use
+only relative imports (docs/CONTRACTS.md), so the copy works under any name.
 """
 
 import hashlib
@@ -13,11 +14,12 @@ import pathlib
 import re
 import shutil
 
+from ..data.locations import resource_dir
 from ..errors import FMUBuildError
 
 PACKAGE_ROOT = pathlib.Path(__file__).resolve().parents[1]
-REPO_ROOT = PACKAGE_ROOT.parent
-FMU_SRC = REPO_ROOT / "fmu_src"
+#: Slave scripts, FMU runtime and C templates.
+FMU_SRC = resource_dir("fmu_src")
 
 #: Parts of eme_cosim every FMU carries.
 COMMON_PARTS = ("__init__.py", "errors.py", "data")
@@ -27,8 +29,9 @@ def fmu_source(name):
     """Path of a file in ``fmu_src/``; :class:`FMUBuildError` if it is missing."""
     path = FMU_SRC / name
     if not path.is_file():
-        raise FMUBuildError(f"FMU source {path} is missing; expected the repository's fmu_src/ "
-                            f"folder beside the eme_cosim package")
+        raise FMUBuildError(f"FMU source {path} is missing; expected the fmu_src/ folder of the "
+                            f"repository (editable install) or of the wheel "
+                            f"(eme_cosim/_bundled/fmu_src); reinstall eme-cosim")
     return path
 
 

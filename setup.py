@@ -1,0 +1,61 @@
+"""Build hook: the repository's top-level ``models/`` and ``fmu_src/`` go into the package.
+
+The repository keeps the engine data (``models/``: engine definition, maps with their
+provenance, presets, identified models) and the FMU sources (``fmu_src/``: slave scripts,
+runtime, C templates) as top-level folders. A wheel carries them as
+``eme_cosim/_bundled/models`` and ``eme_cosim/_bundled/fmu_src``, where
+``eme_cosim.data.locations`` finds them with ``importlib.resources``. An editable install reads
+the folders in place (``locations`` falls back to the checkout layout), so nothing is copied
+then. Everything else is declared in pyproject.toml.
+"""
+
+import pathlib
+
+from setuptools import setup
+from setuptools.command.build_py import build_py
+
+ROOT = pathlib.Path(__file__).resolve().parent
+#: Folder inside the package; eme_cosim/data/locations.py BUNDLED_FOLDER names the same one.
+BUNDLED = pathlib.Path("eme_cosim", "_bundled")
+#: Top-level folder -> file patterns that run time needs. The generator scripts in models/
+#: (extract_pycycle_maps.py, generate_*.py) need the repository and the dev tools: not shipped.
+RESOURCES = {
+    "models": ("*.json", "*.md"),
+    "fmu_src": ("*.py", "*.c", "*.h", "*.c.in"),
+}
+
+
+def resource_files():
+    """``(path inside the wheel, source path)`` of every bundled file, sorted."""
+    found = set()
+    for folder, patterns in RESOURCES.items():
+        base = ROOT / folder
+        if not base.is_dir():
+            raise SystemExit(f"{base} is missing: the wheel must carry the {folder}/ folder")
+        for pattern in patterns:
+            for path in base.rglob(pattern):
+                if path.is_file() and "__pycache__" not in path.parts:
+                    found.add((str(BUNDLED / folder / path.relative_to(base)), path))
+    return sorted(found)
+
+
+class build_py_with_resources(build_py):
+    """``build_py`` that also copies :data:`RESOURCES` below ``eme_cosim/_bundled``."""
+
+    def run(self):
+        super().run()
+        if getattr(self, "editable_mode", False):
+            return
+        for target, source in resource_files():
+            dest = pathlib.Path(self.build_lib, target)
+            self.mkpath(str(dest.parent))
+            self.copy_file(str(source), str(dest), preserve_mode=False)
+
+    def get_outputs(self, include_bytecode=True):
+        outputs = super().get_outputs(include_bytecode)
+        if getattr(self, "editable_mode", False):
+            return outputs
+        return outputs + [str(pathlib.Path(self.build_lib, t)) for t, _ in resource_files()]
+
+
+setup(cmdclass={"build_py": build_py_with_resources})
