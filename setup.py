@@ -17,25 +17,25 @@ from setuptools.command.build_py import build_py
 ROOT = pathlib.Path(__file__).resolve().parent
 #: Folder inside the package; eme_cosim/data/locations.py BUNDLED_FOLDER names the same one.
 BUNDLED = pathlib.Path("eme_cosim", "_bundled")
-#: Top-level folder -> file patterns that run time needs. The generator scripts in models/
-#: (extract_pycycle_maps.py, generate_*.py) need the repository and the dev tools: not shipped.
+#: Top-level folder -> file suffixes left out. Every other file ships. The generator scripts
+#: in models/ (extract_pycycle_maps.py, generate_*.py) need the repository and the dev tools.
 RESOURCES = {
-    "models": ("*.json", "*.md"),
-    "fmu_src": ("*.py", "*.c", "*.h", "*.c.in"),
+    "models": (".py", ".pyc"),
+    "fmu_src": (".pyc",),
 }
 
 
 def resource_files():
     """``(path inside the wheel, source path)`` of every bundled file, sorted."""
-    found = set()
-    for folder, patterns in RESOURCES.items():
+    found = []
+    for folder, left_out in RESOURCES.items():
         base = ROOT / folder
         if not base.is_dir():
             raise SystemExit(f"{base} is missing: the wheel must carry the {folder}/ folder")
-        for pattern in patterns:
-            for path in base.rglob(pattern):
-                if path.is_file() and "__pycache__" not in path.parts:
-                    found.add((str(BUNDLED / folder / path.relative_to(base)), path))
+        for path in base.rglob("*"):
+            if (path.is_file() and "__pycache__" not in path.parts
+                    and path.suffix not in left_out):
+                found.append((str(BUNDLED / folder / path.relative_to(base)), path))
     return sorted(found)
 
 

@@ -5,4 +5,5 @@ builders vendor ``eme_cosim.errors`` and the runtime subpackages into FMU resour
 those copies must import without the rest of the package.
 """
 
+#: The package version: the one source (pyproject.toml reads this constant at build time).
 __version__ = "0.1.0"

@@ -46,7 +46,7 @@ def _run(argv, cwd, env=None, timeout=600):
 
 @pytest.fixture(scope="module")
 def dists(tmp_path_factory):
-    """``(wheel, sdist)`` built offline with this environment's setuptools."""
+    """``(wheel, sdist, source copy)`` built offline with this environment's setuptools."""
     tmp = tmp_path_factory.mktemp("packaging")
     source = tmp / "source"
     shutil.copytree(REPO, source, ignore=IGNORED)
@@ -57,21 +57,22 @@ def dists(tmp_path_factory):
     wheels, sdists = sorted(out.glob("*.whl")), sorted(out.glob("*.tar.gz"))
     assert [w.name for w in wheels] == [f"eme_cosim-{VERSION}-py3-none-any.whl"]
     assert [s.name for s in sdists] == [f"eme_cosim-{VERSION}.tar.gz"]
-    return wheels[0], sdists[0]
+    return wheels[0], sdists[0], source
 
 
-def _shipped_data():
-    """Paths inside the wheel of every run-time file of models/ and fmu_src/."""
-    expected = {f"{BUNDLED}/models/{p.relative_to(REPO / 'models').as_posix()}"
-                for pattern in ("*.json", "*.md") for p in (REPO / "models").rglob(pattern)}
-    expected |= {f"{BUNDLED}/fmu_src/{p.relative_to(REPO / 'fmu_src').as_posix()}"
-                 for p in (REPO / "fmu_src").rglob("*")
-                 if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc"}
+def _shipped_data(source):
+    """Paths inside the wheel of every run-time file of models/ and fmu_src/ in *source*: all
+    files but the generator scripts of models/ (which need the repository)."""
+    expected = set()
+    for folder in ("models", "fmu_src"):
+        for p in (source / folder).rglob("*"):
+            if p.is_file() and not (folder == "models" and p.suffix == ".py"):
+                expected.add(f"{BUNDLED}/{folder}/{p.relative_to(source / folder).as_posix()}")
     return expected
 
 
 def test_wheel_contents_and_metadata(dists):
-    wheel, sdist = dists
+    wheel, sdist, source = dists
     with zipfile.ZipFile(wheel) as zf:
         names = set(zf.namelist())
         metadata = zf.read(f"{DIST_INFO}/METADATA").decode()
@@ -83,8 +84,8 @@ def test_wheel_contents_and_metadata(dists):
         assert not set(parts) & set(FORBIDDEN_PARTS), name
         assert not name.endswith(FORBIDDEN_SUFFIXES), name
         assert not parts[-1].startswith("test_"), name
-    package = {f"eme_cosim/{p.relative_to(REPO / 'eme_cosim').as_posix()}"
-               for p in (REPO / "eme_cosim").rglob("*.py") if "__pycache__" not in p.parts}
+    package = {f"eme_cosim/{p.relative_to(source / 'eme_cosim').as_posix()}"
+               for p in (source / "eme_cosim").rglob("*.py")}
     assert package <= names
     for must in ("models/engine/turbofan.json", "models/maps/FanMap.json",
                  "models/maps/PROVENANCE.md", "models/presets/paper_wf_an.json",
@@ -93,7 +94,7 @@ def test_wheel_contents_and_metadata(dists):
                  "fmu_src/native/eme_model.c.in", "fmu_src/native/fmi2_cosim.c"):
         assert f"{BUNDLED}/{must}" in names
     data = {n for n in names if n.startswith(BUNDLED + "/")}
-    assert data == _shipped_data()          # run-time data only: no generator scripts
+    assert data == _shipped_data(source)          # run-time data only: no generator scripts
     # nothing besides the package modules and the bundled data
     assert names - package - data == {f"{DIST_INFO}/{n}" for n in (
         "METADATA", "WHEEL", "entry_points.txt", "top_level.txt", "RECORD", "licenses/LICENSE")}
@@ -128,7 +129,7 @@ def test_wheel_contents_and_metadata(dists):
 @pytest.fixture(scope="module")
 def fresh_venv(dists, tmp_path_factory):
     """A new virtual environment holding only the wheel, plus this environment's packages."""
-    wheel, _ = dists
+    wheel = dists[0]
     venv = tmp_path_factory.mktemp("fresh") / "venv"
     _run([sys.executable, "-m", "venv", "--without-pip", venv], cwd=venv.parent)
     python = venv / "bin" / "python"
