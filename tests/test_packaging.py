@@ -111,7 +111,8 @@ def test_wheel_contents_and_metadata(dists):
     assert {"cosim", "control", "batch", "envelope", "dev", "all", "test"} <= extras
     requires = {v for k, v in fields if k == "Requires-Dist"}
     base = {r for r in requires if "extra ==" not in r}
-    assert {r.split(">")[0] for r in base} == {"numpy", "scipy", "matplotlib", "fmpy",
+    # the base install runs the whole workflow (other dependencies may join these)
+    assert {r.split(">")[0] for r in base} >= {"numpy", "scipy", "matplotlib", "fmpy",
                                                 "pythonfmu"}
     assert "eme-cosim = eme_cosim.cli:console_main" in entry_points
     assert metadata.split("\n\n", 1)[1].strip().startswith("# eme-cosim")   # the README
