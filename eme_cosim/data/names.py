@@ -89,3 +89,69 @@ def shown(value, limit=40):
         return text
     size = f" ({len(value)} characters)" if isinstance(value, str) else ""
     return f"{text[:limit]}...{size}"
+
+
+# ------------------------------------------------------------------ free text and units
+#: Longest free text accepted (model name, descriptions) [characters].
+MAX_TEXT_LENGTH = 200
+
+TEXT_RULE = (f"printable text (no control, format or bidirectional-override characters), "
+             f"at most {MAX_TEXT_LENGTH} characters")
+
+#: The grammar of a unit string (``kg/s``, ``m2``, ``rpm``, ``%``, ``1/s``): ASCII letters,
+#: digits and ``% / ^ . _ -``, at most :data:`MAX_UNIT_LENGTH` characters.
+MAX_UNIT_LENGTH = 32
+UNIT_PATTERN = re.compile(r"[A-Za-z0-9%/^._-]+\Z")
+
+UNIT_RULE = (f"a unit: ASCII letters, digits and '%/^._-', 1-{MAX_UNIT_LENGTH} characters")
+
+
+def text_problem(text, what="text", max_length=MAX_TEXT_LENGTH):
+    """The problem with *text* as a free text (model name, description), or ``None``.
+
+    Free text reaches XML attributes, C comments and C strings (always escaped there), log
+    lines and error messages: it must be one printable line. ``str.isprintable`` refuses
+    control characters (XML 1.0 cannot carry most of them, even escaped), format characters
+    such as the bidirectional overrides U+202A-U+202E and U+2066-U+2069 (which make text
+    display in another order than it is), line and paragraph separators, surrogates and
+    unassigned code points.
+
+    Parameters
+    ----------
+    text : object
+        The candidate text.
+    what : str
+        How the message refers to it (e.g. ``"name"``).
+    max_length : int
+        Longest text accepted [characters].
+
+    Returns
+    -------
+    str or None
+        A one-line message naming *what*, the (shortened, escaped) value and the rule.
+    """
+    if isinstance(text, str) and len(text) <= max_length and text.isprintable():
+        return None
+    rule = TEXT_RULE if max_length == MAX_TEXT_LENGTH else TEXT_RULE.replace(
+        str(MAX_TEXT_LENGTH), str(max_length))
+    return f"{what} is {shown(text)}; expected {rule}"
+
+
+def unit_problem(unit, what="unit"):
+    """The problem with *unit* as a unit string, or ``None`` when it is valid.
+
+    Parameters
+    ----------
+    unit : object
+        The candidate unit.
+    what : str
+        How the message refers to it (e.g. ``"units.W_f"``).
+
+    Returns
+    -------
+    str or None
+        A one-line message naming *what*, the (shortened, escaped) value and the rule.
+    """
+    if isinstance(unit, str) and len(unit) <= MAX_UNIT_LENGTH and UNIT_PATTERN.match(unit):
+        return None
+    return f"{what} is {shown(unit)}; expected {UNIT_RULE}"

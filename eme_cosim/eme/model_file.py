@@ -29,9 +29,11 @@ Runtime module: standard library, numpy, ``..errors`` and ``..data`` only.
 import json
 import math
 
+from ..data.names import name_problem, shown, text_problem, unit_problem
 from ..data.scaling import Normalisation
 from ..errors import ModelFileError
 from .model import EMEModel, model_file_error
+from .structure import Structure
 
 FORMAT = "eme-cosim-model"
 FORMAT_VERSION = 1
@@ -71,6 +73,9 @@ def save_model(model, path):
         If a coefficient is not finite (never written).
     """
     data = model_to_dict(model)
+    named = _name_problems(data)
+    if named:  # a model file that load_model would refuse is never written
+        raise model_file_error(named, f"{path}: refusing to write")
     bad = [f"{v}.{k}" for v, c in data["em_coefficients"].items() for k, x in c.items()
            if not math.isfinite(x)]
     bad += [k for k, x in data["dynamic_coefficients"].items() if not math.isfinite(x)]
@@ -133,25 +138,37 @@ def model_from_dict(data, source="model"):
     for field in ("fit", "provenance"):
         if field in data and not isinstance(data[field], dict):
             problems.append(f"{field} is {data[field]!r}; expected an object")
+    if not problems:
+        # the roles first (Structure.problems: names, repeats, roles), so no later message
+        # ever prints an invalid name
+        problems.extend(Structure(*(data[f] for f in _LIST_FIELDS)).problems())
+    problems.extend(_name_problems(data))
     scaling = None
     if "scaling" not in data:
         problems.append("scaling is missing; expected {name: [low, high]} or null")
+    elif problems:
+        pass  # bad names (or other fields): the ranges are not read, to keep messages clean
     elif data["scaling"] is not None:
         try:
             scaling = Normalisation.from_dict(data["scaling"])
         except ModelFileError as exc:
             problems.append(str(exc))
     units = data.get("units")
-    if isinstance(units, dict):
-        bad = [k for k, v in units.items() if not isinstance(v, str)]
-        if bad:
-            problems.append(f"units of {', '.join(bad)} are not strings")
     if problems:
         raise model_file_error(problems, source)
     expected_units = set(data["states"]) | set(data["inputs"]) | set(data["outputs"])
     missing_units = sorted(expected_units - set(units))
     if missing_units:
         problems.append(f"units lacks {', '.join(missing_units)}")
+    extra_units = sorted(set(units) - expected_units)
+    if extra_units:
+        problems.append(f"units has {', '.join(extra_units)}, which are not variables of the "
+                        f"model")
+    if scaling is not None:
+        extra_ranges = sorted(set(scaling.ranges) - expected_units)
+        if extra_ranges:
+            problems.append(f"scaling has {', '.join(extra_ranges)}, which are not variables "
+                            f"of the model")
     try:
         model = EMEModel(
             states=data["states"], inputs=data["inputs"], outputs=data["outputs"],
@@ -159,13 +176,63 @@ def model_from_dict(data, source="model"):
             dynamic_coefficients=data["dynamic_coefficients"], domain=data["domain"],
             units=units, scaling=scaling, steady_alpha=data.get("steady_alpha"),
             fit=data.get("fit"), provenance=data.get("provenance"),
-            name=str(data.get("name", "eme")))
+            name=data.get("name", "eme"))
     except ModelFileError as exc:
         problems.extend(getattr(exc, "problems", [str(exc)]))
         model = None
     if problems:
         raise model_file_error(problems, source)
     return model
+
+
+def _name_problems(data):
+    """Every field of a parsed model file that holds names or text, checked.
+
+    Names (roles, and the keys of ``units``, ``scaling``, ``domain``, ``em_coefficients``
+    and its tables, ``dynamic_coefficients``) must be variable names
+    (:mod:`eme_cosim.data.names`): they become C identifiers, comments and strings of the
+    native FMU, FMU variable names and CSV columns. The roles are checked by
+    :meth:`Structure.problems`; the keys here, before any message prints them. ``units``
+    values are unit strings, ``name`` is printable text.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed model file (fields of the wrong type are reported elsewhere).
+
+    Returns
+    -------
+    list of str
+        One message per problem (empty when every name is valid).
+    """
+    problems = []
+    name = data.get("name", "eme")
+    if (problem := text_problem(name, "name")) is not None:
+        problems.append(problem)
+    elif not name.strip():
+        problems.append(f"name is {shown(name)}; expected a non-empty model name")
+
+    # a bad role name is reported once, as the role (Structure.problems), not as every key
+    roles = {v for f in _LIST_FIELDS if isinstance(data.get(f), list) for v in data[f]
+             if isinstance(v, str)}
+
+    def keys(field, table):
+        if isinstance(table, dict):
+            problems.extend(p for i, key in enumerate(table) if key not in roles
+                            and (p := name_problem(key, f"{field} key {i}")) is not None)
+
+    for field in ("units", "scaling", "domain", "em_coefficients", "dynamic_coefficients"):
+        keys(field, data.get(field))
+    em = data.get("em_coefficients")
+    if isinstance(em, dict):
+        for variable, table in em.items():
+            if name_problem(variable) is None:
+                keys(f"em_coefficients.{variable}", table)
+    units = data.get("units")
+    if isinstance(units, dict):
+        problems.extend(p for key, unit in units.items() if name_problem(key) is None
+                        and (p := unit_problem(unit, f"units.{key}")) is not None)
+    return problems
 
 
 def _finite_or_null(value):

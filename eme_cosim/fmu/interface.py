@@ -40,7 +40,9 @@ Variable roles
 import dataclasses
 import json
 import math
+import re
 
+from ..data.names import name_problem, shown, text_problem
 from ..errors import FMUBuildError
 
 #: Units known to :mod:`eme_cosim.fmu.model_description` (``UnitDefinitions``).
@@ -67,6 +69,38 @@ ROLES = ("input", "output", "output_norm", "alpha", "linear", "coefficient", "st
          "scale_low", "scale_high")
 
 NORM_SUFFIX = "_norm"
+
+#: Longest model name, model description or variable description of an interface
+#: [characters] (they are made of a model file's name and up to a few variable names).
+MAX_INTERFACE_TEXT = 1000
+
+#: ``source`` of a ``linear`` variable: the 0-based matrix entry.
+LINEAR_SOURCE = re.compile(r"[ABCD]\[[0-9]+,[0-9]+\]\Z")
+
+
+def fmi_name_problem(name, what="FMU variable name"):
+    """The problem with *name* as an FMU variable name, or ``None`` when it is valid.
+
+    FMU variable names are variable names (:mod:`eme_cosim.data.names`), or such names
+    joined by ``.`` (``norm.W_f.low``: the structured naming convention).
+
+    Parameters
+    ----------
+    name : object
+        The candidate name.
+    what : str
+        How the message refers to it.
+
+    Returns
+    -------
+    str or None
+        A one-line message, or ``None``.
+    """
+    if isinstance(name, str) and len(name) <= 4 * 64 and all(
+            name_problem(part) is None for part in name.split(".")):
+        return None
+    return (f"{what} is {shown(name)}; expected variable names (identifiers) joined by '.'"
+            f", at most {4 * 64} characters")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -143,6 +177,14 @@ class FmuInterface:
     normalised_only: bool = False
 
     def __post_init__(self):
+        problems = []
+        for problem in (name_problem(self.model_identifier, "model_identifier"),
+                        text_problem(self.model_name, "model_name", MAX_INTERFACE_TEXT),
+                        text_problem(self.description, "description", MAX_INTERFACE_TEXT)):
+            if problem is not None:
+                problems.append(problem)
+        if problems:
+            raise FMUBuildError("FMU interface is inconsistent: " + "; ".join(problems))
         check_variables(self.variables)
 
     def by_role(self, *roles):
@@ -193,13 +235,24 @@ class FmuInterface:
 def check_variables(variables):
     """Raise :class:`FMUBuildError` listing every inconsistency in *variables*.
 
-    Checks: value references are 0..N-1 in order, names are unique, attributes are valid FMI
-    values, units are known, descriptions are present, start values are finite where FMI
-    requires a start (inputs, parameters, constants).
+    Checks: names follow :func:`fmi_name_problem`, value references are 0..N-1 in order,
+    names are unique, attributes are valid FMI values, units are known, descriptions are
+    present and printable text, sources are variable names (or matrix entries of ``linear``
+    variables), start values are finite where FMI requires a start (inputs, parameters,
+    constants).
+
+    Parameters
+    ----------
+    variables : sequence of FmuVariable
+        In value-reference order.
     """
     problems = []
     seen = set()
     for index, v in enumerate(variables):
+        bad_name = fmi_name_problem(v.name, f"variable {index} name")
+        if bad_name is not None:
+            problems.append(bad_name)
+            continue
         where = f"variable {v.name!r}"
         if v.value_reference != index:
             problems.append(f"{where}: value_reference {v.value_reference}; expected {index}")
@@ -214,11 +267,18 @@ def check_variables(variables):
         if v.initial not in INITIALS:
             problems.append(f"{where}: initial {v.initial!r}; expected one of {INITIALS}")
         if v.unit not in KNOWN_UNITS:
-            problems.append(f"{where}: unit {v.unit!r}; expected one of {KNOWN_UNITS}")
+            problems.append(f"{where}: unit {shown(v.unit)}; expected one of {KNOWN_UNITS}")
         if v.role not in ROLES:
             problems.append(f"{where}: role {v.role!r}; expected one of {ROLES}")
         if not v.description:
             problems.append(f"{where}: empty description")
+        elif (bad := text_problem(v.description, "description", MAX_INTERFACE_TEXT)):
+            problems.append(f"{where}: {bad}")
+        if not (name_problem(v.source) is None
+                or (v.role == "linear" and isinstance(v.source, str)
+                    and LINEAR_SOURCE.match(v.source))):
+            problems.append(f"{where}: source {shown(v.source)}; expected a variable name"
+                            + (" or 'A[i,j]'..'D[i,j]'" if v.role == "linear" else ""))
         needs_start = (v.causality in ("input", "parameter") or v.variability == "constant"
                        or v.initial in ("exact", "approx"))
         if needs_start and not (isinstance(v.start, (int, float)) and math.isfinite(v.start)):
@@ -266,6 +326,25 @@ class _Builder:
                          value, f"scale_{end}", name)
 
 
+def _check_names(fields):
+    """Raise :class:`FMUBuildError` unless every name in *fields* is a variable name.
+
+    Names become FMU variable names, C strings and comments of the native FMU and XML of
+    the modelDescription, so the interface refuses anything but identifiers
+    (:mod:`eme_cosim.data.names`) before building a single variable.
+
+    Parameters
+    ----------
+    fields : mapping of str to iterable
+        ``{field label: names}``, e.g. ``{"inputs": model.inputs}``.
+    """
+    problems = [problem for field, names in fields.items()
+                for i, name in enumerate(names)
+                if (problem := name_problem(name, f"{field}[{i}]")) is not None]
+    if problems:
+        raise FMUBuildError("FMU interface: " + "; ".join(problems))
+
+
 def _describe(name):
     return DESCRIPTIONS.get(name, name.replace("_", " "))
 
@@ -273,7 +352,7 @@ def _describe(name):
 def _unit(units, name):
     unit = units.get(name, "1")
     if unit not in KNOWN_UNITS:
-        raise FMUBuildError(f"unit of {name} is {unit!r}; expected one of {KNOWN_UNITS}")
+        raise FMUBuildError(f"unit of {name} is {shown(unit)}; expected one of {KNOWN_UNITS}")
     return unit
 
 
@@ -302,6 +381,7 @@ def ncl_interface(outputs, units, scaling, dt_max_s, model_identifier,
     -------
     FmuInterface
     """
+    _check_names({"outputs": outputs})
     missing = [n for n in ("W_f", "A_n", *outputs) if n not in scaling]
     if missing:
         raise FMUBuildError(f"engine scaling has no range for {', '.join(missing)}; expected "
@@ -361,6 +441,8 @@ def eme_interface(inputs, outputs, alpha, units, scaling, coefficients, model_id
     -------
     FmuInterface
     """
+    _check_names({"inputs": inputs, "outputs": outputs, "alpha": alpha,
+                  "coefficients": list(coefficients)})
     normalised_only = scaling is None
     if not normalised_only:
         missing = [n for n in [*inputs, *outputs] if n not in scaling]

@@ -20,6 +20,7 @@ import pathlib
 import re
 import textwrap
 
+from ..data.names import shown
 from ..errors import FMUBuildError
 from ..eme import model as eme_model_module
 from ..eme import polynomial
@@ -42,6 +43,15 @@ PAPER_TABLES = {
 }
 
 _PLACEHOLDER = re.compile(r"\{\{([A-Z_]+)\}\}")
+#: Characters :func:`c_string` escapes although they are printable ASCII.
+_STRING_UNSAFE = frozenset('"\\?')
+#: Characters :func:`_comment` replaces although they are printable ASCII.
+_COMMENT_UNSAFE = frozenset("\\?")
+#: Between two adjacent comment delimiter characters (``*/``, ``/*``, ``//``, ``**``).
+_COMMENT_PAIR = re.compile(r"(?<=[*/])(?=[*/])")
+#: What a GUID may be: ``{uuid}`` of :func:`eme_cosim.fmu.model_description.guid_for` (or a
+#: tag such as ``eme-batch``), short enough for the 64-byte field of a serialised FMU state.
+_GUID = re.compile(r"[A-Za-z0-9{}_.-]{1,63}\Z")
 _MATRIX_SOURCE = re.compile(r"^([ABCD])\[(\d+),(\d+)\]$")
 
 
@@ -57,23 +67,65 @@ def c_double(value):
 
 
 def c_string(text):
-    """A C string literal of *text* (backslashes, quotes and control characters escaped)."""
+    """A C string literal of *text* that holds nothing but its bytes.
+
+    One of the two gates through which text of a model file reaches generated C (with
+    :func:`_comment`). Printable ASCII stays as it is except ``"``, ``\\`` and ``?`` (no
+    trigraph can form); every other byte of the UTF-8 encoding, control characters
+    included, becomes a three-digit octal escape (octal, not hex: ``\\x`` escapes swallow
+    the hex digits that follow them). Lone surrogates are written as ``\\uXXXX`` text.
+
+    Parameters
+    ----------
+    text : object
+        The text (``str()`` is taken).
+
+    Returns
+    -------
+    str
+        The literal, quotes included.
+    """
     out = []
-    for ch in str(text):
-        if ch in ('"', "\\"):
-            out.append("\\" + ch)
-        elif ch == "\n":
-            out.append("\\n")
-        elif ord(ch) < 32 or ord(ch) > 126:
-            out.append("?" if ord(ch) > 126 else " ")
-        else:
-            out.append(ch)
+    for byte in str(text).encode("utf-8", errors="backslashreplace"):
+        ch = chr(byte)
+        out.append(ch if 0x20 <= byte <= 0x7E and ch not in _STRING_UNSAFE
+                   else f"\\{byte:03o}")
     return '"' + "".join(out) + '"'
 
 
 def _comment(text):
-    """Text safe inside a C block comment."""
-    return str(text).replace("*/", "* /")
+    """*text* made inert inside a C block comment.
+
+    One of the two gates through which text of a model file reaches generated C (with
+    :func:`c_string`). Keeps printable ASCII except ``\\`` (a backslash-newline splices
+    lines, so ``*\\`` + newline + ``/`` would close the comment) and ``?`` (``??/`` is a
+    backslash in C99 trigraph mode); every other character, newlines included, becomes
+    ``<U+XXXX>``. A space is put between any two adjacent ``*`` / ``/``, so neither ``*/``
+    (end of the comment) nor ``/*`` (``-Wcomment``) nor ``//`` remains.
+
+    Parameters
+    ----------
+    text : object
+        The text (``str()`` is taken).
+
+    Returns
+    -------
+    str
+        Text without newlines that cannot end the comment it is put in.
+    """
+    kept = "".join(ch if (" " <= ch <= "~" and ch not in _COMMENT_UNSAFE)
+                   else f"<U+{ord(ch):04X}>" for ch in str(text))
+    return _COMMENT_PAIR.sub(" ", kept)
+
+
+def _note(text):
+    """*text* as a one-line C block comment (through :func:`_comment`)."""
+    return f"/* {_comment(text)} */"
+
+
+def _item(value, label):
+    """An initialiser item with a comment: ``value /* label */``."""
+    return f"{value} {_note(label)}"
 
 
 def _block(text, indent=""):
@@ -141,6 +193,14 @@ class _Context:
             problems.append(f"interface has {len(steps)} 'step' parameter(s); expected one "
                             f"(dt_max)")
         self.n_linear_outputs = len(interface.by_role("linear"))
+        idents = {}
+        for v in self.coefficient_vars:
+            idents.setdefault(_coefficient_identifier(v.source), []).append(v.source)
+        clashes = [names for names in idents.values() if len(names) > 1]
+        if clashes:
+            problems.append("coefficients " + "; ".join(", ".join(shown(n) for n in names)
+                                                        for names in clashes)
+                            + " give the same C enumerator")
         if problems:
             raise FMUBuildError("native FMU generator: " + "; ".join(problems))
 
@@ -197,8 +257,7 @@ def _sizes(ctx):
         ("HAS_SCALING", int(m.scaling is not None), "1: inputs/outputs in physical units"),
     ]
     width = max(len(r[0]) for r in rows) + 1
-    lines = [f"#define {name.ljust(width)}{value} /* {_comment(text)} */"
-             for name, value, text in rows]
+    lines = [f"#define {name.ljust(width)}{value} {_note(text)}" for name, value, text in rows]
     return "\n".join(lines)
 
 
@@ -222,7 +281,7 @@ def _coefficients(ctx):
     for k, v in enumerate(ctx.coefficient_vars):
         ident = _coefficient_identifier(v.source)
         note = f"{v.source} = {v.start!r}: {what[v.source]}"
-        line = f"    {ident} = {k}, /* {_comment(note)} */"
+        line = f"    {ident} = {k}, {_note(note)}"
         if len(line) > 100:  # long note: on its own lines above the enumerator
             line = _block(note, indent="    ") + f"\n    {ident} = {k},"
         enum_lines.append(line)
@@ -240,10 +299,10 @@ def _structure(ctx):
     z = s.z_names
     lines = [_block("Position in z = [x, u] of every scheduling variable (alpha order)."),
              "static const int ALPHA_POS[NALPHA] = {",
-             _array([f"{p} /* {z[p]} */" for p in s.alpha_pos]), "};", "",
+             _array([_item(p, z[p]) for p in s.alpha_pos]), "};", "",
              _block("Position in z of every free variable (deviation not identically zero)."),
              "static const int FREE_POS[NFREE] = {",
-             _array([f"{p} /* {z[p]} */" for p in s.free_pos]), "};", "",
+             _array([_item(p, z[p]) for p in s.free_pos]), "};", "",
              _block("Exponent rows of the manifold polynomials (lexicographic, the paper's "
                     "table order)."),
              "static const int EXPONENTS[N_TERMS][NALPHA] = {",
@@ -255,8 +314,10 @@ def _structure(ctx):
     rows = []
     for var in s.em_vars:
         idents = [_coefficient_identifier(n) for n in s.em_coefficient_names(var, m.em_order)]
-        body = textwrap.wrap(", ".join(idents), width=88)
-        rows.append(f"    /* {var}_e */\n    {{" + "\n     ".join(body) + "}")
+        # never break an identifier (long variable names give long enumerators)
+        body = textwrap.wrap(", ".join(idents), width=88, break_long_words=False,
+                             break_on_hyphens=False)
+        rows.append(f"    {_note(var + '_e')}\n    {{" + "\n     ".join(body) + "}")
     lines.append(",\n".join(rows))
     lines.append("};")
     g_names, h_names = s.dynamic_names_grid()
@@ -266,7 +327,7 @@ def _structure(ctx):
         for i, row in enumerate(grid):
             entries = ["{" + ", ".join(_coefficient_identifier(t) for t in entry) + "}"
                        for entry in row]
-            out.append(f"    /* {label[i]} */ {{" + ", ".join(entries) + "}")
+            out.append(f"    {_note(label[i])} {{" + ", ".join(entries) + "}")
         return ",\n".join(out)
 
     lines += ["", _block("Slots of the affine terms [alpha_1 .. alpha_m, 1] of G = identified "
@@ -303,18 +364,17 @@ def _structure(ctx):
     lines += ["", _block("Steady state: scheduling states to solve for, from the manifold "
                          "equations u_j = u_je(alpha) of the free inputs "
                          "(EMEModel.steady_alpha_for_inputs)."),
-              f"#define N_UNKNOWN {len(unknown)} /* "
-              + (", ".join(s.alpha[k] for k in unknown) or "none: alpha holds inputs only")
-              + " */",
+              f"#define N_UNKNOWN {len(unknown)} "
+              + _note(", ".join(s.alpha[k] for k in unknown) or "none: alpha holds inputs only"),
               f"#define STEADY_MAX_ROOTS {n_starts} /* one per Newton start */"]
     if unknown:
         lines += ["#if N_UNKNOWN > 0",
                   "static const int UNKNOWN_ALPHA[N_UNKNOWN] = {"
-                  + ", ".join(f"{k} /* {s.alpha[k]} */" for k in unknown) + "};",
+                  + ", ".join(_item(k, s.alpha[k]) for k in unknown) + "};",
                   "static const int STEADY_ROW[N_UNKNOWN] = {"
-                  + ", ".join(f"{r} /* {s.em_vars[r]}_e */" for r in eq_rows) + "};",
+                  + ", ".join(_item(r, s.em_vars[r] + "_e") for r in eq_rows) + "};",
                   "static const int STEADY_INPUT[N_UNKNOWN] = {"
-                  + ", ".join(f"{t} /* {s.inputs[t]} */" for t in targets) + "};",
+                  + ", ".join(_item(t, s.inputs[t]) for t in targets) + "};",
                   "#endif"]
     lines += ["", "/* Names for messages. */",
               "static const char *const STATE_NAMES[NX] = {"
@@ -396,7 +456,7 @@ def _domain(ctx):
 
 def _double_array(declaration, values, names):
     """``static const double NAME[N] = {...};`` with a comment per value, wrapped."""
-    items = [f"{c_double(v)} /* {_comment(n)} */" for v, n in zip(values, names)]
+    items = [_item(c_double(v), n) for v, n in zip(values, names)]
     line = f"{declaration} = {{" + ", ".join(items) + "};"
     if len(line) <= 100:
         return line
@@ -444,7 +504,7 @@ def _variables(ctx):
         else:
             index = 0
         start = c_double(v.start) if v.start is not None else "0.0"
-        rows.append(f"    /* {v.value_reference:3d} */ {{{c_string(v.name)}, {roles[v.role]}, "
+        rows.append(f"    /* {int(v.value_reference):3d} */ {{{c_string(v.name)}, {roles[v.role]}, "
                     f"{index}, {start}, {c_string(v.unit)}}}")
     if any(vr is None for vr in input_vr):
         raise FMUBuildError("native FMU generator: interface lacks an input variable for "
@@ -486,6 +546,9 @@ def generate_model_source(model, interface, guid, template_path=None):
         If the interface and the model disagree, the template is missing or a placeholder
         is left unfilled.
     """
+    if not (isinstance(guid, str) and _GUID.match(guid)):
+        raise FMUBuildError(f"native FMU generator: GUID is {shown(guid)}; expected 1-63 "
+                            f"characters among letters, digits and '{{}}_.-'")
     ctx = _Context(model, interface)
     path = pathlib.Path(template_path) if template_path else NATIVE_SOURCE_DIR / TEMPLATE_NAME
     try:
@@ -493,8 +556,9 @@ def generate_model_source(model, interface, guid, template_path=None):
     except OSError as exc:
         raise FMUBuildError(f"cannot read the C template {path}: {exc}") from None
     fill = {
-        "MODEL_IDENTIFIER": _comment(interface.model_identifier),
-        "GUID": guid,
+        "MODEL_IDENTIFIER_COMMENT": _comment(interface.model_identifier),
+        "MODEL_IDENTIFIER_STRING": c_string(interface.model_identifier),
+        "GUID_STRING": c_string(guid),
         "HEADER_COMMENT": _header_comment(ctx),
         "SIZES": _sizes(ctx),
         "DOMAIN_MARGIN": c_double(eme_model_module.DOMAIN_MARGIN),
