@@ -173,7 +173,9 @@ def _digest(model_bytes, options):
 
 
 def _c_identifier(text, limit):
-    ident = "".join(ch if ch.isalnum() else "_" for ch in text)[:limit].strip("_")
+    # ASCII only: str.isalnum() is true for 'é' or Arabic-Indic digits, not C identifiers
+    ident = "".join(ch if ch.isascii() and ch.isalnum() else "_" for ch in text)[:limit]
+    ident = ident.strip("_")
     return ident or "model"
 
 

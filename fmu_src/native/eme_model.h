@@ -68,6 +68,16 @@ EME_INTERNAL fmi2Status eme_model_set_real(EmeModel *m, fmi2ValueReference vr, f
 EME_INTERNAL fmi2Status eme_model_get_real(EmeModel *m, fmi2ValueReference vr,
                                            fmi2Real *value, EmePhase phase, void *env);
 
+/* Check a restored instance block (fmi2SetFMUstate, fmi2DeSerializeFMUstate): returns 1 and
+ * writes what is wrong into text[size] if a value is one the model never holds (non-finite
+ * coefficients, states or normalised inputs, dt_max <= 0, flags other than 0/1, and when
+ * `initialized`, scheduling variables beyond the extrapolation limit); else returns 0. */
+EME_INTERNAL int eme_model_state_problem(const EmeModel *m, int initialized, char *text,
+                                         size_t size);
+
+/* After a restore: forget the cached outputs, recomputed from the restored data on use. */
+EME_INTERNAL void eme_model_restored(EmeModel *m);
+
 /* Settle on the steady state of the inputs held now (fmi2ExitInitializationMode). */
 EME_INTERNAL fmi2Status eme_model_initialize(EmeModel *m, void *env);
 

@@ -25,7 +25,7 @@
 
 /* Tag and layout version of FMU states and serialised FMU states. */
 #define FMU_STATE_MAGIC 0x454D4553u /* "EMES" */
-#define FMU_STATE_VERSION 1u
+#define FMU_STATE_VERSION 2u /* 2: checksum trailer */
 
 typedef struct {
     fmi2CallbackFunctions functions; /* copy of the importer's callbacks */
@@ -452,14 +452,51 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 /* ------------------------------------------------------------------------------------- */
 /* FMU state: copies, serialisation                                                        */
 
+/* Layout of an FMU state (fmi2GetFMUstate) and of its serialised form (the same bytes):
+ *
+ *     StateHeader | EmeModel block | 8-byte FNV-1a 64 checksum (little-endian)
+ *
+ * The checksum covers every byte before it; with it, the size, tag, version, block size
+ * and GUID of the header, and the ranges of the restored values (state_problem), a
+ * corrupted or foreign state is refused with a message before anything is restored. It
+ * detects every corruption of one byte (each FNV-1a step is a bijection of the running
+ * hash) and random damage with probability 1 - 2^-64; it is an integrity check, not an
+ * authentication: a state is trusted data of the importer, like the FMU itself. */
+#define STATE_CHECKSUM_SIZE 8u
+
 static size_t state_size(void)
 {
-    return sizeof(StateHeader) + eme_model_size();
+    return sizeof(StateHeader) + eme_model_size() + STATE_CHECKSUM_SIZE;
+}
+
+static unsigned long long state_checksum(const unsigned char *bytes, size_t n)
+{
+    unsigned long long hash = 14695981039346656037ULL; /* FNV-1a 64 offset basis */
+    size_t i;
+    for (i = 0; i < n; i++) {
+        hash ^= (unsigned long long)bytes[i];
+        hash *= 1099511628211ULL; /* FNV 64 prime */
+    }
+    return hash;
+}
+
+static unsigned long long stored_checksum(const unsigned char *buffer)
+{
+    const unsigned char *p = buffer + state_size() - STATE_CHECKSUM_SIZE;
+    unsigned long long value = 0;
+    unsigned int i;
+    for (i = 0; i < STATE_CHECKSUM_SIZE; i++) {
+        value |= (unsigned long long)p[i] << (8u * i);
+    }
+    return value;
 }
 
 static void write_state(const Component *comp, unsigned char *buffer)
 {
     StateHeader header;
+    unsigned long long checksum;
+    unsigned int i;
+    size_t body = state_size() - STATE_CHECKSUM_SIZE;
     memset(&header, 0, sizeof header);
     header.magic = FMU_STATE_MAGIC;
     header.version = FMU_STATE_VERSION;
@@ -472,6 +509,82 @@ static void write_state(const Component *comp, unsigned char *buffer)
     header.last_step_status = comp->last_step_status;
     memcpy(buffer, &header, sizeof header);
     memcpy(buffer + sizeof header, comp->model, eme_model_size());
+    checksum = state_checksum(buffer, body);
+    for (i = 0; i < STATE_CHECKSUM_SIZE; i++) {
+        buffer[body + i] = (unsigned char)((checksum >> (8u * i)) & 0xFFu);
+    }
+}
+
+/* Refuse a state: log why, return fmi2Error, leave the instance as it was (its own data
+ * and phase are untouched, so it stays usable: a bad state is a bad argument). */
+static fmi2Status refuse_state(Component *comp, const char *function, const char *problem)
+{
+    eme_log(comp, fmi2Error, EME_LOG_ERROR, "%s: FMU state refused: %s; instance unchanged",
+            function, problem);
+    return fmi2Error;
+}
+
+/* What is wrong with the state in `buffer` (of `size` bytes, aligned for an EmeModel), or
+ * NULL. `text` receives the message. */
+static const char *state_problem(const unsigned char *buffer, size_t size, char *text,
+                                 size_t text_size)
+{
+    StateHeader header;
+    unsigned long long stored, computed;
+    char detail[MESSAGE_CAPACITY / 4];
+    if (size != state_size()) {
+        snprintf(text, text_size, "it has %lu bytes; expected %lu", (unsigned long)size,
+                 (unsigned long)state_size());
+        return text;
+    }
+    stored = stored_checksum(buffer);
+    computed = state_checksum(buffer, size - STATE_CHECKSUM_SIZE);
+    if (stored != computed) {
+        snprintf(text, text_size, "checksum mismatch (stored %016llx, computed %016llx): "
+                 "corrupted or not written by this FMU", stored, computed);
+        return text;
+    }
+    memcpy(&header, buffer, sizeof header);
+    if (header.magic != FMU_STATE_MAGIC || header.version != FMU_STATE_VERSION ||
+        header.model_size != eme_model_size()) {
+        snprintf(text, text_size, "not a state of this FMU (tag %08x, version %u, model "
+                 "block of %lu bytes; expected %08x, %u, %lu)", header.magic, header.version,
+                 (unsigned long)header.model_size, FMU_STATE_MAGIC, FMU_STATE_VERSION,
+                 (unsigned long)eme_model_size());
+        return text;
+    }
+    if (memchr(header.guid, '\0', sizeof header.guid) == NULL ||
+        strcmp(header.guid, EME_GUID) != 0) {
+        snprintf(text, text_size, "it belongs to GUID '%.63s'; this FMU is '%s'",
+                 header.guid, EME_GUID);
+        return text;
+    }
+    if (header.phase != EME_PHASE_INSTANTIATED && header.phase != EME_PHASE_INITIALIZATION &&
+        header.phase != EME_PHASE_STEPPING && header.phase != EME_PHASE_TERMINATED) {
+        snprintf(text, text_size, "phase %d; expected one a state can be taken in",
+                 (int)header.phase);
+        return text;
+    }
+    if (!isfinite(header.time) || (header.stop_time_defined && isnan(header.stop_time)) ||
+        (header.stop_time_defined != fmi2True && header.stop_time_defined != fmi2False)) {
+        snprintf(text, text_size, "time %g, stop time %g (defined: %d); expected finite "
+                 "times and a boolean", header.time, header.stop_time,
+                 (int)header.stop_time_defined);
+        return text;
+    }
+    if ((unsigned int)header.last_step_status > (unsigned int)fmi2Pending) {
+        snprintf(text, text_size, "last step status %d; expected an fmi2Status",
+                 (int)header.last_step_status);
+        return text;
+    }
+    if (eme_model_state_problem((const EmeModel *)(const void *)(buffer + sizeof header),
+                                header.phase == EME_PHASE_STEPPING ||
+                                    header.phase == EME_PHASE_TERMINATED,
+                                detail, sizeof detail)) {
+        snprintf(text, text_size, "model data out of range: %s", detail);
+        return text;
+    }
+    return NULL;
 }
 
 /* Check a state buffer; on success copy it into the component. */
@@ -479,30 +592,18 @@ static fmi2Status read_state(Component *comp, const unsigned char *buffer, size_
                              const char *function)
 {
     StateHeader header;
-    if (size != state_size()) {
-        return fail(comp, "%s: FMU state has %lu bytes; expected %lu", function,
-                    (unsigned long)size, (unsigned long)state_size());
+    char text[MESSAGE_CAPACITY / 2];
+    if (state_problem(buffer, size, text, sizeof text) != NULL) {
+        return refuse_state(comp, function, text);
     }
     memcpy(&header, buffer, sizeof header);
-    if (header.magic != FMU_STATE_MAGIC || header.version != FMU_STATE_VERSION ||
-        header.model_size != eme_model_size()) {
-        return fail(comp, "%s: not an FMU state of this FMU (bad tag, version or size)",
-                    function);
-    }
-    if (strncmp(header.guid, EME_GUID, sizeof header.guid - 1) != 0) {
-        return fail(comp, "%s: FMU state belongs to GUID '%.63s'; this FMU is '%s'", function,
-                    header.guid, EME_GUID);
-    }
-    if (header.phase == EME_PHASE_ERROR || (unsigned int)header.phase >
-                                               (unsigned int)EME_PHASE_TERMINATED) {
-        return fail(comp, "%s: FMU state was taken in an error state", function);
-    }
     comp->phase = header.phase;
     comp->time = header.time;
     comp->stop_time = header.stop_time;
     comp->stop_time_defined = header.stop_time_defined;
     comp->last_step_status = header.last_step_status;
     memcpy(comp->model, buffer + sizeof header, eme_model_size());
+    eme_model_restored(comp->model);
     return fmi2OK;
 }
 
@@ -591,35 +692,38 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
                                    size_t size, fmi2FMUstate *FMUstate)
 {
+    static const char function[] = "fmi2DeSerializeFMUstate";
     Component *comp = (Component *)c;
-    unsigned char *buffer;
-    StateHeader header;
-    if (!check_call(comp, "fmi2DeSerializeFMUstate", ANY_PHASE)) {
+    unsigned char *scratch;
+    char text[MESSAGE_CAPACITY / 2];
+    if (!check_call(comp, function, ANY_PHASE)) {
         return fmi2Error;
     }
     if (serializedState == NULL || FMUstate == NULL) {
-        return fail(comp, "fmi2DeSerializeFMUstate: NULL buffer or FMU state pointer");
+        return refuse_state(comp, function, "NULL buffer or FMU state pointer");
     }
     if (size != state_size()) {
-        return fail(comp, "fmi2DeSerializeFMUstate: serialised state has %lu bytes; "
-                    "expected %lu", (unsigned long)size, (unsigned long)state_size());
+        snprintf(text, sizeof text, "it has %lu bytes; expected %lu", (unsigned long)size,
+                 (unsigned long)state_size());
+        return refuse_state(comp, function, text);
     }
-    memcpy(&header, serializedState, sizeof header);
-    if (header.magic != FMU_STATE_MAGIC || header.version != FMU_STATE_VERSION ||
-        header.model_size != eme_model_size() ||
-        strncmp(header.guid, EME_GUID, sizeof header.guid - 1) != 0) {
-        return fail(comp, "fmi2DeSerializeFMUstate: not a serialised state of this FMU "
-                    "(GUID %s)", EME_GUID);
+    /* checked in an aligned copy of our own, so a refused state overwrites nothing */
+    scratch = (unsigned char *)comp->functions.allocateMemory(1, state_size());
+    if (scratch == NULL) {
+        return fail(comp, "%s: out of memory", function);
     }
-    buffer = (unsigned char *)*FMUstate;
-    if (buffer == NULL) {
-        buffer = (unsigned char *)comp->functions.allocateMemory(1, state_size());
-        if (buffer == NULL) {
-            return fail(comp, "fmi2DeSerializeFMUstate: out of memory");
-        }
+    memcpy(scratch, serializedState, state_size());
+    if (state_problem(scratch, size, text, sizeof text) != NULL) {
+        comp->functions.freeMemory(scratch);
+        return refuse_state(comp, function, text);
     }
-    memcpy(buffer, serializedState, state_size());
-    *FMUstate = buffer;
+    if (*FMUstate == NULL) {
+        *FMUstate = scratch;
+    } else {
+        /* an existing state (always one of ours, same size) is overwritten in place */
+        memcpy(*FMUstate, scratch, state_size());
+        comp->functions.freeMemory(scratch);
+    }
     return fmi2OK;
 }
 

@@ -405,3 +405,16 @@ def test_interface_refuses_hostile_variable_text():
         import dataclasses
         with pytest.raises(FMUBuildError, match=pattern):
             check_variables([dataclasses.replace(good, **change)])
+
+
+def test_native_export_of_a_non_ascii_model_name(tmp_path):
+    """A printable non-ASCII model name is valid text: the FMU gets an ASCII identifier."""
+    from eme_cosim.fmu.native_build import build_native_fmu
+    data = json.loads(MODEL_FILE.read_text())
+    data["name"] = "Modèle ٣ essai"
+    path = tmp_path / "model.json"
+    path.write_text(json.dumps(data), encoding="utf-8")
+    result = build_native_fmu(path, tmp_path / "m.fmu")
+    assert result.model_identifier.startswith("EME_native_Mod_le")
+    assert result.model_identifier.isascii()
+    assert result.interface.model_name.startswith("EME Modèle ٣ essai")

@@ -501,6 +501,147 @@ def test_state_rollback_serialisation_and_reset(native_presets):
         shutil.rmtree(unzip, ignore_errors=True)
 
 
+class _StateFixture:
+    """Two instances of a preset native FMU with fmpy, a serialised state of the first after
+    300 steps, and what 100 more steps from it give (the reference of a good restore)."""
+
+    def __init__(self, path):
+        self.runners = [FmuRunner(path, "a"), FmuRunner(path, "b")]
+        vr = self.runners[0].vr
+        self.ins = [vr["W_f_norm"], vr["A_n_norm"]]
+        self.outs = [vr["n_HC_norm"], vr["EPR_norm"], vr["A_1_1"]]
+        _, self.wf, self.an = normalised_path("path12")
+        for runner in self.runners:
+            runner.initialize({"W_f_norm": self.wf[0], "A_n_norm": self.an[0]})
+        self.a, self.b = (runner.fmu for runner in self.runners)
+        self.messages = self.runners[1].messages
+        self.at_capture = self.run(self.a, 0, 300)[-1]  # n_HC_norm (a state), EPR_norm, A_1_1
+        state = self.a.getFMUstate()
+        self.blob = bytes(self.a.serializeFMUstate(state))
+        self.a.freeFMUstate(state)
+        self.want = self.restore_and_run(self.blob)
+
+    def run(self, fmu, first, last):
+        rows = []
+        for k in range(first, last):
+            fmu.setReal(self.ins, [self.wf[k], self.an[k]])
+            fmu.doStep(k * STEP_S, STEP_S)
+            rows.append(fmu.getReal(self.outs))
+        return np.array(rows)
+
+    def restore_and_run(self, blob, fmu=None):
+        fmu = fmu or self.b
+        state = fmu.deSerializeFMUstate(blob)
+        try:
+            fmu.setFMUstate(state)
+        finally:
+            fmu.freeFMUstate(state)
+        return self.run(fmu, 300, 400)
+
+    def close(self):
+        for runner in self.runners:
+            runner.close()
+
+
+@pytest.fixture
+def state_fixture(native_presets):
+    fixture = _StateFixture(native_presets["paper_nhc_an"].path)
+    yield fixture
+    fixture.close()
+
+
+def _refused(fixture, blob):
+    """True if fmi2DeSerializeFMUstate refuses *blob* (fmi2Error) or fmi2SetFMUstate
+    refuses the state it gave."""
+    from fmpy.fmi1 import FMICallException
+    try:
+        state = fixture.b.deSerializeFMUstate(blob)
+    except FMICallException:
+        return True
+    try:
+        fixture.b.setFMUstate(state)
+    except FMICallException:
+        return True
+    finally:
+        fixture.b.freeFMUstate(state)
+    return False
+
+
+def test_every_one_byte_corruption_of_a_serialised_state_is_refused(state_fixture):
+    """Issue 15: 40 of 4,186 one-byte corruptions were accepted (outputs ~1e307). Every byte
+    of the serialised state, flipped in two ways, must be refused, with a message, and the
+    instance must stay usable."""
+    f = state_fixture
+    accepted = []
+    for i in range(len(f.blob)):
+        for mask in (0x01, 0xFF):
+            bad = bytearray(f.blob)
+            bad[i] ^= mask
+            if not _refused(f, bytes(bad)):
+                accepted.append((i, mask))
+    assert accepted == [], f"{len(accepted)} of {2 * len(f.blob)} corruptions accepted"
+    errors = [m for s, m in f.messages if s == 3]
+    assert len(errors) >= 2 * len(f.blob)
+    assert all(m.startswith("eme-cosim FMU b: fmi2DeSerializeFMUstate: ") for m in errors)
+    assert any("checksum" in m for m in errors)
+    # the instance refused them all and is still usable: a good state restores exactly
+    assert np.array_equal(f.restore_and_run(f.blob), f.want)
+
+
+def test_truncated_or_extended_serialised_state_is_refused(state_fixture):
+    f = state_fixture
+    for blob in (f.blob[:-1], f.blob + b"\0", b"", f.blob[:64]):
+        assert _refused(f, blob)
+    assert np.array_equal(f.restore_and_run(f.blob), f.want)
+
+
+def _fnv1a64(data):
+    """FNV-1a 64 of *data*: the checksum trailer of a native FMU state (fmi2_cosim.c)."""
+    h = 14695981039346656037
+    for byte in data:
+        h = ((h ^ byte) * 1099511628211) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def _resealed(blob, old, new):
+    """*blob* with every occurrence of the bytes *old* replaced by *new* and a valid
+    checksum again (what a deliberate edit, not a random corruption, looks like)."""
+    assert blob.count(old) >= 1
+    body = blob[:-8].replace(old, new)
+    return body + _fnv1a64(body).to_bytes(8, "little")
+
+
+def test_checksum_is_the_documented_fnv1a_trailer(state_fixture):
+    f = state_fixture
+    assert int.from_bytes(f.blob[-8:], "little") == _fnv1a64(f.blob[:-8])
+    assert np.array_equal(f.restore_and_run(_resealed(f.blob, b"", b"")), f.want)
+
+
+def test_resealed_state_with_values_the_model_never_holds_is_refused(state_fixture):
+    """A correct checksum is not enough: restored values are checked for range."""
+    import struct
+    f = state_fixture
+    model = EMEModel.load(PRESETS / "paper_nhc_an.json")
+    k_l10 = struct.pack("<d", model.em_coefficients["n_LC"]["k_l10"])
+    n_hc = struct.pack("<d", f.at_capture[0])
+    guid = f.blob[8:8 + 38]
+    assert guid.startswith(b"{") and guid.endswith(b"}")
+    cases = {
+        "coefficient": (k_l10, struct.pack("<d", float("nan")), "expected a finite number"),
+        "state_inf": (n_hc, struct.pack("<d", float("inf")), "state[0] is inf"),
+        "state_far": (n_hc, struct.pack("<d", 1e307), "outside the identified domain"),
+        "dt_max": (struct.pack("<d", STEP_S), struct.pack("<d", -1.0), "dt_max is -1 s"),
+        "guid": (guid, b"{" + b"0" * 36 + b"}", "belongs to GUID"),
+        "version": (f.blob[:8], f.blob[:4] + (1).to_bytes(4, "little"), "version 1"),
+    }
+    for name, (old, new, words) in cases.items():
+        before = len(f.messages)
+        assert _refused(f, _resealed(f.blob, old, new)), name
+        texts = [m for s, m in f.messages[before:] if s == 3]
+        assert texts and words in texts[0], (name, texts)
+    assert np.array_equal(f.restore_and_run(f.blob), f.want)
+
+
 def test_two_instances_interleaved_equal_separate_runs(native_presets):
     path = native_presets["paper_nhc_an"].path
     model = EMEModel.load(PRESETS / "paper_nhc_an.json")
@@ -688,6 +829,8 @@ def test_c_driver_runs_path12_without_python(c_driver, native_presets, tmp_path)
     lines = dict(line.split(" ", 1) for line in proc.stdout.splitlines())
     assert float(lines["max_abs_diff"]) <= EQUAL_TOL
     assert lines["state_roundtrip"] == "ok" and lines["reset"] == "ok"
+    verdict, size = lines["state_corruption"].split()
+    assert verdict == "ok" and int(size) > 800  # every byte of the serialised state
 
 
 @pytest.mark.slow
@@ -702,6 +845,7 @@ def test_c_driver_under_valgrind_has_no_errors_or_leaks(c_driver, native_presets
                            str(c_driver), *args], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-4000:]
     assert "ERROR SUMMARY: 0 errors" in proc.stderr
+    assert "state_corruption ok" in proc.stdout  # the refusal paths ran under valgrind
 
 
 @pytest.mark.slow

@@ -17,7 +17,8 @@
  *   TOLERANCE      largest allowed absolute difference
  *   BENCH_REPEATS  optional: also time the path this many times and print ns per step
  *
- * Output: "max_abs_diff <value>", "state_roundtrip ok", "reset ok" and, with benchmarking,
+ * Output: "max_abs_diff <value>", "state_corruption ok <bytes>" (every one-byte corruption
+ * of the serialised state refused), "state_roundtrip ok", "reset ok" and, with benchmarking,
  * "ns_per_step <value>" lines on stdout. Exit status 0 when every check passes.
  */
 #define _POSIX_C_SOURCE 200809L
@@ -332,6 +333,42 @@ int main(int argc, char **argv)
     /* 2. a second instance restored from the serialised state repeats the second half */
     c2 = start(&api, "driver-2", argv[2], &callbacks, &in, in_refs, n_in, out_refs, n_out,
                outputs2);
+    /* 2a. every one-byte corruption of the serialised state is refused (fmi2Error), both
+     * into a new FMU state (none is handed out) and into an existing one (left byte for
+     * byte as it was), and the instance stays usable for the good state below */
+    {
+        fmi2FMUstate existing = NULL;
+        fmi2Byte *copy = malloc(size), *snapshot = malloc(size);
+        size_t i, refused = 0;
+        int expected_errors = errors_logged;
+        CHECK(api.get_fmu_state(c2, &existing));
+        memcpy(snapshot, existing, size); /* an FMU state of this FMU has the same bytes */
+        for (i = 0; i < size; i++) {
+            fmi2FMUstate fresh = NULL;
+            memcpy(copy, buffer, size);
+            copy[i] ^= 0xFF;
+            if (api.deserialize(c2, copy, size, &fresh) == fmi2Error && fresh == NULL &&
+                api.deserialize(c2, copy, size, &existing) == fmi2Error) {
+                refused++;
+            } else if (fresh != NULL) {
+                api.free_fmu_state(c2, &fresh);
+            }
+        }
+        expected_errors = errors_logged - expected_errors;
+        if (refused != size || expected_errors != (int)(2 * size) ||
+            memcmp(existing, snapshot, size) != 0) {
+            fprintf(stderr, "driver: %lu of %lu corrupted states refused (%d errors logged); "
+                    "existing state %s\n", (unsigned long)refused, (unsigned long)size,
+                    expected_errors, memcmp(existing, snapshot, size) ? "changed" : "intact");
+            ok = 0;
+        } else {
+            printf("state_corruption ok %lu\n", (unsigned long)size);
+        }
+        errors_logged -= expected_errors; /* these refusals were the point */
+        CHECK(api.free_fmu_state(c2, &existing));
+        free(copy);
+        free(snapshot);
+    }
     CHECK(api.deserialize(c2, buffer, size, &restored));
     CHECK(api.set_fmu_state(c2, restored));
     CHECK(api.free_fmu_state(c2, &restored));
