@@ -81,20 +81,23 @@ class Structure:
             dup = sorted({v for v in names if name_problem(v) is None and names.count(v) > 1})
             if dup:
                 found.append(f"{field} repeats {', '.join(dup)}; expected distinct names")
-        both = sorted(set(self.states) & set(self.inputs))
+        # invalid names are reported above: the messages below print valid names only
+        both = sorted(v for v in set(self.states) & set(self.inputs) if name_problem(v) is None)
         if both:
             found.append(f"states and inputs share {', '.join(both)}; expected disjoint roles")
-        out_in = sorted(set(self.outputs) & set(self.inputs))
+        out_in = sorted(v for v in set(self.outputs) & set(self.inputs)
+                        if name_problem(v) is None)
         if out_in:
             found.append(f"outputs include input(s) {', '.join(out_in)}; expected states or "
                          f"other outputs")
         if len(self.alpha) != len(self.inputs):
             found.append(f"alpha has {len(self.alpha)} name(s) {list(self.alpha)}; expected "
                          f"{len(self.inputs)} (one per input)")
-        outside = [a for a in self.alpha if a not in self.z_names]
+        outside = [a for a in self.alpha if a not in self.z_names and name_problem(a) is None]
         if outside:
             found.append(f"alpha name(s) {', '.join(map(str, outside))} are neither states nor "
-                         f"inputs; expected names among {', '.join(self.z_names)}")
+                         f"inputs; expected names among "
+                         f"{', '.join(v for v in self.z_names if name_problem(v) is None)}")
         return found
 
     # ----------------------------------------------------------------------------- names

@@ -241,8 +241,23 @@ def test_no_text_field_reaches_the_source_raw(hostile_source):
 
 def test_hostile_source_compiles_and_runs_nothing(hostile_source, tmp_path):
     _compile_and_load(hostile_source, tmp_path)
-    assert list(tmp_path.iterdir()) == [tmp_path / "sources", tmp_path / "eme_model.so"] or \
-        sorted(p.name for p in tmp_path.iterdir()) == ["eme_model.so", "sources"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["eme_model.so", "sources"]
+
+
+@pytest.mark.parametrize("field", ["alpha", "inputs", "outputs"])
+def test_hostile_name_in_one_role_only_gives_a_one_line_message(field):
+    """A name that is in no other role (so also "neither a state nor an input", or shared by
+    two roles) is printed escaped everywhere, never raw."""
+    data = json.loads(MODEL_FILE.read_text())
+    bad = "x\n\u202e*/"
+    data[field][-1] = bad
+    if field == "inputs":
+        data["states"][-1] = bad  # shared by two roles
+    with pytest.raises(ModelFileError) as info:
+        model_from_dict(data)
+    message = str(info.value)
+    assert names_module.shown(bad) in message
+    assert "\n" not in message and "\u202e" not in message
 
 
 def test_c_string_holds_exactly_the_text(tmp_path):
