@@ -17,6 +17,10 @@ import re
 #: (``alpha_<x>_norm``, ``norm.<x>.low``, ``k_<x>_<ij>``) and C identifiers must stay readable.
 MAX_NAME_LENGTH = 64
 
+#: Longest name built from variable names (``alpha_<x>_norm``, ``k_<x>_<exponents>``,
+#: ``norm.<x>.low``) [characters]: such names follow the same grammar with this bound.
+MAX_DERIVED_NAME_LENGTH = 4 * MAX_NAME_LENGTH
+
 #: The grammar of a variable name (ASCII letters, digits and underscores, not starting with a
 #: digit). ``\Z`` rather than ``$`` so a trailing newline is refused too.
 NAME_PATTERN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
@@ -25,7 +29,7 @@ NAME_RULE = (f"an identifier: ASCII letters, digits and '_', not starting with a
              f"1-{MAX_NAME_LENGTH} characters")
 
 
-def name_problem(name, what="name"):
+def name_problem(name, what="name", max_length=MAX_NAME_LENGTH):
     """The problem with *name* as a variable name, or ``None`` when it is valid.
 
     Parameters
@@ -34,15 +38,20 @@ def name_problem(name, what="name"):
         The candidate name (anything a file may contain).
     what : str
         How the message refers to it (e.g. ``"states[0]"``, ``"column 3"``).
+    max_length : int
+        Longest name accepted [characters]: :data:`MAX_NAME_LENGTH` for a variable name,
+        :data:`MAX_DERIVED_NAME_LENGTH` for a name built from variable names.
 
     Returns
     -------
     str or None
         A one-line message naming *what*, the (shortened, escaped) value and the rule.
     """
-    if isinstance(name, str) and len(name) <= MAX_NAME_LENGTH and NAME_PATTERN.match(name):
+    if isinstance(name, str) and len(name) <= max_length and NAME_PATTERN.match(name):
         return None
-    return f"{what} is {shown(name)}; expected {NAME_RULE}"
+    rule = NAME_RULE if max_length == MAX_NAME_LENGTH else NAME_RULE.replace(
+        f"1-{MAX_NAME_LENGTH}", f"1-{max_length}")
+    return f"{what} is {shown(name)}; expected {rule}"
 
 
 def check_name(name, what="name", error=ValueError):

@@ -29,7 +29,8 @@ Runtime module: standard library, numpy, ``..errors`` and ``..data`` only.
 import json
 import math
 
-from ..data.names import name_problem, shown, text_problem, unit_problem
+from ..data.names import (MAX_DERIVED_NAME_LENGTH, MAX_NAME_LENGTH, name_problem, shown,
+                          text_problem, unit_problem)
 from ..data.scaling import Normalisation
 from ..errors import ModelFileError
 from .model import EMEModel, model_file_error
@@ -216,18 +217,20 @@ def _name_problems(data):
     roles = {v for f in _LIST_FIELDS if isinstance(data.get(f), list) for v in data[f]
              if isinstance(v, str)}
 
-    def keys(field, table):
+    def keys(field, table, limit=MAX_NAME_LENGTH):
         if isinstance(table, dict):
             problems.extend(p for i, key in enumerate(table) if key not in roles
-                            and (p := name_problem(key, f"{field} key {i}")) is not None)
+                            and (p := name_problem(key, f"{field} key {i}", limit)) is not None)
 
-    for field in ("units", "scaling", "domain", "em_coefficients", "dynamic_coefficients"):
+    for field in ("units", "scaling", "domain", "em_coefficients"):
         keys(field, data.get(field))
+    # coefficient names are built from variable names (k_<variable>_<exponents>, k_a21)
+    keys("dynamic_coefficients", data.get("dynamic_coefficients"), MAX_DERIVED_NAME_LENGTH)
     em = data.get("em_coefficients")
     if isinstance(em, dict):
         for variable, table in em.items():
             if name_problem(variable) is None:
-                keys(f"em_coefficients.{variable}", table)
+                keys(f"em_coefficients.{variable}", table, MAX_DERIVED_NAME_LENGTH)
     units = data.get("units")
     if isinstance(units, dict):
         problems.extend(p for key, unit in units.items() if name_problem(key) is None

@@ -42,7 +42,8 @@ import json
 import math
 import re
 
-from ..data.names import name_problem, shown, text_problem
+from ..data.names import MAX_DERIVED_NAME_LENGTH, MAX_NAME_LENGTH, name_problem, shown, \
+    text_problem
 from ..errors import FMUBuildError
 
 #: Units known to :mod:`eme_cosim.fmu.model_description` (``UnitDefinitions``).
@@ -81,7 +82,8 @@ LINEAR_SOURCE = re.compile(r"[ABCD]\[[0-9]+,[0-9]+\]\Z")
 def fmi_name_problem(name, what="FMU variable name"):
     """The problem with *name* as an FMU variable name, or ``None`` when it is valid.
 
-    FMU variable names are variable names (:mod:`eme_cosim.data.names`), or such names
+    FMU variable names are names built from variable names (:mod:`eme_cosim.data.names`,
+    at most ``MAX_DERIVED_NAME_LENGTH`` characters: ``alpha_n_HC_norm``), or such names
     joined by ``.`` (``norm.W_f.low``: the structured naming convention).
 
     Parameters
@@ -96,11 +98,12 @@ def fmi_name_problem(name, what="FMU variable name"):
     str or None
         A one-line message, or ``None``.
     """
-    if isinstance(name, str) and len(name) <= 4 * 64 and all(
-            name_problem(part) is None for part in name.split(".")):
+    if isinstance(name, str) and len(name) <= MAX_DERIVED_NAME_LENGTH and all(
+            name_problem(part, max_length=MAX_DERIVED_NAME_LENGTH) is None
+            for part in name.split(".")):
         return None
-    return (f"{what} is {shown(name)}; expected variable names (identifiers) joined by '.'"
-            f", at most {4 * 64} characters")
+    return (f"{what} is {shown(name)}; expected identifiers joined by '.', at most "
+            f"{MAX_DERIVED_NAME_LENGTH} characters")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -274,7 +277,7 @@ def check_variables(variables):
             problems.append(f"{where}: empty description")
         elif (bad := text_problem(v.description, "description", MAX_INTERFACE_TEXT)):
             problems.append(f"{where}: {bad}")
-        if not (name_problem(v.source) is None
+        if not (name_problem(v.source, max_length=MAX_DERIVED_NAME_LENGTH) is None
                 or (v.role == "linear" and isinstance(v.source, str)
                     and LINEAR_SOURCE.match(v.source))):
             problems.append(f"{where}: source {shown(v.source)}; expected a variable name"
@@ -336,11 +339,14 @@ def _check_names(fields):
     Parameters
     ----------
     fields : mapping of str to iterable
-        ``{field label: names}``, e.g. ``{"inputs": model.inputs}``.
+        ``{field label: names}``, e.g. ``{"inputs": model.inputs}``; the names of the field
+        ``"coefficients"`` are derived names (longer bound).
     """
     problems = [problem for field, names in fields.items()
                 for i, name in enumerate(names)
-                if (problem := name_problem(name, f"{field}[{i}]")) is not None]
+                if (problem := name_problem(name, f"{field}[{i}]", max_length=(
+                    MAX_DERIVED_NAME_LENGTH if field == "coefficients"
+                    else MAX_NAME_LENGTH))) is not None]
     if problems:
         raise FMUBuildError("FMU interface: " + "; ".join(problems))
 

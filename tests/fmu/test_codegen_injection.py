@@ -433,3 +433,32 @@ def test_native_export_of_a_non_ascii_model_name(tmp_path):
     assert result.model_identifier.startswith("EME_native_Mod_le")
     assert result.model_identifier.isascii()
     assert result.interface.model_name.startswith("EME Modèle ٣ essai")
+
+
+def test_longest_names_build_a_native_fmu_that_runs_like_the_original(tmp_path):
+    """Names of the maximum length (64) pass every check, compile under -Werror (message
+    buffers included) and give the same numbers as the original names."""
+    from eme_cosim.cosim.runner import FmuRunner
+    from eme_cosim.fmu.native_build import build_native_fmu
+    original = json.loads(MODEL_FILE.read_text())
+    longest = original
+    new_names = {}
+    for k, old in enumerate(("n_HC", "n_LC", "W_f", "A_n", "EPR")):
+        new_names[old] = f"v{k}_" + "x" * (names_module.MAX_NAME_LENGTH - 3)
+        longest = renamed(longest, old, new_names[old])
+    assert all(len(n) == names_module.MAX_NAME_LENGTH for n in new_names.values())
+    paths = {"original": tmp_path / "original.json", "longest": tmp_path / "longest.json"}
+    paths["original"].write_text(json.dumps(original))
+    paths["longest"].write_text(json.dumps(longest))
+    rows = {}
+    for label, path in paths.items():
+        fmu = build_native_fmu(path, tmp_path / f"{label}.fmu")
+        names = new_names if label == "longest" else {n: n for n in new_names}
+        with FmuRunner(fmu.path) as runner:
+            runner.initialize({names["W_f"]: 1.9, names["A_n"]: 0.28})
+            runner.set({names["W_f"]: 2.1})
+            for k in range(50):
+                runner.step(k * 0.01, 0.01)
+            rows[label] = runner.get([names["n_HC"], names["EPR"], f"alpha_{names['n_HC']}_norm"])
+            assert not [m for m in runner.messages if m[0] >= 2]
+    assert rows["longest"] == rows["original"]
