@@ -39,8 +39,8 @@ typedef struct {
     EmeModel *model;
 } Component;
 
-/* An FMU state as handed out by fmi2GetFMUstate; also the serialised form (header, then
- * the raw EmeModel block). */
+/* Header of an FMU state as handed out by fmi2GetFMUstate, which is also the serialised
+ * form: header, the raw EmeModel block, a checksum (see "FMU state" below). */
 typedef struct {
     unsigned int magic;
     unsigned int version;
