@@ -335,7 +335,8 @@ def _structure(ctx):
               "static const int G_COEFFICIENT[NX][NFREE][NALPHA + 1] = {",
               grid_text(g_names, [f"d {x}/dt" for x in s.states]), "};", ""]
     lines += [_block("The same for H = identified columns of [C D] (outputs that are not "
-                     "states)."), "static const int H_COEFFICIENT[NYO > 0 ? NYO : 1][NFREE][NALPHA + 1] = {"]
+                     "states)."),
+              "static const int H_COEFFICIENT[NYO > 0 ? NYO : 1][NFREE][NALPHA + 1] = {"]
     if h_names:
         lines.append(grid_text(h_names, list(s.output_only)))
     else:

@@ -30,7 +30,6 @@ from eme_cosim.eme import polynomial
 from eme_cosim.eme import structure as structure_module
 from eme_cosim.eme.model import EMEModel
 from eme_cosim.eme.model_file import model_from_dict
-from eme_cosim.eme.structure import Structure
 from eme_cosim.errors import FMUBuildError, ModelFileError
 from eme_cosim.fmu import interface as interface_module
 from eme_cosim.fmu import native_codegen
@@ -52,9 +51,9 @@ def payload(marker):
     G_COEFFICIENT row label, the ``#define N_UNKNOWN`` comment and the UNKNOWN_ALPHA
     initialiser. ``__COUNTER__`` tells the occurrences apart: the first completes and
     closes ALPHA_POS, defines the constructor and opens a dummy array, the next two expand
-    to nothing and the fourth closes UNKNOWN_ALPHA; the trailing ``//`` swallows the rest of each line. No
-    ``/*`` inside, so the places that did escape (``*/`` -> ``* /``) still compile under
-    ``-Wall -Werror``.
+    to nothing and the fourth closes UNKNOWN_ALPHA; the trailing ``//`` swallows the rest
+    of each line. No ``/*`` inside, so the places that did escape (``*/`` -> ``* /``)
+    still compile under ``-Wall -Werror``.
     """
     return ("n_HC */\n#if __COUNTER__==0\n,3};__attribute__((constructor))static void "
             f'p(void){{int creat();creat("{marker}",384);}}const int q[]={{0\n'
@@ -89,10 +88,8 @@ def _no_name_check(*_args, **_kwargs):
 def bypass_names(monkeypatch):
     """Switch the name grammar off where it is enforced, to test the generator alone."""
     monkeypatch.setattr(structure_module, "name_problem", _no_name_check)
-    if hasattr(interface_module, "name_problem"):
-        monkeypatch.setattr(interface_module, "name_problem", _no_name_check)
-    if hasattr(interface_module, "text_problem"):
-        monkeypatch.setattr(interface_module, "text_problem", _no_name_check)
+    monkeypatch.setattr(interface_module, "name_problem", _no_name_check)
+    monkeypatch.setattr(interface_module, "text_problem", _no_name_check)
 
 
 def _compile_and_load(source, tmp_path):
@@ -116,24 +113,45 @@ def _compile_and_load(source, tmp_path):
     return library
 
 
-def _model(data):
-    return model_from_dict(data, source="hostile")
-
-
-# ----------------------------------------------------------------------- the attack
-def test_injected_constructor_does_not_run(bypass_names, tmp_path):
-    """With the name checks off, the payload compiles under -Werror but stays inert."""
-    marker = tmp_path / MARKER
+def _payload_source():
+    """C source of ncl_nhc_an with n_HC renamed to :func:`payload` (checks bypassed)."""
     data = renamed(json.loads(MODEL_FILE.read_text()), "n_HC", payload(MARKER))
     model = EMEModel(states=data["states"], inputs=data["inputs"], outputs=data["outputs"],
                      alpha=data["alpha"], em_order=data["em_order"],
                      em_coefficients=data["em_coefficients"],
                      dynamic_coefficients=data["dynamic_coefficients"], domain=data["domain"],
                      units=data["units"], scaling=None, name="hostile")
-    source = native_codegen.generate_model_source(model, model_interface(model, "EME_hostile"),
-                                                  GUID)
-    _compile_and_load(source, tmp_path)
-    assert not marker.exists(), "the model file ran code when its FMU library was loaded"
+    return native_codegen.generate_model_source(model, model_interface(model, "EME_hostile"),
+                                                GUID)
+
+
+# ----------------------------------------------------------------------- the attack
+def test_payload_is_live_against_a_generator_that_pastes_names(bypass_names, monkeypatch,
+                                                               tmp_path):
+    """Control: with the unpatched generator's comment handling (names pasted raw into the
+    comments of the structure tables, ``*/`` -> ``* /`` everywhere else) the payload
+    compiles under -Werror and runs when the library is loaded. So the next test can fail."""
+    def weak(text):
+        return str(text).replace("*/", "* /")
+
+    def raw_in_structure(text):
+        frame = sys._getframe(2)
+        while frame.f_code.co_name in ("<listcomp>", "<genexpr>"):
+            frame = frame.f_back
+        return str(text) if frame.f_code.co_name in ("_structure", "grid_text") else weak(text)
+
+    monkeypatch.setattr(native_codegen, "_comment", weak)
+    monkeypatch.setattr(native_codegen, "_note", lambda text: f"/* {raw_in_structure(text)} */")
+    monkeypatch.setattr(native_codegen, "_item",
+                        lambda value, label: f"{value} /* {raw_in_structure(label)} */")
+    _compile_and_load(_payload_source(), tmp_path)
+    assert (tmp_path / MARKER).exists()
+
+
+def test_injected_constructor_does_not_run(bypass_names, tmp_path):
+    """With the name checks off, the payload compiles under -Werror but stays inert."""
+    _compile_and_load(_payload_source(), tmp_path)
+    assert not (tmp_path / MARKER).exists(), "the model file ran code when its FMU loaded"
 
 
 def test_payload_model_file_is_refused_at_load(tmp_path):
