@@ -139,21 +139,12 @@ class EmeSlave(Fmi2Slave):
                 self._linear_specs.append((v["name"], v["source"][0], i, j))
 
     def _input_rules(self):
-        """Allowed and identified ranges of every input (EME domain policy)."""
-        model, rules = self._model, []
-        for var in self._inputs:
-            name = var["source"]
-            low, high = model.domain[name] if name in model.alpha else (0.0, 1.0)
-            span = high - low
-            hard = (low - self._margin * span, high + self._margin * span)
-            if self._normalised_only:
-                rules.append(self._rt.InputRule(var["name"], "(normalised)", *hard, low, high,
-                                                physical=False))
-            else:
-                phys = [float(model.to_phys(name, v)) for v in (*hard, low, high)]
-                rules.append(self._rt.InputRule(var["name"], var["unit"], *phys,
-                                                physical=True))
-        return rules
+        """Allowed and identified ranges of every input: the EME domain policy of the
+        vendored ``eme.domain`` (the same function ``EMEModel.simulate`` applies)."""
+        domain = importlib.import_module(self._model_module.__package__ + ".domain")
+        return domain.input_ranges(self._model, names=[v["name"] for v in self._inputs],
+                                   units=[v["unit"] if not self._normalised_only
+                                          else "(normalised)" for v in self._inputs])
 
     def _set_domain_tables(self):
         """Positions of alpha in ``z = x + u`` and the domain, as plain numbers.

@@ -11,6 +11,14 @@ def _names(text):
     return [n.strip() for n in text.split(",") if n.strip()]
 
 
+def add_allow_unstable(parser):
+    """The ``--allow-unstable`` option of the commands that use a model (EMEModel.check_usable)."""
+    parser.add_argument("--allow-unstable", action="store_true",
+                        help="use a model that is unstable on its domain (or whose manifold is "
+                        "far outside its data's range) with a loud warning instead of refusing "
+                        "it; a model that overflows is refused regardless")
+
+
 def register(subparsers):
     """Add the ``identify``, ``simulate``, ``linearize``, ``metrics`` and ``show`` commands."""
     p = subparsers.add_parser(
@@ -53,10 +61,12 @@ def register(subparsers):
     p.add_argument("--input", required=True, help="input CSV: time, W_f, A_n")
     p.add_argument("--out", required=True, help="result CSV")
     p.add_argument("--dt-max", type=float, default=None,
-                   help="largest RK4 step [s] (default: one step per input row)")
+                   help="largest RK4 step [s] (default 0.01 s as the FMUs, less for a model "
+                   "with eigenvalues faster than 100 1/s)")
     p.add_argument("--backend", choices=("auto", "python", "native"), default="auto",
                    help="integration loop: compiled C when a C compiler is available, else "
                    "Python (auto, default); python; native (an error without a compiler)")
+    add_allow_unstable(p)
     p.set_defaults(handler=run_simulate)
 
     p = subparsers.add_parser(
@@ -68,6 +78,7 @@ def register(subparsers):
     p.add_argument("--at", default=None, help="steady-format CSV of points (default: the "
                    "model's steady grid)")
     p.add_argument("--out", required=True, help="result JSON")
+    add_allow_unstable(p)
     p.set_defaults(handler=run_linearize)
 
     p = subparsers.add_parser(
@@ -168,7 +179,8 @@ def run_simulate(args):
 
     model = EMEModel.load(args.model)
     table = read_table(args.input, required=["time"] + list(model.inputs), time_column="time")
-    result = model.simulate(table, dt_max_s=args.dt_max, backend=args.backend)
+    result = model.simulate(table, dt_max_s=args.dt_max, backend=args.backend,
+                            allow_unstable=args.allow_unstable)
     write_table(args.out, result)
 
 
@@ -202,6 +214,7 @@ def run_linearize(args):
     from ..eme.model import EMEModel
 
     model = EMEModel.load(args.model)
+    model.check_usable(allow_unstable=args.allow_unstable, context="linearize")
     points = _points(model, args.at)
     bad = np.argwhere(~np.isfinite(points))
     if bad.size:

@@ -1,6 +1,9 @@
 """CLI commands ``eme-cosim export`` (EME model FMU) and ``eme-cosim export-ncl`` (NCL FMU)."""
 
 
+from .eme import add_allow_unstable
+
+
 def register(subparsers):
     """Add the ``export`` and ``export-ncl`` subcommands."""
     p = subparsers.add_parser(
@@ -17,6 +20,7 @@ def register(subparsers):
                    help="do not output the local linear model A, B, C, D")
     p.add_argument("--native", action="store_true",
                    help="generate and compile a native C FMU (no Python at run time)")
+    add_allow_unstable(p)
     p.set_defaults(handler=run_export)
 
     q = subparsers.add_parser(
@@ -32,6 +36,9 @@ def register(subparsers):
 
 def run_export(args):
     """Build the EME FMU (pythonfmu, or native with ``--native``)."""
+    from ..eme.model import EMEModel
+
+    EMEModel.load(args.model).check_usable(allow_unstable=args.allow_unstable, context="export")
     if args.native:
         return _export_native(args)
     from ..fmu.pythonfmu_build import build_eme_fmu

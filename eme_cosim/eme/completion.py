@@ -23,7 +23,7 @@ import numpy as np
 
 
 def complete(structure, g, h, em_grad):
-    """Full ``A, B, C, D`` at one scheduling point.
+    """Full ``A, B, C, D`` at one scheduling point, or at many at once.
 
     Parameters
     ----------
@@ -36,6 +36,9 @@ def complete(structure, g, h, em_grad):
     em_grad : numpy.ndarray
         ``d v_e / d alpha`` for every variable of ``structure.em_vars``, ``(n + r', m)``.
 
+    Every array may have the same leading batch dimensions (``(N, n, n)`` etc.: the
+    stability survey completes a whole grid at once); the results then have them too.
+
     Returns
     -------
     tuple of numpy.ndarray
@@ -45,22 +48,23 @@ def complete(structure, g, h, em_grad):
     s = structure
     n, m = s.n, s.m
     n_free = len(s.free_pos)
-    z_free = em_grad[:n_free]          # d z_free,e / d alpha
-    dy = em_grad[n_free:]              # d y_e / d alpha of the outputs that are not states
-    ab = np.zeros((n, n + m))
-    ab[:, list(s.free_pos)] = g
-    ab[:, list(s.alpha_pos)] = -g @ z_free
-    cd_only = np.zeros((len(s.output_only), n + m))
-    cd_only[:, list(s.free_pos)] = h
-    cd_only[:, list(s.alpha_pos)] = dy - h @ z_free
-    cd = np.zeros((len(s.outputs), n + m))
+    batch = np.shape(g)[:-2]
+    z_free = em_grad[..., :n_free, :]          # d z_free,e / d alpha
+    dy = em_grad[..., n_free:, :]              # d y_e / d alpha, outputs that are not states
+    ab = np.zeros(batch + (n, n + m))
+    ab[..., list(s.free_pos)] = g
+    ab[..., list(s.alpha_pos)] = -g @ z_free
+    cd_only = np.zeros(batch + (len(s.output_only), n + m))
+    cd_only[..., list(s.free_pos)] = h
+    cd_only[..., list(s.alpha_pos)] = dy - h @ z_free
+    cd = np.zeros(batch + (len(s.outputs), n + m))
     for row, name in enumerate(s.outputs):
         if name in s.states:
             # an output that is a state is the state itself (Eq. 11/15): unit row, no D
-            cd[row, s.states.index(name)] = 1.0
+            cd[..., row, s.states.index(name)] = 1.0
         else:
-            cd[row] = cd_only[s.output_only.index(name)]
-    return ab[:, :n], ab[:, n:], cd[:, :n], cd[:, n:]
+            cd[..., row, :] = cd_only[..., s.output_only.index(name), :]
+    return ab[..., :n], ab[..., n:], cd[..., :n], cd[..., n:]
 
 
 def equation6_residual(structure, A, B, C, D, em_grad):

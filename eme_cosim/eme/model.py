@@ -8,13 +8,19 @@ The model is the paper's Eq. 9 in general MIMO form, evaluated in normalised uni
     x'     = G(alpha) dz                   (the identifiable columns of [A B])
     y      = y_e(alpha) + H(alpha) dz      (outputs that are not states; states are x)
 
-Domain policy (shared with the FMUs): the polynomials are evaluated wherever alpha is
-(extrapolation), because clamping alpha would break ``alpha = h(x_e(alpha), u_e(alpha))`` and
-the zero deviation of the scheduling variables. :meth:`EMEModel.domain_excess` measures how far
-alpha lies outside the identified :attr:`EMEModel.domain` as a fraction of each range; up to
-:data:`DOMAIN_MARGIN` the model extrapolates with a logged warning, beyond it
-:meth:`EMEModel.check_domain` raises :class:`OutOfDomainError`. :meth:`EMEModel.step` itself
-never checks (it is the inner loop of the FMUs, which apply the policy per communication step).
+Domain policy (shared with the FMUs, :mod:`.domain`): the polynomials are evaluated wherever
+alpha is (extrapolation), because clamping alpha would break ``alpha = h(x_e(alpha), u_e(alpha))``
+and the zero deviation of the scheduling variables. :meth:`EMEModel.domain_excess` measures how
+far alpha lies outside the identified :attr:`EMEModel.domain` as a fraction of each range; up
+to :data:`DOMAIN_MARGIN` the model extrapolates with a logged warning, beyond it
+:meth:`EMEModel.check_domain` raises :class:`OutOfDomainError`. The inputs have the hard and
+soft ranges of :func:`.domain.input_ranges`. :meth:`EMEModel.step` itself never checks (it is
+the inner loop of the FMUs, which apply the policy per communication step).
+
+Use policy (:mod:`.stability`): before simulating, and when the CLI linearizes or exports,
+:meth:`EMEModel.check_usable` refuses a model whose completed matrices or manifold overflow
+on its domain, and, unless explicitly allowed, one that is unstable there or whose manifold
+is far outside its data's range.
 
 Runtime module: numpy, the standard library, ``..errors`` and ``..data`` only (vendored into
 FMUs). The optional compiled backend of :meth:`EMEModel.simulate` (``..fmu.native_sim``) is
@@ -28,19 +34,27 @@ import numpy as np
 
 from ..data.table import Table
 from ..errors import InputDataError, ModelFileError, NativeBackendError, OutOfDomainError
-from . import completion, integrate, polynomial
+from . import completion, domain, integrate, polynomial, stability
+from .domain import DOMAIN_MARGIN
 from .structure import Structure
 
 LOG = logging.getLogger(__name__)
 
-#: Extrapolation allowed beyond the identified alpha domain, as a fraction of each range.
-DOMAIN_MARGIN = 0.1
 
 #: Newton tolerance of :meth:`EMEModel.steady_state` on the manifold residual (normalised).
 STEADY_TOL = 1e-12
 
 #: Integration backends of :meth:`EMEModel.simulate`.
 BACKENDS = ("auto", "python", "native")
+
+#: Default largest RK4 step of :meth:`EMEModel.simulate` [s]: the FMUs' default ``dt_max``
+#: and ``ncl simulate``'s step, so the same input path gives the same numbers everywhere;
+#: a model with eigenvalues faster than ~100 1/s gets less (:func:`.stability.stable_step`).
+DEFAULT_DT_MAX_S = 0.01
+
+#: Most RK4 sub-steps one :meth:`EMEModel.simulate` call takes (1e5 s of simulated time at
+#: the default step): more is a time gap or a step the caller did not mean.
+MAX_SUBSTEPS = 10_000_000
 
 
 def model_file_error(problems, source=None):
@@ -146,6 +160,8 @@ class EMEModel:
         self._alpha_pos = np.array(s.alpha_pos, dtype=int)
         self._free_pos = np.array(s.free_pos, dtype=int)
         self._warned_domain = False
+        self._survey = None          # stability.Survey, computed on first use
+        self._usable_checked = None  # allow_unstable of the last passed check_usable
         self._kernel = integrate.Kernel(self)
 
     # ------------------------------------------------------------------ construction
@@ -284,6 +300,12 @@ class EMEModel:
         out = dict(zip(self.alpha, alpha_n.tolist()))
         out.update(zip(self.structure.em_vars, em.tolist()))
         return out
+
+    def equilibria(self, alphas):
+        """Manifold values at every row of *alphas* ``(N, m)``: ``(N, len(em_vars))``
+        (normalised, in :attr:`Structure.em_vars` order), vectorised :meth:`equilibrium`."""
+        alphas = np.asarray(alphas, dtype=float).reshape(-1, self.structure.m)
+        return polynomial.monomials(alphas, self._exps) @ self._P.T
 
     def em_gradient(self, alpha_n):
         """``d v_e / d alpha`` of every manifold variable, shape ``(len(em_vars), m)``."""
@@ -560,6 +582,68 @@ class EMEModel:
                                          self.em_gradient(alpha_n))
         return LinearModel(alpha_n, A, B, C, D, self.states, self.inputs, self.outputs)
 
+    def linearize_many(self, alphas):
+        """:meth:`linearize` at every row of *alphas* ``(N, m)``, vectorised.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``A (N, n, n), B (N, n, m), C (N, r, n), D (N, r, m)`` (equal to the pointwise
+            matrices to rounding).
+        """
+        alphas = np.asarray(alphas, dtype=float).reshape(-1, self.structure.m)
+        phi = np.column_stack([alphas, np.ones(len(alphas))])
+        g = np.einsum("ijt,kt->kij", self._Kg, phi)
+        h = np.einsum("ijt,kt->kij", self._Kh, phi)
+        grads = polynomial.monomial_gradients(alphas, self._exps)       # (N, m, K)
+        em_grad = np.einsum("vk,nsk->nvs", self._P, grads)
+        return completion.complete(self.structure, g, h, em_grad)
+
+    # ------------------------------------------------------------------ use policy
+    def survey(self):
+        """The :class:`.stability.Survey` of this model (eigenvalues and manifold values
+        over its domain grid), computed once."""
+        if self._survey is None:
+            self._survey = stability.survey(self)
+        return self._survey
+
+    def check_usable(self, allow_unstable=False, context=None):
+        """Refuse a model that would give garbage (see :func:`.stability.usability`).
+
+        Parameters
+        ----------
+        allow_unstable : bool
+            Accept an unstable model, or one whose manifold is far outside its data's range,
+            with a loud warning instead of an error (``--allow-unstable``). A model whose
+            matrices or manifold overflow on its domain is refused regardless.
+        context : str, optional
+            What the model is used for, prefixed to the messages.
+
+        Raises
+        ------
+        ModelFileError
+            Naming the worst point, the eigenvalue or the value, and what was expected.
+        """
+        if self._usable_checked is not None and (allow_unstable or not self._usable_checked):
+            return
+        fatal, unsafe = stability.usability(self, self.survey())
+        head = f"{context}: " if context else ""
+        if fatal:
+            raise model_file_error([head + p for p in fatal])
+        if unsafe and not allow_unstable:
+            raise model_file_error(
+                [head + p for p in unsafe]
+                + ["refused: pass --allow-unstable (allow_unstable=True) to use it anyway"])
+        for text in unsafe:
+            LOG.warning("UNSAFE EME MODEL (used because --allow-unstable was given): %s%s; "
+                        "its results may be meaningless", head, text)
+        self._usable_checked = bool(allow_unstable)
+
+    def default_dt_max(self):
+        """Default largest RK4 step of :meth:`simulate` [s]: :data:`DEFAULT_DT_MAX_S`, less
+        for a model with fast eigenvalues (:func:`.stability.stable_step`)."""
+        return stability.stable_step(self.survey(), DEFAULT_DT_MAX_S)
+
     # ------------------------------------------------------------------ simulation
     def to_norm(self, name, value):
         """Physical value(s) of *name* to the model's normalised units."""
@@ -571,19 +655,26 @@ class EMEModel:
         return np.asarray(value_n, dtype=float) if self.scaling is None else \
             self.scaling.to_phys(name, value_n)
 
-    def simulate(self, table, dt_max_s=None, backend="auto"):
+    def simulate(self, table, dt_max_s=None, backend="auto", allow_unstable=False):
         """Simulate from an input table (physical units in and out).
 
         Starts on the manifold at the first input row (:meth:`steady_state`); each row's
-        inputs are held until the next row (zero-order hold) and integrated with fixed RK4
-        sub-steps of at most *dt_max_s* (default: one step per row).
+        inputs are held until the next row (zero-order hold) and integrated with
+        ``ceil(interval / dt_max_s)`` equal RK4 sub-steps, so a sparse path (a row where an
+        input changes) gives the same result as the same path sampled densely.
+
+        Checks, in this order: the model (:meth:`check_usable`), every input row (the hard
+        and soft ranges of :func:`.domain.input_ranges`, as the FMUs), then, after
+        integrating, divergence (a state or output not finite or beyond
+        :func:`.stability.divergence_bands`) and the scheduling domain.
 
         Parameters
         ----------
         table : mapping
             Columns ``time`` [s] and every input, physical units.
         dt_max_s : float, optional
-            Largest RK4 step [s].
+            Largest RK4 step [s]; default :meth:`default_dt_max` (0.01 s, the FMUs'
+            default, or less for a model with eigenvalues faster than 100 1/s).
         backend : {"auto", "python", "native"}
             Where the integration loop runs. ``"python"``: :mod:`.integrate`. ``"native"``:
             compiled C (:mod:`eme_cosim.fmu.native_sim`: the native FMU's generated model,
@@ -591,6 +682,9 @@ class EMEModel:
             it can be built (a C compiler is available), else Python, with the reason logged
             at debug level. Both give the same result to rounding (~1e-14, tested) and the
             same checks, warnings and errors.
+        allow_unstable : bool
+            Simulate an unstable model (or one whose manifold is far outside its data's
+            range) with a loud warning instead of refusing it; divergence is still an error.
 
         Returns
         -------
@@ -600,10 +694,14 @@ class EMEModel:
         Raises
         ------
         InputDataError
-            On a missing column, a non-finite value, a bad *dt_max_s* or *backend*.
+            On a missing column, a non-finite value, a bad *dt_max_s* or *backend*, or more
+            than :data:`MAX_SUBSTEPS` RK4 steps.
+        ModelFileError
+            If the model is not usable (:meth:`check_usable`).
         OutOfDomainError
-            If the scheduling variables leave the domain by more than :data:`DOMAIN_MARGIN`,
-            or the states diverge.
+            If an input row lies outside its allowed range, the scheduling variables leave
+            the domain by more than :data:`DOMAIN_MARGIN`, or the states diverge (naming the
+            row, its time and the RK4 step).
         NativeBackendError
             With ``backend="native"``, if the compiled backend cannot be built or loaded.
         """
@@ -615,37 +713,95 @@ class EMEModel:
             raise InputDataError(f"simulate: input table lacks column(s) {', '.join(missing)}; "
                                  f"expected time, {', '.join(self.inputs)}")
         time_s = np.asarray(table["time"], dtype=float)
-        u = np.column_stack([self.to_norm(name, table[name]) for name in self.inputs])
-        if not np.all(np.isfinite(u)) or not np.all(np.isfinite(time_s)):
+        raw = [np.asarray(table[name], dtype=float) for name in self.inputs]
+        if not all(np.all(np.isfinite(c)) for c in raw) or not np.all(np.isfinite(time_s)):
             raise InputDataError("simulate: input table has non-finite values")
-        if dt_max_s is not None and not dt_max_s > 0:
-            raise InputDataError(f"simulate: dt_max_s is {dt_max_s!r}; expected > 0")
-        x0 = self.steady_state(u[0])
+        if dt_max_s is not None and not (isinstance(dt_max_s, (int, float))
+                                         and math.isfinite(dt_max_s) and dt_max_s > 0):
+            raise InputDataError(f"simulate: dt_max_s is {dt_max_s!r}; expected a finite "
+                                 f"step > 0 s")
         dt = np.diff(time_s)
-        n_sub = (np.ones(dt.size, dtype=int) if dt_max_s is None
-                 else np.maximum(1, np.ceil(dt / dt_max_s - 1e-9).astype(int)))
+        if np.any(dt <= 0):
+            k = int(np.flatnonzero(dt <= 0)[0])
+            raise InputDataError(f"simulate: time is not increasing at row {k + 2} "
+                                 f"({time_s[k + 1]!r} s after {time_s[k]!r} s)")
+        self.check_usable(allow_unstable=allow_unstable, context="simulate")
+        self._check_input_rows(time_s, raw)
+        u = np.column_stack([self.to_norm(name, c) for name, c in zip(self.inputs, raw)])
+        x0 = self.steady_state(u[0])
+        h_max = self.default_dt_max() if dt_max_s is None else float(dt_max_s)
+        counts = np.maximum(1.0, np.ceil(dt / h_max - 1e-9))    # float: no int overflow
+        total = float(np.sum(counts))
+        if not total <= MAX_SUBSTEPS:
+            k = int(np.argmax(dt))
+            raise InputDataError(
+                f"simulate: {total:.3g} RK4 steps of at most {h_max:.3g} s needed (largest "
+                f"interval {dt[k]:.6g} s, rows {k + 1}-{k + 2}); expected at most "
+                f"{MAX_SUBSTEPS} (use a larger dt_max or split the path)")
+        n_sub = counts.astype(np.int64)
         states = y = None
-        if backend != "python":
-            states, y = self._simulate_native(x0, u, dt, n_sub, required=backend == "native")
-        if states is None:
-            states = self._simulate_python(x0, u, dt, n_sub)
-        bad = np.flatnonzero(~np.all(np.isfinite(states), axis=1))
-        if bad.size:
-            raise OutOfDomainError(
-                f"simulate: the states became non-finite at t={time_s[bad[0]]:.6g} s (the "
-                f"model diverged: check its stability report)")
-        if y is None:
-            y = self.outputs_along(states, u)
+        with np.errstate(over="ignore", invalid="ignore"):   # divergence is checked below
+            if backend != "python":
+                states, y = self._simulate_native(x0, u, dt, n_sub,
+                                                  required=backend == "native")
+            if states is None:
+                states = self._simulate_python(x0, u, dt, n_sub)
+            if y is None:
+                y = self.outputs_along(states, u)
+        self._check_divergence(time_s, dt, n_sub, states, y)
         alphas = np.column_stack([states, u])[:, self._alpha_pos]
         excess = self.domain_excess_rows(alphas)
         worst = int(np.argmax(excess))
         self.check_domain(alphas[worst], context=f"simulate at t={time_s[worst]:.6g} s")
         out = Table(time=time_s.copy())
-        for name in self.inputs:
-            out[name] = np.asarray(table[name], dtype=float).copy()
+        for name, column in zip(self.inputs, raw):
+            out[name] = column.copy()
         for j, name in enumerate(self.outputs):
             out[name] = self.to_phys(name, y[:, j])
         return out
+
+    def _check_input_rows(self, time_s, columns):
+        """The input policy of :mod:`.domain` on every row: refuse the first bad value,
+        warn once per input outside its soft range."""
+        ranges = domain.input_ranges(self)
+        bad = domain.first_refused(ranges, columns)
+        if bad is not None:
+            row, k = bad
+            raise OutOfDomainError(f"simulate: row {row + 1} (t={time_s[row]:.6g} s): "
+                                   + ranges[k].problem(float(columns[k][row])))
+        for row, k in domain.outside_soft(ranges, columns):
+            if self.inputs[k] in self.alpha:
+                continue     # a scheduling input: check_domain warns about the same excursion
+            LOG.warning("simulate: row %d (t=%.6g s): %s", row + 1, time_s[row],
+                        ranges[k].warning(float(columns[k][row])))
+
+    def _check_divergence(self, time_s, dt, n_sub, states, y):
+        """Refuse a simulation whose states or outputs are not finite or beyond the
+        divergence bands (:func:`.stability.divergence_bands`), naming the first such row."""
+        low, high = stability.divergence_bands(self, self.survey())
+        values = np.column_stack([states, y])
+        with np.errstate(invalid="ignore"):
+            bad = ~((values >= low) & (values <= high))
+        rows = np.flatnonzero(np.any(bad, axis=1))
+        if not rows.size:
+            return
+        row = int(rows[0])
+        j = int(np.flatnonzero(bad[row])[0])
+        names = tuple(self.states) + tuple(self.outputs)
+        name = names[j]
+        value = float(self.to_phys(name, values[row, j]))
+        unit = self.units.get(name, "1")
+        lo, hi = (float(self.to_phys(name, v)) for v in (low[j], high[j]))
+        if row:
+            step = (f"after interval {row} of {dt[row - 1]:.6g} s in {int(n_sub[row - 1])} RK4 "
+                    f"step(s) of {dt[row - 1] / n_sub[row - 1]:.3g} s")
+        else:
+            step = "at the start"
+        raise OutOfDomainError(
+            f"simulate: the model diverged at row {row + 1} (t={time_s[row]:.6g} s), {step}: "
+            f"{name} = {value:.6g} {unit}, expected a finite value in [{lo:.6g}, {hi:.6g}] "
+            f"{unit} (its manifold range widened by {stability.DIVERGENCE_SPANS:g} span); "
+            f"check the model's stability or use a smaller dt_max")
 
     def _simulate_python(self, x0, u, dt, n_sub):
         """States at every row by the Python RK4 of :mod:`.integrate` (fastest variant)."""

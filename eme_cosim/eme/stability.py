@@ -1,14 +1,28 @@
-"""Stability of an EME model: eigenvalues of the completed A(alpha) over its domain.
+"""Stability and sanity of an EME model: eigenvalues of the completed A(alpha) over its domain.
 
 The paper (Figures 17-18) checks the 100 steady points; a model can still be unstable between
-them, so :func:`stability_report` also sweeps a dense grid over the scheduling domain and
-reports the worst (largest) real part and where it occurs. An unstable model gets a loud
-``logging.warning``.
+them, so :func:`survey` also sweeps a dense grid over the scheduling domain and finds the
+worst (largest) real part and where it occurs. Two users share that one survey:
+
+- identification's report (:func:`stability_report`, in ``model.fit["stability"]``; an
+  unstable model gets a loud ``logging.warning``);
+- the check every runtime use of a model makes first (:func:`usability`, through
+  :meth:`.model.EMEModel.check_usable`: simulate, linearize, export). A model file is data
+  from anyone: a flipped sign or a ``1e308`` coefficient must not give garbage. Refused
+  always: a non-finite ``A, B, C, D`` or manifold value on the domain. Refused unless the
+  caller allows it (``--allow-unstable``; then a loud warning): an eigenvalue with a
+  non-negative real part, or (scaled models) a manifold value far outside the steady data's
+  range (:data:`MANIFOLD_BAND`).
+
+The survey also gives the fastest eigenvalue, from which :func:`stable_step` derives the
+default RK4 step, and the manifold range of every state and output, from which
+:func:`divergence_bands` derives when a simulation has diverged.
 
 The dense grid covers the convex hull of the steady points in alpha when they are known (with
 states in alpha the steady points do not fill their bounding box, and the corners outside
 the hull are operating points the engine never reaches, where the polynomials are pure
-extrapolation), else the bounding-box domain.
+extrapolation), else the bounding-box domain. The survey is vectorised (one batched
+completion and eigenvalue call), a few milliseconds for a 41 x 41 grid.
 """
 
 import logging
@@ -44,9 +58,107 @@ def survey_grid(domain, alpha_names, steady_alpha=None, points=DENSE_POINTS):
     return grid[inside]
 
 
+#: Default RK4 step bound: ``h <= RK4_STEP_FACTOR / max |lambda|``. RK4's region of absolute
+#: stability contains the left half-disc ``|h lambda| <= 2.6`` (2.785 on the real axis, 2.83
+#: on the imaginary one), so 1 keeps a factor 2.6 to it for eigenvalues between grid points
+#: or just outside the domain, and the local error per step is below ``|h lambda|^5 / 120``,
+#: under 1 % of the deviation.
+RK4_STEP_FACTOR = 1.0
+
+#: Sanity band of the manifold values of a scaled model (normalised): the steady data span
+#: [0, 1]; a fitted polynomial stays within a few percent of that inside the steady hull, so
+#: a value a whole span outside means the coefficients are not an identified model's.
+MANIFOLD_BAND = 1.0
+
+#: A simulated state or output beyond its manifold range (over the survey) widened by this
+#: many spans of that range has diverged (the simulation is refused, not written).
+DIVERGENCE_SPANS = 1.0
+
+
 def max_real_parts(model, alphas):
-    """Largest real part of the eigenvalues of A at each point ``(N,)`` [1/s]."""
-    return np.array([np.max(model.linearize(a).eigenvalues.real) for a in np.atleast_2d(alphas)])
+    """Largest real part of the eigenvalues of A at each point ``(N,)`` [1/s]
+    (``inf`` where A is not finite)."""
+    return _eigen(model.linearize_many(np.atleast_2d(alphas))[0])[1]
+
+
+def _eigen(a):
+    """Eigenvalues ``(N, n)`` (NaN rows where A is not finite) and the largest real part per
+    point (``inf`` there)."""
+    finite = np.all(np.isfinite(a), axis=(-2, -1))
+    eig = np.full(a.shape[:-1], np.nan, dtype=complex)
+    if np.any(finite):
+        eig[finite] = np.linalg.eigvals(a[finite])
+    worst = np.full(len(a), np.inf)
+    worst[finite] = np.max(eig[finite].real, axis=-1)
+    return eig, worst
+
+
+class Survey:
+    """Eigenvalues and manifold values of a model over its steady points and dense grid.
+
+    Parameters
+    ----------
+    model : EMEModel
+    points : int
+        Dense grid points per scheduling variable.
+
+    Attributes
+    ----------
+    dense : numpy.ndarray
+        ``(N, m)`` dense grid points (inside the steady hull).
+    alphas : numpy.ndarray
+        The dense points followed by the model's steady points.
+    eigenvalues : numpy.ndarray
+        ``(len(alphas), n)`` complex, NaN where A is not finite.
+    worst_real : numpy.ndarray
+        Largest real part at each point (``inf`` where A is not finite).
+    finite : numpy.ndarray of bool
+        Where ``A, B, C, D`` and every manifold value are finite.
+    manifold : numpy.ndarray
+        ``(len(alphas), len(em_vars))`` manifold values (normalised).
+    """
+
+    def __init__(self, model, points=DENSE_POINTS):
+        self.model = model
+        self.dense = survey_grid(model.domain, model.alpha, model.steady_alpha, points)
+        self.alphas = np.vstack([self.dense, model.steady_alpha]).reshape(-1, len(model.alpha))
+        with np.errstate(all="ignore"):      # overflow is what the checks below report
+            mats = model.linearize_many(self.alphas)
+            self.eigenvalues, self.worst_real = _eigen(mats[0])
+            self.manifold = model.equilibria(self.alphas)
+        self.finite = (np.all(np.isfinite(self.manifold), axis=1)
+                       & np.all([np.all(np.isfinite(m), axis=(-2, -1)) for m in mats], axis=0))
+
+    @property
+    def worst(self):
+        """Index of the point with the largest real part."""
+        return int(np.argmax(self.worst_real))
+
+    def fastest(self):
+        """Largest eigenvalue magnitude over the finite points [1/s] (0 if none)."""
+        mags = np.abs(self.eigenvalues[self.finite])
+        return float(np.max(mags)) if mags.size else 0.0
+
+    def alpha_text(self, k):
+        """``name=value, ...`` of point *k*."""
+        return ", ".join(f"{a}={v:.4g}" for a, v in zip(self.model.alpha, self.alphas[k]))
+
+    def eigenvalue_text(self, k):
+        """The eigenvalue with the largest real part at point *k*, as ``re+imj``."""
+        e = self.eigenvalues[k][int(np.argmax(self.eigenvalues[k].real))]
+        return f"{e.real:.4g}{e.imag:+.4g}j"
+
+
+def survey(model, points=DENSE_POINTS):
+    """:class:`Survey` of *model* (see the module docstring).
+
+    Parameters
+    ----------
+    model : EMEModel
+    points : int
+        Dense grid points per scheduling variable.
+    """
+    return Survey(model, points)
 
 
 def stability_report(model, points=DENSE_POINTS, warn=True):
@@ -67,14 +179,15 @@ def stability_report(model, points=DENSE_POINTS, warn=True):
         "dense_worst_alpha", "dense_points"}`` (real parts in 1/s, normalised model;
         ``dense_points`` counts the grid points inside the steady hull).
     """
-    dense = survey_grid(model.domain, model.alpha, model.steady_alpha, points)
-    dense_real = max_real_parts(model, dense)
+    found = survey(model, points) if points != DENSE_POINTS else model.survey()
+    n_dense = len(found.dense)
+    dense_real = found.worst_real[:n_dense]
     worst = int(np.argmax(dense_real))
-    report = {"dense_points": int(len(dense)), "dense_worst_real": float(dense_real[worst]),
-              "dense_worst_alpha": dense[worst].tolist(),
+    report = {"dense_points": n_dense, "dense_worst_real": float(dense_real[worst]),
+              "dense_worst_alpha": found.dense[worst].tolist(),
               "steady_points": int(len(model.steady_alpha)), "steady_worst_real": None}
     if len(model.steady_alpha):
-        report["steady_worst_real"] = float(np.max(max_real_parts(model, model.steady_alpha)))
+        report["steady_worst_real"] = float(np.max(found.worst_real[n_dense:]))
     worst_all = max(report["dense_worst_real"], report["steady_worst_real"]
                     if report["steady_worst_real"] is not None else -np.inf)
     report["stable"] = bool(worst_all < 0)
@@ -82,5 +195,96 @@ def stability_report(model, points=DENSE_POINTS, warn=True):
         LOG.warning("UNSTABLE EME MODEL %s: A(alpha) has an eigenvalue with real part %.4g "
                     "at alpha = %s (dense grid); simulations may diverge. Identify with "
                     "--enforce-stability or from a richer path.", model.name,
-                    worst_all, dict(zip(model.alpha, dense[worst].round(4).tolist())))
+                    worst_all, dict(zip(model.alpha, found.dense[worst].round(4).tolist())))
     return report
+
+
+def usability(model, found=None):
+    """What is wrong with using *model* at all (fatal) and what only an explicit permission
+    allows (unstable, manifold out of band), from its :class:`Survey`.
+
+    Parameters
+    ----------
+    model : EMEModel
+    found : Survey, optional
+        Default ``model.survey()``.
+
+    Returns
+    -------
+    tuple of list of str
+        ``(fatal, unsafe)`` messages (empty when the model is fine).
+    """
+    found = model.survey() if found is None else found
+    fatal, unsafe = [], []
+    n_points = len(found.alphas)
+    if not np.all(found.finite):
+        k = int(np.flatnonzero(~found.finite)[0])
+        fatal.append(f"model {model.name}: A, B, C, D or the manifold is not finite at "
+                     f"alpha = ({found.alpha_text(k)}), {int(np.sum(~found.finite))} of "
+                     f"{n_points} points of the domain grid: the coefficients overflow")
+        return fatal, unsafe
+    k = found.worst
+    if found.worst_real[k] >= 0:
+        unsafe.append(f"model {model.name} is unstable on its domain: A(alpha) has the "
+                      f"eigenvalue {found.eigenvalue_text(k)} 1/s at alpha = "
+                      f"({found.alpha_text(k)}) (worst of {n_points} points of the domain "
+                      f"grid; expected every real part < 0)")
+    if model.scaling is not None:
+        low, high = -MANIFOLD_BAND, 1.0 + MANIFOLD_BAND
+        excess = np.maximum(low - found.manifold, found.manifold - high)
+        point, var = np.unravel_index(int(np.argmax(excess)), excess.shape)
+        if excess[point, var] > 0:
+            name = model.structure.em_vars[var]
+            unsafe.append(f"model {model.name}: manifold value {name}_e = "
+                          f"{found.manifold[point, var]:.4g} (normalised) at alpha = "
+                          f"({found.alpha_text(point)}) is outside [{low:g}, {high:g}], the "
+                          f"steady data's range widened by {MANIFOLD_BAND:g} span: the "
+                          f"coefficients are not those of an identified model")
+    return fatal, unsafe
+
+
+def stable_step(found, default_s):
+    """Default RK4 step [s]: *default_s*, or less for a model with fast eigenvalues.
+
+    Parameters
+    ----------
+    found : Survey
+    default_s : float
+        The step used when the model is slow enough (the FMUs' default ``dt_max``).
+
+    Returns
+    -------
+    float
+        ``min(default_s, RK4_STEP_FACTOR / max |lambda|)``.
+    """
+    fastest = found.fastest()
+    return default_s if fastest <= 0 else min(default_s, RK4_STEP_FACTOR / fastest)
+
+
+def divergence_bands(model, found):
+    """Range beyond which a simulated state or output has diverged (normalised).
+
+    Parameters
+    ----------
+    model : EMEModel
+    found : Survey
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(low, high)`` of every variable of ``model.states + model.outputs``: its range on
+        the manifold over the survey points (a scheduling state: its domain) widened by
+        :data:`DIVERGENCE_SPANS` of that range on each side.
+    """
+    s = model.structure
+    lows, highs = [], []
+    for name in tuple(model.states) + tuple(model.outputs):
+        if name in s.alpha:
+            low, high = model.domain[name]
+        else:
+            column = found.manifold[:, s.em_vars.index(name)]
+            low, high = float(np.min(column)), float(np.max(column))
+        span = max(high - low, 1e-6 * max(1.0, abs(low), abs(high)))
+        lows.append(low - DIVERGENCE_SPANS * span)
+        highs.append(high + DIVERGENCE_SPANS * span)
+    return np.array(lows), np.array(highs)

@@ -114,7 +114,7 @@ def test_native_equals_python_with_sub_steps(name):
     table = path_table(model, "path12", dt_s=0.05)
     python = model.simulate(table, dt_max_s=0.0125, backend="python")
     native = model.simulate(table, dt_max_s=0.0125, backend="native")
-    one_step = model.simulate(table, backend="native")
+    one_step = model.simulate(table, dt_max_s=0.05, backend="native")
     diff = np.max(np.abs(normalised(model, native) - normalised(model, python)))
     assert diff <= EQUAL_TOL
     # the sub-steps are really taken: one RK4 step per row gives another answer
@@ -152,7 +152,7 @@ def _unstable_one_state_model():
 
 
 def _divergence_time(message):
-    match = re.search(r"non-finite at t=([0-9.e+-]+) s", message)
+    match = re.search(r"diverged at row [0-9]+ \(t=([0-9.e+-]+) s\)", message)
     assert match, message
     return float(match.group(1))
 
@@ -162,15 +162,16 @@ def _divergence_time(message):
                                          (_unstable_wf_model, False)],
                          ids=["one_state", "wf_an"])
 def test_divergence_is_the_same_error(make, exact):
-    """The same OutOfDomainError. Step-by-step RK4 on both sides overflows at the same row;
-    the Python backend's closed-form linear path (alpha = inputs only) forms other
-    intermediate values, so near 1e308 it overflows a few rows apart."""
+    """The same OutOfDomainError (the model is unstable: allowed explicitly). Step-by-step
+    RK4 on both sides leaves the divergence band at the same row; the Python backend's
+    closed-form linear path (alpha = inputs only) forms other intermediate values, so it may
+    do so a few rows apart."""
     model = make()
     table = path_table(model, "path1")
     messages = []
     for backend in ("python", "native"):
-        with pytest.raises(OutOfDomainError, match="non-finite") as info:
-            model.simulate(table, backend=backend)
+        with pytest.raises(OutOfDomainError, match="the model diverged") as info:
+            model.simulate(table, backend=backend, allow_unstable=True)
         messages.append(str(info.value))
     if exact:
         assert messages[0] == messages[1]
@@ -182,7 +183,8 @@ def test_divergence_is_the_same_error(make, exact):
 
 @needs_cc
 def test_domain_policy_is_the_same(caplog):
-    """5 % outside the domain: one identical warning; 20 % outside: the same error."""
+    """5 % outside the domain: one identical warning; 20 % outside: the same error (the
+    input rule refuses the row before anything is integrated)."""
     time_s = np.arange(0.0, 3.0, 0.01)
     slightly = Table(time=time_s, W_f=np.where(time_s < 1.0, 0.5, 1.05), A_n=0.5 + 0 * time_s)
     far = Table(time=time_s, W_f=np.where(time_s < 1.0, 0.5, 1.2), A_n=0.5 + 0 * time_s)
@@ -198,7 +200,7 @@ def test_domain_policy_is_the_same(caplog):
         errors.append(str(info.value))
     assert len(warnings[0]) == 1 and "outside the identified domain" in warnings[0][0]
     assert warnings[0] == warnings[1]
-    assert errors[0] == errors[1] and "extrapolation limit" in errors[0]
+    assert errors[0] == errors[1] and "outside the allowed range" in errors[0]
 
 
 def test_bad_backend_name():

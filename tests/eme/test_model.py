@@ -8,7 +8,7 @@ import pytest
 from eme_cosim.data.paths import normalised_path
 from eme_cosim.data.table import Table
 from eme_cosim.eme import completion
-from eme_cosim.errors import InputDataError, OutOfDomainError
+from eme_cosim.errors import InputDataError, ModelFileError, OutOfDomainError
 from tests.eme.conftest import grid
 
 #: Eq. 6 holds to round-off: the completion is solved in closed form, so the residual is a few
@@ -115,7 +115,7 @@ def test_domain_policy_extrapolates_with_warning_then_fails(preset_wf, caplog):
     assert "outside the identified domain" in caplog.text
     assert np.all(np.isfinite(result["EPR"]))
     far = Table(time=t, W_f=np.full(t.size, 1.5), A_n=np.full(t.size, 0.5))
-    with pytest.raises(OutOfDomainError, match="W_f=1.5"):
+    with pytest.raises(OutOfDomainError, match=r"row 1 \(t=0 s\): input W_f = 1.5 "):
         preset_wf.simulate(far)
 
 
@@ -191,5 +191,10 @@ def test_a_diverging_model_fails_clearly():
     data["dynamic_coefficients"]["k_a13"] = 400.0        # violently unstable
     model = model_from_dict(data)
     t, wf, an = normalised_path("path1", dt_s=0.1)
-    with pytest.raises(OutOfDomainError, match="states became non-finite at t="):
-        model.simulate(Table(time=t, W_f=wf, A_n=an))
+    table = Table(time=t, W_f=wf, A_n=an)
+    with pytest.raises(ModelFileError, match=r"unstable on its domain: A\(alpha\) has the "
+                       r"eigenvalue 400\.\d+\+0j 1/s at alpha = \(W_f=1, A_n=0\)"):
+        model.simulate(table)
+    with pytest.raises(OutOfDomainError, match=r"the model diverged at row \d+ \(t=\S+ s\), "
+                       r"after interval \d+ of 0\.1 s in 41 RK4 step\(s\) of 0\.00244 s: n_HC = "):
+        model.simulate(table, allow_unstable=True)   # |lambda| 410 1/s: default step 1/410 s
