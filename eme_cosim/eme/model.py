@@ -800,7 +800,7 @@ class EMEModel:
         raise OutOfDomainError(
             f"simulate: the model diverged at row {row + 1} (t={time_s[row]:.6g} s), {step}: "
             f"{name} = {value:.6g} {unit}, expected a finite value in [{lo:.6g}, {hi:.6g}] "
-            f"{unit} (its manifold range widened by {stability.DIVERGENCE_SPANS:g} span); "
+            f"{unit} (its reference range widened by {stability.DIVERGENCE_SPANS:g} span); "
             f"check the model's stability or use a smaller dt_max")
 
     def _simulate_python(self, x0, u, dt, n_sub):

@@ -70,8 +70,8 @@ RK4_STEP_FACTOR = 1.0
 #: a value a whole span outside means the coefficients are not an identified model's.
 MANIFOLD_BAND = 1.0
 
-#: A simulated state or output beyond its manifold range (over the survey) widened by this
-#: many spans of that range has diverged (the simulation is refused, not written).
+#: A simulated state or output beyond its reference range (:func:`divergence_bands`) widened
+#: by this many spans of that range has diverged (the simulation is refused, not written).
 DIVERGENCE_SPANS = 1.0
 
 
@@ -272,14 +272,18 @@ def divergence_bands(model, found):
     Returns
     -------
     tuple of numpy.ndarray
-        ``(low, high)`` of every variable of ``model.states + model.outputs``: its range on
-        the manifold over the survey points (a scheduling state: its domain) widened by
-        :data:`DIVERGENCE_SPANS` of that range on each side.
+        ``(low, high)`` of every variable of ``model.states + model.outputs``: its reference
+        range widened by :data:`DIVERGENCE_SPANS` of that range on each side. The reference
+        range is the steady data's, ``[0, 1]``, for a scaled model (whatever its
+        coefficients say), else the variable's range on the manifold over the survey points
+        (a scheduling state: its domain).
     """
     s = model.structure
     lows, highs = [], []
     for name in tuple(model.states) + tuple(model.outputs):
-        if name in s.alpha:
+        if model.scaling is not None:
+            low, high = 0.0, 1.0
+        elif name in s.alpha:
             low, high = model.domain[name]
         else:
             column = found.manifold[:, s.em_vars.index(name)]

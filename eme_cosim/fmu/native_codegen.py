@@ -21,6 +21,7 @@ import re
 import textwrap
 
 from ..errors import FMUBuildError
+from ..eme import domain as eme_domain
 from ..eme import model as eme_model_module
 from ..eme import polynomial
 
@@ -353,18 +354,12 @@ def _scaling(ctx):
 def _input_rules(ctx):
     """Allowed and identified ranges of every input, as the Python slave's InputGuard."""
     m = ctx.model
-    margin = eme_model_module.DOMAIN_MARGIN
     hard_low, hard_high, soft_low, soft_high, units = [], [], [], [], []
-    for name in m.inputs:
+    # the numbers of the one EME input policy (eme/domain.py), as simulate and the Python slave
+    for name, rng in zip(m.inputs, eme_domain.input_ranges(m)):
         var = [v for v in ctx.interface.by_role("input") if v.source == name][0]
-        low, high = m.domain[name] if name in m.alpha else (0.0, 1.0)
-        span = high - low
-        hard = (low - margin * span, high + margin * span)
-        if m.scaling is None:
-            values, unit = (*hard, low, high), "(normalised)"
-        else:
-            values = [float(m.to_phys(name, v)) for v in (*hard, low, high)]
-            unit = var.unit
+        values = (rng.hard_low, rng.hard_high, rng.soft_low, rng.soft_high)
+        unit = "(normalised)" if m.scaling is None else var.unit
         for target, value in zip((hard_low, hard_high, soft_low, soft_high), values):
             target.append(value)
         units.append(unit)
