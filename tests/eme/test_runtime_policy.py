@@ -257,7 +257,8 @@ def test_a_manifold_far_from_its_data_is_refused_and_never_written():
     with pytest.raises(ModelFileError, match=r"manifold value EPR_e = 1e\+300 \(normalised\) "
                        r"at alpha = \(W_f=1, A_n=1\) is outside \[-1, 2\]"):
         model.simulate(standard_path("path12"))
-    with pytest.raises(OutOfDomainError, match=r"diverged at row \d+ \(t=\S+ s\).*: EPR = 3\.0\d+e\+296 1, "):
+    with pytest.raises(OutOfDomainError,
+                       match=r"diverged at row \d+ \(t=\S+ s\).*: EPR = 3\.0\d+e\+296 1, "):
         model.simulate(standard_path("path12"), allow_unstable=True)
 
 

@@ -24,8 +24,10 @@ EM = {
     "EPR": {"k_p00": 0.1, "k_p10": 0.7, "k_p01": -0.3, "k_p02": 0.05},
 }
 
-#: Identified entries of [A B] and [C D] (constant over alpha), by (letter, q).
-ENTRIES = {("a", 2): 0.0, ("b", 1): 2.0, ("a", 4): -3.0, ("b", 3): 1.0,
+#: Identified entries of [A B] and [C D] (constant over alpha), by (letter, q). a11 is
+#: identified only with alpha = (W_f, A_n) (n_HC free): -1.8 makes that variant stable too
+#: (eigenvalues -1.8 and -3; a zero a11 left a pure integrator, which simulate refuses).
+ENTRIES = {("a", 1): -1.8, ("a", 2): 0.0, ("b", 1): 2.0, ("a", 4): -3.0, ("b", 3): 1.0,
            ("c", 2): 0.3, ("d", 1): 0.2}
 
 

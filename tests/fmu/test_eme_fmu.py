@@ -91,7 +91,7 @@ def test_large_communication_step_is_sub_stepped(synthetic_fmu, synthetic_model_
                    ["n_HC", "EPR"], 0.5)
     assert np.max(np.abs(got[:, 0] - expected["n_HC"])) <= 1e-6
     assert np.max(np.abs(got[:, 1] - expected["EPR"])) <= 1e-9
-    one_step = model.simulate(table)  # a single RK4 step of 0.5 s differs measurably
+    one_step = model.simulate(table, dt_max_s=0.5)  # one RK4 step of 0.5 s differs measurably
     assert np.max(np.abs(one_step["n_HC"] - expected["n_HC"])) > 1e-3
 
 
