@@ -43,19 +43,77 @@ def dense_grid(domain, alpha_names, points=DENSE_POINTS):
 
 
 def survey_grid(domain, alpha_names, steady_alpha=None, points=DENSE_POINTS):
-    """:func:`dense_grid` restricted to the convex hull of *steady_alpha* (if given)."""
+    """:func:`dense_grid` restricted to the convex hull of *steady_alpha* (if given).
+
+    Two scheduling variables (every model of this project) use :func:`inside_hull_2d`
+    (numpy: no scipy import on the path of every simulate), more use scipy's Delaunay
+    triangulation; both count a point within 1e-9 (span-normalised) of the hull as inside.
+    A degenerate steady set (fewer than m + 2 points, collinear) keeps the box.
+    """
     grid = dense_grid(domain, alpha_names, points)
     steady_alpha = None if steady_alpha is None else np.asarray(steady_alpha, dtype=float)
     if steady_alpha is None or len(steady_alpha) <= len(alpha_names) + 1:
         return grid
-    from scipy.spatial import Delaunay, QhullError
     spans = np.array([domain[a][1] - domain[a][0] for a in alpha_names])
+    if len(alpha_names) == 2:
+        inside = inside_hull_2d(steady_alpha / spans, grid / spans, tol=HULL_TOL)
+        return grid if inside is None else grid[inside]
+    from scipy.spatial import Delaunay, QhullError
     try:
         hull = Delaunay(steady_alpha / spans)
     except QhullError:          # degenerate steady set (e.g. collinear): keep the box
         return grid
-    inside = hull.find_simplex(grid / spans, tol=1e-9) >= 0
+    inside = hull.find_simplex(grid / spans, tol=HULL_TOL) >= 0
     return grid[inside]
+
+
+#: Distance within which a grid point counts as inside the steady hull (normalised).
+HULL_TOL = 1e-9
+
+
+def inside_hull_2d(points, queries, tol=HULL_TOL):
+    """Which *queries* lie in the convex hull of *points* (two dimensions).
+
+    Parameters
+    ----------
+    points : numpy.ndarray
+        ``(N, 2)`` points spanning the hull.
+    queries : numpy.ndarray
+        ``(M, 2)`` points to classify.
+    tol : float
+        A query at most this far outside an edge counts as inside.
+
+    Returns
+    -------
+    numpy.ndarray of bool or None
+        ``(M,)``; None when the hull is degenerate (fewer than three non-collinear points).
+    """
+    pts = np.unique(np.asarray(points, dtype=float), axis=0)     # sorted by x, then y
+    if len(pts) < 3:
+        return None
+
+    def chain(seq):
+        # Andrew's monotone chain: keep only counter-clockwise turns
+        out = []
+        for p in seq:
+            while len(out) >= 2 and _cross(out[-2], out[-1], p) <= 0:
+                out.pop()
+            out.append(p)
+        return out[:-1]
+
+    hull = np.array(chain(pts) + chain(pts[::-1]))
+    if len(hull) < 3:
+        return None
+    start, end = hull, np.roll(hull, -1, axis=0)
+    edge = end - start
+    length = np.hypot(edge[:, 0], edge[:, 1])
+    rel = np.asarray(queries, dtype=float)[:, None, :] - start[None, :, :]
+    cross = edge[None, :, 0] * rel[..., 1] - edge[None, :, 1] * rel[..., 0]
+    return np.all(cross >= -tol * length[None, :], axis=1)
+
+
+def _cross(o, a, b):
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
 
 #: Default RK4 step bound: ``h <= RK4_STEP_FACTOR / max |lambda|``. RK4's region of absolute

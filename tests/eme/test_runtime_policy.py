@@ -268,3 +268,27 @@ def test_linearize_of_an_allowed_unstable_model_is_finite_json():
     points = json.loads(json.dumps([model.linearize(a).to_dict() for a in model.steady_alpha],
                                    allow_nan=False))
     assert max(e[0] for p in points for e in p["eigenvalues"]) > 0
+
+
+def test_numpy_hull_equals_scipy_delaunay():
+    """The survey grid without scipy (two scheduling variables) keeps exactly the points
+    scipy's Delaunay triangulation keeps: random clouds, clouds on a lattice (grid points
+    on the hull's edges), the committed models; a collinear set keeps the box."""
+    from scipy.spatial import Delaunay
+    rng = np.random.default_rng(0)
+    dom = {"a": (0.0, 1.0), "b": (0.0, 2.0)}
+    grid = stability.dense_grid(dom, ("a", "b"), 21)
+    spans = np.array([1.0, 2.0])
+    clouds = [rng.uniform(0, 1, (int(rng.integers(4, 60)), 2)) * spans for _ in range(60)]
+    clouds += [np.round(rng.uniform(0, 1, (30, 2)) * 5) / 5 * spans for _ in range(60)]
+    for cloud in clouds:
+        expected = Delaunay(cloud / spans).find_simplex(grid / spans, tol=1e-9) >= 0
+        np.testing.assert_array_equal(stability.survey_grid(dom, ("a", "b"), cloud, 21),
+                                      grid[expected])
+    for name in MODELS:
+        model = identified(name)
+        box = stability.dense_grid(model.domain, model.alpha)
+        expected = Delaunay(model.steady_alpha).find_simplex(box, tol=1e-9) >= 0
+        np.testing.assert_array_equal(model.survey().dense, box[expected])
+    line = np.column_stack([np.linspace(0, 1, 9), np.linspace(0, 2, 9)])
+    np.testing.assert_array_equal(stability.survey_grid(dom, ("a", "b"), line, 21), grid)
