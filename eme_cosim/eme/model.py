@@ -302,8 +302,18 @@ class EMEModel:
         return out
 
     def equilibria(self, alphas):
-        """Manifold values at every row of *alphas* ``(N, m)``: ``(N, len(em_vars))``
-        (normalised, in :attr:`Structure.em_vars` order), vectorised :meth:`equilibrium`."""
+        """Manifold values at every row of *alphas*, vectorised :meth:`equilibrium`.
+
+        Parameters
+        ----------
+        alphas : array_like
+            ``(N, m)`` scheduling points, normalised.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(N, len(em_vars))``, normalised, in :attr:`Structure.em_vars` order.
+        """
         alphas = np.asarray(alphas, dtype=float).reshape(-1, self.structure.m)
         return polynomial.monomials(alphas, self._exps) @ self._P.T
 
@@ -583,7 +593,12 @@ class EMEModel:
         return LinearModel(alpha_n, A, B, C, D, self.states, self.inputs, self.outputs)
 
     def linearize_many(self, alphas):
-        """:meth:`linearize` at every row of *alphas* ``(N, m)``, vectorised.
+        """:meth:`linearize` at every row of *alphas*, vectorised.
+
+        Parameters
+        ----------
+        alphas : array_like
+            ``(N, m)`` scheduling points, normalised.
 
         Returns
         -------

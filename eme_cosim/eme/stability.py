@@ -198,11 +198,23 @@ class Survey:
         return float(np.max(mags)) if mags.size else 0.0
 
     def alpha_text(self, k):
-        """``name=value, ...`` of point *k*."""
+        """``name=value, ...`` of point *k*.
+
+        Parameters
+        ----------
+        k : int
+            Index into :attr:`alphas`.
+        """
         return ", ".join(f"{a}={v:.4g}" for a, v in zip(self.model.alpha, self.alphas[k]))
 
     def eigenvalue_text(self, k):
-        """The eigenvalue with the largest real part at point *k*, as ``re+imj``."""
+        """The eigenvalue with the largest real part at point *k*, as ``re+imj``.
+
+        Parameters
+        ----------
+        k : int
+            Index into :attr:`alphas`.
+        """
         e = self.eigenvalues[k][int(np.argmax(self.eigenvalues[k].real))]
         return f"{e.real:.4g}{e.imag:+.4g}j"
 
