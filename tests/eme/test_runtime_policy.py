@@ -127,6 +127,11 @@ def test_a_huge_time_gap_is_refused_not_run():
                              A_n=np.full(3, 0.3)))
     with pytest.raises(InputDataError, match="dt_max_s is inf"):
         model.simulate(table, dt_max_s=float("inf"))
+    # issue 15: --dt-max 1e-300 was silently ignored, 1e-7 ran for minutes
+    path = standard_path("path1")
+    for tiny, count in ((1e-7, r"9e\+08"), (1e-300, r"9e\+301"), (1e-320, "inf")):
+        with pytest.raises(InputDataError, match=count + " RK4 steps"):
+            model.simulate(path, dt_max_s=tiny)
 
 
 # --------------------------------------------------------------------------- input rule
