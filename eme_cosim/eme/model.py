@@ -745,8 +745,9 @@ class EMEModel:
         u = np.column_stack([self.to_norm(name, c) for name, c in zip(self.inputs, raw)])
         x0 = self.steady_state(u[0])
         h_max = self.default_dt_max() if dt_max_s is None else float(dt_max_s)
-        counts = np.maximum(1.0, np.ceil(dt / h_max - 1e-9))    # float: no int overflow
-        total = float(np.sum(counts))
+        with np.errstate(over="ignore"):    # an infinite count is refused just below
+            counts = np.maximum(1.0, np.ceil(dt / h_max - 1e-9))    # float: no int overflow
+            total = float(np.sum(counts))
         if not total <= MAX_SUBSTEPS:
             k = int(np.argmax(dt))
             raise InputDataError(
