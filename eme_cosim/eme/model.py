@@ -29,6 +29,7 @@ imported only when a simulation asks for it, and its absence means the Python ba
 
 import logging
 import math
+import numbers
 
 import numpy as np
 
@@ -731,7 +732,8 @@ class EMEModel:
         raw = [np.asarray(table[name], dtype=float) for name in self.inputs]
         if not all(np.all(np.isfinite(c)) for c in raw) or not np.all(np.isfinite(time_s)):
             raise InputDataError("simulate: input table has non-finite values")
-        if dt_max_s is not None and not (isinstance(dt_max_s, (int, float))
+        if dt_max_s is not None and not (isinstance(dt_max_s, numbers.Real)
+                                         and not isinstance(dt_max_s, bool)
                                          and math.isfinite(dt_max_s) and dt_max_s > 0):
             raise InputDataError(f"simulate: dt_max_s is {dt_max_s!r}; expected a finite "
                                  f"step > 0 s")
