@@ -7,13 +7,14 @@ file-system errors) become one line on stderr and exit status 2; ``--debug`` re-
 with the traceback.
 """
 
-import argparse
 import importlib
 import logging
 import sys
 
 from .. import __version__
+from ..data.atomic import OutputRefused
 from ..errors import EmeCosimError
+from .arguments import OneLineParser
 
 #: Modules of this package that register subcommands, in the order ``--help`` lists them.
 COMMAND_MODULES = ("ncl", "paths", "eme", "export", "validate", "demo")
@@ -28,7 +29,8 @@ def build_parser():
     -------
     argparse.ArgumentParser
     """
-    parser = argparse.ArgumentParser(
+    # subparsers inherit the class: every usage error of every command is one line
+    parser = OneLineParser(
         prog="eme-cosim",
         description="Control-oriented EME modelling of a MIMO turbofan, with FMI 2.0 "
         "co-simulation FMUs and an fmpy validation harness.",
@@ -58,7 +60,10 @@ def main(argv=None):
         Process exit status: 0 on success, 2 on a usage or data error.
     """
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # usage error (one line already printed), --help, --version
+        return EXIT_USAGE if exc.code not in (0, None) else 0
     logging.basicConfig(
         level=logging.DEBUG if args.debug else logging.WARNING,
         format="eme-cosim: %(levelname)s: %(message)s",
@@ -68,7 +73,7 @@ def main(argv=None):
         logging.getLogger(noisy).setLevel(logging.WARNING)
     try:
         status = args.handler(args)
-    except (EmeCosimError, OSError) as exc:
+    except (EmeCosimError, OutputRefused, OSError) as exc:
         if args.debug:
             raise
         print(f"eme-cosim: error: {_one_line(exc)}", file=sys.stderr)

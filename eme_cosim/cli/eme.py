@@ -1,6 +1,8 @@
 """CLI commands of the EME models: identify, simulate, linearize, metrics, show."""
 
-import json
+from ..eme.derivatives import DEFAULT_DEGREE, DEFAULT_WINDOW
+from .arguments import (DERIVATIVE_DEGREE, DERIVATIVE_WINDOW, EM_ORDER, EME_STEP_S, bounded,
+                        check_outputs)
 
 #: Physical units of the turbofan's variables (used when identifying from its CSV files).
 TURBOFAN_UNITS = {"W_f": "kg/s", "A_n": "m2", "n_HC": "rpm", "n_LC": "rpm", "EPR": "1",
@@ -31,17 +33,18 @@ def register(subparsers):
                    help="input names (default W_f,A_n)")
     p.add_argument("--outputs", type=_names, default=["EPR"],
                    help="outputs besides the states (default EPR)")
-    p.add_argument("--em-order", type=int, default=4, help="manifold polynomial order (4)")
+    bounded(p, "--em-order", int, *EM_ORDER, 4, "manifold polynomial order (4)")
     p.add_argument("--scaling", choices=("minmax", "none"), default="minmax",
                    help="normalise by the steady data's ranges (default) or use data as given")
     p.add_argument("--enforce-stability", action="store_true",
                    help="constrain A(alpha) to be Hurwitz on a dense grid of the domain")
     p.add_argument("--cv-order", action="store_true",
                    help="choose the manifold order by leave-one-out cross-validation")
-    p.add_argument("--derivative-window", type=int, default=None,
-                   help="Savitzky-Golay window in samples (default 15)")
-    p.add_argument("--derivative-degree", type=int, default=None,
-                   help="Savitzky-Golay polynomial degree (default 5)")
+    bounded(p, "--derivative-window", int, *DERIVATIVE_WINDOW, DEFAULT_WINDOW,
+            f"Savitzky-Golay window in samples (default {DEFAULT_WINDOW})")
+    bounded(p, "--derivative-degree", int, *DERIVATIVE_DEGREE, DEFAULT_DEGREE,
+            f"Savitzky-Golay polynomial degree, at most the window - 2 (default "
+            f"{DEFAULT_DEGREE})")
     p.add_argument("--name", default=None, help="model name (default: the output file stem)")
     p.set_defaults(handler=run_identify)
 
@@ -52,8 +55,8 @@ def register(subparsers):
     p.add_argument("--model", required=True, help="model file (JSON)")
     p.add_argument("--input", required=True, help="input CSV: time, W_f, A_n")
     p.add_argument("--out", required=True, help="result CSV")
-    p.add_argument("--dt-max", type=float, default=None,
-                   help="largest RK4 step [s] (default: one step per input row)")
+    bounded(p, "--dt-max", float, *EME_STEP_S, None,
+            "largest RK4 step [s] (default: one step per input row)", "s")
     p.add_argument("--backend", choices=("auto", "python", "native"), default="auto",
                    help="integration loop: compiled C when a C compiler is available, else "
                    "Python (auto, default); python; native (an error without a compiler)")
@@ -106,9 +109,16 @@ def run_identify(args):
 
     from .. import __version__
     from ..data.table import read_table
-    from ..eme import derivatives
     from ..eme.identify import identify
+    from ..errors import InputDataError
 
+    window, degree = args.derivative_window, args.derivative_degree
+    if degree > window - 2:
+        # refused rather than reduced: the provenance then records the degree actually used
+        raise InputDataError(f"--derivative-degree is {degree}; expected at most "
+                             f"--derivative-window - 2 = {window - 2}")
+    check_outputs([("--out", args.out)], [("--steady", args.steady)]
+                  + [("--dynamic", d) for d in args.dynamic])
     names = list(dict.fromkeys(args.states + args.inputs + args.outputs))
     steady = read_table(args.steady, required=names)
     dynamic = [read_table(d, required=["time"] + names, time_column="time")
@@ -124,8 +134,6 @@ def run_identify(args):
         "settings": {"alpha": args.alpha, "em_order": args.em_order, "scaling": args.scaling,
                      "enforce_stability": args.enforce_stability, "cv_order": args.cv_order},
     }
-    window = args.derivative_window or derivatives.DEFAULT_WINDOW
-    degree = args.derivative_degree or derivatives.DEFAULT_DEGREE
     provenance["settings"]["derivatives"] = {"method": "Savitzky-Golay within plateaus",
                                              "window": window, "degree": degree}
     start = time.perf_counter()
@@ -156,7 +164,8 @@ def _print_summary(model, elapsed_s, out):
         if "error" in val:
             print(f"  record {k + 1}: simulation failed: {val['error']}")
             continue
-        text = ", ".join(f"{o} R2 {v['r2']:.4f}" for o, v in val.items())
+        text = ", ".join(f"{o} R2 " + ("undefined" if v["r2"] is None else f"{v['r2']:.4f}")
+                         for o, v in val.items())
         print(f"  record {k + 1}: {text}")
 
 
@@ -166,6 +175,7 @@ def run_simulate(args):
     from ..data.table import read_table, write_table
     from ..eme.model import EMEModel
 
+    check_outputs([("--out", args.out)], [("--model", args.model), ("--input", args.input)])
     model = EMEModel.load(args.model)
     table = read_table(args.input, required=["time"] + list(model.inputs), time_column="time")
     result = model.simulate(table, dt_max_s=args.dt_max, backend=args.backend)
@@ -199,20 +209,35 @@ def run_linearize(args):
     """Write the completed linear models at the requested points."""
     import numpy as np
 
+    from ..data.atomic import write_json
     from ..eme.model import EMEModel
+    from ..errors import InputDataError
 
+    check_outputs([("--out", args.out)], [("--model", args.model), ("--at", args.at)])
     model = EMEModel.load(args.model)
     points = _points(model, args.at)
     bad = np.argwhere(~np.isfinite(points))
     if bad.size:
-        from ..errors import InputDataError
         raise InputDataError(f"{args.at}: row {bad[0][0] + 1} has a non-finite value")
+    linear = [model.linearize(a).to_dict() for a in points]
+    for k, point in enumerate(linear):
+        _require_finite(point, f"model {model.name}: linear model at point {k + 1} (alpha "
+                               f"{', '.join(f'{v:.6g}' for v in points[k])})")
     result = {"states": list(model.states), "inputs": list(model.inputs),
               "outputs": list(model.outputs), "alpha_names": list(model.alpha),
-              "units": "normalised",
-              "points": [model.linearize(a).to_dict() for a in points]}
-    with open(args.out, "w") as handle:
-        json.dump(result, handle, indent=1)
+              "units": "normalised", "points": linear}
+    write_json(args.out, result)
+
+
+def _require_finite(value, where):
+    """Refuse a non-finite number in *value* (a JSON-able dict), naming its field."""
+    from ..data.atomic import first_non_finite
+    from ..errors import InputDataError
+
+    bad = first_non_finite(value)
+    if bad is not None:
+        raise InputDataError(f"{where}: {bad} is not finite; the model's coefficients give no "
+                             f"finite linear model there")
 
 
 # --------------------------------------------------------------------------- metrics
@@ -220,10 +245,14 @@ def run_metrics(args):
     """Compare two response files and write the metrics JSON."""
     import numpy as np
 
+    from ..data.atomic import write_json
     from ..data.table import Table, read_table
     from ..eme.metrics import compare_responses
     from ..errors import InputDataError
 
+    check_outputs([("--out", args.out)], [("--reference", args.reference),
+                                          ("--candidate", args.candidate),
+                                          ("--model", args.model)])
     ref = read_table(args.reference, required=["time"], time_column="time")
     cand = read_table(args.candidate, required=["time"], time_column="time")
     if args.model:
@@ -254,8 +283,9 @@ def run_metrics(args):
               "units": "normalised" if scaling is not None else "as given",
               "outputs": compare_responses(ref_a, cand_a, outputs, inputs=inputs,
                                            scaling=scaling)}
-    with open(args.out, "w") as handle:
-        json.dump(result, handle, indent=1, allow_nan=False, default=float)
+    # atomic, finite numbers only: an undefined metric (R² of a constant reference) is null
+    # with its reason, so an existing file is replaced by a complete one or left as it was
+    write_json(args.out, result)
 
 
 # --------------------------------------------------------------------------- show

@@ -1,5 +1,7 @@
 """CLI commands ``eme-cosim export`` (EME model FMU) and ``eme-cosim export-ncl`` (NCL FMU)."""
 
+from .arguments import EME_STEP_S, NCL_STEP_S, bounded, check_outputs
+
 
 def register(subparsers):
     """Add the ``export`` and ``export-ncl`` subcommands."""
@@ -10,9 +12,9 @@ def register(subparsers):
         "--native builds a C FMU with no Python at run time.")
     p.add_argument("--model", required=True, help="EME model file (JSON)")
     p.add_argument("--out", required=True, help="FMU file to write")
-    p.add_argument("--dt", type=float, default=0.01,
-                   help="default of the FMU's dt_max parameter: largest internal RK4 step [s] "
-                   "(default 0.01)")
+    bounded(p, "--dt", float, *EME_STEP_S, 0.01,
+            "default of the FMU's dt_max parameter: largest internal RK4 step [s] "
+            "(default 0.01)", "s")
     p.add_argument("--no-linear", action="store_true",
                    help="do not output the local linear model A, B, C, D")
     p.add_argument("--native", action="store_true",
@@ -24,14 +26,15 @@ def register(subparsers):
         description="Export the reference nonlinear component-level turbofan as a pythonfmu "
         "FMI 2.0 Co-Simulation FMU carrying its engine definition and maps.")
     q.add_argument("--out", required=True, help="FMU file to write")
-    q.add_argument("--dt", type=float, default=0.01,
-                   help="default of the FMU's dt_max parameter: largest internal step [s] "
-                   "(default 0.01)")
+    bounded(q, "--dt", float, *NCL_STEP_S, 0.01,
+            "default of the FMU's dt_max parameter: largest internal step [s] "
+            "(default 0.01)", "s")
     q.set_defaults(handler=run_export_ncl)
 
 
 def run_export(args):
     """Build the EME FMU (pythonfmu, or native with ``--native``)."""
+    check_outputs([("--out", args.out)], [("--model", args.model)])
     if args.native:
         return _export_native(args)
     from ..fmu.pythonfmu_build import build_eme_fmu
@@ -55,6 +58,8 @@ def _export_native(args):
 def run_export_ncl(args):
     """Build the NCL FMU."""
     from ..fmu.pythonfmu_build import build_ncl_fmu
+
+    check_outputs([("--out", args.out)])
 
     _summary(build_ncl_fmu(args.out, dt_s=args.dt))
 

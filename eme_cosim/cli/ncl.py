@@ -1,6 +1,6 @@
 """CLI commands ``eme-cosim ncl steady|simulate|linearize``: the reference NCL turbofan."""
 
-import json
+from .arguments import GRID_LEVELS, NCL_STEP_S, bounded, check_outputs
 
 STEADY_COLUMNS = ("W_f", "A_n", "n_HC", "n_LC", "EPR", "PR_C", "T_t4", "F_n", "SM_fan", "SM_HPC")
 SIM_COLUMNS = ("time",) + STEADY_COLUMNS
@@ -18,8 +18,8 @@ def register(subparsers):
                        description="Steady states: at each W_f level, A_n stepped through its "
                        "levels over the paper's input rectangle; one CSV row per point.")
     s.add_argument("--out", required=True, help="output CSV file")
-    s.add_argument("--wf-levels", type=int, default=10, help="number of W_f levels (default 10)")
-    s.add_argument("--an-levels", type=int, default=10, help="number of A_n levels (default 10)")
+    bounded(s, "--wf-levels", int, *GRID_LEVELS, 10, "number of W_f levels (default 10)")
+    bounded(s, "--an-levels", int, *GRID_LEVELS, 10, "number of A_n levels (default 10)")
     s.add_argument("--models-dir", default=None, help="models folder (default: built-in)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(handler=run_steady)
@@ -29,7 +29,7 @@ def register(subparsers):
                        "times), starting from the steady state of the first row.")
     m.add_argument("--input", required=True, help="input CSV with columns time, W_f, A_n")
     m.add_argument("--out", required=True, help="output CSV file")
-    m.add_argument("--dt", type=float, default=0.01, help="largest internal step [s] (0.01)")
+    bounded(m, "--dt", float, *NCL_STEP_S, 0.01, "largest internal step [s] (0.01)", "s")
     m.add_argument("--interp", choices=("zoh", "linear"), default="zoh",
                    help="inputs held between rows (zoh, default) or interpolated (linear)")
     m.add_argument("--models-dir", default=None, help="models folder (default: built-in)")
@@ -55,13 +55,9 @@ def run_steady(args):
     """Write the steady grid."""
     from ..data.table import write_table
     from ..engine.grid import steady_grid
-    from ..errors import InputDataError
     from ..progress import Progress
 
-    for name in ("wf_levels", "an_levels"):
-        if getattr(args, name) < 2:
-            raise InputDataError(f"--{name.replace('_', '-')} is {getattr(args, name)}; "
-                                 f"expected an integer >= 2")
+    check_outputs([("--out", args.out)])
     engine = _engine(args)
     with Progress(args.wf_levels * args.an_levels, "steady", quiet=args.quiet) as bar:
         table = steady_grid(engine, args.wf_levels, args.an_levels, progress=bar)
@@ -72,11 +68,9 @@ def run_simulate(args):
     """Simulate an input file."""
     from ..data.paths import read_input_path
     from ..data.table import write_table
-    from ..errors import InputDataError
     from ..progress import Progress
 
-    if not args.dt > 0:
-        raise InputDataError(f"--dt is {args.dt!r}; expected a positive step [s]")
+    check_outputs([("--out", args.out)], [("--input", args.input)])
     table = read_input_path(args.input)
     engine = _engine(args)
     with Progress(table.n_rows, "simulate", quiet=args.quiet) as bar:
@@ -87,9 +81,11 @@ def run_simulate(args):
 
 def run_linearize(args):
     """Linearise at every row of the --at file."""
+    from ..data.atomic import write_json
     from ..data.table import read_table
     from ..progress import Progress
 
+    check_outputs([("--out", args.out)], [("--at", args.at)])
     table = read_table(args.at, required=["W_f", "A_n"], nonnegative=["W_f", "A_n"])
     engine = _engine(args)
     points = []
@@ -107,5 +103,4 @@ def run_linearize(args):
     doc = {"states": list(lin["states"]), "inputs": list(lin["inputs"]),
            "outputs": list(lin["outputs"]), "units": "normalised",
            "scaling": engine.scaling.to_dict(), "points": points}
-    with open(args.out, "w") as handle:
-        json.dump(doc, handle, indent=1)
+    write_json(args.out, doc)

@@ -1,6 +1,7 @@
 """CLI command ``eme-cosim paths NAME --out F.csv``: the standard input paths."""
 
 from ..data.paths import PATH_NAMES
+from .arguments import NOISE, PATH_DT_S, SEED, bounded, check_outputs
 
 
 def register(subparsers):
@@ -11,17 +12,16 @@ def register(subparsers):
         "A_n [m^2]. See README for each path's definition.")
     p.add_argument("name", choices=PATH_NAMES, help="path name")
     p.add_argument("--out", required=True, help="output CSV file")
-    p.add_argument("--dt", type=float, default=0.01, help="sample interval [s] (default 0.01)")
+    bounded(p, "--dt", float, *PATH_DT_S, 0.01, "sample interval [s] (default 0.01)", "s")
     add_noise_arguments(p)
     p.set_defaults(handler=run)
 
 
 def add_noise_arguments(parser):
     """``--seed`` and ``--noise`` of the ``path12-noise`` path (shared by ``validate``)."""
-    parser.add_argument("--seed", type=int, default=0, help="noise seed (path12-noise)")
-    parser.add_argument("--noise", type=float, default=0.01,
-                        help="noise standard deviation, normalised units (path12-noise; "
-                        "default 0.01)")
+    bounded(parser, "--seed", int, *SEED, 0, "noise seed (path12-noise)")
+    bounded(parser, "--noise", float, *NOISE, 0.01,
+            "noise standard deviation, normalised units (path12-noise; default 0.01)")
 
 
 def run(args):
@@ -29,5 +29,6 @@ def run(args):
     from ..data.paths import standard_path
     from ..data.table import write_table
 
+    check_outputs([("--out", args.out)])
     table = standard_path(args.name, dt_s=args.dt, seed=args.seed, noise=args.noise)
     write_table(args.out, table)

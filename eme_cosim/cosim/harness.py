@@ -11,11 +11,15 @@ communication grid. A candidate with the normalised interface of the paper prese
 :func:`compare` turns the runs into the per-output metrics of ``metrics.json`` in normalised
 units (:func:`eme_cosim.eme.metrics.compare_responses`); :func:`write_report` writes
 ``timeseries.csv``, ``metrics.json``, ``metrics.csv``, ``fmu_log.txt`` (the FMUs' FMI log
-messages, e.g. extrapolation warnings), the PNG plots and ``index.html``.
+messages, e.g. extrapolation warnings), the PNG plots and ``index.html``, built in a
+temporary sibling folder that replaces the report folder only when complete
+(:func:`eme_cosim.data.atomic.atomic_dir`: an existing folder is replaced only if a previous
+run wrote it). ``metrics.json`` is standard JSON: an undefined metric is ``null`` with its
+reason (:func:`eme_cosim.eme.metrics.compare_output`), and a non-finite number anywhere else
+is refused (:func:`eme_cosim.data.atomic.json_text`).
 """
 
 import dataclasses
-import json
 import math
 import pathlib
 import re
@@ -23,12 +27,16 @@ import time as _time
 
 import numpy as np
 
+from ..data.atomic import atomic_dir, write_json, write_text
 from ..data.table import Table, write_table
 from ..errors import InputDataError
 from .runner import FmuRunner, StepRejected
 
 INPUT_NAMES = ("W_f", "A_n")
 NORM_SUFFIX = "_norm"
+#: Most communication points of one run: every point's outputs are kept in memory (a 1e9 s
+#: gap at 0.01 s would need hundreds of GiB), and 2e6 points are already hours of FMU calls.
+MAX_COMMUNICATION_POINTS = 2_000_000
 #: Names of the EME FMUs' local-linear-model outputs (A_1_2, ...), optional in a run.
 LINEAR_OUTPUT = re.compile(r"^[ABCD]_\d+_\d+$")
 
@@ -51,8 +59,8 @@ class FmuRun:
         ``name -> (low, high)`` normalisation ranges the FMU carries (may be empty).
     wall_s : float
         Wall time spent in this FMU's calls (set, get, step) [s].
-    realtime_factor : float
-        Simulated time over ``wall_s``.
+    realtime_factor : float or None
+        Simulated time over ``wall_s`` (``None`` if no wall time was measured).
     messages : list of (int, str)
         FMI log messages.
     """
@@ -85,12 +93,24 @@ def communication_grid(table, step_s):
     -------
     tuple
         ``(time_s, {"W_f": array, "A_n": array})`` from the first to the last table time.
+
+    Raises
+    ------
+    InputDataError
+        On a non-positive or non-finite step, a table shorter than one step, or more than
+        :data:`MAX_COMMUNICATION_POINTS` points.
     """
     table.require(("time",) + INPUT_NAMES)
     if not (step_s > 0 and math.isfinite(step_s)):
         raise InputDataError(f"communication step is {step_s!r} s; expected a finite step > 0")
     t = np.asarray(table["time"], dtype=float)
-    n = int(math.floor((t[-1] - t[0]) / step_s + 1e-9))
+    points = (t[-1] - t[0]) / step_s + 1e-9
+    if not points < MAX_COMMUNICATION_POINTS:
+        raise InputDataError(f"input table spans {float(t[-1] - t[0]):.6g} s: at a step of "
+                             f"{step_s:g} s that is {points:.3g} communication points; expected "
+                             f"at most {MAX_COMMUNICATION_POINTS} (a longer step or a shorter "
+                             f"input)")
+    n = int(math.floor(points))
     if n < 1:
         raise InputDataError(f"input table spans {t[-1] - t[0]!r} s; expected at least one "
                              f"communication step of {step_s} s")
@@ -163,7 +183,8 @@ class _Driven:
         data = np.array(self.records, dtype=float).reshape(len(self.records), -1)
         outputs = {name: data[:, j] for j, name in enumerate(self.output_names)}
         units = {name: self.runner.unit(name) for name in self.output_names}
-        rtf = duration_s / self.wall_s if self.wall_s > 0 else math.inf
+        # no measurable wall time: the factor is undefined (null in metrics.json)
+        rtf = duration_s / self.wall_s if self.wall_s > 0 else None
         return FmuRun(self.path.stem, str(self.path), outputs, units, self.ranges, self.wall_s,
                       rtf, list(self.runner.messages))
 
@@ -303,27 +324,45 @@ def timeseries_table(result):
 METRIC_COLUMNS = ("sse", "rmse", "r2", "max_abs", "fit_percent")
 
 
+def _csv_number(value):
+    """A metrics.csv cell: the float's repr, empty for an undefined (``None``) value."""
+    return "" if value is None else repr(float(value))
+
+
 def write_metrics(metrics, out_dir):
-    """Write ``metrics.json`` and ``metrics.csv`` into *out_dir*."""
+    """Write ``metrics.json`` and ``metrics.csv`` into *out_dir* (each atomically).
+
+    Parameters
+    ----------
+    metrics : dict
+        As returned by :func:`compare`.
+    out_dir : path-like
+        An existing folder.
+    """
     out_dir = pathlib.Path(out_dir)
-    (out_dir / "metrics.json").write_text(json.dumps(json_safe(metrics), indent=1) + "\n")
+    write_json(out_dir / "metrics.json", json_safe(metrics))
     lines = ["fmu,role,output," + ",".join(METRIC_COLUMNS)
              + ",plateau_errors,wall_s,realtime_factor"]
     ref = metrics["reference"]
     lines.append(f"{pathlib.Path(ref['fmu']).stem},reference,,,,,,,,"
-                 f"{ref['wall_s']!r},{ref['realtime_factor']!r}")
+                 f"{_csv_number(ref['wall_s'])},{_csv_number(ref['realtime_factor'])}")
     for name, entry in metrics["candidates"].items():
         for output, m in entry["outputs"].items():
-            values = ",".join(repr(float(m[c])) for c in METRIC_COLUMNS)
-            plateaus = ";".join(repr(float(v)) for v in m["plateau_errors"])
+            values = ",".join(_csv_number(m[c]) for c in METRIC_COLUMNS)
+            plateaus = ";".join(_csv_number(v) for v in m["plateau_errors"])
             lines.append(f"{name},candidate,{output},{values},{plateaus},"
-                         f"{entry['wall_s']!r},{entry['realtime_factor']!r}")
-    (out_dir / "metrics.csv").write_text("\n".join(lines) + "\n")
+                         f"{_csv_number(entry['wall_s'])},"
+                         f"{_csv_number(entry['realtime_factor'])}")
+    write_text(out_dir / "metrics.csv", "\n".join(lines) + "\n")
 
 
 def json_safe(value):
-    """*value* ready for standard JSON: numpy arrays and scalars as Python lists and floats,
-    non-finite floats as strings ("inf", "-inf", "nan")."""
+    """*value* with numpy arrays and scalars as Python lists, floats, ints and bools.
+
+    Non-finite floats are kept: :func:`eme_cosim.data.atomic.json_text` refuses them (one
+    policy for every JSON file: an undefined result is ``None`` with a reason, made where it
+    is computed; any other non-finite number is an error, never a token or a string).
+    """
     if isinstance(value, dict):
         return {k: json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -332,13 +371,23 @@ def json_safe(value):
         return json_safe(value.tolist())
     if isinstance(value, np.generic):
         value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
     return value
 
 
 def write_report(result, out_dir, title="FMU side-by-side validation"):
     """Write every artefact of a side-by-side run into *out_dir*.
+
+    Parameters
+    ----------
+    result : SideBySide
+        The run.
+    out_dir : path-like
+        The report folder: built in a temporary sibling folder and renamed to *out_dir* when
+        complete; an existing *out_dir* must be empty or written by a previous run (it
+        carries :data:`eme_cosim.data.atomic.OUTPUT_MARKER`), else
+        :class:`eme_cosim.data.atomic.OutputRefused` and nothing is written.
+    title : str
+        Heading of ``index.html``.
 
     Returns
     -------
@@ -348,18 +397,18 @@ def write_report(result, out_dir, title="FMU side-by-side validation"):
     from ..report.html import validation_page
     from ..report.plots import plot_side_by_side
 
-    out_dir = pathlib.Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    write_table(out_dir / "timeseries.csv", timeseries_table(result))
     metrics = compare(result)
-    write_metrics(metrics, out_dir)
-    ref_norm = normalised_outputs(result.reference, result.reference)
-    cand_norm = {c.name: normalised_outputs(c, result.reference) for c in result.candidates}
-    images = plot_side_by_side(result.time_s, result.inputs, result.reference.name, ref_norm,
-                               cand_norm, out_dir)
-    log = fmu_log(result)
-    (out_dir / "fmu_log.txt").write_text("".join(f"{line}\n" for line in log))
-    (out_dir / "index.html").write_text(validation_page(title, metrics, images, log))
+    with atomic_dir(out_dir, "validate") as work:
+        write_table(work / "timeseries.csv", timeseries_table(result))
+        write_metrics(metrics, work)
+        ref_norm = normalised_outputs(result.reference, result.reference)
+        cand_norm = {c.name: normalised_outputs(c, result.reference)
+                     for c in result.candidates}
+        images = plot_side_by_side(result.time_s, result.inputs, result.reference.name,
+                                   ref_norm, cand_norm, work)
+        log = fmu_log(result)
+        write_text(work / "fmu_log.txt", "".join(f"{line}\n" for line in log))
+        write_text(work / "index.html", validation_page(title, metrics, images, log))
     return metrics
 
 

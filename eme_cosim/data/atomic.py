@@ -22,6 +22,12 @@ import pathlib
 import tempfile
 
 
+class OutputRefused(ValueError):
+    """An output this module refuses to write: a non-finite number for JSON, an output path
+    that is an input, a directory where a file is expected, a folder not written by us.
+    The command-line interface reports it as one line, exit status 2."""
+
+
 @contextlib.contextmanager
 def atomic_write(path, mode="w", encoding="utf-8"):
     """Context manager yielding a file object whose content replaces *path* on success.
@@ -112,12 +118,12 @@ def json_text(value, indent=1):
 
     Raises
     ------
-    ValueError
+    OutputRefused
         If *value* holds NaN or an infinity, naming the path to it (``metrics.r2``).
     """
     bad = _non_finite_path(value, "")
     if bad is not None:
-        raise ValueError(f"{bad or 'value'} is not finite; JSON output holds finite numbers "
+        raise OutputRefused(f"{bad or 'value'} is not finite; JSON output holds finite numbers "
                          f"only (report a non-finite result as null with a reason)")
     return json.dumps(value, indent=indent, allow_nan=False) + "\n"
 
@@ -135,6 +141,22 @@ def write_json(path, value, indent=1):
         Passed to :func:`json.dumps`.
     """
     write_text(path, json_text(value, indent))
+
+
+def first_non_finite(value):
+    """Dotted path (``points.2.A.0.1``) of the first non-finite float in *value*, or ``None``.
+
+    Parameters
+    ----------
+    value : object
+        JSON-able data.
+
+    Returns
+    -------
+    str or None
+        ``""`` when *value* itself is a non-finite float.
+    """
+    return _non_finite_path(value, "")
 
 
 def _non_finite_path(value, where):
@@ -155,7 +177,7 @@ def _non_finite_path(value, where):
 
 
 def check_distinct(outputs, inputs):
-    """Raise ``ValueError`` if an output path is one of the input paths (or the same file).
+    """Raise :class:`OutputRefused` (a ``ValueError``) if an output path is one of the input paths (or the same file).
 
     Parameters
     ----------
@@ -171,7 +193,7 @@ def check_distinct(outputs, inputs):
         out = pathlib.Path(out)
         for in_label, src in ins:
             if _same_file(out, src):
-                raise ValueError(f"{out_label} {str(out)!r} is the input {in_label}; "
+                raise OutputRefused(f"{out_label} {str(out)!r} is the input {in_label}; "
                                  f"expected a different path (writing it would destroy "
                                  f"the input)")
 
@@ -182,3 +204,152 @@ def _same_file(a, b):
         return a.exists() and b.exists() and os.path.samefile(a, b)
     except OSError:
         return False
+
+
+def check_file_target(path, label="--out"):
+    """Raise :class:`OutputRefused` if *path* names an existing directory (a file output expected).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The output file a command is about to write.
+    label : str
+        The option naming it, for the message.
+    """
+    path = pathlib.Path(path)
+    if path.is_dir():
+        raise OutputRefused(f"{label} {str(path)!r} is an existing directory; expected a file "
+                         f"path (the file is written there, nothing is moved into a folder)")
+
+
+@contextlib.contextmanager
+def atomic_path(path, label="--out"):
+    """Context manager yielding a temporary file path that replaces *path* on success.
+
+    For files produced by other programs (a zip packer, a compiler): build into the yielded
+    path, validate it there, and leave the ``with`` block cleanly to have it renamed over
+    *path*; on an exception it is removed and an existing *path* stays as it was.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Destination file (refused if it is an existing directory); its folder is created.
+    label : str
+        The option naming *path*, for the message of that refusal.
+
+    Yields
+    ------
+    pathlib.Path
+        A fresh empty file in the destination folder (``.NAME.XXXX.part``).
+    """
+    path = pathlib.Path(path)
+    check_file_target(path, label)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, partial = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part",
+                                       dir=path.parent)
+    os.close(handle)
+    try:
+        yield pathlib.Path(partial)
+        os.chmod(partial, 0o666 & ~_umask())
+        os.replace(partial, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(partial)
+        raise
+
+
+#: Name of the file that marks a folder as written by eme-cosim (``demo``, ``validate``);
+#: only a folder carrying it may be replaced by a new run.
+OUTPUT_MARKER = ".eme-cosim-output"
+
+
+def check_output_dir(path, label="--out"):
+    """Raise :class:`OutputRefused` unless *path* may receive a new report folder.
+
+    Accepted: a path that does not exist, an empty folder, or a folder carrying
+    :data:`OUTPUT_MARKER` (written by a previous run, so everything in it is ours).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The report folder.
+    label : str
+        The option naming it, for the message.
+    """
+    path = pathlib.Path(path)
+    if not path.exists() and not path.is_symlink():
+        return
+    if not path.is_dir() or path.is_symlink():
+        raise OutputRefused(f"{label} {str(path)!r} exists and is not a folder; expected a new "
+                         f"or empty folder, or one written by a previous eme-cosim run")
+    if (path / OUTPUT_MARKER).is_file() or not any(path.iterdir()):
+        return
+    raise OutputRefused(f"{label} {str(path)!r} is a non-empty folder not written by eme-cosim "
+                     f"(no {OUTPUT_MARKER} file); expected a new or empty folder, or one "
+                     f"written by a previous run (nothing in it is deleted or overwritten)")
+
+
+@contextlib.contextmanager
+def atomic_dir(path, kind, label="--out"):
+    """Context manager yielding a fresh folder that replaces the folder *path* on success.
+
+    The new content is built in a temporary sibling folder; on a clean exit of the ``with``
+    block :data:`OUTPUT_MARKER` is written into it and it is renamed to *path*. An existing
+    *path* is replaced only if :func:`check_output_dir` accepts it (checked before and again
+    just before the rename), so nothing the command did not write is ever deleted. On an
+    exception the temporary folder is removed and *path* stays as it was. Two processes
+    with the same *path* each install a complete folder; the last one wins whole.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The report folder.
+    kind : str
+        What wrote it (``"demo"``, ``"validate"``), recorded in the marker.
+    label : str
+        The option naming *path*, for messages.
+
+    Yields
+    ------
+    pathlib.Path
+        The temporary folder to fill (``.NAME.XXXX.part`` beside *path*).
+    """
+    import shutil
+
+    check_output_dir(path, label)
+    path = pathlib.Path(path).resolve()  # "." has no name and cannot be renamed
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fresh = pathlib.Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".part",
+                                          dir=path.parent))
+    try:
+        yield fresh
+        (fresh / OUTPUT_MARKER).write_text(json.dumps({"written_by": "eme-cosim",
+                                                       "kind": kind}) + "\n")
+        os.chmod(fresh, 0o777 & ~_umask())
+        _install_dir(fresh, path, label)
+    except BaseException:
+        shutil.rmtree(fresh, ignore_errors=True)
+        raise
+
+
+def _install_dir(fresh, path, label):
+    """Rename *fresh* to *path*, first moving aside an existing folder that carries our marker."""
+    import shutil
+
+    for _ in range(100):
+        try:
+            os.rename(fresh, path)  # succeeds onto a missing or empty folder
+            return
+        except OSError:
+            if not path.exists():
+                continue
+        check_output_dir(path, label)
+        old = pathlib.Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old",
+                                            dir=path.parent))
+        try:
+            os.rename(path, old / "previous")
+        except FileNotFoundError:  # another process moved it first
+            pass
+        shutil.rmtree(old, ignore_errors=True)
+    raise OSError(f"{label} {str(path)!r}: could not install the new folder (another process "
+                  f"keeps replacing it)")

@@ -13,6 +13,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from .atomic import atomic_write
 from ..errors import InputDataError
 
 
@@ -137,7 +138,8 @@ def write_table(path, table, columns=None):
     lengths = {len(a) for a in arrays}
     if len(lengths) > 1:
         raise InputDataError(f"{path}: columns have different lengths {sorted(lengths)}")
-    with open(str(path), "w", newline="") as handle:
+    # atomic: a failure or a concurrent writer never leaves a partial or spliced file
+    with atomic_write(path, "w") as handle:
         writer = csv.writer(handle)
         writer.writerow(columns)
         for row in zip(*arrays):

@@ -5,10 +5,15 @@ values). Edge cases:
 
 - Arrays must be 1-D, of equal non-zero length and finite, else :class:`InputDataError`.
 - ``r2 = 1 - SSE / SST`` with ``SST = sum (y_ref - mean y_ref)^2``; for a constant reference
-  (``SST = 0``) it is 1.0 when ``SSE = 0`` and ``-inf`` otherwise.
+  (``SST = 0``, e.g. a single row) it is undefined: ``None``.
 - ``fit_percent = 100 (1 - NRMSE)``, ``NRMSE = ||y - y_ref|| / ||y_ref - mean y_ref||``
-  (the normalised root-mean-square error of MATLAB's ``compare``); constant reference: 100
-  when exact, ``-inf`` otherwise. It can be negative (worse than the mean).
+  (the normalised root-mean-square error of MATLAB's ``compare``); undefined (``None``) for a
+  constant reference. It can be negative (worse than the mean).
+- Sums are formed on values scaled by the largest magnitude, so values near the float64
+  limit (1e308) give finite R², fit % and RMSE; a metric whose value itself exceeds the
+  float64 range (the SSE of such values) is ``None``.
+- :func:`compare_output` reports every ``None`` metric with its reason under
+  ``"undefined"``; its results hold finite floats or ``None`` only (standard JSON).
 
 Runtime module: numpy, standard library, ``..errors``, ``..data`` only.
 """
@@ -35,42 +40,71 @@ def _pair(y_ref, y):
     return y_ref, y
 
 
+#: Why a metric is ``None``: the reference is constant, or the value exceeds float64.
+CONSTANT_REFERENCE = "undefined: the reference is constant (SST = 0)"
+OUT_OF_RANGE = "not representable: the value exceeds the float64 range"
+
+#: The scalar metrics of :func:`compare_output`, in report order.
+METRICS = ("sse", "rmse", "r2", "max_abs", "fit_percent")
+
+
+def _scaled(y_ref, y):
+    """*y_ref* and the errors divided by *s*, a power of two near the largest magnitude, and *s*.
+
+    Dividing first keeps differences and squares of values near 1e308 finite; a power of two
+    divides exactly, so ordinary values give the same bits as the unscaled formulas."""
+    s = math.ldexp(1.0, math.frexp(max(float(np.max(np.abs(y_ref))),
+                                       float(np.max(np.abs(y)))))[1] - 1)
+    r, c = y_ref / s, y / s
+    return r, c - r, s
+
+
+def _finite(value):
+    """*value* as a float, or ``None`` if it exceeds the float64 range."""
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
 def sse(y_ref, y):
-    """Sum of squared errors ``sum (y - y_ref)^2``."""
+    """Sum of squared errors ``sum (y - y_ref)^2``; ``None`` beyond the float64 range."""
     y_ref, y = _pair(y_ref, y)
-    return float(np.sum((y - y_ref) ** 2))
+    _, err, s = _scaled(y_ref, y)
+    with np.errstate(over="ignore"):
+        return _finite(float(np.sum(err ** 2)) * s * s)
 
 
 def rmse(y_ref, y):
-    """Root-mean-square error ``sqrt(SSE / N)``."""
+    """Root-mean-square error ``sqrt(SSE / N)``; ``None`` beyond the float64 range."""
     y_ref, y = _pair(y_ref, y)
-    return float(math.sqrt(np.mean((y - y_ref) ** 2)))
+    _, err, s = _scaled(y_ref, y)
+    return _finite(math.sqrt(float(np.mean(err ** 2))) * s)
 
 
 def r2(y_ref, y):
-    """Coefficient of determination ``1 - SSE / SST`` (see the module docstring)."""
+    """Coefficient of determination ``1 - SSE / SST``; ``None`` for a constant reference."""
     y_ref, y = _pair(y_ref, y)
-    err = float(np.sum((y - y_ref) ** 2))
-    tot = float(np.sum((y_ref - np.mean(y_ref)) ** 2))
+    ref, err, _ = _scaled(y_ref, y)
+    tot = float(np.sum((ref - np.mean(ref)) ** 2))
     if tot == 0.0:
-        return 1.0 if err == 0.0 else -math.inf
-    return 1.0 - err / tot
+        return None
+    return _finite(1.0 - float(np.sum(err ** 2)) / tot)
 
 
 def max_abs(y_ref, y):
-    """Largest absolute error ``max |y - y_ref|``."""
+    """Largest absolute error ``max |y - y_ref|``; ``None`` beyond the float64 range."""
     y_ref, y = _pair(y_ref, y)
-    return float(np.max(np.abs(y - y_ref)))
+    _, err, s = _scaled(y_ref, y)
+    return _finite(float(np.max(np.abs(err))) * s)
 
 
 def fit_percent(y_ref, y):
-    """Normalised fit ``100 (1 - NRMSE)`` in percent (see the module docstring)."""
+    """Normalised fit ``100 (1 - NRMSE)`` in percent; ``None`` for a constant reference."""
     y_ref, y = _pair(y_ref, y)
-    err = float(np.linalg.norm(y - y_ref))
-    spread = float(np.linalg.norm(y_ref - np.mean(y_ref)))
+    ref, err, _ = _scaled(y_ref, y)
+    spread = float(np.linalg.norm(ref - np.mean(ref)))
     if spread == 0.0:
-        return 100.0 if err == 0.0 else -math.inf
-    return 100.0 * (1.0 - err / spread)
+        return None
+    return _finite(100.0 * (1.0 - float(np.linalg.norm(err)) / spread))
 
 
 def plateau_errors(time_s, inputs, y_ref, y, min_plateau_s=1.0):
@@ -89,21 +123,47 @@ def plateau_errors(time_s, inputs, y_ref, y, min_plateau_s=1.0):
 
     Returns
     -------
-    list of float
+    list of float or None
+        ``None`` where the error exceeds the float64 range.
     """
     y_ref, y = _pair(y_ref, y)
     idx = plateau_end_indices(time_s, *inputs, min_plateau_s=min_plateau_s)
-    return [float(y[i] - y_ref[i]) for i in idx]
+    with np.errstate(over="ignore"):
+        return [_finite(y[i] - y_ref[i]) for i in idx]
 
 
 def compare_output(y_ref, y, time_s=None, inputs=None):
-    """Every metric of one output: ``{"sse", "rmse", "r2", "max_abs", "fit_percent",
-    "plateau_errors"}`` (``plateau_errors`` empty without *time_s*/*inputs*)."""
+    """Every metric of one output.
+
+    Parameters
+    ----------
+    y_ref, y : array_like
+        Reference and candidate.
+    time_s : array_like, optional
+        Sample times [s] (for the plateau errors).
+    inputs : sequence of array_like, optional
+        Input columns defining the plateaus.
+
+    Returns
+    -------
+    dict
+        ``{"sse", "rmse", "r2", "max_abs", "fit_percent", "plateau_errors"}``
+        (``plateau_errors`` empty without *time_s*/*inputs*), each a finite float or
+        ``None``; when one is ``None``, ``"undefined": {metric: reason}`` says why.
+    """
     result = {"sse": sse(y_ref, y), "rmse": rmse(y_ref, y), "r2": r2(y_ref, y),
               "max_abs": max_abs(y_ref, y), "fit_percent": fit_percent(y_ref, y),
               "plateau_errors": []}
     if time_s is not None and inputs:
         result["plateau_errors"] = plateau_errors(time_s, inputs, y_ref, y)
+    ref = np.asarray(y_ref, dtype=float)
+    constant = bool(np.all(ref == ref[0]))
+    reasons = {key: CONSTANT_REFERENCE if key in ("r2", "fit_percent") and constant
+               else OUT_OF_RANGE for key in METRICS if result[key] is None}
+    if any(e is None for e in result["plateau_errors"]):
+        reasons["plateau_errors"] = OUT_OF_RANGE
+    if reasons:
+        result["undefined"] = reasons
     return result
 
 

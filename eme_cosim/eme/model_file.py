@@ -29,6 +29,7 @@ Runtime module: standard library, numpy, ``..errors`` and ``..data`` only.
 import json
 import math
 
+from ..data.atomic import write_text
 from ..data.scaling import Normalisation
 from ..errors import ModelFileError
 from .model import EMEModel, model_file_error
@@ -77,9 +78,8 @@ def save_model(model, path):
     if bad:
         raise ModelFileError(f"{path}: refusing to write non-finite coefficient(s) "
                              f"{', '.join(bad)}")
-    text = json.dumps(data, indent=1, allow_nan=False)
-    with open(str(path), "w") as handle:
-        handle.write(text + "\n")
+    # atomic (temp file + rename): a failure or a concurrent writer never leaves a partial file
+    write_text(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
 
 
 def load_model(path):

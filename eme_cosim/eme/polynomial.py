@@ -17,6 +17,10 @@ import itertools
 
 import numpy as np
 
+#: Largest manifold order accepted (``--em-order``; model files should use it too): the paper
+#: uses 4, order 10 already has 66 terms in two variables, and an order of 1e5 exhausts memory.
+MAX_ORDER = 10
+
 #: Letters of the paper's Table 1 (and Eq. 13/16 for the dynamic matrices).
 PAPER_LETTERS = {"n_HC": "h", "n_LC": "l", "W_f": "f", "A_n": "a", "EPR": "p"}
 

@@ -29,6 +29,7 @@ import sys
 import tempfile
 import zipfile
 
+from ..data.atomic import atomic_path
 from ..errors import FMUBuildError
 from . import native_codegen
 from .interface import model_interface
@@ -261,15 +262,14 @@ def run_compiler(sources, out_file, include_dirs=(), cc=None, extra_flags=(),
 
 
 def _write_zip(stage, out_path):
-    buffer_path = out_path.with_name(out_path.name + ".part")
-    with zipfile.ZipFile(buffer_path, "w", zipfile.ZIP_DEFLATED) as zf:
+    # out_path is the temporary file of atomic_path: it is renamed into place after validation
+    with zipfile.ZipFile(out_path, "w", zipfile.ZIP_DEFLATED) as zf:
         for path in sorted(p for p in stage.rglob("*") if p.is_file()):
             rel = path.relative_to(stage).as_posix()
             info = zipfile.ZipInfo(rel, date_time=(2021, 1, 1, 0, 0, 0))
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = (0o755 if rel.startswith("binaries/") else 0o644) << 16
             zf.writestr(info, path.read_bytes())
-    os.replace(buffer_path, out_path)
 
 
 def build_native_fmu(model_path, out_path, dt_max_s=0.01, linear_outputs=True, cc=None,
@@ -321,8 +321,10 @@ def build_native_fmu(model_path, out_path, dt_max_s=0.01, linear_outputs=True, c
     guid = _guid_of(xml)
     c_source = native_codegen.generate_model_source(model, interface, guid)
     platform, suffix = platform_dir()
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="emecosim_native_") as tmp:
+    # built and validated under a temporary name beside out_path, renamed to it only then: a
+    # failed build leaves an existing FMU as it was and no partial file
+    with atomic_path(out_path) as partial, \
+            tempfile.TemporaryDirectory(prefix="emecosim_native_") as tmp:
         stage = pathlib.Path(tmp) / "fmu"
         sources = stage / "sources"
         sources.mkdir(parents=True)
@@ -341,12 +343,12 @@ def build_native_fmu(model_path, out_path, dt_max_s=0.01, linear_outputs=True, c
         (resources / "interface.json").write_text(interface.to_json())
         binary = stage / "binaries" / platform / (identifier + suffix)
         command, output = compile_binary(sources, binary, cc=cc)
-        _write_zip(stage, out_path)
-    if validate:
-        problems = _validate(out_path)
-        if problems:
-            raise FMUBuildError(f"{out_path}: fmpy validate found {len(problems)} problem(s): "
-                                + "; ".join(problems))
+        _write_zip(stage, partial)
+        if validate:
+            problems = _validate(partial)
+            if problems:
+                raise FMUBuildError(f"{out_path}: fmpy validate found {len(problems)} "
+                                    f"problem(s): " + "; ".join(problems) + " (nothing written)")
     LOG.info("wrote native FMU %s (GUID %s)", out_path, guid)
     return NativeBuildResult(out_path, interface, guid, identifier, command, output)
 

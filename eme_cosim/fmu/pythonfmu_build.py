@@ -5,7 +5,10 @@ temporary folder: the slave script from ``fmu_src/`` under a unique module name,
 runtime package (:mod:`.vendor`), ``interface.json`` (:mod:`.interface`), ``slave.json`` and
 the model or engine data files; pythonfmu packs them; :func:`.model_description.replace_in_fmu`
 writes the full modelDescription (units, InitialUnknowns, content-derived GUID); and fmpy's
-validator must find no problem, else :class:`FMUBuildError`.
+validator must find no problem, else :class:`FMUBuildError`. The FMU is built and validated
+under a temporary name beside the output and renamed to it only then
+(:func:`eme_cosim.data.atomic.atomic_path`): a failed build leaves an existing FMU as it was
+and no partial file; an output path that is a directory is refused.
 """
 
 import contextlib
@@ -17,6 +20,7 @@ import shutil
 import sys
 import tempfile
 
+from ..data.atomic import atomic_path
 from ..errors import FMUBuildError
 from . import vendor
 from .interface import model_interface, ncl_interface
@@ -136,8 +140,8 @@ def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None):
 def _build(script, module_name, package_name, package_entries, data_entries, interface,
            content, out_path, slave_config):
     out_path = pathlib.Path(out_path)
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="emecosim_fmu_") as tmp:
+    with atomic_path(out_path) as partial, \
+            tempfile.TemporaryDirectory(prefix="emecosim_fmu_") as tmp:
         tmp = pathlib.Path(tmp)
         src = tmp / "src"
         src.mkdir()
@@ -153,11 +157,12 @@ def _build(script, module_name, package_name, package_entries, data_entries, int
         with _isolated_import(module_name, package_name):
             built = _pythonfmu_build(slave_script, tmp / "out", project)
         guid = replace_in_fmu(built, interface, content_digest=content)
-        shutil.move(str(built), out_path)
-    problems = validate(out_path)
-    if problems:
-        raise FMUBuildError(f"{out_path}: fmpy validate found {len(problems)} problem(s): "
-                            + "; ".join(problems))
+        shutil.move(str(built), partial)
+        # validated under its temporary name: an invalid FMU never replaces out_path
+        problems = validate(partial)
+        if problems:
+            raise FMUBuildError(f"{out_path}: fmpy validate found {len(problems)} problem(s): "
+                                + "; ".join(problems) + " (nothing written)")
     LOG.info("wrote %s (GUID %s, module %s)", out_path, guid, module_name)
     return BuildResult(out_path, interface, guid, module_name, package_name)
 

@@ -25,8 +25,15 @@ def escape(text):
     return html.escape(str(text), quote=True)
 
 
+#: Table cell of a metric that is undefined (``null`` in metrics.json, with its reason there).
+UNDEFINED = "undefined"
+
+
 def number(value, digits=4):
-    """A number for a table cell: ``g`` format, non-finite values spelt out."""
+    """A number for a table cell: ``g`` format, non-finite values spelt out, ``None``
+    (an undefined metric) as :data:`UNDEFINED`."""
+    if value is None:
+        return UNDEFINED
     try:
         value = float(value)
     except (TypeError, ValueError):
@@ -105,7 +112,7 @@ def validation_page(title, metrics, images, log=()):
         timing_rows.append([name, "candidate", entry["wall_s"], entry["realtime_factor"]])
         for output, m in entry["outputs"].items():
             plateaus = m["plateau_errors"]
-            worst = max((abs(v) for v in plateaus), default=float("nan"))
+            worst = max((abs(v) for v in plateaus if v is not None), default=None)
             metric_rows.append([name, output, m["sse"], m["rmse"], r2_number(m["r2"]), m["max_abs"],
                                 m["fit_percent"], len(plateaus), worst])
     intro = (f"<p>Reference <b>{escape(pathlib.Path(ref['fmu']).name)}</b> and "

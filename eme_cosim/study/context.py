@@ -1,12 +1,11 @@
 """Settings, output folders and bookkeeping shared by the stages of the demo study."""
 
 import dataclasses
-import json
 import pathlib
-import shutil
 import time
 
 from ..cosim.harness import json_safe
+from ..data.atomic import write_json
 from ..progress import Progress, stage
 
 #: The identification cases of the paper's Table 3: (identification path, alpha).
@@ -27,7 +26,8 @@ class DemoSettings:
     Attributes
     ----------
     out_dir : pathlib.Path
-        Output folder (its generated sub-folders are recreated on every run).
+        Output folder: built in a temporary sibling folder and renamed to this path when the
+        whole run succeeded (see :func:`eme_cosim.data.atomic.atomic_dir`).
     fast : bool
         Reduced run for the end-to-end test: coarser steady grid, shorter harness path,
         fewer Jacobian points.
@@ -63,24 +63,19 @@ class DemoRun:
     Parameters
     ----------
     settings : DemoSettings
+    work_dir : path-like
+        The fresh, empty folder the run writes into (the temporary sibling of
+        ``settings.out_dir`` that replaces it on success); nothing stale can be reused.
     """
 
-    def __init__(self, settings):
+    def __init__(self, settings, work_dir):
         self.settings = settings
-        self.out = settings.out_dir
+        self.out = pathlib.Path(work_dir)
         self.results = {}
         self.timings_s = {}
         self.figures = {}
-        self._prepare()
-
-    def _prepare(self):
-        # nothing stale survives: every generated folder is recreated
-        self.out.mkdir(parents=True, exist_ok=True)
         for name in SUBDIRS:
-            shutil.rmtree(self.out / name, ignore_errors=True)
             (self.out / name).mkdir()
-        for name in ("index.html", "metrics.json"):
-            (self.out / name).unlink(missing_ok=True)
 
     def path(self, subdir, name):
         """``out/subdir/name`` as a Path."""
@@ -99,7 +94,7 @@ class DemoRun:
         return result
 
     def write_json(self, name, data):
-        """Write ``out/name`` as indented JSON."""
+        """Write ``out/name`` as indented standard JSON (atomically, finite numbers only)."""
         path = self.out / name
-        path.write_text(json.dumps(json_safe(data), indent=2) + "\n")
+        write_json(path, json_safe(data), indent=2)
         return path

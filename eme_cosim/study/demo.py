@@ -2,10 +2,13 @@
 
 Stages: (1) NCL data, (2) identification, (3) validation / Table 3, (4) linearization and
 stability, (5) FMUs and the fmpy harness, (6) the paper's presets on our engine, (7) the HTML
-report. Every run recomputes everything into fresh sub-folders of the output directory, so
-nothing stale is reused.
+report. Every run recomputes everything into a fresh temporary folder beside the output
+directory, renamed to it only when the whole run succeeded: nothing stale is reused, and
+nothing the demo did not write is deleted (an existing output folder is replaced only if it
+carries the marker of a previous run, :func:`eme_cosim.data.atomic.atomic_dir`).
 """
 
+from ..data.atomic import atomic_dir
 from ..engine import load_turbofan
 from .context import DemoRun, DemoSettings
 from .fmus import export_and_cosimulate
@@ -23,7 +26,8 @@ def run_demo(out_dir, fast=False, quiet=False):
     Parameters
     ----------
     out_dir : path-like
-        Output folder; ``index.html`` and ``metrics.json`` are written at its top.
+        Output folder; ``index.html`` and ``metrics.json`` are written at its top. It must
+        not exist, be empty, or have been written by a previous demo run.
     fast : bool
         Reduced run (see :class:`DemoSettings`), used by the end-to-end test.
     quiet : bool
@@ -33,8 +37,20 @@ def run_demo(out_dir, fast=False, quiet=False):
     -------
     dict
         The results written to ``metrics.json``.
+
+    Raises
+    ------
+    eme_cosim.data.atomic.OutputRefused
+        If *out_dir* is a non-empty folder without the marker of a previous run (refused
+        before anything is computed).
     """
-    run = DemoRun(DemoSettings.create(out_dir, fast=fast, quiet=quiet))
+    settings = DemoSettings.create(out_dir, fast=fast, quiet=quiet)
+    with atomic_dir(settings.out_dir, "demo") as work_dir:
+        return _run_stages(DemoRun(settings, work_dir))
+
+
+def _run_stages(run):
+    """Every stage of the study into ``run.out``; the results."""
     engine = load_turbofan()
     data = run.run_stage(1, "NCL data", generate_ncl_data, engine)
     models = run.run_stage(2, "identification", identify_models, engine, data)

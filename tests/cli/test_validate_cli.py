@@ -85,7 +85,9 @@ def test_validate_bad_input_file_names_the_row(tmp_path, synthetic_fmu, capsys):
 
 
 def test_validate_needs_exactly_one_input_source(tmp_path, synthetic_fmu, capsys):
-    with pytest.raises(SystemExit) as info:
-        main(["validate", "--reference", str(synthetic_fmu.path), "--candidate",
-              str(synthetic_fmu.path), "--out", str(tmp_path / "r")])
-    assert info.value.code == 2
+    status = main(["validate", "--reference", str(synthetic_fmu.path), "--candidate",
+                   str(synthetic_fmu.path), "--out", str(tmp_path / "r")])
+    err = capsys.readouterr().err
+    assert status == 2
+    # one line (issue 15: argparse printed the usage and the error on two lines)
+    assert err.count("\n") == 1 and "one of the arguments --input --path is required" in err

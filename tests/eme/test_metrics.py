@@ -24,10 +24,42 @@ def test_hand_computed_values():
 
 
 def test_constant_reference_edge_cases():
-    assert metrics.r2([2, 2, 2], [2, 2, 2]) == 1.0
-    assert metrics.r2([2, 2, 2], [2, 2, 3]) == -math.inf
-    assert metrics.fit_percent([2, 2], [2, 2]) == 100.0
-    assert metrics.fit_percent([2, 2], [2, 1]) == -math.inf
+    # R² and fit % of a constant reference (SST = 0, e.g. a single row) are undefined: None
+    # with the reason, never an infinity (issue 15: -inf made `metrics` write invalid JSON)
+    assert metrics.r2([2, 2, 2], [2, 2, 2]) is None
+    assert metrics.r2([2, 2, 2], [2, 2, 3]) is None
+    assert metrics.fit_percent([2, 2], [2, 2]) is None
+    assert metrics.fit_percent([2, 2], [2, 1]) is None
+    out = metrics.compare_output([5.0], [4.0])
+    assert out["r2"] is None and out["fit_percent"] is None
+    assert out["undefined"] == {"r2": metrics.CONSTANT_REFERENCE,
+                                "fit_percent": metrics.CONSTANT_REFERENCE}
+    assert out["sse"] == 1.0 and out["rmse"] == 1.0 and out["max_abs"] == 1.0
+    assert "undefined" not in metrics.compare_output(REF, CAND)
+
+
+def test_values_near_the_float64_limit_give_finite_metrics_or_none():
+    ref, cand = [1e308, -1e308, 1e308, 0.0], [0.0, 0.0, 1e308, 0.0]
+    out = metrics.compare_output(ref, cand)
+    # the same numbers scaled down by 2**1000 (exact) give the unscaled reference values
+    s = 2.0 ** 1000
+    small = metrics.compare_output([v / s for v in ref], [v / s for v in cand])
+    assert out["r2"] == small["r2"] and out["fit_percent"] == small["fit_percent"]
+    # in units of 1e308: SSE 2, SST 0.5625 + 1.5625 + 0.5625 + 0.0625 = 2.75
+    assert out["r2"] == pytest.approx(1 - 2 / 2.75, rel=1e-14)
+    assert out["rmse"] == pytest.approx(small["rmse"] * s, rel=1e-14)
+    assert out["max_abs"] == 1e308
+    assert out["sse"] is None and out["undefined"] == {"sse": metrics.OUT_OF_RANGE}
+    assert all(v is None or math.isfinite(v) for k, v in out.items() if k in metrics.METRICS)
+
+
+def test_scaling_keeps_ordinary_values_bit_identical():
+    rng = np.random.default_rng(3)
+    ref, cand = rng.normal(size=50) * 7.3, rng.normal(size=50) * 7.3
+    err = cand - ref
+    assert metrics.sse(ref, cand) == float(np.sum(err ** 2))
+    tot = float(np.sum((ref - ref.mean()) ** 2))
+    assert metrics.r2(ref, cand) == pytest.approx(1 - float(np.sum(err ** 2)) / tot, rel=1e-15)
 
 
 def test_bad_arrays_raise():
