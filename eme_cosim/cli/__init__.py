@@ -10,11 +10,12 @@ with the traceback.
 import importlib
 import logging
 import sys
+import warnings
 
 from .. import __version__
 from ..data.atomic import OutputRefused
 from ..errors import EmeCosimError
-from .arguments import OneLineParser
+from .arguments import OneLineParser, one_line
 
 #: Modules of this package that register subcommands, in the order ``--help`` lists them.
 COMMAND_MODULES = ("ncl", "paths", "eme", "export", "validate", "demo")
@@ -68,6 +69,10 @@ def main(argv=None):
         level=logging.DEBUG if args.debug else logging.WARNING,
         format="eme-cosim: %(levelname)s: %(message)s",
     )
+    if not args.debug:
+        # numpy's floating-point warnings ("overflow encountered in matmul") would print next
+        # to the one error line; the checks on every result report the problem instead
+        warnings.filterwarnings("ignore", message=r".* encountered in ", category=RuntimeWarning)
     # third-party debug chatter (font matching, PIL) would drown our own --debug output
     for noisy in ("matplotlib", "PIL"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
@@ -90,7 +95,8 @@ def console_main():
 
 
 def _one_line(exc):
+    """*exc* as one printable line (:func:`.arguments.one_line`)."""
     text = str(exc) or type(exc).__name__
     if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in text:
         text = f"{text}: {exc.filename}"
-    return " ".join(text.split())
+    return one_line(text)

@@ -10,6 +10,7 @@ existing directory.
 
 import argparse
 import math
+import re
 import sys
 
 from ..data.atomic import check_distinct, check_file_target
@@ -37,6 +38,31 @@ DERIVATIVE_WINDOW = (3, 501)
 DERIVATIVE_DEGREE = (1, 10)
 
 
+#: Longest error message printed (a hostile model file can make one of megabytes).
+MAX_MESSAGE = 1000
+
+#: A numpy scalar's repr inside a message (``np.float64(100.0)``): printed as the number.
+_NUMPY_REPR = re.compile(r"np\.(?:float|int|uint|complex|bool_?)\d*\(([^()]*)\)")
+
+
+def one_line(text):
+    """*text* as one line of at most :data:`MAX_MESSAGE` characters, numpy reprs as numbers.
+
+    Parameters
+    ----------
+    text : str
+        A message.
+
+    Returns
+    -------
+    str
+    """
+    text = _NUMPY_REPR.sub(r"\1", " ".join(str(text).split()))
+    if len(text) > MAX_MESSAGE:
+        text = f"{text[:MAX_MESSAGE]}... (message of {len(text)} characters cut)"
+    return text
+
+
 class OneLineParser(argparse.ArgumentParser):
     """An ``ArgumentParser`` whose usage errors are one line on stderr, exit status 2."""
 
@@ -48,11 +74,7 @@ class OneLineParser(argparse.ArgumentParser):
         message : str
             The argparse message.
         """
-        from ..data.names import shown
-
-        text = " ".join(str(message).split())
-        if len(text) > 300:
-            text = shown(text, 300)
+        text = one_line(message)
         command = self.prog.split(" ", 1)[1] if " " in self.prog else self.prog
         print(f"eme-cosim: error: {command}: {text} (see {self.prog} --help)",
               file=sys.stderr)

@@ -219,10 +219,17 @@ def run_linearize(args):
     bad = np.argwhere(~np.isfinite(points))
     if bad.size:
         raise InputDataError(f"{args.at}: row {bad[0][0] + 1} has a non-finite value")
-    linear = [model.linearize(a).to_dict() for a in points]
-    for k, point in enumerate(linear):
-        _require_finite(point, f"model {model.name}: linear model at point {k + 1} (alpha "
-                               f"{', '.join(f'{v:.6g}' for v in points[k])})")
+    linear = []
+    for k, alpha in enumerate(points):
+        where = (f"model {model.name}: linear model at point {k + 1} (alpha "
+                 f"{', '.join(f'{float(v):.6g}' for v in alpha)})")
+        try:
+            point = model.linearize(alpha).to_dict()
+        except np.linalg.LinAlgError:   # numpy refuses the eigenvalues of a non-finite A
+            raise InputDataError(f"{where}: A is not finite; the model's coefficients give no "
+                                 f"finite linear model there") from None
+        _require_finite(point, where)
+        linear.append(point)
     result = {"states": list(model.states), "inputs": list(model.inputs),
               "outputs": list(model.outputs), "alpha_names": list(model.alpha),
               "units": "normalised", "points": linear}

@@ -28,6 +28,7 @@ import time as _time
 import numpy as np
 
 from ..data.atomic import atomic_dir, write_json, write_text
+from ..data.names import shown
 from ..data.table import Table, write_table
 from ..errors import InputDataError
 from .runner import FmuRunner, StepRejected
@@ -102,7 +103,7 @@ def communication_grid(table, step_s):
     """
     table.require(("time",) + INPUT_NAMES)
     if not (step_s > 0 and math.isfinite(step_s)):
-        raise InputDataError(f"communication step is {step_s!r} s; expected a finite step > 0")
+        raise InputDataError(f"communication step is {float(step_s)!r} s; expected a finite step > 0")
     t = np.asarray(table["time"], dtype=float)
     points = (t[-1] - t[0]) / step_s + 1e-9
     if not points < MAX_COMMUNICATION_POINTS:
@@ -112,7 +113,7 @@ def communication_grid(table, step_s):
                              f"input)")
     n = int(math.floor(points))
     if n < 1:
-        raise InputDataError(f"input table spans {t[-1] - t[0]!r} s; expected at least one "
+        raise InputDataError(f"input table spans {float(t[-1] - t[0])!r} s; expected at least one "
                              f"communication step of {step_s} s")
     grid = t[0] + step_s * np.arange(n + 1)
     # zero-order hold: the row in force at each grid time (tolerance for float grids)
@@ -139,7 +140,7 @@ class _Driven:
         for name in self.runner.inputs:
             base = name[:-len(NORM_SUFFIX)] if name.endswith(NORM_SUFFIX) else name
             if base not in INPUT_NAMES:
-                raise InputDataError(f"{self.path}: input {name!r} is not one of "
+                raise InputDataError(f"{self.path}: input {shown(name)} is not one of "
                                      f"{', '.join(INPUT_NAMES)} (or their _norm forms)")
             if name.endswith(NORM_SUFFIX):
                 rng = self.ranges.get(base) or input_ranges.get(base)
@@ -174,7 +175,7 @@ class _Driven:
             if step_s is not None:
                 self.runner.step(time_s, step_s)
         except StepRejected as exc:
-            raise StepRejected(f"{exc.function} of {self.path.name} at t={time_s!r} s",
+            raise StepRejected(f"{exc.function} of {self.path.name} at t={float(time_s)!r} s",
                                exc.status, exc.messages) from None
         self.wall_s += _time.perf_counter() - t0
 

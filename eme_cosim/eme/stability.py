@@ -34,6 +34,9 @@ def survey_grid(domain, alpha_names, steady_alpha=None, points=DENSE_POINTS):
     steady_alpha = None if steady_alpha is None else np.asarray(steady_alpha, dtype=float)
     if steady_alpha is None or len(steady_alpha) <= len(alpha_names) + 1:
         return grid
+    if len(alpha_names) == 1:   # the hull of points on a line is their interval (qhull needs 2-D)
+        low, high = steady_alpha.min(), steady_alpha.max()
+        return grid[(grid[:, 0] >= low - 1e-9) & (grid[:, 0] <= high + 1e-9)]
     from scipy.spatial import Delaunay, QhullError
     spans = np.array([domain[a][1] - domain[a][0] for a in alpha_names])
     try:

@@ -165,3 +165,133 @@ def test_identify_options_cv_order_and_enforce_stability(tmp_path, capsys, plant
     assert model.name == "opt"
     assert model.provenance["settings"]["derivatives"]["window"] == 11
     assert model.fit["dynamics"]["enforce_stability"]["violations_before"] == 0
+
+
+# --- issue 15: outputs never destroy inputs, never hold invalid JSON ------------------------
+def _response(path, epr, time=None):
+    epr = np.asarray(epr, dtype=float)
+    time = np.arange(epr.size, dtype=float) if time is None else time
+    write_table(path, Table(time=time, W_f=np.full(epr.size, 1.0), A_n=np.full(epr.size, 0.2),
+                            EPR=epr))
+    return path
+
+
+@pytest.mark.parametrize("ref, cand", [
+    ([3.0, 3.0, 3.0], [3.0, 3.1, 3.0]),          # constant reference: R² undefined
+    ([3.0], [3.5]),                               # one row
+    ([3.0, 3.0], [3.0, 3.0]),                     # two equal rows, exact match
+    ([1e308, -1e308, 1e308], [3.0, 3.1, 3.0]),    # SSE beyond float64
+], ids=["constant", "one-row", "two-rows", "1e308"])
+def test_metrics_writes_standard_json_with_null_and_a_reason(tmp_path, capsys, ref, cand):
+    from eme_cosim.eme import metrics
+
+    a = _response(tmp_path / "a.csv", ref)
+    b = _response(tmp_path / "b.csv", cand)
+    out = tmp_path / "x.json"
+    out.write_text('{"previous": true}\n')
+    status, _, err = _run(capsys, "metrics", "--reference", a, "--candidate", b, "--out", out)
+    assert status == 0, err
+    # standard JSON: Python's parser with the non-standard tokens refused
+    def refuse(token):
+        raise AssertionError(f"non-standard JSON token {token}")
+    epr = json.loads(out.read_text(), parse_constant=refuse)["outputs"]["EPR"]
+    for key in metrics.METRICS:
+        assert epr[key] is None or np.isfinite(epr[key])
+    assert set(epr["undefined"]) == {k for k in metrics.METRICS if epr[k] is None}
+    if len(set(ref)) == 1:
+        assert epr["r2"] is None and epr["undefined"]["r2"] == metrics.CONSTANT_REFERENCE
+    else:
+        assert epr["sse"] is None and epr["undefined"]["sse"] == metrics.OUT_OF_RANGE
+        assert np.isfinite(epr["r2"])
+
+
+def test_a_failing_metrics_run_leaves_the_existing_output(tmp_path, capsys):
+    a = _response(tmp_path / "a.csv", [1.0, 2.0])
+    b = _response(tmp_path / "b.csv", [1.0, 2.0], time=np.array([0.5, 1.5]))
+    out = tmp_path / "x.json"
+    out.write_text('{"previous": true}\n')
+    assert _run(capsys, "metrics", "--reference", a, "--candidate", b, "--out", out)[0] == 2
+    assert out.read_text() == '{"previous": true}\n'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv", "b.csv", "x.json"]
+
+
+@pytest.mark.parametrize("command", ["simulate", "identify", "metrics", "linearize"])
+def test_an_output_equal_to_an_input_is_refused(tmp_path, capsys, plant_files, command):
+    _, steady, dyn = plant_files
+    model = tmp_path / "m.json"
+    model.write_bytes(pathlib.Path(WF).read_bytes())
+    inp = _path_csv(tmp_path)
+    argv, victim = {
+        "simulate": (["simulate", "--model", model, "--input", inp, "--out", model], model),
+        "identify": (["identify", "--steady", steady, "--dynamic", dyn, "--alpha", "W_f,A_n",
+                      "--out", steady], steady),
+        "metrics": (["metrics", "--reference", inp, "--candidate", inp, "--out", inp], inp),
+        "linearize": (["linearize", "--model", model, "--out", model], model),
+    }[command]
+    before = victim.read_bytes()
+    status, _, err = _run(capsys, *argv)
+    assert status == 2 and err.count("\n") == 1 and "is the input" in err
+    assert victim.read_bytes() == before
+
+
+def test_linearize_of_a_model_with_huge_coefficients_refuses_non_finite_json(tmp_path, capsys):
+    data = json.loads(pathlib.Path(NHC).read_text())
+    for coefficients in data["em_coefficients"].values():
+        for name in coefficients:
+            if name.endswith("22"):
+                coefficients[name] = 1e308
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    out = tmp_path / "l.json"
+    status, _, err = _run(capsys, "linearize", "--model", bad, "--out", out)
+    # before issue 15: a LinAlgError traceback (or Infinity/NaN tokens in the file)
+    assert status == 2 and err.count("\n") == 1 and "is not finite" in err
+    assert "RuntimeWarning" not in err and not out.exists()
+
+
+def test_identify_degree_must_fit_the_window_and_is_recorded_as_used(tmp_path, capsys,
+                                                                     plant_files):
+    _, steady, dyn = plant_files
+    out = tmp_path / "m.json"
+    status, _, err = _run(capsys, "identify", "--steady", steady, "--dynamic", dyn, "--alpha",
+                          "W_f,A_n", "--derivative-window", "5", "--derivative-degree", "5",
+                          "--out", out)
+    assert status == 2 and "--derivative-degree is 5; expected at most" in err
+    assert not out.exists()
+    status, _, _ = _run(capsys, "identify", "--steady", steady, "--dynamic", dyn, "--alpha",
+                        "W_f,A_n", "--scaling", "none", "--derivative-window", "7",
+                        "--derivative-degree", "5", "--out", out)
+    assert status == 0
+    assert EMEModel.load(out).provenance["settings"]["derivatives"]["degree"] == 5
+
+
+def test_identify_with_one_scheduling_variable_is_not_a_traceback(tmp_path, capsys,
+                                                                  plant_files):
+    _, steady, dyn = plant_files
+    out = tmp_path / "m.json"
+    status, _, err = _run(capsys, "identify", "--steady", steady, "--dynamic", dyn, "--alpha",
+                          "W_f", "--inputs", "W_f", "--scaling", "none", "--out", out)
+    # before issue 15: scipy's "Need at least 2-D data" from the stability survey
+    assert status == 0, err
+    assert EMEModel.load(out).alpha == ("W_f",)
+
+
+def test_concurrent_simulations_to_one_file_never_splice(tmp_path):
+    import subprocess
+    import sys
+
+    inp = _path_csv(tmp_path, "path12", dt=0.01)
+    solo = {}
+    for name, model in (("nhc", NHC), ("wf", WF)):
+        solo[name] = tmp_path / f"{name}.csv"
+        assert main(["simulate", "--model", model, "--input", str(inp), "--out",
+                     str(solo[name]), "--backend", "python"]) == 0
+    out = tmp_path / "shared.csv"
+    for _ in range(3):
+        procs = [subprocess.Popen([sys.executable, "-m", "eme_cosim", "simulate", "--model",
+                                   model, "--input", str(inp), "--out", str(out),
+                                   "--backend", "python"])
+                 for model in (NHC, WF)]
+        assert [p.wait(timeout=300) for p in procs] == [0, 0]
+        assert out.read_bytes() in (solo["nhc"].read_bytes(), solo["wf"].read_bytes())
+    assert not list(tmp_path.glob(".*.part"))

@@ -59,3 +59,63 @@ def test_export_ncl_writes_a_valid_fmu(tmp_path, capsys):
     md = read_model_description(str(out))
     assert float({v.name: v for v in md.modelVariables}["dt_max"].start) == 0.02
     assert "NCL_turbofan_" in capsys.readouterr().out
+
+
+# --- output placement (issue 15): build, validate, then rename -----------------------------
+def test_an_invalid_build_leaves_the_existing_fmu_untouched(tmp_path, synthetic_model_path,
+                                                            capsys, monkeypatch):
+    from eme_cosim.fmu import pythonfmu_build
+
+    out = tmp_path / "X.fmu"
+    assert main(["export", "--model", str(synthetic_model_path), "--out", str(out)]) == 0
+    good = out.read_bytes()
+    capsys.readouterr()
+    # the validator runs before the FMU reaches --out: a failing one writes nothing
+    monkeypatch.setattr(pythonfmu_build, "validate", lambda path: ["injected problem"])
+    assert main(["export", "--model", str(synthetic_model_path), "--out", str(out),
+                 "--no-linear"]) == 2
+    err = capsys.readouterr().err
+    assert "injected problem" in err and "nothing written" in err
+    assert out.read_bytes() == good
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["X.fmu"]
+
+
+def test_out_naming_a_directory_is_refused(tmp_path, synthetic_model_path, capsys):
+    folder = tmp_path / "adir"
+    folder.mkdir()
+    (folder / "keep.txt").write_text("mine")
+    for argv in (["export", "--model", str(synthetic_model_path), "--out", str(folder)],
+                 ["export", "--model", str(synthetic_model_path), "--out", str(folder),
+                  "--native"],
+                 ["export-ncl", "--out", str(folder)]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "is an existing directory" in err
+        assert [p.name for p in folder.iterdir()] == ["keep.txt"]
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["adir"]
+
+
+def test_out_equal_to_the_model_is_refused(tmp_path, synthetic_model_path, capsys):
+    model = tmp_path / "m.json"
+    model.write_bytes(synthetic_model_path.read_bytes())
+    assert main(["export", "--model", str(model), "--out", str(model)]) == 2
+    assert "is the input --model" in capsys.readouterr().err
+    assert model.read_bytes() == synthetic_model_path.read_bytes()
+
+
+def test_a_failed_native_build_leaves_no_part_file(tmp_path, synthetic_model_path, capsys,
+                                                   monkeypatch):
+    from eme_cosim.errors import FMUBuildError
+    from eme_cosim.fmu import native_build
+
+    def fail(*args, **kwargs):
+        raise FMUBuildError("injected compiler failure")
+
+    monkeypatch.setattr(native_build, "compile_binary", fail)
+    out = tmp_path / "N.fmu"
+    out.write_bytes(b"previous")
+    assert main(["export", "--model", str(synthetic_model_path), "--out", str(out),
+                 "--native"]) == 2
+    assert "injected compiler failure" in capsys.readouterr().err
+    assert out.read_bytes() == b"previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["N.fmu"]
