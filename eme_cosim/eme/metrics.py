@@ -59,6 +59,12 @@ def _scaled(y_ref, y):
     return r, c - r, s
 
 
+def _constant(y_ref):
+    """True if every reference value is the same (SST = 0 exactly; the rounded mean of equal
+    values can differ from them, so ``SST`` computed through the mean need not be 0)."""
+    return bool(np.all(y_ref == y_ref[0]))
+
+
 def _finite(value):
     """*value* as a float, or ``None`` if it exceeds the float64 range."""
     value = float(value)
@@ -83,10 +89,10 @@ def rmse(y_ref, y):
 def r2(y_ref, y):
     """Coefficient of determination ``1 - SSE / SST``; ``None`` for a constant reference."""
     y_ref, y = _pair(y_ref, y)
+    if _constant(y_ref):
+        return None
     ref, err, _ = _scaled(y_ref, y)
     tot = float(np.sum((ref - np.mean(ref)) ** 2))
-    if tot == 0.0:
-        return None
     return _finite(1.0 - float(np.sum(err ** 2)) / tot)
 
 
@@ -100,10 +106,10 @@ def max_abs(y_ref, y):
 def fit_percent(y_ref, y):
     """Normalised fit ``100 (1 - NRMSE)`` in percent; ``None`` for a constant reference."""
     y_ref, y = _pair(y_ref, y)
+    if _constant(y_ref):
+        return None
     ref, err, _ = _scaled(y_ref, y)
     spread = float(np.linalg.norm(ref - np.mean(ref)))
-    if spread == 0.0:
-        return None
     return _finite(100.0 * (1.0 - float(np.linalg.norm(err)) / spread))
 
 
@@ -156,8 +162,7 @@ def compare_output(y_ref, y, time_s=None, inputs=None):
               "plateau_errors": []}
     if time_s is not None and inputs:
         result["plateau_errors"] = plateau_errors(time_s, inputs, y_ref, y)
-    ref = np.asarray(y_ref, dtype=float)
-    constant = bool(np.all(ref == ref[0]))
+    constant = _constant(np.asarray(y_ref, dtype=float))
     reasons = {key: CONSTANT_REFERENCE if key in ("r2", "fit_percent") and constant
                else OUT_OF_RANGE for key in METRICS if result[key] is None}
     if any(e is None for e in result["plateau_errors"]):

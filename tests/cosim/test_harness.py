@@ -202,3 +202,90 @@ def test_normalised_outputs_prefer_the_reference_ranges():
     assert normalised_outputs(physical, ref)["n_HC"].tolist() == [0.5, 1.0]
     assert normalised_outputs(normalised, ref)["n_HC"].tolist() == [0.25, 0.75]
     assert list(normalised_outputs(ref, ref)) == ["n_HC"]
+
+
+# --- report placement and standard JSON (issue 15), on a synthetic run (no FMU needed) -----
+def _synthetic_result(constant=False):
+    from eme_cosim.cosim.harness import FmuRun, SideBySide
+
+    t = np.arange(0.0, 3.0, 0.5)
+    ref_y = np.full(t.size, 0.4) if constant else np.linspace(0.1, 0.9, t.size)
+    ref = FmuRun("ref", "ref.fmu", {"n_HC_norm": ref_y}, {"n_HC_norm": "1"},
+                 {"n_HC": (0.0, 2.0)}, 0.1, 30.0, [])
+    cand = FmuRun("cand", "cand.fmu", {"n_HC": 2.0 * ref_y + 0.02}, {"n_HC": "rpm"}, {},
+                  0.0, None, [(1, "a warning")])
+    return SideBySide(t, {"W_f": np.full(t.size, 1.0), "A_n": np.full(t.size, 0.2)}, 0.5, ref,
+                      [cand])
+
+
+def test_a_report_folder_not_written_by_us_is_refused_untouched(tmp_path):
+    from eme_cosim.data.atomic import OutputRefused
+
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(OutputRefused, match="not written by eme-cosim"):
+        write_report(_synthetic_result(), out)
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
+    assert [p.name for p in tmp_path.iterdir()] == ["r"]
+
+
+def test_a_previous_report_is_replaced_whole_never_mixed(tmp_path):
+    from eme_cosim.data.atomic import OUTPUT_MARKER
+
+    out = tmp_path / "r"
+    write_report(_synthetic_result(), out)
+    (out / "stale_from_an_older_run.png").write_bytes(b"x")
+    write_report(_synthetic_result(), out)
+    names = sorted(p.name for p in out.iterdir())
+    assert "stale_from_an_older_run.png" not in names
+    assert {OUTPUT_MARKER, "metrics.json", "metrics.csv", "index.html", "fmu_log.txt",
+            "timeseries.csv"} <= set(names)
+    assert [p.name for p in tmp_path.iterdir()] == ["r"]
+
+
+def test_a_failing_report_leaves_the_previous_one(tmp_path, monkeypatch):
+    import eme_cosim.report.plots as plots
+
+    out = tmp_path / "r"
+    write_report(_synthetic_result(), out)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+
+    def fail(*args, **kwargs):
+        raise RuntimeError("plotting failed")
+
+    monkeypatch.setattr(plots, "plot_side_by_side", fail)
+    with pytest.raises(RuntimeError, match="plotting failed"):
+        write_report(_synthetic_result(), out)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert [p.name for p in tmp_path.iterdir()] == ["r"]
+
+
+def test_undefined_metrics_are_null_with_a_reason_in_every_file(tmp_path):
+    from eme_cosim.eme.metrics import CONSTANT_REFERENCE
+
+    out = tmp_path / "r"
+    metrics = write_report(_synthetic_result(constant=True), out)
+
+    def refuse(token):
+        raise AssertionError(f"non-standard JSON token {token}")
+    data = json.loads((out / "metrics.json").read_text(), parse_constant=refuse)
+    entry = data["candidates"]["cand"]
+    assert entry["outputs"]["n_HC"]["r2"] is None
+    assert entry["outputs"]["n_HC"]["undefined"]["r2"] == CONSTANT_REFERENCE
+    assert entry["realtime_factor"] is None           # no wall time measured
+    assert data == json.loads(json.dumps(metrics))
+    rows = list(csv.DictReader((out / "metrics.csv").open()))
+    cand = [r for r in rows if r["role"] == "candidate"][0]
+    assert cand["r2"] == "" and cand["fit_percent"] == "" and cand["realtime_factor"] == ""
+    assert float(cand["max_abs"]) == pytest.approx(0.01, abs=1e-15)
+    assert "undefined" in (out / "index.html").read_text()
+
+
+def test_communication_points_are_bounded():
+    from eme_cosim.cosim.harness import MAX_COMMUNICATION_POINTS
+
+    table = Table(time=np.array([0.0, 1e9]), W_f=np.array([1.0, 1.0]), A_n=np.array([0.2, 0.2]))
+    # before issue 15: numpy tried to allocate 745 GiB
+    with pytest.raises(InputDataError, match=f"at most {MAX_COMMUNICATION_POINTS}"):
+        communication_grid(table, 0.01)

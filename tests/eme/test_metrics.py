@@ -36,6 +36,10 @@ def test_constant_reference_edge_cases():
                                 "fit_percent": metrics.CONSTANT_REFERENCE}
     assert out["sse"] == 1.0 and out["rmse"] == 1.0 and out["max_abs"] == 1.0
     assert "undefined" not in metrics.compare_output(REF, CAND)
+    # six equal values: their rounded mean differs from 0.4, so SST through the mean is
+    # 1.8e-32, not 0, and R² came out as -3e28; equal values are detected directly
+    assert metrics.r2([0.4] * 6, [0.41] * 6) is None
+    assert metrics.fit_percent([0.4] * 6, [0.41] * 6) is None
 
 
 def test_values_near_the_float64_limit_give_finite_metrics_or_none():

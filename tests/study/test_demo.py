@@ -74,8 +74,18 @@ def test_every_artefact_exists(demo_dir):
     expected += [f"figures/fig{k}_{p}_{o}.png" for k, p in (("9", "path12"), ("13", "path12"),
                                                              ("16", "path3"))
                  for o in ("n_HC", "n_LC", "EPR")]
+    expected += [".eme-cosim-output"]       # the marker that lets a later run replace it
     missing = [name for name in expected if not (demo_dir / name).is_file()]
     assert not missing
+    # built in a temporary sibling and renamed: nothing of it is left beside the report
+    assert not [p for p in demo_dir.parent.iterdir() if p.name.startswith(f".{demo_dir.name}.")]
+
+
+def test_metrics_json_is_standard_json(demo_dir):
+    def refuse(token):
+        raise AssertionError(f"non-standard JSON token {token}")
+    for path in [demo_dir / "metrics.json", *demo_dir.glob("cosim/*/metrics.json")]:
+        json.loads(path.read_text(), parse_constant=refuse)
 
 
 def test_report_table3_agrees_with_metrics_json(demo_dir):
