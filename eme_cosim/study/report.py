@@ -5,6 +5,7 @@ import pathlib
 import platform
 
 from .. import __version__
+from ..data.atomic import write_text
 from ..eme.show import format_model
 from ..report.html import escape, image, number, page, r2_number, table
 from .paper_reference import EM_ERROR_RANGES
@@ -160,5 +161,5 @@ def write_report(run, models):
         ("8. Versions and settings", _settings_section(run)),
     ]
     path = pathlib.Path(run.out) / "index.html"
-    path.write_text(page("eme-cosim demo: the paper's study on our engine", sections))
+    write_text(path, page("eme-cosim demo: the paper's study on our engine", sections))
     return path

@@ -91,3 +91,44 @@ def test_validate_needs_exactly_one_input_source(tmp_path, synthetic_fmu, capsys
     assert status == 2
     # one line (issue 15: argparse printed the usage and the error on two lines)
     assert err.count("\n") == 1 and "one of the arguments --input --path is required" in err
+
+
+# --- issue 15: the report folder -------------------------------------------------------------
+def test_a_folder_not_written_by_validate_is_refused_before_the_run(tmp_path, short_input,
+                                                                     synthetic_fmu, capsys):
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / "thesis.tex").write_text("mine")
+    status = main(["validate", "--reference", str(synthetic_fmu.path), "--candidate",
+                   str(synthetic_fmu.path), "--input", str(short_input), "--out", str(out),
+                   "--quiet"])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and "not written by eme-cosim" in err
+    assert [p.name for p in out.iterdir()] == ["thesis.tex"]
+
+
+def test_an_input_inside_the_report_folder_is_refused(tmp_path, synthetic_fmu, capsys):
+    from eme_cosim.data.atomic import OUTPUT_MARKER
+
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / OUTPUT_MARKER).write_text("{}")
+    inp = out / "input.csv"
+    write_table(inp, Table(time=np.array([0.0, 1.0]), W_f=np.array([1.0, 1.0]),
+                           A_n=np.array([0.2, 0.2])))
+    status = main(["validate", "--reference", str(synthetic_fmu.path), "--candidate",
+                   str(synthetic_fmu.path), "--input", str(inp), "--out", str(out)])
+    assert status == 2 and "inside the report folder" in capsys.readouterr().err
+    assert inp.is_file()
+
+
+def test_a_huge_time_gap_is_refused_not_allocated(tmp_path, synthetic_fmu, capsys):
+    inp = tmp_path / "gap.csv"
+    write_table(inp, Table(time=np.array([0.0, 1e9]), W_f=np.array([1.0, 1.0]),
+                           A_n=np.array([0.2, 0.2])))
+    status = main(["validate", "--reference", str(synthetic_fmu.path), "--candidate",
+                   str(synthetic_fmu.path), "--input", str(inp), "--out", str(tmp_path / "r"),
+                   "--quiet"])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and "communication points" in err
+    assert not (tmp_path / "r").exists()
