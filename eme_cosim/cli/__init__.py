@@ -69,15 +69,17 @@ def main(argv=None):
         level=logging.DEBUG if args.debug else logging.WARNING,
         format="eme-cosim: %(levelname)s: %(message)s",
     )
-    if not args.debug:
-        # numpy's floating-point warnings ("overflow encountered in matmul") would print next
-        # to the one error line; the checks on every result report the problem instead
-        warnings.filterwarnings("ignore", message=r".* encountered in ", category=RuntimeWarning)
     # third-party debug chatter (font matching, PIL) would drown our own --debug output
     for noisy in ("matplotlib", "PIL"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
     try:
-        status = args.handler(args)
+        with warnings.catch_warnings():
+            if not args.debug:
+                # numpy's floating-point warnings ("overflow encountered in matmul") would print
+                # next to the one error line; the checks on every result report the problem
+                warnings.filterwarnings("ignore", message=r".* encountered in ",
+                                        category=RuntimeWarning)
+            status = args.handler(args)
     except (EmeCosimError, OutputRefused, OSError) as exc:
         if args.debug:
             raise

@@ -103,7 +103,8 @@ def communication_grid(table, step_s):
     """
     table.require(("time",) + INPUT_NAMES)
     if not (step_s > 0 and math.isfinite(step_s)):
-        raise InputDataError(f"communication step is {float(step_s)!r} s; expected a finite step > 0")
+        raise InputDataError(f"communication step is {float(step_s)!r} s; expected a finite "
+                             f"step > 0")
     t = np.asarray(table["time"], dtype=float)
     points = (t[-1] - t[0]) / step_s + 1e-9
     if not points < MAX_COMMUNICATION_POINTS:

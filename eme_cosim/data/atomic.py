@@ -124,7 +124,7 @@ def json_text(value, indent=1):
     bad = _non_finite_path(value, "")
     if bad is not None:
         raise OutputRefused(f"{bad or 'value'} is not finite; JSON output holds finite numbers "
-                         f"only (report a non-finite result as null with a reason)")
+                            f"only (report a non-finite result as null with a reason)")
     return json.dumps(value, indent=indent, allow_nan=False) + "\n"
 
 
@@ -177,7 +177,8 @@ def _non_finite_path(value, where):
 
 
 def check_distinct(outputs, inputs):
-    """Raise :class:`OutputRefused` (a ``ValueError``) if an output path is one of the input paths (or the same file).
+    """Raise :class:`OutputRefused` (a ``ValueError``) if an output path is one of the input
+    paths (or the same file).
 
     Parameters
     ----------
@@ -194,8 +195,8 @@ def check_distinct(outputs, inputs):
         for in_label, src in ins:
             if _same_file(out, src):
                 raise OutputRefused(f"{out_label} {str(out)!r} is the input {in_label}; "
-                                 f"expected a different path (writing it would destroy "
-                                 f"the input)")
+                                    f"expected a different path (writing it would destroy "
+                                    f"the input)")
 
 
 def _same_file(a, b):
@@ -219,7 +220,7 @@ def check_file_target(path, label="--out"):
     path = pathlib.Path(path)
     if path.is_dir():
         raise OutputRefused(f"{label} {str(path)!r} is an existing directory; expected a file "
-                         f"path (the file is written there, nothing is moved into a folder)")
+                            f"path (the file is written there, nothing is moved into a folder)")
 
 
 @contextlib.contextmanager
@@ -276,17 +277,24 @@ def check_output_dir(path, label="--out"):
     label : str
         The option naming it, for the message.
     """
+    import stat
+
     path = pathlib.Path(path)
-    if not path.exists() and not path.is_symlink():
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
         return
-    if not path.is_dir() or path.is_symlink():
+    if not stat.S_ISDIR(mode):  # a file, or a symlink (never followed, never replaced)
         raise OutputRefused(f"{label} {str(path)!r} exists and is not a folder; expected a new "
-                         f"or empty folder, or one written by a previous eme-cosim run")
-    if (path / OUTPUT_MARKER).is_file() or not any(path.iterdir()):
+                            f"or empty folder, or one written by a previous eme-cosim run")
+    try:
+        if (path / OUTPUT_MARKER).is_file() or not any(path.iterdir()):
+            return
+    except FileNotFoundError:  # moved away meanwhile (another run replacing it)
         return
     raise OutputRefused(f"{label} {str(path)!r} is a non-empty folder not written by eme-cosim "
-                     f"(no {OUTPUT_MARKER} file); expected a new or empty folder, or one "
-                     f"written by a previous run (nothing in it is deleted or overwritten)")
+                        f"(no {OUTPUT_MARKER} file); expected a new or empty folder, or one "
+                        f"written by a previous run (nothing in it is deleted or overwritten)")
 
 
 @contextlib.contextmanager

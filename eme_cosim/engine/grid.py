@@ -7,11 +7,11 @@ and is stored in ``models/engine/turbofan_scaling.json``; :func:`write_scaling` 
 it (``python -m eme_cosim.engine.grid``).
 """
 
-import json
 import pathlib
 
 import numpy as np
 
+from ..data.atomic import write_json
 from ..data.locations import models_dir as default_models_dir
 from ..data.scaling import PAPER_INPUT_RANGES, Normalisation
 from ..data.table import Table
@@ -64,7 +64,7 @@ def write_scaling(engine=None, models_dir=None):
                           "(regenerate: python -m eme_cosim.engine.grid)",
            "grid": {"wf_levels": 10, "an_levels": 10},
            "scaling": scaling.to_dict()}
-    path.write_text(json.dumps(doc, indent=2) + "\n")
+    write_json(path, doc, indent=2)     # atomic, standard JSON
     return path
 
 
