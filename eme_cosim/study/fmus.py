@@ -2,6 +2,7 @@
 run the fmpy side-by-side harness on path12 and path3."""
 
 import logging
+import pathlib
 
 from ..cosim.harness import run_side_by_side, write_report
 from ..errors import FMUBuildError
@@ -56,6 +57,9 @@ def export_and_cosimulate(run, data, models):
         with run.progress(len(table["time"]), f"harness {path_name}") as bar:
             result = run_side_by_side(run.path("fmus", "NCL.fmu"), candidates, table,
                                       step_s=0.01, progress=bar, record_linear=False)
+        # the run folder is renamed to --out at the end: record where the FMUs will be
+        for fmu_run in [result.reference, *result.candidates]:
+            fmu_run.fmu = str(run.settings.out_dir / "fmus" / pathlib.Path(fmu_run.fmu).name)
         summary["harness"][path_name] = write_report(
             result, run.path("cosim", path_name), title=f"FMU side-by-side validation, "
                                                         f"{path_name}")
