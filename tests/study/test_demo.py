@@ -86,6 +86,7 @@ def test_metrics_json_is_standard_json(demo_dir):
         raise AssertionError(f"non-standard JSON token {token}")
     for path in [demo_dir / "metrics.json", *demo_dir.glob("cosim/*/metrics.json")]:
         json.loads(path.read_text(), parse_constant=refuse)
+        assert ".part" not in path.read_text()      # no path into the temporary run folder
 
 
 def test_report_table3_agrees_with_metrics_json(demo_dir):
