@@ -6,7 +6,7 @@ import hashlib
 import numpy as np
 
 from .. import __version__
-from ..eme.identify import identify
+from ..eme.identify import DEFAULT_INPUTS, DEFAULT_OUTPUTS, DEFAULT_STATES, identify
 from .context import TABLE3_CASES
 from .figures import plot_em_fit
 
@@ -30,6 +30,8 @@ def identify_models(run, engine, data):
     """
     models = {}
     steady_file = run.path("data", "steady.csv")
+    # the model's own variables only: a model file refuses units of variables it does not have
+    units = {name: engine.UNITS[name] for name in DEFAULT_STATES + DEFAULT_INPUTS + DEFAULT_OUTPUTS}
     for path_name, alpha in TABLE3_CASES:
         dynamic_file = run.path("data", f"{path_name}_ncl.csv")
         provenance = {"tool": f"eme-cosim {__version__} demo",
@@ -38,7 +40,7 @@ def identify_models(run, engine, data):
                       "dynamic_data": [{"file": dynamic_file.name,
                                         "sha256": _sha256(dynamic_file)}]}
         model = identify(data["steady"], [data["responses"][path_name]], alpha.split(","),
-                         units=dict(engine.UNITS), provenance=provenance,
+                         units=units, provenance=provenance,
                          name=f"EME alpha=({alpha}) from {path_name}")
         label = case_label(path_name, alpha)
         model.save(run.path("models", f"{label}.json"))
