@@ -7,13 +7,15 @@ file-system errors) become one line on stderr and exit status 2; ``--debug`` re-
 with the traceback.
 """
 
-import argparse
 import importlib
 import logging
 import sys
+import warnings
 
 from .. import __version__
+from ..data.atomic import OutputRefused
 from ..errors import EmeCosimError
+from .arguments import OneLineParser, one_line
 
 #: Modules of this package that register subcommands, in the order ``--help`` lists them.
 COMMAND_MODULES = ("ncl", "paths", "eme", "export", "validate", "demo")
@@ -28,7 +30,8 @@ def build_parser():
     -------
     argparse.ArgumentParser
     """
-    parser = argparse.ArgumentParser(
+    # subparsers inherit the class: every usage error of every command is one line
+    parser = OneLineParser(
         prog="eme-cosim",
         description="Control-oriented EME modelling of a MIMO turbofan, with FMI 2.0 "
         "co-simulation FMUs and an fmpy validation harness.",
@@ -58,7 +61,10 @@ def main(argv=None):
         Process exit status: 0 on success, 2 on a usage or data error.
     """
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # usage error (one line already printed), --help, --version
+        return EXIT_USAGE if exc.code not in (0, None) else 0
     logging.basicConfig(
         level=logging.DEBUG if args.debug else logging.WARNING,
         format="eme-cosim: %(levelname)s: %(message)s",
@@ -67,8 +73,14 @@ def main(argv=None):
     for noisy in ("matplotlib", "PIL"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
     try:
-        status = args.handler(args)
-    except (EmeCosimError, OSError) as exc:
+        with warnings.catch_warnings():
+            if not args.debug:
+                # numpy's floating-point warnings ("overflow encountered in matmul") would print
+                # next to the one error line; the checks on every result report the problem
+                warnings.filterwarnings("ignore", message=r".* encountered in ",
+                                        category=RuntimeWarning)
+            status = args.handler(args)
+    except (EmeCosimError, OutputRefused, OSError) as exc:
         if args.debug:
             raise
         print(f"eme-cosim: error: {_one_line(exc)}", file=sys.stderr)
@@ -85,7 +97,8 @@ def console_main():
 
 
 def _one_line(exc):
+    """*exc* as one printable line (:func:`.arguments.one_line`)."""
     text = str(exc) or type(exc).__name__
     if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in text:
         text = f"{text}: {exc.filename}"
-    return " ".join(text.split())
+    return one_line(text)

@@ -7,7 +7,10 @@ the model or engine data files; pythonfmu packs them; :func:`.model_description.
 writes the full modelDescription (units, InitialUnknowns, content-derived GUID);
 :func:`add_guard_layer` puts the compiled guard layer ``fmu_src/native/pythonfmu_shim.c`` in
 front of pythonfmu's library (the FMI error policy pythonfmu 0.7 lacks, README "FMU error
-policy"); and fmpy's validator must find no problem, else :class:`FMUBuildError`.
+policy"); and fmpy's validator must find no problem, else :class:`FMUBuildError`. The FMU is
+built and validated under a temporary name beside the output and renamed to it only then
+(:func:`eme_cosim.data.atomic.atomic_path`): a failed build leaves an existing FMU as it was
+and no partial file; an output path that is a directory is refused.
 """
 
 import contextlib
@@ -22,6 +25,7 @@ import sys
 import tempfile
 import zipfile
 
+from ..data.atomic import atomic_path
 from ..errors import FMUBuildError
 from . import vendor
 from .interface import model_interface, ncl_interface
@@ -149,12 +153,12 @@ def _build(script, module_name, package_name, package_entries, data_entries, int
            content, out_path, slave_config, needs_scipy):
     _check_default_step(interface)
     out_path = pathlib.Path(out_path)
-    out_path.parent.mkdir(parents=True, exist_ok=True)
     interface = dataclasses.replace(interface, description=interface.description + (
         f". Runs in the importer's process on its Python 3 (pythonfmu), which needs numpy"
         f"{' and scipy' if needs_scipy else ''} installed; Linux binary guarded "
         f"(README \"FMU error policy\")"))
-    with tempfile.TemporaryDirectory(prefix="emecosim_fmu_") as tmp:
+    with atomic_path(out_path) as partial, \
+            tempfile.TemporaryDirectory(prefix="emecosim_fmu_") as tmp:
         tmp = pathlib.Path(tmp)
         src = tmp / "src"
         src.mkdir()
@@ -171,11 +175,12 @@ def _build(script, module_name, package_name, package_entries, data_entries, int
             built = _pythonfmu_build(slave_script, tmp / "out", project)
         guid = replace_in_fmu(built, interface, content_digest=content)
         add_guard_layer(built, interface, guid, needs_scipy, tmp / "shim")
-        shutil.move(str(built), out_path)
-    problems = validate(out_path)
-    if problems:
-        raise FMUBuildError(f"{out_path}: fmpy validate found {len(problems)} problem(s): "
-                            + "; ".join(problems))
+        shutil.move(str(built), partial)
+        # validated under its temporary name: an invalid FMU never replaces out_path
+        problems = validate(partial)
+        if problems:
+            raise FMUBuildError(f"{out_path}: fmpy validate found {len(problems)} problem(s): "
+                                + "; ".join(problems) + " (nothing written)")
     LOG.info("wrote %s (GUID %s, module %s)", out_path, guid, module_name)
     return BuildResult(out_path, interface, guid, module_name, package_name)
 
