@@ -34,13 +34,25 @@ class ConvergenceError(EmeCosimError, RuntimeError):
         The normalised residuals at the last iterate.
     iterations : int
         Number of iterations performed.
+    unknowns : list of float
+        The last iterate of the unknowns (empty if the solve could not start); callers use
+        it to diagnose a stall, e.g. beyond the component maps.
+
+    Parameters
+    ----------
+    message : str
+    inputs : dict, optional
+    residuals : sequence of float, optional
+    iterations : int, optional
+    unknowns : sequence of float, optional
     """
 
-    def __init__(self, message, inputs=None, residuals=None, iterations=None):
+    def __init__(self, message, inputs=None, residuals=None, iterations=None, unknowns=None):
         super().__init__(message)
         self.inputs = dict(inputs or {})
         self.residuals = list(residuals) if residuals is not None else []
         self.iterations = iterations
+        self.unknowns = list(unknowns) if unknowns is not None else []
 
 
 class OutOfDomainError(EmeCosimError, ValueError):

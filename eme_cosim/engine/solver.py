@@ -12,12 +12,23 @@ names the inputs, the last residuals and the iteration count.
 """
 
 import math
+from typing import NamedTuple
 
 from ..errors import ConvergenceError, OutOfDomainError
 
 
 class InfeasibleIterate(Exception):
     """Raised by a residual function for an iterate it cannot evaluate (e.g. negative flow)."""
+
+
+class SolveResult(NamedTuple):
+    """A converged solve: the unknowns, the residuals there (all below the tolerance) and the
+    number of iterations (0 when the start already converged). A tuple, so
+    ``x, r, it = solver.solve(...)`` also works."""
+
+    x: list
+    residuals: list
+    iterations: int
 
 
 def _mat_vec(m, v):
@@ -135,8 +146,13 @@ class BroydenNewton:
 
         Returns
         -------
-        tuple
+        SolveResult
             ``(x, residuals, iterations)``.
+
+        Raises
+        ------
+        ConvergenceError
+            If ``max |r_i| < tol`` is not reached; its ``unknowns`` hold the last iterate.
         """
         x = list(x0 if x0 is not None else self.x)
         try:
@@ -144,7 +160,8 @@ class BroydenNewton:
         except (InfeasibleIterate, OutOfDomainError, OverflowError, ValueError) as exc:
             raise ConvergenceError(f"residuals cannot be evaluated at the start point "
                                    f"{dict(zip(self.names, x))} for inputs {inputs}: {exc}",
-                                   inputs=inputs, residuals=[], iterations=0) from None
+                                   inputs=inputs, residuals=[], iterations=0,
+                                   unknowns=[]) from None
         self.evaluations += 1
         norm = _norm(r)
         jinv = self.jinv
@@ -206,12 +223,11 @@ class BroydenNewton:
         if norm < self.tol:
             self.x = x
             self.jinv = jinv
-            return x, r, it
+            return SolveResult(x, r, it)
         self.jinv = None
         err = ConvergenceError(
             f"Newton-Broyden did not converge for inputs {inputs}: max |residual| "
             f"{norm:.3g} >= {self.tol:g} after {it} iterations; residuals "
             f"{['%.3g' % v for v in (r or [])]} for unknowns {dict(zip(self.names, x))}",
-            inputs=inputs, residuals=r, iterations=it)
-        err.unknowns = list(x)      # the last iterate, for callers' diagnostics
+            inputs=inputs, residuals=r, iterations=it, unknowns=x)
         raise err

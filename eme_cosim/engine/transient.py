@@ -228,7 +228,7 @@ class TransientSimulator:
 
     def _diagnose(self, exc, inputs):
         """Raise OutOfDomainError when a failed match stalled beyond the maps."""
-        x = getattr(exc, "unknowns", None)
+        x = exc.unknowns
         if not x:
             return
         try:
@@ -244,8 +244,8 @@ class TransientSimulator:
 
     def _check_on_map(self, inputs):
         """Refuse a match that used bounded extrapolation beyond a map (or a choked mixer)."""
-        cyc = self.engine._last[1]
-        offs, mixer_sup = cyc[-1], cyc[-2][3]
+        cyc = self.engine.last_cycle
+        offs, mixer_sup = cyc.off_map, cyc.mixer.supercritical
         if any(offs) or mixer_sup:
             names = [n for n, f in zip(("fan", "HPC", "HPT", "LPT"), offs) if f]
             if mixer_sup:

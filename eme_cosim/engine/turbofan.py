@@ -22,6 +22,8 @@ Design point: :meth:`Turbofan.design` runs the cycle once from the design values
 
 import math
 import pathlib
+from dataclasses import dataclass
+from typing import NamedTuple
 
 from ..data.json_file import read_json
 from ..data.locations import models_dir as default_models_dir
@@ -29,7 +31,9 @@ from ..data.scaling import Normalisation, PAPER_INPUT_RANGES
 from ..errors import ConvergenceError, ModelFileError, OutOfDomainError
 from . import thermo
 from .components import Combustor, Compressor, Duct, Inlet, Mixer, Nozzle, Shaft, Turbine
-from .components.turbine import pr_for_work
+from .components.compressor import CompressorResult
+from .components.mixer import MixerResult
+from .components.turbine import TurbineResult, pr_for_work
 from .maps import load_map
 from .operating_point import OperatingPoint
 from .solver import BroydenNewton, InfeasibleIterate
@@ -48,6 +52,80 @@ _MAX_STEP = (0.25, 0.25, 0.08, 0.08, 0.05, 0.05)
 
 #: Hard physical limits on inputs (beyond them no engine point exists or makes sense).
 INPUT_LIMITS = {"W_f": (0.3, 4.0), "A_n": (0.10, 0.60)}
+
+
+@dataclass(slots=True)
+class CycleState:
+    """One evaluation of the flowsheet, keyed by SAE ARP755 station.
+
+    The solver's last evaluation is kept as a ``CycleState`` so that the outputs of a
+    converged match cost no second cycle evaluation; a new component adds a field here and
+    one line in :meth:`Turbofan.evaluate`.
+
+    Attributes
+    ----------
+    key : tuple
+        ``(x, W_f, A_n, n_HC, n_LC)`` of the evaluation (identifies the point).
+    st2, st13, st25, st3, st4, st45, st5, st16, st6, st7 : Station
+        Stations as the components produced them (``st2`` carries the design inlet flow
+        per unit state; the fan and HPC results carry the flows their maps pass).
+    fan, hpc : CompressorResult
+    hpt, lpt : TurbineResult
+    mixer : MixerResult
+    pr_hpt, pr_lpt : float
+        Turbine total-pressure ratios.
+    w_bypass : float
+        Bypass flow [kg/s].
+    """
+
+    key: tuple
+    st2: Station
+    st13: Station
+    st25: Station
+    st3: Station
+    st4: Station
+    st45: Station
+    st5: Station
+    st16: Station
+    st6: Station
+    st7: Station
+    fan: CompressorResult
+    hpc: CompressorResult
+    hpt: TurbineResult
+    lpt: TurbineResult
+    mixer: MixerResult
+    pr_hpt: float
+    pr_lpt: float
+    w_bypass: float
+
+    @property
+    def off_map(self):
+        """Off-map flags of the fan, HPC, HPT and LPT lookups (bounded extrapolation used)."""
+        return (self.fan.off_map, self.hpc.off_map, self.hpt.off_map, self.lpt.off_map)
+
+
+class MatchEvaluation(NamedTuple):
+    """Result of :meth:`Turbofan.evaluate`: the four normalised match residuals, the net HP
+    and LP shaft powers [W] and the full info dict (``None`` unless asked for)."""
+
+    residuals: list
+    net_power_hp_W: float
+    net_power_lp_W: float
+    info: object
+
+
+class _MatchReferences(NamedTuple):
+    """Design-point values that normalise the unknowns and residuals of the match."""
+
+    w4: float
+    w45: float
+    w7: float
+    ps5: float
+    p_hp: float
+    p_lp: float
+    pr_hpt: float
+    pr_lpt: float
+    x_design: tuple
 
 
 def _req(d, key, where):
@@ -113,6 +191,14 @@ class Turbofan:
                               _req(losses, "eta_mech_HP", "losses"), _req(d, "n_HC_rpm", "design"))
         self.lp_shaft = Shaft(_req(dyn, "J_LP_kg_m2", "dynamics"),
                               _req(losses, "eta_mech_LP", "losses"), _req(d, "n_LC_rpm", "design"))
+        #: Engine-face station at the design inlet flow (its W is replaced by the fan's).
+        self.st2_ref = None
+        #: Flight speed [m/s] (ram drag per unit inlet flow).
+        self._v0 = None
+        #: Normalisation references of the match (design point).
+        self._ref = None
+        #: The last cycle evaluation (:class:`CycleState`), ``None`` before the first.
+        self.last_cycle = None
         self.design_point = self.design(d)
         self.scaling = scaling if scaling is not None else Normalisation(PAPER_INPUT_RANGES)
         self._steady_solver = BroydenNewton(6, tol=1e-9, max_step=_MAX_STEP,
@@ -132,47 +218,52 @@ class Turbofan:
         w2 = _req(d, "W2_kg_s", "design")
         bpr = _req(d, "BPR", "design")
         n_hc, n_lc = _req(d, "n_HC_rpm", "design"), _req(d, "n_LC_rpm", "design")
-        st0, _ = self.inlet.run(w2, self.t_amb_k, self.p_amb_pa, self.mach)
+        st0 = self.inlet.run(w2, self.t_amb_k, self.p_amb_pa, self.mach).station
         self.st2_ref = st0
-        self._v0 = self.inlet.run(1.0, self.t_amb_k, self.p_amb_pa, self.mach)[1]
+        self._v0 = self.inlet.run(1.0, self.t_amb_k, self.p_amb_pa, self.mach).ram_drag_N
         self.fan.size(st0, _req(d, "fan_PR", "design"), _req(d, "fan_eff", "design"), n_lc,
                       d.get("fan_Rline"))
-        st13, p_fan, _, _ = self.fan.run(st0, n_lc, self.fan.rline_design)
+        fan = self.fan.run(st0, n_lc, self.fan.rline_design)
+        st13, p_fan = fan.station, fan.power_W
         w_core = w2 / (1.0 + bpr)
         st25 = self.duct25.run(Station(w_core, st13.Tt, st13.Pt, st13.ht, st13.mix))
         self.hpc.size(st25, _req(d, "hpc_PR", "design"), _req(d, "hpc_eff", "design"), n_hc,
                       d.get("hpc_Rline"))
-        st3, p_hpc, _, _ = self.hpc.run(st25, n_hc, self.hpc.rline_design)
+        hpc = self.hpc.run(st25, n_hc, self.hpc.rline_design)
+        st3, p_hpc = hpc.station, hpc.power_W
         t4 = _req(d, "T_t4_K", "design")
-        w_f = self._fuel_for_t4(st3, t4)
+        try:
+            w_f = self.burner.fuel_for_t4(st3, t4)
+        except ConvergenceError as exc:
+            raise ModelFileError(f"engine definition: design cycle infeasible: {exc}") from None
         st4 = self.burner.run(st3, w_f)
         # HPT work from the HP power balance, LPT from the LP balance
         eff_hpt = _req(d, "hpt_eff", "design")
         dh_hpt = p_hpc / self.hp_shaft.eta_mech / st4.W
         pr_hpt = pr_for_work(st4, dh_hpt, eff_hpt)
         self.hpt.size(st4, pr_hpt, eff_hpt, n_hc, d.get("hpt_Np_map"))
-        st45, p_hpt, _, _ = self.hpt.run(st4, n_hc, pr_hpt)
+        hpt = self.hpt.run(st4, n_hc, pr_hpt)
+        st45, p_hpt = hpt.station, hpt.power_W
         eff_lpt = _req(d, "lpt_eff", "design")
         dh_lpt = p_fan / self.lp_shaft.eta_mech / st45.W
         pr_lpt = pr_for_work(st45, dh_lpt, eff_lpt)
         self.lpt.size(st45, pr_lpt, eff_lpt, n_lc, d.get("lpt_Np_map"))
-        st5, p_lpt, _, _ = self.lpt.run(st45, n_lc, pr_lpt)
+        lpt = self.lpt.run(st45, n_lc, pr_lpt)
+        st5, p_lpt = lpt.station, lpt.power_W
         st16 = self.bypass_duct.run(Station(w2 - w_core, st13.Tt, st13.Pt, st13.ht, st13.mix))
         try:
             mixer_info = self.mixer.size(st5, st16, _req(d, "mixer_core_mach", "design"))
         except ValueError as exc:
             raise ModelFileError(f"engine definition: design cycle infeasible: {exc}") from None
-        st6, ps5, ps16, _ = self.mixer.run(st5, st16)
-        st7 = self.jetpipe.run(st6)
+        mixed = self.mixer.run(st5, st16)
+        st7 = self.jetpipe.run(mixed.station)
         cap_per_m2 = self.nozzle.capacity(st7, 1.0, self.p_amb_pa)
         a_n = st7.W / cap_per_m2
-        fg = self.nozzle.thrust(st7, a_n, self.p_amb_pa)[0]
-        # normalisation references of the residuals
-        self._w4_ref, self._w45_ref, self._w7_ref = st4.W, st45.W, st7.W
-        self._ps_ref = ps5
-        self._p_hp_ref, self._p_lp_ref = p_hpc, p_fan
-        self._pr_hpt_des, self._pr_lpt_des = pr_hpt, pr_lpt
-        self._x_design = [self.fan.rline_design, self.hpc.rline_design, 1.0, 1.0, 1.0, 1.0]
+        fg = self.nozzle.thrust(st7, a_n, self.p_amb_pa).F_g
+        self._ref = _MatchReferences(
+            w4=st4.W, w45=st45.W, w7=st7.W, ps5=mixed.ps_core_Pa, p_hp=p_hpc, p_lp=p_fan,
+            pr_hpt=pr_hpt, pr_lpt=pr_lpt,
+            x_design=(self.fan.rline_design, self.hpc.rline_design, 1.0, 1.0, 1.0, 1.0))
         return {"W_f": w_f, "A_n": a_n, "W2_kg_s": w2, "BPR": bpr, "T_t4": st4.Tt,
                 "n_HC": n_hc, "n_LC": n_lc, "fan_PR": st13.Pt / st0.Pt,
                 "hpc_PR": st3.Pt / st25.Pt, "PR_C": st3.Pt / st0.Pt, "EPR": st7.Pt / st0.Pt,
@@ -180,34 +271,39 @@ class Turbofan:
                 "Pt16/Pt5": st16.Pt / st5.Pt, **mixer_info,
                 "P_fan_W": p_fan, "P_HPC_W": p_hpc, "P_HPT_W": p_hpt, "P_LPT_W": p_lpt}
 
-    def _fuel_for_t4(self, st3, t4_k):
-        w_f = st3.W * 0.025
-        for _ in range(50):
-            t = self.burner.run(st3, w_f).Tt
-            t2 = self.burner.run(st3, w_f * 1.0001).Tt
-            dw = (t4_k - t) / ((t2 - t) / (w_f * 1e-4))
-            w_f += dw
-            if abs(dw) < 1e-12:
-                return w_f
-        raise ModelFileError(f"engine definition: no fuel flow gives T_t4 = {t4_k} K")
-
     # ------------------------------------------------------------------------------------
     # cycle evaluation
     # ------------------------------------------------------------------------------------
     def evaluate(self, x, w_f, a_n, n_hc, n_lc, full=False):
         """Residuals of the match at unknowns *x* (4 match unknowns), inputs and speeds.
 
+        The evaluation is kept as :attr:`last_cycle` (a :class:`CycleState`).
+
+        Parameters
+        ----------
+        x : sequence of float
+            Fan R-line, HPC R-line, HPT and LPT pressure ratios (normalised).
+        w_f, a_n : float
+            Fuel flow [kg/s] and nozzle area [m²].
+        n_hc, n_lc : float
+            Spool speeds [rpm].
+        full : bool
+            Also build the info dict (stations, powers, surge margins, flags).
+
         Returns
         -------
-        tuple
+        MatchEvaluation
             ``(residuals[4], net_power_hp_W, net_power_lp_W, info)``; *info* is ``None``
-            unless *full*, then a dict of stations, powers, surge margins and flags.
+            unless *full*.
         """
         rl_fan, rl_hpc, pr_hpt_n, pr_lpt_n = x
+        ref = self._ref
         st2 = self.st2_ref
-        st13, p_fan, _, off_fan = self.fan.run(st2, n_lc, rl_fan, False)
+        fan = self.fan.run(st2, n_lc, rl_fan, False)
+        st13 = fan.station
         st25 = self.duct25.run(st13)
-        st3, p_hpc, _, off_hpc = self.hpc.run(st25, n_hc, rl_hpc, False)
+        hpc = self.hpc.run(st25, n_hc, rl_hpc, False)
+        st3 = hpc.station
         w_bypass = st13.W - st3.W
         if w_bypass <= 1e-3 * st13.W or st3.W <= 0.0:
             raise InfeasibleIterate(f"bypass flow {w_bypass:.4g} kg/s not positive")
@@ -215,56 +311,64 @@ class Turbofan:
             raise InfeasibleIterate("turbine pressure ratio out of range")
         st4 = self.burner.run(st3, w_f)
         # PR unknowns are normalised as (PR - 1)/(PR_des - 1)
-        pr_hpt = 1.0 + (self._pr_hpt_des - 1.0) * pr_hpt_n
-        pr_lpt = 1.0 + (self._pr_lpt_des - 1.0) * pr_lpt_n
-        st45, p_hpt, w_hpt, off_hpt = self.hpt.run(st4, n_hc, pr_hpt)
-        st5, p_lpt, w_lpt, off_lpt = self.lpt.run(st45, n_lc, pr_lpt)
+        pr_hpt = 1.0 + (ref.pr_hpt - 1.0) * pr_hpt_n
+        pr_lpt = 1.0 + (ref.pr_lpt - 1.0) * pr_lpt_n
+        hpt = self.hpt.run(st4, n_hc, pr_hpt)
+        st45 = hpt.station
+        lpt = self.lpt.run(st45, n_lc, pr_lpt)
+        st5 = lpt.station
         st16 = self.bypass_duct.run(Station(w_bypass, st13.Tt, st13.Pt, st13.ht, st13.mix))
-        st6, ps5, ps16, mix_info = self.mixer.run(st5, st16)
-        st7 = self.jetpipe.run(st6)
+        mixed = self.mixer.run(st5, st16)
+        st7 = self.jetpipe.run(mixed.station)
         w_cap = self.nozzle.capacity(st7, a_n, self.p_amb_pa)
-        res = [(w_hpt - st4.W) / self._w4_ref, (w_lpt - st45.W) / self._w45_ref,
-               (ps5 - ps16) / self._ps_ref, (st7.W - w_cap) / self._w7_ref]
-        net_hp = self.hp_shaft.net_power(p_hpt, p_hpc)
-        net_lp = self.lp_shaft.net_power(p_lpt, p_fan)
-        # everything the full info needs, kept so that the outputs of a converged match
-        # (the solver's last evaluation) cost no second cycle evaluation
-        self._last = ((tuple(x), w_f, a_n, n_hc, n_lc),
-                      (st2, st13, st25, st3, st4, st45, st5, st16, st6, st7, p_fan, p_hpc,
-                       p_hpt, p_lpt, pr_hpt, pr_lpt, w_bypass, mix_info,
-                       (off_fan, off_hpc, off_hpt, off_lpt)))
+        res = [(hpt.w_map_kg_s - st4.W) / ref.w4, (lpt.w_map_kg_s - st45.W) / ref.w45,
+               (mixed.ps_core_Pa - mixed.ps_bypass_Pa) / ref.ps5, (st7.W - w_cap) / ref.w7]
+        net_hp = self.hp_shaft.net_power(hpt.power_W, hpc.power_W)
+        net_lp = self.lp_shaft.net_power(lpt.power_W, fan.power_W)
+        self.last_cycle = cyc = CycleState(
+            (tuple(x), w_f, a_n, n_hc, n_lc), st2, st13, st25, st3, st4, st45, st5, st16,
+            mixed.station, st7, fan, hpc, hpt, lpt, mixed, pr_hpt, pr_lpt, w_bypass)
         if not full:
-            return res, net_hp, net_lp, None
-        return res, net_hp, net_lp, self._info(self._last[1], a_n, n_hc, n_lc)
+            return MatchEvaluation(res, net_hp, net_lp, None)
+        return MatchEvaluation(res, net_hp, net_lp, self._info(cyc, a_n, n_hc, n_lc))
 
     def last_info(self, x, w_f, a_n, n_hc, n_lc):
         """Full info of the point (x, inputs, speeds): reused from the last evaluation if it
-        was exactly this point, else evaluated afresh."""
-        key = (tuple(x), w_f, a_n, n_hc, n_lc)
-        last = getattr(self, "_last", None)
-        if last is not None and last[0] == key:
-            return self._info(last[1], a_n, n_hc, n_lc)
-        return self.evaluate(x, w_f, a_n, n_hc, n_lc, full=True)[3]
+        was exactly this point, else evaluated afresh.
+
+        Parameters
+        ----------
+        x : sequence of float
+            The four match unknowns.
+        w_f, a_n, n_hc, n_lc : float
+            Inputs and speeds, as for :meth:`evaluate`.
+        """
+        cyc = self.last_cycle
+        if cyc is not None and cyc.key == (tuple(x), w_f, a_n, n_hc, n_lc):
+            return self._info(cyc, a_n, n_hc, n_lc)
+        return self.evaluate(x, w_f, a_n, n_hc, n_lc, full=True).info
 
     def _info(self, cyc, a_n, n_hc, n_lc):
-        (st2, st13, st25, st3, st4, st45, st5, st16, st6, st7, p_fan, p_hpc, p_hpt, p_lpt,
-         pr_hpt, pr_lpt, w_bypass, mix_info, offs) = cyc
-        off_fan, off_hpc, off_hpt, off_lpt = offs
-        sm_fan, off_sf = self.fan.surge_margin(st2, n_lc, st13)
-        sm_hpc, off_sh = self.hpc.surge_margin(st25, n_hc, st3)
-        fg, v8, p8, choked = self.nozzle.thrust(st7, a_n, self.p_amb_pa)
+        sm_fan, off_sf = self.fan.surge_margin(cyc.st2, n_lc, cyc.st13)
+        sm_hpc, off_sh = self.hpc.surge_margin(cyc.st25, n_hc, cyc.st3)
+        exit_ = self.nozzle.thrust(cyc.st7, a_n, self.p_amb_pa)
         # stations 2 and 25 carry the flows the fan and HPC maps pass at this point
-        st2 = Station(st13.W, st2.Tt, st2.Pt, st2.ht, st2.mix)
-        st25 = Station(st3.W, st25.Tt, st25.Pt, st25.ht, st25.mix)
+        st2 = Station(cyc.st13.W, cyc.st2.Tt, cyc.st2.Pt, cyc.st2.ht, cyc.st2.mix)
+        st25 = Station(cyc.st3.W, cyc.st25.Tt, cyc.st25.Pt, cyc.st25.ht, cyc.st25.mix)
+        mixed = cyc.mixer
         return {
-            "stations": {"2": st2, "13": st13, "16": st16, "25": st25, "3": st3, "4": st4,
-                         "45": st45, "5": st5, "6": st6, "7": st7},
-            "SM_fan": sm_fan, "SM_HPC": sm_hpc, "F_g": fg, "V8": v8, "p8": p8,
-            "nozzle_choked": choked, "BPR": w_bypass / st3.W,
-            "powers_W": {"fan": p_fan, "HPC": p_hpc, "HPT": p_hpt, "LPT": p_lpt},
-            "PR_HPT": pr_hpt, "PR_LPT": pr_lpt, "mixer_mach": mix_info[:3],
-            "off_map": {"fan": off_fan or off_sf, "HPC": off_hpc or off_sh, "HPT": off_hpt,
-                        "LPT": off_lpt, "mixer": mix_info[3]},
+            "stations": {"2": st2, "13": cyc.st13, "16": cyc.st16, "25": st25, "3": cyc.st3,
+                         "4": cyc.st4, "45": cyc.st45, "5": cyc.st5, "6": cyc.st6,
+                         "7": cyc.st7},
+            "SM_fan": sm_fan, "SM_HPC": sm_hpc, "F_g": exit_.F_g, "V8": exit_.v_exit,
+            "p8": exit_.p_exit, "nozzle_choked": exit_.choked, "BPR": cyc.w_bypass / cyc.st3.W,
+            "powers_W": {"fan": cyc.fan.power_W, "HPC": cyc.hpc.power_W,
+                         "HPT": cyc.hpt.power_W, "LPT": cyc.lpt.power_W},
+            "PR_HPT": cyc.pr_hpt, "PR_LPT": cyc.pr_lpt,
+            "mixer_mach": (mixed.mach_core, mixed.mach_bypass, mixed.mach_mixed),
+            "off_map": {"fan": cyc.fan.off_map or off_sf, "HPC": cyc.hpc.off_map or off_sh,
+                        "HPT": cyc.hpt.off_map, "LPT": cyc.lpt.off_map,
+                        "mixer": mixed.supercritical},
         }
 
     def match_residuals(self, w_f, a_n, n_hc, n_lc):
@@ -282,7 +386,7 @@ class Turbofan:
             if n_hc <= 0.0 or n_lc <= 0.0:
                 raise InfeasibleIterate("non-positive spool speed")
             res, net_hp, net_lp, _ = self.evaluate(x[:4], w_f, a_n, n_hc, n_lc)
-            return res + [net_hp / self._p_hp_ref, net_lp / self._p_lp_ref]
+            return res + [net_hp / self._ref.p_hp, net_lp / self._ref.p_lp]
         return fun
 
     def derivatives(self, n_hc, n_lc, info_powers):
@@ -363,7 +467,7 @@ class Turbofan:
             starts.append(list(guess.unknowns))
         if solver.x is not None:
             starts.append(list(solver.x))
-        starts.append(list(self._x_design))
+        starts.append(list(self._ref.x_design))
         for start in starts:
             try:
                 x, r, it = solver.solve(self.steady_residuals(w_f, a_n), start, inputs)
@@ -388,7 +492,7 @@ class Turbofan:
         Beyond the tabulated maps the lookups are bounded (flat), so the solver stalls there;
         the honest diagnosis is that the inputs ask for an operating point off the maps.
         """
-        x = getattr(exc, "unknowns", None)
+        x = exc.unknowns
         if not x:
             return
         try:
@@ -410,7 +514,7 @@ class Turbofan:
         """March from the design point to the target inputs in small steps."""
         solver = self._steady_solver
         solver.jinv = None
-        x = list(self._x_design)
+        x = list(self._ref.x_design)
         w0, a0 = self.design_point["W_f"], self.design_point["A_n"]
         steps = 20
         for k in range(1, steps + 1):

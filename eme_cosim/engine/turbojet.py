@@ -68,29 +68,18 @@ class Turbojet:
         self.design_point = None
 
     def _cycle_per_flow(self, w_kg_s, pr, eff_c, t4_k, eff_t, n_rpm):
-        st2, ram = self.inlet.run(w_kg_s, self.t_amb_k, self.p_amb_pa, 1e-6)
+        st2, ram, _ = self.inlet.run(w_kg_s, self.t_amb_k, self.p_amb_pa, 1e-6)
         self.comp.size(st2, pr, eff_c, n_rpm)
         st3, p_c, _, _ = self.comp.run(st2, n_rpm, self.comp.rline_design)
-        w_f = self._fuel_for_t4(st3, t4_k)
+        w_f = self.burner.fuel_for_t4(st3, t4_k)
         st4 = self.burner.run(st3, w_f)
         pr_t = pr_for_work(st4, p_c / st4.W, eff_t)
         self.turb.size(st4, pr_t, eff_t, n_rpm)
         st5, p_t, _, _ = self.turb.run(st4, n_rpm, pr_t)
-        fg = self.nozzle.thrust(st5, 1.0, self.p_amb_pa)[0]
+        fg = self.nozzle.thrust(st5, 1.0, self.p_amb_pa).F_g
         area = st5.W / self.nozzle.capacity(st5, 1.0, self.p_amb_pa)
         return {"st2": st2, "st3": st3, "st4": st4, "st5": st5, "W_f": w_f, "PR_t": pr_t,
                 "F_n": fg - ram, "A_throat": area, "P_c": p_c, "P_t": p_t}
-
-    def _fuel_for_t4(self, st3, t4_k):
-        w_f = 0.02 * st3.W
-        for _ in range(50):
-            t = self.burner.run(st3, w_f).Tt
-            dt_dw = (self.burner.run(st3, w_f * (1 + 1e-6)).Tt - t) / (w_f * 1e-6)
-            step = (t4_k - t) / dt_dw
-            w_f += step
-            if abs(step) < 1e-13:
-                break
-        return w_f
 
     def design(self, fn_n, t4_k, pr, eff_c, eff_t, n_rpm):
         """Size the engine for net thrust *fn_n* [N] at SLS; returns the design summary (SI).
@@ -119,14 +108,14 @@ class Turbojet:
         rline, prt_n, n_n, far_n = x
         ref = self._ref
         n_rpm = n_n * self.shaft.n_design
-        st2, ram_per_w = self.inlet.run(1.0, self.t_amb_k, self.p_amb_pa, 1e-6)
+        st2, ram_per_w, _ = self.inlet.run(1.0, self.t_amb_k, self.p_amb_pa, 1e-6)
         st3, p_c, _, _ = self.comp.run(st2, n_rpm, rline)
         ram = ram_per_w * st3.W
         w_f = far_n * ref["far"] * st3.W
         st4 = self.burner.run(st3, w_f)
         pr_t = 1.0 + (ref["pr_t"] - 1.0) * prt_n
         st5, p_t, w_map, _ = self.turb.run(st4, n_rpm, pr_t)
-        fg = self.nozzle.thrust(st5, self.area_throat_m2, self.p_amb_pa)[0]
+        fg = self.nozzle.thrust(st5, self.area_throat_m2, self.p_amb_pa).F_g
         cap = self.nozzle.capacity(st5, self.area_throat_m2, self.p_amb_pa)
         return {"st2": st2, "st3": st3, "st4": st4, "st5": st5, "W_f": w_f, "PR_t": pr_t,
                 "F_n": fg - ram, "A_throat": self.area_throat_m2, "P_c": p_c, "P_t": p_t,

@@ -9,8 +9,15 @@ efficiency eta_b removes the unburnt share of the lower heating value (LHV at 29
 """
 
 from .. import thermo
-from ...errors import OutOfDomainError
+from ...errors import ConvergenceError, OutOfDomainError
 from ..station import Station
+
+#: Newton on the fuel flow that gives a combustor exit temperature: start at this fuel-air
+#: ratio, relative finite-difference step, stop when the step is below FUEL_TOL_KG_S.
+FUEL_START_FAR = 0.025
+FUEL_FD_REL = 1e-4
+FUEL_TOL_KG_S = 1e-12
+FUEL_MAX_ITER = 50
 
 
 class Combustor:
@@ -35,6 +42,49 @@ class Combustor:
         #: Lower heating value at 298.15 K [J/kg] implied by the species data.
         self.lhv_j_kg = (thermo.enthalpy(t_ref, thermo.AIR) + far * fuel.h_j_kg
                          - (1.0 + far) * thermo.enthalpy(t_ref, mx)) / far
+
+    def fuel_for_t4(self, st_in, t4_k):
+        """Fuel flow [kg/s] that gives exit total temperature *t4_k* for inlet *st_in*.
+
+        Newton with a finite-difference slope (the exit temperature is monotonic in fuel
+        flow); converged when the step is below :data:`FUEL_TOL_KG_S`.
+
+        Parameters
+        ----------
+        st_in : Station
+            Combustor inlet (air).
+        t4_k : float
+            Target exit total temperature [K].
+
+        Returns
+        -------
+        float
+
+        Raises
+        ------
+        ConvergenceError
+            If no fuel flow within :data:`FUEL_MAX_ITER` steps gives *t4_k* (never returns
+            an unconverged value).
+        """
+        w_f = st_in.W * FUEL_START_FAR
+        step = float("nan")
+        for it in range(1, FUEL_MAX_ITER + 1):
+            try:
+                t = self.run(st_in, w_f).Tt
+                t2 = self.run(st_in, w_f * (1.0 + FUEL_FD_REL)).Tt
+                step = (t4_k - t) / ((t2 - t) / (w_f * FUEL_FD_REL))
+            except (ValueError, OverflowError, ZeroDivisionError) as exc:
+                raise ConvergenceError(f"no fuel flow gives T_t4 = {t4_k!r} K: the combustor "
+                                       f"cannot be evaluated at W_f={w_f!r} kg/s ({exc})",
+                                       inputs={"T_t4": t4_k}, iterations=it,
+                                       unknowns=[w_f]) from None
+            w_f += step
+            if abs(step) < FUEL_TOL_KG_S:
+                return w_f
+        raise ConvergenceError(f"no fuel flow gives T_t4 = {t4_k!r} K: last step {step!r} kg/s "
+                               f"after {FUEL_MAX_ITER} iterations; expected |step| < "
+                               f"{FUEL_TOL_KG_S:g} kg/s", inputs={"T_t4": t4_k},
+                               iterations=FUEL_MAX_ITER, unknowns=[w_f])
 
     def run(self, st_in, w_fuel_kg_s):
         """Outlet station for fuel flow *w_fuel_kg_s* [kg/s] (inlet must be unburnt air)."""

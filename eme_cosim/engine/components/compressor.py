@@ -12,12 +12,23 @@ stall R-line)::
 """
 
 import math
+from typing import NamedTuple
 
 from .. import thermo
 from ..station import Station
 
 T_REF_K = 288.15
 P_REF_PA = 101325.0
+
+
+class CompressorResult(NamedTuple):
+    """One compressor evaluation: outlet station (its ``W`` is the flow the map passes),
+    absorbed power [W], surge margin [%] (``None`` when not computed) and the off-map flag."""
+
+    station: Station
+    power_W: float
+    surge_margin_pct: object
+    off_map: bool
 
 
 class Compressor:
@@ -68,10 +79,10 @@ class Compressor:
 
         Returns
         -------
-        tuple
-            ``(station_out, power_W, surge_margin_pct, off_map)``; ``station_out.W`` is the
-            flow the map passes (the solver matches it against the flow elsewhere). With
-            ``surge_margin=False`` the margin (an extra map lookup) is skipped and ``None``.
+        CompressorResult
+            ``station.W`` is the flow the map passes (the solver matches it against the flow
+            elsewhere). With ``surge_margin=False`` the margin (an extra map lookup) is
+            skipped and ``None``.
         """
         theta = st_in.Tt / T_REF_K
         sq = math.sqrt(theta)
@@ -85,10 +96,10 @@ class Compressor:
         tt_out = thermo.t_from_h(ht_out, mix, st_in.Tt + (t_s - st_in.Tt) / eff)
         out = Station(w, tt_out, st_in.Pt * pr, ht_out, mix)
         if not surge_margin:
-            return out, w * (ht_out - st_in.ht), None, off
+            return CompressorResult(out, w * (ht_out - st_in.ht), None, off)
         wc_s, pr_s, _, off_s = self.map_point(nc_map, self.map.rline_stall)
         sm = ((pr_s / wc_s) / (pr / wc) - 1.0) * 100.0
-        return out, w * (ht_out - st_in.ht), sm, off or off_s
+        return CompressorResult(out, w * (ht_out - st_in.ht), sm, off or off_s)
 
     def surge_margin(self, st_in, n_rpm, st_out):
         """Surge margin [%] (see module docstring) and off-map flag of an evaluated point."""

@@ -1,9 +1,47 @@
-"""Inlet: free stream to engine-face totals with a total-pressure recovery."""
+"""Inlet: free stream to engine-face totals with a total-pressure recovery.
+
+The free-stream totals follow from the static state and the flight Mach number with the
+real-gas enthalpy (ht = h(T0) + V0^2/2) and the isentropic entropy function. The total
+pressure recovery is the inlet's own loss (``recovery``) times the ram recovery of the
+MIL-E-5008B standard (as pyCycle's ``Inlet``)::
+
+    eta_ram = 1                              for Ma <= 1
+    eta_ram = 1 - 0.075 (Ma - 1)^1.35        for Ma > 1
+
+Ram drag is the free-stream momentum the engine swallows, ``D_ram = W V0``; net thrust is
+gross thrust minus ram drag.
+"""
 
 import math
+from typing import NamedTuple
 
 from .. import thermo
 from ..station import Station
+
+
+def ram_recovery(mach):
+    """MIL-E-5008B ram recovery Pt2/Pt0 at flight Mach *mach* (1 up to Ma 1).
+
+    Parameters
+    ----------
+    mach : float
+        Flight Mach number (>= 0).
+
+    Returns
+    -------
+    float
+    """
+    if mach <= 1.0:
+        return 1.0
+    return 1.0 - 0.075 * (mach - 1.0) ** 1.35
+
+
+class InletResult(NamedTuple):
+    """Engine-face station, ram drag [N] and flight speed [m/s] of one inlet evaluation."""
+
+    station: Station
+    ram_drag_N: float
+    v0_m_s: float
 
 
 class Inlet:
@@ -23,8 +61,7 @@ class Inlet:
 
         Returns
         -------
-        tuple
-            ``(station, ram_drag_N)``.
+        InletResult
         """
         mix = thermo.AIR
         h0 = thermo.enthalpy(t_amb_k, mix)
@@ -32,7 +69,8 @@ class Inlet:
         ht = h0 + 0.5 * v0 * v0
         tt = thermo.t_from_h(ht, mix, t_amb_k) if mach > 0.0 else t_amb_k
         pt0 = p_amb_pa * thermo_pressure_ratio(t_amb_k, tt, mix)
-        return Station(w_kg_s, tt, pt0 * self.recovery, ht, mix), w_kg_s * v0
+        recovery = self.recovery * ram_recovery(mach)
+        return InletResult(Station(w_kg_s, tt, pt0 * recovery, ht, mix), w_kg_s * v0, v0)
 
 
 def thermo_pressure_ratio(t1_k, t2_k, mix):

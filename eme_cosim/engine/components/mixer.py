@@ -12,9 +12,24 @@ locally perfect gas with gamma from the real-gas cp at its total temperature.
 """
 
 import math
+from typing import NamedTuple
 
 from .. import flow, thermo
 from ..station import Station
+
+
+class MixerResult(NamedTuple):
+    """One mixer evaluation: mixed station 6, the static pressures of the core (5) and bypass
+    (16) streams at the mixer entry [Pa], the three Mach numbers and whether any stream is
+    supercritical (choked: the static pressure is then continued, not physical)."""
+
+    station: Station
+    ps_core_Pa: float
+    ps_bypass_Pa: float
+    mach_core: float
+    mach_bypass: float
+    mach_mixed: float
+    supercritical: bool
 
 
 def _stream_static(st, area_m2):
@@ -74,9 +89,7 @@ class Mixer:
 
         Returns
         -------
-        tuple
-            ``(station_6, ps_core_Pa, ps_bypass_Pa, details)`` where *details* is
-            ``(M5, M16, M6, supercritical)``.
+        MixerResult
         """
         ps5, imp5, m5, sup5 = _stream_static(core, self.area_core_m2)
         ps16, imp16, m16, sup16 = _stream_static(bypass, self.area_bypass_m2)
@@ -95,4 +108,4 @@ class Mixer:
         ps6 = impulse / (a6 * (1.0 + g6 * m6 * m6))
         pt6 = ps6 * (1.0 + 0.5 * (g6 - 1.0) * m6 * m6) ** (g6 / (g6 - 1.0))
         out = Station(w6, tt6, pt6, h6, mix6)
-        return out, ps5, ps16, (m5, m16, m6, sup5 or sup16 or sup6)
+        return MixerResult(out, ps5, ps16, m5, m16, m6, sup5 or sup16 or sup6)

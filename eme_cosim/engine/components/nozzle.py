@@ -11,8 +11,22 @@ jet velocity uses the real-gas enthalpy drop. Gross thrust::
 """
 
 import math
+from typing import NamedTuple
 
 from .. import flow, thermo
+
+
+class NozzleExit(NamedTuple):
+    """Gross thrust [N] and the exit (station 8 for a convergent, 9 for a CD nozzle) static
+    state: velocity [m/s], static pressure [Pa] and temperature [K], Mach number, and whether
+    the throat is choked (a choked convergent exit sits above the ambient static pressure)."""
+
+    F_g: float
+    v_exit: float
+    p_exit: float
+    choked: bool
+    T_exit: float
+    mach_exit: float
 
 
 class Nozzle:
@@ -44,7 +58,9 @@ class Nozzle:
         return self.cd * area_m2 * st.Pt * math.sqrt(g / (mix.R * st.Tt)) * flow.flow_function(mach, g)
 
     def thrust(self, st, area_m2, p_amb_pa):
-        """Gross thrust [N] and exit details ``(Fg, v_exit, p_exit, choked)``."""
+        """Gross thrust and exit static state (:class:`NozzleExit`) against back pressure
+        *p_amb_pa*: choked when Pt/p_amb reaches the critical ratio, else expanded to ambient.
+        """
         mix = st.mix
         g = thermo.gamma(st.Tt, mix)
         ratio = st.Pt / p_amb_pa
@@ -58,4 +74,5 @@ class Nozzle:
         fg = self.cv * st.W * v
         if self.kind == "convergent" and choked:
             fg += (p_exit - p_amb_pa) * area_m2 * self.cd
-        return fg, v, p_exit, choked
+        a_exit = math.sqrt(thermo.gamma(t_exit, mix) * mix.R * t_exit)
+        return NozzleExit(fg, v, p_exit, choked, t_exit, v / a_exit)

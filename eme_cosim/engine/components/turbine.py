@@ -9,9 +9,20 @@ passes at that ratio (the solver matches it to the flow arriving) and the effici
 """
 
 import math
+from typing import NamedTuple
 
 from .. import thermo
 from ..station import Station
+
+
+class TurbineResult(NamedTuple):
+    """One turbine evaluation: outlet station (carrying the arriving flow), delivered power
+    [W], the flow the map passes at this pressure ratio [kg/s] and the off-map flag."""
+
+    station: Station
+    power_W: float
+    w_map_kg_s: float
+    off_map: bool
 
 
 class Turbine:
@@ -60,9 +71,9 @@ class Turbine:
 
         Returns
         -------
-        tuple
-            ``(station_out, power_W, w_map_kg_s, off_map)``: the outlet carries the arriving
-            flow ``st_in.W``; ``w_map_kg_s`` is the flow the map passes at this PR.
+        TurbineResult
+            The outlet carries the arriving flow ``st_in.W``; ``w_map_kg_s`` is the flow the
+            map passes at this PR.
         """
         sq = math.sqrt(st_in.Tt)
         wp, eff, off = self.map_point(n_rpm / sq / self.s_np, pr)
@@ -73,7 +84,7 @@ class Turbine:
         ht_out = st_in.ht - eff * (st_in.ht - h_s)
         tt_out = thermo.t_from_h(ht_out, mix, st_in.Tt - eff * (st_in.Tt - t_s))
         out = Station(st_in.W, tt_out, st_in.Pt / pr, ht_out, mix)
-        return out, st_in.W * (st_in.ht - ht_out), w_map, off
+        return TurbineResult(out, st_in.W * (st_in.ht - ht_out), w_map, off)
 
 
 def pr_for_work(st_in, dh_j_kg, eff):
