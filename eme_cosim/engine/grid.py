@@ -20,12 +20,28 @@ from .turbofan import OUTPUTS
 GRID_COLUMNS = ("W_f", "A_n") + OUTPUTS
 
 
-def steady_grid(engine, wf_levels=10, an_levels=10, progress=None, input_ranges=None):
+def steady_grid(engine, wf_levels=10, an_levels=10, progress=None, input_ranges=None,
+                flight=None):
     """Steady states over the input rectangle, as a :class:`Table` (physical units).
 
     Rows are ordered as the paper's Figure 1: W_f level by level, A_n rising within each.
+
+    Parameters
+    ----------
+    engine : Turbofan
+    wf_levels, an_levels : int
+        Levels of each input (>= 2).
+    progress : object, optional
+        Progress bar with ``update(n)``.
+    input_ranges : dict, optional
+        The rectangle at SLS (default the paper's).
+    flight : FlightCondition or dict, optional
+        Flight condition (default the engine's current one); the rectangle's fuel flow is
+        scaled to it as corrected fuel flow (:meth:`Turbofan.input_ranges`).
     """
-    ranges = input_ranges or PAPER_INPUT_RANGES
+    if flight is not None:
+        engine.set_flight_condition(flight)
+    ranges = engine.input_ranges(input_ranges or PAPER_INPUT_RANGES)
     for name, levels in (("wf_levels", wf_levels), ("an_levels", an_levels)):
         if not (isinstance(levels, int) and levels >= 2):
             from ..errors import InputDataError

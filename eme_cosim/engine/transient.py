@@ -379,6 +379,37 @@ class TransientSimulator:
         """
         self.u = list(self.engine.check_inputs(W_f, A_n))
 
+    @property
+    def flight(self):
+        """The flight condition (:class:`~.ambient.FlightCondition`) of the engine now."""
+        return self.engine.flight
+
+    def set_flight_condition(self, flight):
+        """Change the flight condition at the current instant (speeds continuous).
+
+        Everything cached for the old condition is dropped and the multistep method restarts
+        (the derivative jumps with the ambient); the inputs are checked again, since the
+        fuel-flow limits scale with the condition.
+
+        Parameters
+        ----------
+        flight : FlightCondition or dict
+            The new condition (see :meth:`Turbofan.set_flight_condition`).
+        """
+        eng = self.engine
+        before = eng.flight
+        fc = eng.set_flight_condition(flight)
+        if fc != before:
+            try:
+                eng.check_inputs(*self.u)
+            except Exception:
+                eng.set_flight_condition(before)
+                raise
+            self._k = self._pending = self._outputs = None
+            self._k_prev = self._h_prev = self._u_end = None
+            self.solver.jinv = None
+        return fc
+
     def step(self, W_f, A_n, dt_s):
         """Advance by *dt_s* [s] with the inputs held at (W_f, A_n), in sub-steps <= dt_max_s."""
         self.advance(W_f, A_n, W_f, A_n, dt_s)
@@ -427,6 +458,7 @@ class TransientSimulator:
         aside), so the simulator can go on while the state is kept."""
         k, pending = self._k, self._pending
         return {"time_s": self.time_s, "n": list(self.n), "u": list(self.u),
+                "flight": self.engine.flight.as_dict(),
                 "u_end": None if self._u_end is None else list(self._u_end),
                 "k": None if k is None else (tuple(k[0]), list(k[1]), list(k[2])),
                 "solver": self.solver.get_state(),
@@ -440,6 +472,7 @@ class TransientSimulator:
 
     def set_state(self, state):
         """Restore a state from :meth:`get_state`."""
+        self.engine.set_flight_condition(state["flight"])
         self.time_s = state["time_s"]
         self.n = list(state["n"])
         self.u = list(state["u"])

@@ -1,4 +1,4 @@
-"""Two-spool mixed-exhaust turbofan with a variable convergent nozzle, at SLS ISA.
+"""Two-spool mixed-exhaust turbofan with a variable convergent nozzle, over a flight envelope.
 
 Stations (SAE ARP755): 0 ambient, 2 fan face, 13 fan exit, 16 bypass duct exit (mixer),
 25 HPC inlet, 3 HPC exit, 4 combustor exit, 45 LPT inlet, 5 LPT exit (mixer), 6 mixed,
@@ -18,6 +18,15 @@ their difference (so the bypass ratio floats and is set by the mixer balance).
 
 Design point: :meth:`Turbofan.design` runs the cycle once from the design values in
 ``models/engine/turbofan.json`` and sizes map scalars, mixer areas and the nozzle area.
+
+Flight condition (:mod:`.ambient`): the engine is designed at the definition's ambient (SLS)
+and operated at :attr:`Turbofan.flight` (default SLS, so every SLS result is as before; set it
+with :meth:`Turbofan.set_flight_condition` or the ``flight`` argument of the public methods).
+The flight condition sets the engine-face totals (inlet with ram recovery), the ram drag
+(``F_n = F_g - W2 V0``) and the nozzle back pressure. Inputs scale with the engine face's
+similarity parameters relative to SLS, ``theta = Tt2/Tt2_SLS``, ``delta = Pt2/Pt2_SLS``: the
+fuel-flow limits and the paper's input rectangle apply to the corrected fuel flow
+``W_f / (delta sqrt(theta))`` (:meth:`Turbofan.corrected_fuel_factor`).
 """
 
 import math
@@ -30,6 +39,7 @@ from ..data.locations import models_dir as default_models_dir
 from ..data.scaling import Normalisation, PAPER_INPUT_RANGES
 from ..errors import ConvergenceError, ModelFileError, OutOfDomainError
 from . import thermo
+from .ambient import SLS, FlightCondition
 from .components import Combustor, Compressor, Duct, Inlet, Mixer, Nozzle, Shaft, Turbine
 from .components.compressor import CompressorResult
 from .components.mixer import MixerResult
@@ -199,7 +209,14 @@ class Turbofan:
         self._ref = None
         #: The last cycle evaluation (:class:`CycleState`), ``None`` before the first.
         self.last_cycle = None
+        #: Operating flight condition (:class:`~.ambient.FlightCondition`).
+        self.flight = SLS
+        #: Engine-face total temperature and pressure at the design ambient (SLS) [K, Pa].
+        self._face_sls = None
+        #: (theta, delta) of the engine face relative to the design ambient.
+        self._correction = (1.0, 1.0)
         self.design_point = self.design(d)
+        self._face_sls = (self.st2_ref.Tt, self.st2_ref.Pt)
         self.scaling = scaling if scaling is not None else Normalisation(PAPER_INPUT_RANGES)
         self._steady_solver = BroydenNewton(6, tol=1e-9, max_step=_MAX_STEP,
                                             names=STEADY_UNKNOWNS)
@@ -369,6 +386,16 @@ class Turbofan:
             "off_map": {"fan": cyc.fan.off_map or off_sf, "HPC": cyc.hpc.off_map or off_sh,
                         "HPT": cyc.hpt.off_map, "LPT": cyc.lpt.off_map,
                         "mixer": mixed.supercritical},
+            "ram_drag_N": st2.W * self._v0,
+            "flight_condition": self.flight.as_dict(),
+            # static states where the model computes them: free stream (0), mixer entries
+            # (5, 16; continued beyond choking, see mixer), nozzle exit (8)
+            "statics": {"0": {"Ts": self.t_amb_k, "ps": self.p_amb_pa, "V": self._v0,
+                              "Ma": self.mach},
+                        "5": {"ps": mixed.ps_core_Pa, "Ma": mixed.mach_core},
+                        "16": {"ps": mixed.ps_bypass_Pa, "Ma": mixed.mach_bypass},
+                        "8": {"Ts": exit_.T_exit, "ps": exit_.p_exit, "V": exit_.v_exit,
+                              "Ma": exit_.mach_exit}},
         }
 
     def match_residuals(self, w_f, a_n, n_hc, n_lc):
@@ -400,7 +427,7 @@ class Turbofan:
         st = info["stations"]
         return {"n_HC": n_hc, "n_LC": n_lc, "EPR": st["7"].Pt / st["2"].Pt,
                 "PR_C": st["3"].Pt / st["2"].Pt, "T_t4": st["4"].Tt,
-                "F_n": info["F_g"] - st["2"].W * self._v0, "SM_fan": info["SM_fan"],
+                "F_n": info["F_g"] - info["ram_drag_N"], "SM_fan": info["SM_fan"],
                 "SM_HPC": info["SM_HPC"]}
 
     def operating_point(self, x4, w_f, a_n, n_hc, n_lc, residuals, iterations, steady):
@@ -421,8 +448,78 @@ class Turbofan:
     # ------------------------------------------------------------------------------------
     # public API
     # ------------------------------------------------------------------------------------
+    def set_flight_condition(self, flight=None):
+        """Operate at *flight* from now on (``None``: SLS); a no-op if it is the current one.
+
+        Parameters
+        ----------
+        flight : FlightCondition or dict, optional
+            A :class:`~.ambient.FlightCondition` or ``{"H": m, "Ma": 1, "dT_ISA": K}``
+            (checked against the envelope).
+
+        Returns
+        -------
+        FlightCondition
+        """
+        if flight is None:
+            flight = SLS
+        elif isinstance(flight, dict):
+            unknown = sorted(set(flight) - {"H", "Ma", "dT_ISA"})
+            if unknown:
+                raise OutOfDomainError(f"flight condition has unknown field(s) {unknown}; "
+                                       f"expected H, Ma, dT_ISA")
+            flight = FlightCondition(flight.get("H", 0.0), flight.get("Ma", 0.0),
+                                     flight.get("dT_ISA", 0.0))
+        elif not isinstance(flight, FlightCondition):
+            raise OutOfDomainError(f"flight condition is {flight!r}; expected a "
+                                   f"FlightCondition or a dict with H, Ma, dT_ISA")
+        if flight == self.flight:
+            return self.flight
+        w2 = self.st2_ref.W
+        self.t_amb_k, self.p_amb_pa, self.mach = flight.T_s_K, flight.p_s_Pa, flight.Ma
+        inlet = self.inlet.run(w2, self.t_amb_k, self.p_amb_pa, self.mach)
+        self.st2_ref = inlet.station
+        self._v0 = inlet.v0_m_s
+        self._correction = (self.st2_ref.Tt / self._face_sls[0],
+                            self.st2_ref.Pt / self._face_sls[1])
+        self.flight = flight
+        # a Jacobian of another condition would mislead the next solve
+        self._steady_solver.jinv = None
+        self.last_cycle = None
+        return flight
+
+    def corrected_fuel_factor(self):
+        """``delta sqrt(theta)`` of the engine face relative to SLS (1 at SLS): the physical
+        fuel flow that corresponds to a corrected (SLS-equivalent) one is ``W_fc`` times it."""
+        theta, delta = self._correction
+        return delta * math.sqrt(theta)
+
+    def input_ranges(self, ranges=None):
+        """The input rectangle *ranges* (default the paper's) scaled to the flight condition:
+        W_f by :meth:`corrected_fuel_factor`, A_n unchanged (geometry).
+
+        Parameters
+        ----------
+        ranges : dict, optional
+            ``{"W_f": (lo, hi), "A_n": (lo, hi)}`` at SLS.
+        """
+        ranges = dict(ranges or PAPER_INPUT_RANGES)
+        f = self.corrected_fuel_factor()
+        ranges["W_f"] = (ranges["W_f"][0] * f, ranges["W_f"][1] * f)
+        return ranges
+
     def check_inputs(self, w_f, a_n):
-        """Raise unless the inputs are finite numbers within :data:`INPUT_LIMITS`."""
+        """Raise unless the inputs are finite numbers within :data:`INPUT_LIMITS` (the fuel
+        flow as corrected to SLS, see :meth:`corrected_fuel_factor`).
+
+        Parameters
+        ----------
+        w_f : float
+            Fuel flow [kg/s].
+        a_n : float
+            Nozzle area [m²].
+        """
+        factor = {"W_f": self.corrected_fuel_factor(), "A_n": 1.0}
         for name, value in (("W_f", w_f), ("A_n", a_n)):
             try:
                 v = float(value)
@@ -430,13 +527,16 @@ class Turbofan:
                 raise OutOfDomainError(f"input {name} is {value!r}; expected a number "
                                        f"[{UNITS[name]}]") from None
             lo, hi = INPUT_LIMITS[name]
+            if factor[name] != 1.0:
+                # the limits hold for the corrected value; name the physical ones here
+                lo, hi = lo * factor[name], hi * factor[name]
             if not math.isfinite(v) or not lo <= v <= hi:
                 raise OutOfDomainError(f"input {name} is {value!r} {UNITS[name]}; expected a "
                                        f"finite value in {lo}..{hi} {UNITS[name]} (paper range "
                                        f"{PAPER_INPUT_RANGES[name][0]}..{PAPER_INPUT_RANGES[name][1]})")
         return float(w_f), float(a_n)
 
-    def steady_state(self, W_f, A_n, guess=None):
+    def steady_state(self, W_f, A_n, guess=None, flight=None):
         """Steady operating point for fuel flow *W_f* [kg/s] and nozzle area *A_n* [m²].
 
         Parameters
@@ -447,6 +547,8 @@ class Turbofan:
             Nozzle throat area [m²].
         guess : OperatingPoint, optional
             Start from this point (default: the last steady solution, then the design point).
+        flight : FlightCondition or dict, optional
+            Operate at this flight condition from now on (default: keep :attr:`flight`).
 
         Returns
         -------
@@ -459,6 +561,8 @@ class Turbofan:
         OutOfDomainError
             For non-finite inputs or a solution outside the maps.
         """
+        if flight is not None:
+            self.set_flight_condition(flight)
         w_f, a_n = self.check_inputs(W_f, A_n)
         solver = self._steady_solver
         inputs = {"W_f": w_f, "A_n": a_n}
@@ -467,7 +571,7 @@ class Turbofan:
             starts.append(list(guess.unknowns))
         if solver.x is not None:
             starts.append(list(solver.x))
-        starts.append(list(self._ref.x_design))
+        starts.append(self._design_start())
         for start in starts:
             try:
                 x, r, it = solver.solve(self.steady_residuals(w_f, a_n), start, inputs)
@@ -510,12 +614,23 @@ class Turbofan:
                 f"the paper's rectangle W_f {PAPER_INPUT_RANGES['W_f']}, A_n "
                 f"{PAPER_INPUT_RANGES['A_n']}") from exc
 
+    def _design_start(self):
+        """The design unknowns with the spool speeds at the same corrected speed at this
+        flight condition (the design unknowns themselves at SLS)."""
+        x = list(self._ref.x_design)
+        sq = math.sqrt(self._correction[0])
+        if sq != 1.0:
+            x[4] *= sq
+            x[5] *= sq
+        return x
+
     def _continuation(self, w_f, a_n, inputs):
-        """March from the design point to the target inputs in small steps."""
+        """March from the (corrected) design point to the target inputs in small steps."""
         solver = self._steady_solver
         solver.jinv = None
-        x = list(self._ref.x_design)
-        w0, a0 = self.design_point["W_f"], self.design_point["A_n"]
+        x = self._design_start()
+        w0 = self.design_point["W_f"] * self.corrected_fuel_factor()
+        a0 = self.design_point["A_n"]
         steps = 20
         for k in range(1, steps + 1):
             f = k / steps
@@ -523,21 +638,66 @@ class Turbofan:
                                     x, inputs)
         return x, r, it
 
-    def transient(self, W_f0, A_n0, dt_max_s=0.01, method="ab2"):
-        """A :class:`~.transient.TransientSimulator` starting on the steady state of the inputs."""
+    def transient(self, W_f0, A_n0, dt_max_s=0.01, method="ab2", flight=None):
+        """A :class:`~.transient.TransientSimulator` starting on the steady state of the
+        inputs (at *flight*, default the current :attr:`flight`).
+
+        Parameters
+        ----------
+        W_f0, A_n0 : float
+            Initial inputs [kg/s, m²].
+        dt_max_s : float
+            Largest internal step [s].
+        method : str
+            Integration method.
+        flight : FlightCondition or dict, optional
+            Flight condition of the run.
+        """
         from .transient import TransientSimulator
+        if flight is not None:
+            self.set_flight_condition(flight)
         return TransientSimulator(self, W_f0, A_n0, dt_max_s=dt_max_s, method=method)
 
     def simulate(self, time_s, W_f, A_n, dt_max_s=0.01, interp="zoh", progress=None,
-                 method="ab2"):
-        """Transient response to input histories; see :func:`.transient.simulate`."""
+                 method="ab2", flight=None):
+        """Transient response to input histories; see :func:`.transient.simulate`.
+
+        Parameters
+        ----------
+        time_s, W_f, A_n : array_like
+            Input histories.
+        dt_max_s : float
+            Largest internal step [s].
+        interp : {"zoh", "linear"}
+            Inputs between rows.
+        progress : object, optional
+            Progress bar with ``update(n)``.
+        method : str
+            Integration method.
+        flight : FlightCondition or dict, optional
+            Flight condition of the run (default the current :attr:`flight`).
+        """
         from .transient import simulate
+        if flight is not None:
+            self.set_flight_condition(flight)
         return simulate(self, time_s, W_f, A_n, dt_max_s=dt_max_s, interp=interp,
                         progress=progress, method=method)
 
-    def linearize(self, W_f, A_n, rel_step=1e-4):
-        """Finite-difference linear model at the steady point; see :func:`.linearize.linearize`."""
+    def linearize(self, W_f, A_n, rel_step=1e-4, flight=None):
+        """Finite-difference linear model at the steady point; see :func:`.linearize.linearize`.
+
+        Parameters
+        ----------
+        W_f, A_n : float
+            Inputs of the steady point [kg/s, m²].
+        rel_step : float
+            Relative finite-difference step.
+        flight : FlightCondition or dict, optional
+            Flight condition (default the current :attr:`flight`).
+        """
         from .linearize import linearize
+        if flight is not None:
+            self.set_flight_condition(flight)
         return linearize(self, W_f, A_n, rel_step=rel_step)
 
 
