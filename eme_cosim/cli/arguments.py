@@ -15,6 +15,7 @@ import sys
 
 from ..data.atomic import check_distinct, check_file_target
 from ..eme.polynomial import MAX_ORDER
+from ..engine.ambient import ENVELOPE
 
 # The accepted range of every bounded option, in one place (inclusive; shown in --help).
 #: Largest internal RK4 step of the EME model [s] (``simulate --dt-max``, ``export --dt``):
@@ -31,6 +32,13 @@ SEED = (0, 2 ** 32 - 1)
 NOISE = (0.0, 1.0)
 #: Levels per input of ``ncl steady`` (the paper: 10).
 GRID_LEVELS = (2, 100)
+#: Flight condition of every ``ncl`` command (``--altitude``, ``--mach``, ``--dt-isa``): the
+#: box of the flight envelope (its ceiling and floor lines are checked by the engine).
+ALTITUDE_M = ENVELOPE["H_m"]
+MACH = ENVELOPE["Ma"]
+DT_ISA_K = ENVELOPE["dT_ISA_K"]
+#: Flight-condition levels of ``ncl envelope`` (altitudes; Mach numbers per altitude).
+ENVELOPE_LEVELS = (2, 20)
 #: Manifold polynomial order of ``identify --em-order``.
 EM_ORDER = (0, MAX_ORDER)
 #: Savitzky-Golay window [samples] and degree of ``identify``.

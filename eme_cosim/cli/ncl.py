@@ -1,25 +1,45 @@
-"""CLI commands ``eme-cosim ncl steady|simulate|linearize``: the reference NCL turbofan."""
+"""CLI commands ``eme-cosim ncl steady|simulate|linearize|envelope``: the reference NCL turbofan.
 
-from .arguments import GRID_LEVELS, NCL_STEP_S, bounded, check_outputs
+Every command takes the flight condition (``--altitude`` [m], ``--mach``, ``--dt-isa`` [K];
+default sea-level static, standard day) and records it in its output: CSV files carry the
+columns ``H``, ``Ma``, ``dT_ISA`` (constant within a file; per-row columns let a later
+corrected identification or a climb profile read them), JSON files a ``flight_condition``
+field.
+"""
+
+from .arguments import (ALTITUDE_M, DT_ISA_K, ENVELOPE_LEVELS, GRID_LEVELS, MACH, NCL_STEP_S,
+                        bounded, check_outputs)
 
 STEADY_COLUMNS = ("W_f", "A_n", "n_HC", "n_LC", "EPR", "PR_C", "T_t4", "F_n", "SM_fan", "SM_HPC")
 SIM_COLUMNS = ("time",) + STEADY_COLUMNS
+FLIGHT_COLUMNS = ("H", "Ma", "dT_ISA")
+
+
+def _flight_options(parser):
+    bounded(parser, "--altitude", float, *ALTITUDE_M, 0.0,
+            "geopotential (pressure) altitude H [m] (default 0)", "m")
+    bounded(parser, "--mach", float, *MACH, 0.0, "flight Mach number Ma (default 0)")
+    bounded(parser, "--dt-isa", float, *DT_ISA_K, 0.0,
+            "ambient temperature offset from ISA dT_ISA [K] (default 0)", "K")
 
 
 def register(subparsers):
     """Add ``ncl`` and its subcommands to *subparsers*."""
     p = subparsers.add_parser("ncl", help="reference nonlinear component-level turbofan",
-                              description="Steady grid, transient simulation and linearisation "
-                              "of the reference NCL turbofan (physical units in and out).")
+                              description="Steady grid, transient simulation, linearisation "
+                              "and flight-envelope map of the reference NCL turbofan "
+                              "(physical units in and out).")
     sub = p.add_subparsers(dest="ncl_command", metavar="SUBCOMMAND")
     sub.required = True
 
     s = sub.add_parser("steady", help="steady states over the paper's input grid (Figure 1)",
                        description="Steady states: at each W_f level, A_n stepped through its "
-                       "levels over the paper's input rectangle; one CSV row per point.")
+                       "levels over the paper's input rectangle (W_f scaled to the flight "
+                       "condition as corrected fuel flow); one CSV row per point.")
     s.add_argument("--out", required=True, help="output CSV file")
     bounded(s, "--wf-levels", int, *GRID_LEVELS, 10, "number of W_f levels (default 10)")
     bounded(s, "--an-levels", int, *GRID_LEVELS, 10, "number of A_n levels (default 10)")
+    _flight_options(s)
     s.add_argument("--models-dir", default=None, help="models folder (default: built-in)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(handler=run_steady)
@@ -32,23 +52,59 @@ def register(subparsers):
     bounded(m, "--dt", float, *NCL_STEP_S, 0.01, "largest internal step [s] (0.01)", "s")
     m.add_argument("--interp", choices=("zoh", "linear"), default="zoh",
                    help="inputs held between rows (zoh, default) or interpolated (linear)")
+    _flight_options(m)
     m.add_argument("--models-dir", default=None, help="models folder (default: built-in)")
     m.add_argument("--quiet", action="store_true", help="no progress bar")
     m.set_defaults(handler=run_simulate)
 
     li = sub.add_parser("linearize", help="finite-difference A, B, C, D at steady points",
                         description="Linear models (normalised units) at the steady points "
-                        "given by the W_f, A_n columns of a CSV (e.g. `ncl steady` output).")
+                        "given by the W_f, A_n columns of a CSV (e.g. `ncl steady` output; "
+                        "its H, Ma, dT_ISA columns, if any, must match the flight options).")
     li.add_argument("--at", required=True, help="CSV with columns W_f, A_n")
     li.add_argument("--out", required=True, help="output JSON file")
+    _flight_options(li)
     li.add_argument("--models-dir", default=None, help="models folder (default: built-in)")
     li.add_argument("--quiet", action="store_true", help="no progress bar")
     li.set_defaults(handler=run_linearize)
 
+    e = sub.add_parser("envelope", help="steady map over the flight envelope (folder + plot)",
+                       description="Steady states at a grid of flight conditions over the "
+                       "envelope (altitudes, and Mach numbers between the ceiling and floor "
+                       "lines), each over the paper's input rectangle scaled to the condition; "
+                       "writes envelope.csv, envelope.json and envelope.png into --out.")
+    e.add_argument("--out", required=True, help="output folder (replaced if this command "
+                   "wrote it)")
+    bounded(e, "--h-levels", int, *ENVELOPE_LEVELS, 5, "number of altitudes (default 5)")
+    bounded(e, "--ma-levels", int, *ENVELOPE_LEVELS, 5,
+            "number of Mach numbers per altitude (default 5)")
+    bounded(e, "--wf-levels", int, *GRID_LEVELS, 10, "number of W_f levels (default 10)")
+    bounded(e, "--an-levels", int, *GRID_LEVELS, 10, "number of A_n levels (default 10)")
+    bounded(e, "--dt-isa", float, *DT_ISA_K, 0.0,
+            "ambient temperature offset from ISA dT_ISA [K] (default 0)", "K")
+    e.add_argument("--models-dir", default=None, help="models folder (default: built-in)")
+    e.add_argument("--quiet", action="store_true", help="no progress bar")
+    e.set_defaults(handler=run_envelope)
+
 
 def _engine(args):
+    """The engine, at the flight condition of the options (checked against the envelope)."""
     from ..engine import load_turbofan
-    return load_turbofan(args.models_dir)
+    from ..engine.ambient import FlightCondition
+    flight = FlightCondition(args.altitude, args.mach, args.dt_isa)   # before the engine loads
+    engine = load_turbofan(args.models_dir)
+    engine.set_flight_condition(flight)
+    return engine
+
+
+def _with_flight(table, engine):
+    """*table* with the constant columns H, Ma, dT_ISA of the engine's flight condition."""
+    import numpy as np
+
+    from ..data.table import Table
+    n = table.n_rows
+    fc = engine.flight.as_dict()
+    return Table([(c, table[c]) for c in table] + [(c, np.full(n, fc[c])) for c in FLIGHT_COLUMNS])
 
 
 def run_steady(args):
@@ -61,7 +117,7 @@ def run_steady(args):
     engine = _engine(args)
     with Progress(args.wf_levels * args.an_levels, "steady", quiet=args.quiet) as bar:
         table = steady_grid(engine, args.wf_levels, args.an_levels, progress=bar)
-    write_table(args.out, table, STEADY_COLUMNS)
+    write_table(args.out, _with_flight(table, engine), STEADY_COLUMNS + FLIGHT_COLUMNS)
 
 
 def run_simulate(args):
@@ -76,18 +132,27 @@ def run_simulate(args):
     with Progress(table.n_rows, "simulate", quiet=args.quiet) as bar:
         result = engine.simulate(table["time"], table["W_f"], table["A_n"], dt_max_s=args.dt,
                                  interp=args.interp, progress=bar)
-    write_table(args.out, result, SIM_COLUMNS)
+    write_table(args.out, _with_flight(result, engine), SIM_COLUMNS + FLIGHT_COLUMNS)
 
 
 def run_linearize(args):
     """Linearise at every row of the --at file."""
     from ..data.atomic import write_json
     from ..data.table import read_table
+    from ..errors import InputDataError
     from ..progress import Progress
 
     check_outputs([("--out", args.out)], [("--at", args.at)])
     table = read_table(args.at, required=["W_f", "A_n"], nonnegative=["W_f", "A_n"])
     engine = _engine(args)
+    fc = engine.flight.as_dict()
+    for col in FLIGHT_COLUMNS:
+        if col in table:
+            bad = [float(v) for v in table[col] if float(v) != fc[col]]
+            if bad:
+                raise InputDataError(f"{args.at}: column {col} holds {bad[0]!r}, but the flight "
+                                     f"condition is {col} = {fc[col]!r}; expected the options "
+                                     f"--altitude/--mach/--dt-isa to match the file")
     points = []
     lin = None
     with Progress(table.n_rows, "linearize", quiet=args.quiet) as bar:
@@ -102,5 +167,23 @@ def run_linearize(args):
             bar.update(1)
     doc = {"states": list(lin["states"]), "inputs": list(lin["inputs"]),
            "outputs": list(lin["outputs"]), "units": "normalised",
-           "scaling": engine.scaling.to_dict(), "points": points}
+           "flight_condition": fc, "scaling": engine.scaling.to_dict(), "points": points}
     write_json(args.out, doc)
+
+
+def run_envelope(args):
+    """Write the envelope map folder."""
+    from ..data.atomic import check_output_dir
+    from ..engine import load_turbofan
+    from ..progress import Progress
+    from ..study.envelope import write_envelope_report
+
+    check_output_dir(args.out)
+    engine = load_turbofan(args.models_dir)
+    with Progress(args.h_levels * args.ma_levels, "envelope", quiet=args.quiet) as bar:
+        doc = write_envelope_report(engine, args.out, args.h_levels, args.ma_levels,
+                                    args.wf_levels, args.an_levels, args.dt_isa, progress=bar)
+    if not args.quiet:
+        print(f"{doc['converged']} of {doc['points']} steady points converged over "
+              f"{len(doc['conditions'])} flight conditions in {doc['seconds']:.1f} s; "
+              f"wrote {args.out}")

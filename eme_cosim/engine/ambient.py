@@ -19,7 +19,10 @@ AGTF30-like box, H 0-12 km, Ma 0-0.8, dT_ISA -30..+30 K, cut by two lines:
 - ceiling line (minimum Mach): ``Ma >= 0.4 (H - 3 km) / 9 km`` above 3 km (a transport
   cannot fly slowly high up: Ma 0.4 at 12 km);
 - floor line (maximum Mach): ``Ma <= 0.6 + 0.2 H / 6 km`` below 6 km (the dynamic-pressure
-  limit near the ground: Ma 0.6 at sea level, 0.8 from 6 km).
+  limit near the ground: Ma 0.6 at sea level, 0.8 from 6 km);
+- cold-day limit: the static temperature must stay at or above 200 K, the lower end of the
+  gas property data (:data:`.thermo.T_MIN_K`): ISA-30 K is reachable up to 8.7 km, above it
+  the coldest day is ``dT_ISA = 200 K - T_ISA(H)`` (-16.65 K from 11 km).
 
 :func:`check_flight_condition` is the one rule for a valid condition (finite, inside the
 atmosphere model, inside the envelope); the CLI and the FMU slave call it.
@@ -28,6 +31,7 @@ atmosphere model, inside the envelope); the CLI and the FMU slave call it.
 import math
 
 from ..errors import OutOfDomainError
+from .thermo import T_MIN_K
 
 #: ICAO standard sea-level values and constants (Doc 7488/3, 1993).
 T0_K = 288.15
@@ -142,9 +146,12 @@ def check_flight_condition(H, Ma, dT_ISA, envelope=True):
     if not 0.0 <= ma <= 1.0:
         raise OutOfDomainError(f"flight condition Ma is {ma!r}; expected 0..1 (subsonic "
                                f"inlet and flight)")
-    if isa(h, dt)[0] <= 150.0:
-        raise OutOfDomainError(f"flight condition dT_ISA is {dt!r} K at H={h!r} m; expected "
-                               f"a static temperature above 150 K")
+    t_s = isa(h, dt)[0]
+    if t_s < T_MIN_K:
+        raise OutOfDomainError(f"flight condition dT_ISA is {dt!r} K at H={h!r} m: static "
+                               f"temperature {t_s:.2f} K; expected at least {T_MIN_K:g} K (the "
+                               f"range of the gas property data), i.e. dT_ISA >= "
+                               f"{T_MIN_K - isa(h)[0]:.2f} K at this altitude")
     if envelope:
         env = ENVELOPE
         lo_h, hi_h = env["H_m"]

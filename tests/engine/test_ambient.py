@@ -210,7 +210,7 @@ def test_transient_follows_a_flight_change_and_state_round_trips():
     ((float("nan"), 0.0, 0.0), "H"), ((0.0, -0.1, 0.0), "Ma"), ((25000.0, 0.8, 0.0), "H"),
     ((0.0, float("inf"), 0.0), "Ma"), ((0.0, 0.0, "hot"), "dT_ISA"), ((0.0, True, 0.0), "Ma"),
     ((12000.0, 0.1, 0.0), "ceiling"), ((0.0, 0.75, 0.0), "floor"), ((0.0, 0.0, 40.0), "dT_ISA"),
-    ((15000.0, 0.8, 0.0), "envelope"),
+    ((15000.0, 0.8, 0.0), "envelope"), ((11000.0, 0.6, -20.0), "200 K"),
 ])
 def test_bad_flight_conditions_are_refused(cond, word):
     with pytest.raises(OutOfDomainError, match=word):
@@ -239,3 +239,19 @@ def test_fuel_for_t4_never_returns_an_unconverged_value():
     assert burner.run(st3, w_f).Tt == pytest.approx(1500.0, rel=1e-12)
     with pytest.raises(ConvergenceError, match="T_t4"):
         burner.fuel_for_t4(st3, 1.0e5)
+
+
+def test_envelope_grid_and_map_small():
+    from eme_cosim.engine.envelope import envelope_map, flight_grid
+    conditions, excluded = flight_grid(2, 2, -30.0)
+    # 12 km at ISA-30 is below the 200 K of the gas data: excluded, and said why
+    assert [(c.H, c.Ma) for c in conditions] == [(0.0, 0.0), (0.0, 0.6)]
+    assert len(excluded) == 2 and "200 K" in excluded[0]["reason"]
+    eng = load_turbofan()
+    table, summary = envelope_map(eng, [FlightCondition(9000.0, 0.7)], 2, 2)
+    assert eng.flight is SLS                      # left at SLS
+    assert summary[0]["converged"] == 4 and table.n_rows == 4
+    assert set(table["H"]) == {9000.0} and set(table["converged"]) == {1.0}
+    factor = summary[0]["corrected_fuel_factor"]
+    assert table["W_f_corrected"] == pytest.approx(table["W_f"] / factor)
+    assert min(table["W_f_corrected"]) == pytest.approx(1.5906, rel=1e-12)

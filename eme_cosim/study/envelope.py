@@ -1,0 +1,124 @@
+"""The envelope report: the engine's steady map over the flight envelope, as files and a plot.
+
+``eme-cosim ncl envelope --out DIR`` writes into a fresh folder (atomically, see
+:func:`eme_cosim.data.atomic.atomic_dir`):
+
+- ``envelope.csv``: one row per converged steady point: H, Ma, dT_ISA, W_f, A_n, the
+  corrected fuel flow and the outputs (physical units);
+- ``envelope.json``: the envelope definition, the grid, per flight condition the number of
+  converged points and the first failure, every non-converged point, the run time;
+- ``envelope.png``: the envelope (box, ceiling and floor lines), the grid conditions coloured
+  by the share of the scaled input rectangle that converged (the converged region), and the
+  thrust span at each condition.
+"""
+
+import time
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..data.atomic import atomic_dir, write_json  # noqa: E402
+from ..data.table import Table, write_table  # noqa: E402
+from ..engine.ambient import ENVELOPE, mach_limits  # noqa: E402
+from ..engine.envelope import ENVELOPE_COLUMNS, envelope_map, flight_grid  # noqa: E402
+
+
+def plot_envelope(table, summary, path, excluded=()):
+    """Envelope plot: box and lines, conditions by converged share, thrust span.
+
+    Parameters
+    ----------
+    table : Table
+        :func:`~eme_cosim.engine.envelope.envelope_map` table.
+    summary : list of dict
+        Its per-condition summary.
+    path : path-like
+        PNG file to write.
+    excluded : sequence of dict, optional
+        Grid conditions outside the envelope (drawn as crosses).
+    """
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10.0, 4.2))
+    h = np.linspace(*ENVELOPE["H_m"], 121)
+    lines = np.array([mach_limits(float(v)) for v in h])
+    ax.fill_betweenx(h / 1e3, lines[:, 0], lines[:, 1], color="0.92", label="envelope")
+    ax.plot(lines[:, 0], h / 1e3, "k-", lw=1, label="ceiling line (min Ma)")
+    ax.plot(lines[:, 1], h / 1e3, "k--", lw=1, label="floor line (max Ma)")
+    fc_h = np.array([s["flight_condition"]["H"] for s in summary])
+    fc_m = np.array([s["flight_condition"]["Ma"] for s in summary])
+    share = np.array([s["converged"] / s["points"] for s in summary])
+    sc = ax.scatter(fc_m, fc_h / 1e3, c=share, cmap="RdYlGn", vmin=0.0, vmax=1.0, s=60,
+                    edgecolors="k", zorder=3)
+    if excluded:
+        ax.plot([e["Ma"] for e in excluded], [e["H"] / 1e3 for e in excluded], "kx", ms=8,
+                label="outside (static T < 200 K)")
+    fig.colorbar(sc, ax=ax, label="converged share of the input rectangle")
+    ax.set_xlabel("flight Mach number Ma")
+    ax.set_ylabel("altitude H [km]")
+    ax.set_title(f"converged region (dT_ISA = {summary[0]['flight_condition']['dT_ISA']:g} K)")
+    ax.legend(loc="upper left", bbox_to_anchor=(0.0, 0.9), fontsize=7)  # outside the envelope
+    f_n = table["F_n"] / 1e3
+    for s_h in np.unique(fc_h):
+        sel = table["H"] == s_h
+        mas = np.unique(table["Ma"][sel])
+        lo = [np.min(f_n[sel & (table["Ma"] == m)]) for m in mas]
+        hi = [np.max(f_n[sel & (table["Ma"] == m)]) for m in mas]
+        bx.fill_between(mas, lo, hi, alpha=0.3, label=f"H {s_h / 1e3:g} km")
+    bx.set_xlabel("flight Mach number Ma")
+    bx.set_ylabel("net thrust F_n [kN] (min..max over the inputs)")
+    bx.set_title("thrust over the scaled input rectangle")
+    bx.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_envelope_report(engine, out_dir, h_levels=5, ma_levels=5, wf_levels=10, an_levels=10,
+                          dt_isa=0.0, progress=None):
+    """Compute the envelope map and write the report folder *out_dir*.
+
+    Parameters
+    ----------
+    engine : Turbofan
+    out_dir : path-like
+        Report folder (replaced atomically; only a folder this command wrote is replaced).
+    h_levels, ma_levels : int
+        Flight-condition grid (altitudes, Mach numbers per altitude).
+    wf_levels, an_levels : int
+        Input levels per condition.
+    dt_isa : float
+        ISA temperature offset [K].
+    progress : object, optional
+        Progress bar (one update per condition).
+
+    Returns
+    -------
+    dict
+        The ``envelope.json`` content.
+    """
+    conditions, excluded = flight_grid(h_levels, ma_levels, dt_isa)
+    t0 = time.perf_counter()
+    table, summary = envelope_map(engine, conditions, wf_levels, an_levels, progress)
+    seconds = time.perf_counter() - t0
+    ok = table["converged"] == 1.0
+    failed = [{c: float(table[c][i]) for c in ("H", "Ma", "dT_ISA", "W_f", "A_n")}
+              for i in np.flatnonzero(~ok)]
+    converged = Table((c, table[c][ok]) for c in ENVELOPE_COLUMNS if c != "converged")
+    doc = {"description": "steady map of the reference turbofan over the flight envelope "
+                          "(eme-cosim ncl envelope)",
+           "envelope": ENVELOPE,
+           "grid": {"h_levels": h_levels, "ma_levels": ma_levels, "wf_levels": wf_levels,
+                    "an_levels": an_levels, "dT_ISA": dt_isa,
+                    "inputs": "the paper's input rectangle with W_f scaled by delta sqrt(theta) "
+                              "of the engine face relative to SLS (corrected fuel flow)"},
+           "points": int(table.n_rows), "converged": int(np.sum(ok)),
+           "conditions": summary, "excluded_conditions": excluded,
+           "not_converged": failed, "seconds": seconds}
+    with atomic_dir(out_dir, "envelope") as work:
+        write_table(work / "envelope.csv", converged)
+        write_json(work / "envelope.json", doc)
+        plot_envelope(converged, summary, work / "envelope.png", excluded)
+    return doc
