@@ -32,6 +32,12 @@ Behaviour (README "FMUs and the validation harness"):
   failures are logged as errors (never raised); the guard layer (``native/pythonfmu_shim.c``)
   turns such a call into fmi2Error (README "FMU error policy"); the state is restored to the
   start of the step, so fmi2SetFMUstate or fmi2Reset can continue;
+- flight condition ``H`` [m], ``Ma``, ``dT_ISA`` [K]: fixed parameters (default 0, SLS) set
+  before initialisation, or, in an FMU exported with ``--flight-inputs``, inputs read at the
+  start of every step and held over it (the outputs reflect a new condition from the next
+  fmi2DoStep on, so reads keep having no side effects); a non-finite value is refused when
+  set, a condition outside the envelope (``engine.ambient``: box, ceiling and floor lines,
+  cold-day limit) at initialisation or at the step: fmi2Error, state unchanged;
 - fmi2GetFMUstate/SetFMUstate save and restore the whole simulator state, including the
   solver's warm start, so a rolled-back run repeats exactly; states are plain JSON-able
   data, so pythonfmu's fmi2SerializeFMUstate works too; a state of another FMU is refused.
@@ -64,6 +70,7 @@ class NclSlave(Fmi2Slave):
         self._rt.require_packages(("numpy", "scipy"))
         engine_pkg = importlib.import_module(package + ".engine")
         self._turbofan_module = importlib.import_module(package + ".engine.turbofan")
+        self._ambient = importlib.import_module(package + ".engine.ambient")
         self._itf = self._rt.read_json(resources, "interface.json")
         self.modelName = self._itf["model_identifier"]
         self.description = self._itf["description"]
@@ -74,6 +81,11 @@ class NclSlave(Fmi2Slave):
         self._u_raw = [float(v["start"]) for v in self._inputs]
         self._input_index = {v["name"]: k for k, v in enumerate(self._inputs)}
         self._dt_max = float(next(v["start"] for v in variables if v["role"] == "step"))
+        # flight condition H, Ma, dT_ISA: fixed parameters, or inputs (export --flight-inputs)
+        flight = [v for v in variables if v["role"] == "flight"]
+        self._flight_names = [v["source"] for v in flight]
+        self._flight = [float(v["start"]) for v in flight]
+        self._flight_inputs = any(v["causality"] == "input" for v in flight)
         self._ranges = {v["source"]: None for v in variables if v["role"] == "output_norm"}
         for name in self._ranges:
             self._ranges[name] = self._engine.scaling.ranges[name]
@@ -108,6 +120,9 @@ class NclSlave(Fmi2Slave):
             return lambda: self._u_raw[k]
         if role == "step":
             return lambda: self._dt_max
+        if role == "flight":
+            k = self._flight_names.index(source)
+            return lambda: self._flight[k]
         if role in ("scale_low", "scale_high"):
             value = float(var["start"])
             return lambda: value
@@ -136,6 +151,21 @@ class NclSlave(Fmi2Slave):
                     return
                 self._dt_max = value
             return set_step
+        if role == "flight":
+            k = self._flight_names.index(var["source"])
+            unit = var["unit"]
+
+            def set_flight(value):
+                value = float(value)
+                if not math.isfinite(value):
+                    self._error(f"fmi2SetReal: {name} is {value!r} {unit}; expected a finite "
+                                f"number (keeping {self._flight[k]!r} {unit})")
+                    return
+                # the envelope as a whole (its lines, the cold-day limit) is checked where
+                # the condition is used: at initialisation and at every step
+                self._flight[k] = value
+                self._dirty = True
+            return set_flight
         return None
 
     # ---------------------------------------------------------------- FMI values
@@ -201,22 +231,30 @@ class NclSlave(Fmi2Slave):
                 pass
         return self._reported
 
+    def _flight_condition(self):
+        """The flight condition now set (an OutOfDomainError names what is wrong)."""
+        values = dict(zip(self._flight_names, self._flight))
+        return self._ambient.FlightCondition(values.get("H", 0.0), values.get("Ma", 0.0),
+                                             values.get("dT_ISA", 0.0))
+
     def _initial_simulator(self):
         """Simulator on the steady state of the inputs now set and ``dt_max`` (solved once per
         change); None when the inputs are invalid or the engine does not solve there."""
         u, dt_max, sim = self._init_point
-        if u != self._u_raw or dt_max != self._dt_max:
+        key = list(self._u_raw) + list(self._flight)
+        if u != key or dt_max != self._dt_max:
             sim = None
             if not self._guard.problems(self._u_raw):
                 try:
                     sim = self._engine.transient(self._u_raw[0], self._u_raw[1],
-                                                 dt_max_s=self._dt_max)
+                                                 dt_max_s=self._dt_max,
+                                                 flight=self._flight_condition())
                     outputs = sim.outputs
                     if not all(math.isfinite(float(outputs[n])) for n in self._values):
                         sim = None
                 except Exception:  # noqa: BLE001 - exit_initialization_mode reports it
                     sim = None
-            self._init_point = (list(self._u_raw), self._dt_max, sim)
+            self._init_point = (key, self._dt_max, sim)
         return sim
 
     def _initial_outputs(self):
@@ -249,13 +287,20 @@ class NclSlave(Fmi2Slave):
                             f"instance needs fmi2Reset or fmi2SetFMUstate)")
             if problems:
                 return
+            try:
+                flight = self._flight_condition()
+            except Exception as exc:  # noqa: BLE001 - OutOfDomainError: reported, no state
+                self._sim = None
+                self._error(f"at initialisation: {exc}; no steady state taken (the instance "
+                            f"needs fmi2Reset or fmi2SetFMUstate)")
+                return
             u = self._u_raw
             for text in self._guard.new_warnings(u):
                 self._warning(f"at initialisation: {text}")
             sim = self._initial_simulator()  # the one init-mode reads used, if any
             self._init_point = (None, None, None)
             self._sim = sim if sim is not None else self._engine.transient(
-                u[0], u[1], dt_max_s=self._dt_max)
+                u[0], u[1], dt_max_s=self._dt_max, flight=flight)
             self._record()
             self._rest_inputs = list(u) if not problems else None
             self._held = dict(self._values)
@@ -286,10 +331,21 @@ class NclSlave(Fmi2Slave):
             for text in problems:
                 self._error(f"step at t={current_time!r} s rejected: {text}")
             return False
+        flight = None
+        if self._flight_inputs:
+            try:
+                flight = self._flight_condition()
+            except Exception as exc:  # noqa: BLE001 - OutOfDomainError: reported, state kept
+                self._error(f"step at t={current_time!r} s rejected: {exc}; state unchanged")
+                return False
         for text in self._guard.new_warnings(self._u_raw):
             self._warning(f"at t={current_time!r} s: {text}")
         saved = self._sim.get_state()  # fresh copies, not shared with the simulator
         try:
+            if flight is not None and flight != self._sim.flight:
+                # a new condition takes effect at the start of the step (held over it)
+                self._sim.set_flight_condition(flight)
+                self._rest_inputs = None
             self._sim.step(self._u_raw[0], self._u_raw[1], step_size)
             bad = [v for v in self._sim.n if not math.isfinite(v)]
             if bad:
@@ -297,8 +353,8 @@ class NclSlave(Fmi2Slave):
         except Exception as exc:  # noqa: BLE001 - solver failure: restore, report, go on
             self._sim.set_state(saved)
             self._error(f"step at t={current_time!r} s rejected: the engine solver failed "
-                        f"for W_f = {self._u_raw[0]!r} kg/s, A_n = {self._u_raw[1]!r} m2: "
-                        f"{exc}; state restored to the start of the step")
+                        f"for W_f = {self._u_raw[0]!r} kg/s, A_n = {self._u_raw[1]!r} m2 "
+                        f"at {self._sim.flight!r}: {exc}; state restored to the start of the step")
             return False
         if self._rest_inputs is not None and list(self._u_raw) != self._rest_inputs:
             self._rest_inputs = None  # the inputs moved: report the integration from now on
@@ -312,6 +368,7 @@ class NclSlave(Fmi2Slave):
         # the importer may restore one saved state several times
         return {"sim": None if self._sim is None else _plain(self._sim.get_state()),
                 "u_raw": list(self._u_raw), "values": dict(self._values),
+                "flight": list(self._flight),
                 "dt_max": self._dt_max, "time": self._time, "warned": sorted(self._guard.warned),
                 "rest_inputs": None if self._rest_inputs is None else list(self._rest_inputs),
                 "held": dict(self._held), "reported": dict(self._reported), "guid": self._itf["model_identifier"]}
@@ -328,6 +385,7 @@ class NclSlave(Fmi2Slave):
                     self._sim = self._engine.transient(u[0], u[1], dt_max_s=state["dt_max"])
                 self._sim.set_state(_from_plain(state["sim"]))
             self._u_raw = list(state["u_raw"])
+            self._flight = list(state["flight"])
             self._values = dict(state["values"])
             self._dt_max = state["dt_max"]
             self._time = state["time"]

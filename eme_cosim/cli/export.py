@@ -33,6 +33,10 @@ def register(subparsers):
     bounded(q, "--dt", float, *NCL_STEP_S, 0.01,
             "default of the FMU's dt_max parameter: largest internal step [s] "
             "(default 0.01)", "s")
+    q.add_argument("--flight-inputs", action="store_true",
+                   help="flight condition H [m], Ma, dT_ISA [K] as inputs that may change "
+                   "during a run (climb/descent); default: fixed parameters, set before "
+                   "initialisation (SLS unless set)")
     q.set_defaults(handler=run_export_ncl)
 
 
@@ -68,7 +72,7 @@ def run_export_ncl(args):
 
     check_outputs([("--out", args.out)])
 
-    _summary(build_ncl_fmu(args.out, dt_s=args.dt))
+    _summary(build_ncl_fmu(args.out, dt_s=args.dt, flight_inputs=args.flight_inputs))
 
 
 def _summary(result):

@@ -47,7 +47,7 @@ from ..data.names import MAX_DERIVED_NAME_LENGTH, MAX_NAME_LENGTH, name_problem,
 from ..errors import FMUBuildError
 
 #: Units known to :mod:`eme_cosim.fmu.model_description` (``UnitDefinitions``).
-KNOWN_UNITS = ("kg/s", "m2", "rpm", "K", "N", "%", "1", "s", "1/s")
+KNOWN_UNITS = ("kg/s", "m2", "rpm", "K", "N", "%", "1", "s", "1/s", "m")
 
 #: Human descriptions of the engine variables (SAE ARP755 station numbers).
 DESCRIPTIONS = {
@@ -67,7 +67,7 @@ CAUSALITIES = ("input", "output", "parameter", "calculatedParameter", "local")
 VARIABILITIES = ("constant", "fixed", "tunable", "continuous")
 INITIALS = (None, "exact", "approx", "calculated")
 ROLES = ("input", "output", "output_norm", "alpha", "linear", "coefficient", "step",
-         "scale_low", "scale_high")
+         "scale_low", "scale_high", "flight")
 
 NORM_SUFFIX = "_norm"
 
@@ -382,7 +382,7 @@ def _unit(units, name):
 
 def ncl_interface(outputs, units, scaling, dt_max_s, model_identifier,
                   model_name="NCL turbofan", stop_time_s=180.0, step_size_s=0.01,
-                  input_limits=None):
+                  input_limits=None, flight_limits=None, flight_inputs=False):
     """The interface of the NCL turbofan FMU.
 
     Parameters
@@ -404,6 +404,15 @@ def ncl_interface(outputs, units, scaling, dt_max_s, model_identifier,
     input_limits : mapping, optional
         ``{input: (low, high)}`` the engine accepts (``engine.turbofan.INPUT_LIMITS``):
         the inputs' ``min``/``max``.
+    flight_limits : mapping, optional
+        ``{"H": (m, m), "Ma": (lo, hi), "dT_ISA": (K, K)}``: the envelope box
+        (``engine.ambient.ENVELOPE``), the flight variables' ``min``/``max``; without it the
+        FMU has no flight variables (today's SLS interface).
+    flight_inputs : bool
+        Flight variables ``H``, ``Ma``, ``dT_ISA`` as continuous inputs that may change
+        during a run (climb, descent); default fixed parameters, set before initialisation.
+        Appended after every other variable, so the value references of the SLS interface
+        stay as they were.
 
     Returns
     -------
@@ -428,6 +437,8 @@ def ncl_interface(outputs, units, scaling, dt_max_s, model_identifier,
                      f"steady grid (norm.{name}.low..high)", "output_norm", name)
     _add_step(b, dt_max_s)
     b.add_ranges(scaling, ["W_f", "A_n", *outputs], units)
+    if flight_limits is not None:
+        _add_flight(b, flight_limits, flight_inputs)
     return FmuInterface(kind="ncl", model_name=model_name, model_identifier=model_identifier,
                         description="Nonlinear component-level two-spool mixed-flow turbofan "
                         "with variable nozzle (eme-cosim NCL reference model)",
@@ -520,6 +531,29 @@ def eme_interface(inputs, outputs, alpha, units, scaling, coefficients, model_id
         description=description or f"Equilibrium manifold expansion (EME) turbofan model, "
         f"alpha = [{alpha_text}]", variables=tuple(b.variables), stop_time_s=stop_time_s,
         step_size_s=step_size_s, normalised_only=normalised_only)
+
+
+#: The flight variables of the NCL FMU: name -> (unit, description).
+FLIGHT_VARIABLES = {
+    "H": ("m", "geopotential (pressure) altitude of the flight condition (ICAO ISA)"),
+    "Ma": ("1", "flight Mach number"),
+    "dT_ISA": ("K", "ambient temperature offset from the ISA standard day"),
+}
+
+
+def _add_flight(b, limits, as_inputs):
+    """Flight variables (role ``flight``): fixed parameters, or continuous inputs."""
+    for name, (unit, text) in FLIGHT_VARIABLES.items():
+        low, high = limits[name]
+        start = min(max(0.0, low), high)
+        if as_inputs:
+            b.add(name, "input", "continuous", None, unit, text + " (an input: may change "
+                  "during the run; checked against the envelope at every step)", start,
+                  "flight", name, (low, high))
+        else:
+            b.add(name, "parameter", "fixed", "exact", unit, text + " (set before "
+                  "initialisation; checked against the envelope there)", start, "flight",
+                  name, (low, high))
 
 
 def _add_step(b, dt_max_s):

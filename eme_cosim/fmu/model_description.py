@@ -19,6 +19,7 @@ from ..errors import FMUBuildError
 #: ``unit name -> BaseUnit attributes`` (SI exponents and factor to the SI base).
 UNIT_DEFINITIONS = {
     "kg/s": {"kg": "1", "s": "-1"},
+    "m": {"m": "1"},
     "m2": {"m": "2"},
     # rev/min -> rad/s: one revolution is 2 pi rad, one minute 60 s
     "rpm": {"rad": "1", "s": "-1", "factor": repr(2.0 * 3.141592653589793 / 60.0)},

@@ -109,7 +109,7 @@ def build_eme_fmu(model_path, out_path, dt_max_s=0.01, linear_outputs=True):
                   content, out_path, {"model_file": "model.json"}, needs_scipy=False)
 
 
-def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None):
+def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None, flight_inputs=False):
     """Export the NCL turbofan as a pythonfmu FMI 2.0 Co-Simulation FMU.
 
     Parameters
@@ -121,6 +121,9 @@ def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None):
     models_dir : path-like, optional
         The ``models/`` folder (default :func:`eme_cosim.data.locations.models_dir`); its
         ``engine/`` and ``maps/`` are copied into the FMU.
+    flight_inputs : bool
+        Flight condition ``H``, ``Ma``, ``dT_ISA`` as inputs that may change during a run
+        (default: fixed parameters set before initialisation, SLS by default).
 
     Returns
     -------
@@ -128,6 +131,7 @@ def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None):
     """
     from ..data.locations import models_dir as default_models_dir
     from ..engine import load_turbofan
+    from ..engine.ambient import ENVELOPE
     from ..engine.turbofan import INPUT_LIMITS
 
     models_dir = pathlib.Path(models_dir) if models_dir is not None else default_models_dir()
@@ -139,12 +143,17 @@ def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None):
                             f"engine/*.json and maps/*.json")
     files = vendor.package_files("engine")
     script = vendor.fmu_source("ncl_slave.py")
-    options = json.dumps({"layout": BUILD_LAYOUT, "dt_s": dt_s}, sort_keys=True)
+    options = {"layout": BUILD_LAYOUT, "dt_s": dt_s}
+    if flight_inputs:
+        options["flight_inputs"] = True     # only then: the default export keeps its digest
+    options = json.dumps(options, sort_keys=True)
     shim = vendor.fmu_source(SHIM_SOURCE)
     content = vendor.digest([*files, *data, ("slave.py", script), ("shim.c", shim)], options)
     tag = content[:10]
+    flight_limits = {"H": ENVELOPE["H_m"], "Ma": ENVELOPE["Ma"], "dT_ISA": ENVELOPE["dT_ISA_K"]}
     interface = ncl_interface(engine.OUTPUTS, engine.UNITS, engine.scaling, dt_s,
-                              f"NCL_turbofan_{tag}", input_limits=INPUT_LIMITS)
+                              f"NCL_turbofan_{tag}", input_limits=INPUT_LIMITS,
+                              flight_limits=flight_limits, flight_inputs=flight_inputs)
     return _build(script, f"ncl_slave_{tag}", f"emecosim_ncl_{tag}", files, dict(data),
                   interface, content, out_path, {"models_dir": "models"}, needs_scipy=True)
 

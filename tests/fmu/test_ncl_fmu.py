@@ -153,3 +153,120 @@ def test_ncl_serialized_state_restores_exactly(ncl_fmu):
             runs.append(rows)
     assert runs[0] == runs[1]
     assert runs[0][0] != runs[0][-1]
+
+
+# ------------------------------------------------------------------ flight condition
+FLIGHT = {"H": 9000.0, "Ma": 0.7, "dT_ISA": 5.0}
+
+
+def test_ncl_fmu_flight_parameters_in_the_interface(ncl_fmu):
+    itf = ncl_fmu.interface
+    for name, unit, box in (("H", "m", (0.0, 12000.0)), ("Ma", "1", (0.0, 0.8)),
+                            ("dT_ISA", "K", (-30.0, 30.0))):
+        v = itf.by_name(name)
+        assert (v.causality, v.variability, v.unit, v.start) == ("parameter", "fixed", unit, 0.0)
+        assert (v.min, v.max) == box
+    # appended: today's variables keep their value references
+    assert itf.by_name("W_f").value_reference == 0
+    assert [v.name for v in itf.variables[-3:]] == ["H", "Ma", "dT_ISA"]
+
+
+def _fmu_run_at(path, flight, w_f, a_n, n_steps=60, extra_sets=()):
+    from eme_cosim.cosim.runner import FmuRunner
+    rows = []
+    with FmuRunner(path, logging_on=True) as runner:
+        runner.initialize({"W_f": w_f[0], "A_n": a_n[0], **flight})
+        for k in range(n_steps):
+            runner.set({"W_f": w_f[k], "A_n": a_n[k]})
+            rows.append(runner.get(["n_HC", "n_LC", "EPR", "F_n", "T_t4"]))
+            runner.step(0.01 * k, 0.01)
+        assert not [m for m in runner.messages if m[0] >= 2], runner.messages
+    return np.array(rows)
+
+
+def test_ncl_fmu_at_a_flight_condition_equals_engine_simulate(ncl_fmu):
+    eng = load_turbofan()
+    eng.set_flight_condition(FLIGHT)
+    f = eng.corrected_fuel_factor()
+    n = 60
+    time = np.arange(n) * 0.01
+    w_f = np.where(time < 0.1, 1.9, 2.2) * f
+    a_n = np.full(n, 0.29)
+    expected = eng.simulate(time, w_f, a_n, dt_max_s=0.01)
+    got = _fmu_run_at(ncl_fmu.path, FLIGHT, w_f, a_n, n)
+    moved = time >= 0.1 - 1e-9
+    for j, name in enumerate(["n_HC", "n_LC", "EPR", "F_n", "T_t4"]):
+        assert np.array_equal(got[moved, j], expected[name][moved]), name
+    # and it is not the SLS engine
+    assert got[-1, 3] < 0.5 * load_turbofan().steady_state(2.2, 0.29)["F_n"]
+
+
+@pytest.mark.parametrize("flight, word", [
+    ({"H": 12000.0, "Ma": 0.1}, "ceiling and floor"),
+    ({"H": 11000.0, "Ma": 0.6, "dT_ISA": -25.0}, "200 K"),
+])
+def test_ncl_fmu_bad_flight_condition_is_an_initialisation_error(ncl_fmu, flight, word):
+    from eme_cosim.cosim.runner import FmuRunner, StepRejected
+    with FmuRunner(ncl_fmu.path, logging_on=True) as runner:
+        with pytest.raises(StepRejected) as info:
+            runner.initialize({"W_f": 0.4, "A_n": 0.29, **flight})
+        assert info.value.function == "fmi2ExitInitializationMode"
+        assert any(word in text for _, text in info.value.messages), info.value.messages
+
+
+def test_ncl_fmu_flight_parameter_refuses_nan_and_changes_after_init(ncl_fmu):
+    from eme_cosim.cosim.runner import FmuRunner, StepRejected
+    with FmuRunner(ncl_fmu.path, logging_on=True) as runner:
+        runner._call("fmi2SetupExperiment", lambda: runner.fmu.setupExperiment(startTime=0.0))
+        runner._call("fmi2EnterInitializationMode", runner.fmu.enterInitializationMode)
+        with pytest.raises(StepRejected, match="finite"):
+            runner.set({"Ma": float("nan")})
+    with FmuRunner(ncl_fmu.path, logging_on=True) as runner:
+        runner.initialize({"W_f": 2.0, "A_n": 0.29})
+        with pytest.raises(StepRejected, match="fixed"):
+            runner.set({"H": 3000.0})
+
+
+@pytest.fixture(scope="module")
+def ncl_flight_fmu(fmu_dir):
+    from eme_cosim.fmu.pythonfmu_build import build_ncl_fmu
+    return build_ncl_fmu(fmu_dir / "NCL_flight.fmu", dt_s=0.01, flight_inputs=True)
+
+
+def test_ncl_fmu_flight_inputs_follow_a_climb(ncl_flight_fmu):
+    """Exported with --flight-inputs: H, Ma, dT_ISA are inputs; a climb step by step equals
+    the in-process simulator given the same condition at the start of every step."""
+    from eme_cosim.cosim.runner import FmuRunner, StepRejected
+    assert validate(ncl_flight_fmu.path) == []
+    v = ncl_flight_fmu.interface.by_name("H")
+    assert (v.causality, v.variability) == ("input", "continuous")
+    eng = load_turbofan()
+    n = 40
+    heights = np.linspace(3000.0, 3400.0, n)
+    fuel = np.full(n, 1.4)
+    sim = eng.transient(1.4, 0.29, flight={"H": 3000.0, "Ma": 0.5})
+    expected = []
+    for k in range(n):
+        sim.set_flight_condition({"H": heights[k], "Ma": 0.5})
+        sim.step(fuel[k], 0.29, 0.01)
+        expected.append(sim.outputs["F_n"])
+    with FmuRunner(ncl_flight_fmu.path, logging_on=True) as runner:
+        runner.initialize({"W_f": 1.4, "A_n": 0.29, "H": 3000.0, "Ma": 0.5})
+        got = []
+        for k in range(n):
+            runner.set({"H": heights[k], "W_f": fuel[k]})
+            runner.step(0.01 * k, 0.01)
+            got.append(runner.get(["F_n"])[0])
+        assert np.array_equal(got, expected)
+        assert got[-1] < got[0]                       # thinner air, less thrust
+        # leaving the envelope mid-run: fmi2Error (README "FMU error policy"), the state
+        # restored to the start of the step, so fmi2SetFMUstate continues exactly
+        saved = runner.get_state()
+        runner.set({"Ma": 0.9})
+        with pytest.raises(StepRejected, match="Ma"):
+            runner.step(0.4, 0.01)
+        runner.set_state(saved)
+        runner.free_state(saved)
+        runner.step(0.4, 0.01)
+        sim.step(fuel[-1], 0.29, 0.01)
+        assert runner.get(["F_n"]) == [sim.outputs["F_n"]]
