@@ -1,6 +1,10 @@
 """NCL speed: real-time factor on path12 at the default step, and time per steady point.
 
 Run ``.venv/bin/python benchmarks/ncl_speed.py [--profile]``. Prints ratios; not a test.
+The last block repeats path12 and the steady grid at a flight condition (``--altitude``,
+``--mach``; default 9 km, Ma 0.7) with the inputs scaled to it (corrected fuel flow) and
+prints the ratio to SLS (target: within 20 %), then times the 5 x 5 x 10 x 10 envelope map
+(target: under 2 minutes on one core).
 """
 
 import argparse
@@ -20,6 +24,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--profile", action="store_true", help="print the top functions")
     parser.add_argument("--dt", type=float, default=0.01, help="internal step [s]")
+    parser.add_argument("--altitude", type=float, default=9000.0, help="altitude [m]")
+    parser.add_argument("--mach", type=float, default=0.7, help="flight Mach number")
     args = parser.parse_args()
     engine = load_turbofan()
     path = standard_path("path12")
@@ -57,12 +63,45 @@ def main():
         engine.evaluate(x, 2.0, 0.29, 13000.0, 9000.0)
     print(f"one cycle evaluation (residuals): {1e6 * (time.perf_counter() - t0) / n:.1f} us")
 
+    flight_speed(engine, path, args)
+
     if args.profile:
         prof = cProfile.Profile()
         prof.enable()
         engine.simulate(path["time"][:3001], path["W_f"][:3001], path["A_n"][:3001])
         prof.disable()
         pstats.Stats(prof).sort_stats("tottime").print_stats(18)
+
+
+def flight_speed(engine, path, args):
+    """path12 and the steady grid at SLS and at the flight condition; the envelope map."""
+    from eme_cosim.engine.envelope import envelope_map, flight_grid
+    results = {}
+    for label, flight in (("SLS", None), ("flight", {"H": args.altitude, "Ma": args.mach})):
+        engine.set_flight_condition(flight)
+        f = engine.corrected_fuel_factor()
+        walls = []
+        for _ in range(3):       # best of 3: the machine is shared
+            t0 = time.perf_counter()
+            engine.simulate(path["time"], np.asarray(path["W_f"]) * f, path["A_n"],
+                            dt_max_s=args.dt)
+            walls.append(time.perf_counter() - t0)
+        ranges = engine.input_ranges()
+        t0 = time.perf_counter()
+        for w in np.linspace(*ranges["W_f"], 10):
+            for a in np.linspace(*ranges["A_n"], 10):
+                engine.steady_state(float(w), float(a))
+        results[label] = (min(walls), (time.perf_counter() - t0) / 100)
+    engine.set_flight_condition(None)
+    (ws, ss), (wf, sf) = results["SLS"], results["flight"]
+    print(f"flight H={args.altitude:g} m Ma={args.mach:g}: path12 {wf:.2f} s vs SLS {ws:.2f} s "
+          f"({100 * (wf / ws - 1):+.1f} %), steady {1e3 * sf:.2f} vs {1e3 * ss:.2f} ms per point "
+          f"({100 * (sf / ss - 1):+.1f} %)")
+    t0 = time.perf_counter()
+    conditions, _ = flight_grid(5, 5)
+    table, _ = envelope_map(engine, conditions, 10, 10)
+    print(f"envelope map 5 x 5 conditions x 10 x 10 inputs: {table.n_rows} points, "
+          f"{int(table['converged'].sum())} converged, {time.perf_counter() - t0:.1f} s")
 
 
 if __name__ == "__main__":

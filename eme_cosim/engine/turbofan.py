@@ -49,6 +49,8 @@ from .operating_point import OperatingPoint
 from .solver import BroydenNewton, InfeasibleIterate
 from .station import Station
 
+_new = tuple.__new__
+
 OUTPUTS = ("n_HC", "n_LC", "EPR", "PR_C", "T_t4", "F_n", "SM_fan", "SM_HPC")
 UNITS = {"W_f": "kg/s", "A_n": "m2", "n_HC": "rpm", "n_LC": "rpm", "EPR": "1", "PR_C": "1",
          "T_t4": "K", "F_n": "N", "SM_fan": "%", "SM_HPC": "%"}
@@ -207,8 +209,9 @@ class Turbofan:
         self._v0 = None
         #: Normalisation references of the match (design point).
         self._ref = None
-        #: The last cycle evaluation (:class:`CycleState`), ``None`` before the first.
-        self.last_cycle = None
+        # the last cycle evaluation: its parts, and the CycleState made of them on demand
+        self._last_parts = None
+        self._last_cycle = None
         #: Operating flight condition (:class:`~.ambient.FlightCondition`).
         self.flight = SLS
         #: Engine-face total temperature and pressure at the design ambient (SLS) [K, Pa].
@@ -342,12 +345,24 @@ class Turbofan:
                (mixed.ps_core_Pa - mixed.ps_bypass_Pa) / ref.ps5, (st7.W - w_cap) / ref.w7]
         net_hp = self.hp_shaft.net_power(hpt.power_W, hpc.power_W)
         net_lp = self.lp_shaft.net_power(lpt.power_W, fan.power_W)
-        self.last_cycle = cyc = CycleState(
-            (tuple(x), w_f, a_n, n_hc, n_lc), st2, st13, st25, st3, st4, st45, st5, st16,
-            mixed.station, st7, fan, hpc, hpt, lpt, mixed, pr_hpt, pr_lpt, w_bypass)
+        # the parts of the CycleState; built only when asked for (:attr:`last_cycle`), since
+        # the dataclass costs ~1.5 us of a ~60 us evaluation that runs every match iteration
+        self._last_parts = ((tuple(x), w_f, a_n, n_hc, n_lc), st2, st13, st25, st3, st4, st45,
+                            st5, st16, mixed.station, st7, fan, hpc, hpt, lpt, mixed, pr_hpt,
+                            pr_lpt, w_bypass)
+        self._last_cycle = None
         if not full:
-            return MatchEvaluation(res, net_hp, net_lp, None)
-        return MatchEvaluation(res, net_hp, net_lp, self._info(cyc, a_n, n_hc, n_lc))
+            return _new(MatchEvaluation, (res, net_hp, net_lp, None))
+        return _new(MatchEvaluation, (res, net_hp, net_lp,
+                                      self._info(self.last_cycle, a_n, n_hc, n_lc)))
+
+    @property
+    def last_cycle(self):
+        """The last cycle evaluation (:class:`CycleState`), ``None`` before the first (and
+        after a change of flight condition)."""
+        if self._last_cycle is None and self._last_parts is not None:
+            self._last_cycle = CycleState(*self._last_parts)
+        return self._last_cycle
 
     def last_info(self, x, w_f, a_n, n_hc, n_lc):
         """Full info of the point (x, inputs, speeds): reused from the last evaluation if it
@@ -485,7 +500,7 @@ class Turbofan:
         self.flight = flight
         # a Jacobian of another condition would mislead the next solve
         self._steady_solver.jinv = None
-        self.last_cycle = None
+        self._last_parts = self._last_cycle = None
         return flight
 
     def corrected_fuel_factor(self):

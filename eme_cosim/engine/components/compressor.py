@@ -19,6 +19,7 @@ from ..station import Station
 
 T_REF_K = 288.15
 P_REF_PA = 101325.0
+_new = tuple.__new__
 
 
 class CompressorResult(NamedTuple):
@@ -96,7 +97,8 @@ class Compressor:
         tt_out = thermo.t_from_h(ht_out, mix, st_in.Tt + (t_s - st_in.Tt) / eff)
         out = Station(w, tt_out, st_in.Pt * pr, ht_out, mix)
         if not surge_margin:
-            return CompressorResult(out, w * (ht_out - st_in.ht), None, off)
+            # tuple.__new__ skips the NamedTuple's Python-level __new__ (hot path: ~0.3 us)
+            return _new(CompressorResult, (out, w * (ht_out - st_in.ht), None, off))
         wc_s, pr_s, _, off_s = self.map_point(nc_map, self.map.rline_stall)
         sm = ((pr_s / wc_s) / (pr / wc) - 1.0) * 100.0
         return CompressorResult(out, w * (ht_out - st_in.ht), sm, off or off_s)

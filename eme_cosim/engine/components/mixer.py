@@ -18,6 +18,9 @@ from .. import flow, thermo
 from ..station import Station
 
 
+_new = tuple.__new__
+
+
 class MixerResult(NamedTuple):
     """One mixer evaluation: mixed station 6, the static pressures of the core (5) and bypass
     (16) streams at the mixer entry [Pa], the three Mach numbers and whether any stream is
@@ -108,4 +111,5 @@ class Mixer:
         ps6 = impulse / (a6 * (1.0 + g6 * m6 * m6))
         pt6 = ps6 * (1.0 + 0.5 * (g6 - 1.0) * m6 * m6) ** (g6 / (g6 - 1.0))
         out = Station(w6, tt6, pt6, h6, mix6)
-        return MixerResult(out, ps5, ps16, m5, m16, m6, sup5 or sup16 or sup6)
+        # tuple.__new__ skips the NamedTuple's Python-level __new__ (hot path: ~0.3 us)
+        return _new(MixerResult, (out, ps5, ps16, m5, m16, m6, sup5 or sup16 or sup6))

@@ -15,6 +15,9 @@ from .. import thermo
 from ..station import Station
 
 
+_new = tuple.__new__
+
+
 class TurbineResult(NamedTuple):
     """One turbine evaluation: outlet station (carrying the arriving flow), delivered power
     [W], the flow the map passes at this pressure ratio [kg/s] and the off-map flag."""
@@ -84,7 +87,8 @@ class Turbine:
         ht_out = st_in.ht - eff * (st_in.ht - h_s)
         tt_out = thermo.t_from_h(ht_out, mix, st_in.Tt - eff * (st_in.Tt - t_s))
         out = Station(st_in.W, tt_out, st_in.Pt / pr, ht_out, mix)
-        return TurbineResult(out, st_in.W * (st_in.ht - ht_out), w_map, off)
+        # tuple.__new__ skips the NamedTuple's Python-level __new__ (hot path: ~0.3 us)
+        return _new(TurbineResult, (out, st_in.W * (st_in.ht - ht_out), w_map, off))
 
 
 def pr_for_work(st_in, dh_j_kg, eff):
