@@ -10,9 +10,14 @@ shaft without losses.
   turbine efficiency given; airflow, FAR and turbine PR follow (thrust scales with airflow at
   a fixed cycle, the turbine PR from the shaft balance); maps are scaled at their design
   points and the nozzle throat area is fixed.
-- Off-design (:meth:`Turbojet.off_design`): net thrust given; the Newton-Broyden solver
-  finds compressor R-line, turbine PR, shaft speed and FAR from turbine flow continuity,
-  throat flow at the design area, shaft power balance and the thrust target.
+- Off-design (:meth:`Turbojet.off_design`): net thrust and a flight condition (altitude,
+  Mach, dT_ISA; the ISA of :mod:`.ambient`, ram drag in the net thrust, the nozzle against
+  the ambient static pressure) given; the Newton-Broyden solver finds compressor R-line,
+  turbine PR, shaft speed and FAR from turbine flow continuity, throat flow at the design
+  area, shaft power balance and the thrust target.
+
+The reference values of ``tests/engine/test_turbojet.py`` come from pyCycle itself with the
+same fuel and thermo (``benchmarks/turbojet_pycycle.py``).
 
 Inputs and outputs are SI; :data:`LBF_N`, :data:`LBM_KG`, :data:`DEGR_K` convert pyCycle's
 English units at the edge.
@@ -22,6 +27,7 @@ import pathlib
 
 from ..data.locations import models_dir as default_models_dir
 from . import thermo
+from .ambient import check_flight_condition, isa
 from .components import Combustor, Compressor, Inlet, Nozzle, Shaft, Turbine
 from .components.turbine import pr_for_work
 from .maps import load_map
@@ -63,12 +69,16 @@ class Turbojet:
         self.burner = Combustor(fuel, burner_dp_qp, 1.0)
         self.turb = Turbine(load_map(maps, turbine_map), "turbine")
         self.nozzle = Nozzle("cd", cv=nozzle_cv)
-        self.shaft = None
         self.t_amb_k, self.p_amb_pa = T_SLS_K, P_SLS_PA
+        #: Flight Mach number of the run; pyCycle's "static" is Ma 1e-6.
+        self.mach = 1e-6
         self.design_point = None
+        self.shaft = None
+        self.area_throat_m2 = None
+        self._ref = None
 
     def _cycle_per_flow(self, w_kg_s, pr, eff_c, t4_k, eff_t, n_rpm):
-        st2, ram, _ = self.inlet.run(w_kg_s, self.t_amb_k, self.p_amb_pa, 1e-6)
+        st2, ram, _ = self.inlet.run(w_kg_s, self.t_amb_k, self.p_amb_pa, self.mach)
         self.comp.size(st2, pr, eff_c, n_rpm)
         st3, p_c, _, _ = self.comp.run(st2, n_rpm, self.comp.rline_design)
         w_f = self.burner.fuel_for_t4(st3, t4_k)
@@ -87,6 +97,7 @@ class Turbojet:
         The cycle per unit airflow is independent of the airflow, so one evaluation at unit
         flow gives the airflow that meets the thrust, then the cycle is re-run at that flow.
         """
+        self.t_amb_k, self.p_amb_pa, self.mach = T_SLS_K, P_SLS_PA, 1e-6
         unit = self._cycle_per_flow(1.0, pr, eff_c, t4_k, eff_t, n_rpm)
         w = fn_n / unit["F_n"]
         c = self._cycle_per_flow(w, pr, eff_c, t4_k, eff_t, n_rpm)
@@ -108,7 +119,7 @@ class Turbojet:
         rline, prt_n, n_n, far_n = x
         ref = self._ref
         n_rpm = n_n * self.shaft.n_design
-        st2, ram_per_w, _ = self.inlet.run(1.0, self.t_amb_k, self.p_amb_pa, 1e-6)
+        st2, ram_per_w, _ = self.inlet.run(1.0, self.t_amb_k, self.p_amb_pa, self.mach)
         st3, p_c, _, _ = self.comp.run(st2, n_rpm, rline)
         ram = ram_per_w * st3.W
         w_f = far_n * ref["far"] * st3.W
@@ -118,13 +129,29 @@ class Turbojet:
         fg = self.nozzle.thrust(st5, self.area_throat_m2, self.p_amb_pa).F_g
         cap = self.nozzle.capacity(st5, self.area_throat_m2, self.p_amb_pa)
         return {"st2": st2, "st3": st3, "st4": st4, "st5": st5, "W_f": w_f, "PR_t": pr_t,
-                "F_n": fg - ram, "A_throat": self.area_throat_m2, "P_c": p_c, "P_t": p_t,
+                "F_n": fg - ram, "ram_drag_N": ram, "A_throat": self.area_throat_m2,
+                "P_c": p_c, "P_t": p_t,
                 "w_map": w_map, "cap": cap, "n_rpm": n_rpm}
 
-    def off_design(self, fn_n):
-        """Off-design SLS point at net thrust *fn_n* [N]; returns the summary (SI)."""
+    def off_design(self, fn_n, altitude_m=0.0, mach=1e-6, dt_isa_k=0.0):
+        """Off-design point at net thrust *fn_n* [N] and a flight condition; the summary (SI).
+
+        Parameters
+        ----------
+        fn_n : float
+            Net thrust [N] (gross thrust minus ram drag).
+        altitude_m : float
+            Geopotential altitude [m] (ICAO ISA, :mod:`.ambient`; default SLS).
+        mach : float
+            Flight Mach number (default pyCycle's static 1e-6).
+        dt_isa_k : float
+            ISA temperature offset [K].
+        """
         if self.design_point is None:
             raise RuntimeError("call design() before off_design()")
+        h, ma, dt = check_flight_condition(altitude_m, mach, dt_isa_k, envelope=False)
+        self.t_amb_k, self.p_amb_pa = isa(h, dt)
+        self.mach = ma
         ref = self._ref
 
         def fun(x):
@@ -141,4 +168,7 @@ class Turbojet:
         from .station import Station
         st2 = c["st2"]
         c["st2"] = Station(c["st3"].W, st2.Tt, st2.Pt, st2.ht, st2.mix)
-        return self._summary(c, c["n_rpm"])
+        out = self._summary(c, c["n_rpm"])
+        out["ram_drag_N"] = c["ram_drag_N"]
+        out["F_g_N"] = c["F_n"] + c["ram_drag_N"]
+        return out
