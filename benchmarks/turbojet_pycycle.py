@@ -18,6 +18,7 @@ fails under numpy 2.4 with "setting an array element with a sequence"; offline, 
 
 import argparse
 import datetime
+import os
 import pathlib
 import platform
 
@@ -188,6 +189,8 @@ def main():
     parser.add_argument("--out", default=str(pathlib.Path(__file__).with_name(
         "turbojet_pycycle_reference.json")))
     args = parser.parse_args()
+    # no OpenMDAO report folders in the working directory
+    os.environ.setdefault("OPENMDAO_REPORTS", "0")
     import numpy
     import openmdao
     import openmdao.api as om
