@@ -546,9 +546,16 @@ class Turbofan:
                 # the limits hold for the corrected value; name the physical ones here
                 lo, hi = lo * factor[name], hi * factor[name]
             if not math.isfinite(v) or not lo <= v <= hi:
+                paper = PAPER_INPUT_RANGES[name]
+                where = ""
+                if factor[name] != 1.0:
+                    where = (f" at {self.flight!r}, where the SLS limits "
+                             f"{INPUT_LIMITS[name][0]}..{INPUT_LIMITS[name][1]} scale by "
+                             f"delta sqrt(theta) = {factor[name]:.4g}")
+                    paper = (paper[0] * factor[name], paper[1] * factor[name])
                 raise OutOfDomainError(f"input {name} is {value!r} {UNITS[name]}; expected a "
-                                       f"finite value in {lo}..{hi} {UNITS[name]} (paper range "
-                                       f"{PAPER_INPUT_RANGES[name][0]}..{PAPER_INPUT_RANGES[name][1]})")
+                                       f"finite value in {lo:.6g}..{hi:.6g} {UNITS[name]}{where} "
+                                       f"(paper range {paper[0]:.6g}..{paper[1]:.6g})")
         return float(w_f), float(a_n)
 
     def steady_state(self, W_f, A_n, guess=None, flight=None):
