@@ -76,3 +76,17 @@ class ValidationError(EmeCosimError, ValueError):
     def __init__(self, problems):
         self.problems = list(problems)
         super().__init__("; ".join(self.problems))
+
+
+class ControllerFileError(EmeCosimError, ValueError):
+    """A controller file (JSON) is malformed, inconsistent or unsafe; lists every problem.
+
+    Parameters
+    ----------
+    problems : list of str
+        Every problem found (field, value, what was expected); the message joins them.
+    """
+
+    def __init__(self, problems):
+        self.problems = list(problems)
+        super().__init__("; ".join(self.problems))

@@ -1,0 +1,117 @@
+"""CLI commands of closed-loop control: ``control design|scenarios`` and ``closed-loop``."""
+
+from .arguments import COMMUNICATION_STEP_S, bounded, check_outputs
+
+
+def register(subparsers):
+    """Add the ``control`` command family and ``closed-loop``."""
+    p = subparsers.add_parser(
+        "control", help="design a gain-scheduled controller on an EME; list the scenarios",
+        description="Closed-loop control designed on the EME (issue 10): see README 'Control'.")
+    sub = p.add_subparsers(dest="control_command", metavar="SUBCOMMAND")
+    sub.required = True
+    d = sub.add_parser(
+        "design", help="gain schedule, set-point schedule and limits from an EME model",
+        description="Design at every point of an alpha grid along the operating line from "
+        "the completed EME linear model (python-control), write the controller file and "
+        "report the local closed-loop poles and margins. --schedule fixed: the mid-point "
+        "gains everywhere; oracle: the same design on the NCL's finite-difference linear "
+        "models (baselines).")
+    d.add_argument("--model", required=True, help="EME model file with the outputs EPR and "
+                   "T_t4 (models/control/ncl_wf_an_t4.json)")
+    d.add_argument("--out", required=True, help="controller file to write (JSON)")
+    d.add_argument("--method", choices=("lqi", "pi"), default="lqi",
+                   help="LQI with integral action (default) or decoupled 2x2 PI")
+    d.add_argument("--schedule", choices=("eme", "fixed", "oracle"), default="eme",
+                   help="gains from the EME at every point (default), fixed mid-point gains, "
+                   "or designed on the NCL's linear models")
+    d.set_defaults(handler=run_design)
+    s = sub.add_parser("scenarios", help="list the closed-loop scenarios",
+                       description="The named scenarios of closed-loop.")
+    s.set_defaults(handler=run_scenarios)
+
+    c = subparsers.add_parser(
+        "closed-loop", help="run a plant FMU and a controller in closed loop (fmpy)",
+        description="Fixed-step master, controller first: the controller's actuator positions "
+        "are set as the plant's inputs, the plant's outputs are read after its inputs are set, "
+        "then both step (one step of delay from a measurement to the actuators). Starts in "
+        "equilibrium at the scenario's first PLA. Writes timeseries.csv, metrics.json, plots "
+        "and index.html into --out (built in a temporary folder, renamed when complete).")
+    c.add_argument("--plant", required=True, help="plant FMU (the NCL FMU or an EME FMU with "
+                   "T_t4)")
+    c.add_argument("--controller", required=True, help="controller file (JSON)")
+    c.add_argument("--scenario", required=True, help="scenario name (control scenarios)")
+    c.add_argument("--out", required=True, help="report folder")
+    bounded(c, "--step", float, *COMMUNICATION_STEP_S, 0.01,
+            "communication step [s] (default 0.01)", "s")
+    c.add_argument("--quiet", action="store_true", help="no progress bar")
+    c.set_defaults(handler=run_closed_loop)
+
+
+def run_design(args):
+    """Design and write the controller file; print the local closed-loop summary."""
+    from ..control.design import design
+    from ..eme.model import EMEModel
+
+    check_outputs([("--out", args.out)], [("--model", args.model)])
+    model = EMEModel.load(args.model)
+    model.check_usable(context=f"--model {args.model}")
+    controller = design(model, method=args.method, schedule=args.schedule,
+                        model_path=args.model)
+    controller.save(args.out)
+    rep = controller.report
+    print(f"designed {controller.name}: {len(rep['points'])} points, all stable on the EME: "
+          f"{rep['all_stable_on_eme']}, minimum damping {rep['min_damping']:.3f}, minimum "
+          f"phase margin " + ("undefined" if rep["min_phase_margin_deg"] is None
+                              else f"{rep['min_phase_margin_deg']:.1f} deg") + f" -> {args.out}")
+    for point in rep["points"]:
+        r = point["on_eme"]
+        print(f"  PLA {point['PLA']:.2f} (n_LC {point['n_LC']:.3f}): slowest pole "
+              f"{r['max_real']:.3f} 1/s, damping {r['min_damping']:.3f}")
+
+
+def run_scenarios(args):
+    """Print the scenarios."""
+    from ..control.scenarios import SCENARIOS, Scenario
+
+    for name in SCENARIOS:
+        s = Scenario(name)
+        print(f"{name:9s} {s.duration_s:5.1f} s  {s.description}")
+
+
+def run_closed_loop(args):
+    """Run the closed loop and write the report."""
+    import pathlib
+
+    from ..control.controller_file import Controller
+    from ..control.scenarios import Scenario
+    from ..cosim.closed_loop import (FmuPlant, LawController, run_closed_loop,
+                                     scenario_metrics, write_closed_loop_report)
+    from ..data.atomic import check_output_dir
+    from ..progress import Progress
+    from .validate import _check_not_inside
+
+    check_output_dir(args.out, "--out")
+    _check_not_inside(args.out, [args.plant, args.controller])
+    scenario = Scenario(args.scenario)
+    controller = Controller.load(args.controller)
+    plant = FmuPlant(args.plant)
+    try:
+        n_calls = int(round(scenario.duration_s / args.step)) // 100 + 1
+        with Progress(n_calls, label="closed-loop", quiet=args.quiet) as progress:
+            result = run_closed_loop(plant, LawController(controller, args.step), scenario,
+                                     step_s=args.step, progress=lambda _f: progress.update())
+        outputs = list(plant.outputs)
+    finally:
+        plant.close()
+    metrics = scenario_metrics(result, scenario, controller)
+    metrics["plant"] = pathlib.Path(args.plant).name
+    metrics["controller"] = controller.name
+    write_closed_loop_report(result, metrics, controller, args.out,
+                             f"Closed loop: {scenario.name}", outputs)
+    for name, m in metrics["outputs"].items():
+        parts = [f"{k} " + ("undefined" if v is None else f"{v:.4g}") for k, v in m.items()]
+        print(f"{name}: " + ", ".join(parts))
+    for name, m in metrics["limits"].items():
+        print(f"{name}: {m['seconds_over']:.3g} s over {m['limit']:.6g}")
+    print(f"report: {pathlib.Path(args.out) / 'index.html'}")

@@ -1,0 +1,368 @@
+"""Closed-loop co-simulation master: a plant FMU and a controller (reference law or FMU).
+
+Master algorithm (fixed communication step ``h``, Gauss-Seidel with the controller first):
+at each communication point ``t_k``
+
+1. the controller's outputs (the actuator positions ``W_f``, ``A_n``: a state of the
+   controller, no direct feedthrough) are set as the plant's inputs;
+2. the plant's outputs ``y_k`` are read *after* its inputs are set (so a direct feedthrough
+   ``D`` of the plant is seen at ``t_k``), and the row ``t_k`` is recorded;
+3. the controller's inputs are set to ``PLA(t_k)``, ``EPR_offset(t_k)`` and ``y_k``, and both
+   advance from ``t_k`` to ``t_k + h`` with their inputs held.
+
+So the controller samples the plant at ``t_k`` and its new actuator positions act from
+``t_{k+1}``: one communication step of delay between a measurement and the actuator moving
+on it (plus the actuator lags), as a sampled digital controller with a zero-order hold.
+
+Initialisation in equilibrium at the first PLA: in the plant's initialization mode its inputs
+are adjusted by Newton's method (finite-difference Jacobian, every evaluation a set + get in
+initialization mode, where the FMUs' outputs are those of the steady state of the inputs set)
+until its n_LC and EPR equal the controller's references at ``PLA(0)``; the controller then
+starts bumpless at those inputs (:meth:`..control.law.ControlLaw.initialise`).
+"""
+
+import time
+
+import numpy as np
+
+from ..errors import ConvergenceError, InputDataError
+
+#: Initial equilibrium: relative tolerance (of the normalisation range) and iterations.
+INIT_TOL = 1e-10
+INIT_ITERATIONS = 30
+
+
+class FmuPlant:
+    """A plant FMU behind the master's small interface (an :class:`.runner.FmuRunner`).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The plant FMU (inputs ``W_f``, ``A_n``; outputs at least n_HC, n_LC, EPR, T_t4).
+    """
+
+    def __init__(self, path):
+        from .runner import FmuRunner
+
+        self.runner = FmuRunner(path)
+        self.inputs = ["W_f", "A_n"]
+        missing = [n for n in self.inputs if n not in self.runner.inputs]
+        missing += [n for n in ("n_HC", "n_LC", "EPR", "T_t4") if n not in self.runner.outputs]
+        if missing:
+            self.runner.close()
+            raise InputDataError(f"plant FMU {path}: variable(s) {', '.join(missing)} missing; "
+                                 f"expected inputs W_f, A_n and outputs n_HC, n_LC, EPR, T_t4 "
+                                 f"(export the EME with T_t4: models/control/ncl_wf_an_t4.json)")
+        self.outputs = [n for n in self.runner.outputs if not n.endswith("_norm")
+                        and not n.startswith("alpha_")]
+
+    def enter_initialization(self, start_time_s, stop_time_s):
+        """setupExperiment + enterInitializationMode."""
+        fmu = self.runner.fmu
+        self.runner._call("fmi2SetupExperiment", lambda: fmu.setupExperiment(
+            startTime=start_time_s, stopTime=stop_time_s))
+        self.runner._call("fmi2EnterInitializationMode", fmu.enterInitializationMode)
+
+    def exit_initialization(self):
+        """exitInitializationMode."""
+        self.runner._call("fmi2ExitInitializationMode", self.runner.fmu.exitInitializationMode)
+
+    def set(self, values):
+        """Set inputs ``{name: value}``."""
+        self.runner.set(values)
+
+    def get(self, names):
+        """Values of *names* (list)."""
+        return self.runner.get(names)
+
+    def step(self, time_s, step_s):
+        """One doStep."""
+        self.runner.step(time_s, step_s)
+
+    def close(self):
+        """Free the instance."""
+        self.runner.close()
+
+
+class LawController:
+    """The reference control law (:class:`..control.law.ControlLaw`) as the master's controller.
+
+    Parameters
+    ----------
+    controller : Controller
+    step_s : float
+    """
+
+    def __init__(self, controller, step_s):
+        from ..control.law import ControlLaw
+
+        self.law = ControlLaw(controller, step_s)
+        self.references = controller
+
+    def initialise(self, inputs, W_f, A_n):
+        """Bumpless start (see :meth:`ControlLaw.initialise`)."""
+        self.law.initialise(inputs, W_f, A_n)
+
+    def step(self, inputs, time_s, step_s):
+        """One sample with *inputs* held."""
+        self.law.step(inputs)
+
+    def outputs(self):
+        """Actuator positions, selected loop, references."""
+        return self.law.outputs()
+
+    def close(self):
+        """Nothing to free."""
+
+
+def initial_inputs(plant, law, pla, epr_offset, guess):
+    """Plant inputs whose steady n_LC, EPR equal the references at *pla* (Newton, init mode).
+
+    Parameters
+    ----------
+    plant : FmuPlant
+        In initialization mode.
+    law : ControlLaw
+        Gives the references and the scaling.
+    pla, epr_offset : float
+    guess : sequence of float
+        Starting inputs (W_f, A_n) [kg/s, m²] (the controller's feed-forward).
+    """
+    s = law._setpoints(pla, epr_offset)
+    target = np.array([s["n_LC"], s["EPR"]])
+    spans = np.array([law._span("W_f"), law._span("A_n")])
+
+    def residual(u):
+        plant.set({"W_f": float(u[0]), "A_n": float(u[1])})
+        y = plant.get(["n_LC", "EPR"])
+        return np.array([law._norm("n_LC", y[0]), law._norm("EPR", y[1])]) - target
+
+    u = np.array(guess, dtype=float)
+    res = residual(u)
+    for _ in range(INIT_ITERATIONS):
+        if np.max(np.abs(res)) < INIT_TOL:
+            return u
+        jac = np.empty((2, 2))
+        for j in range(2):
+            du = np.zeros(2)
+            du[j] = 1e-6 * spans[j]
+            jac[:, j] = (residual(u + du) - res) / du[j]
+        u = u - np.linalg.solve(jac, res)
+        res = residual(u)
+    if np.max(np.abs(res)) < 1e3 * INIT_TOL:
+        return u
+    raise ConvergenceError(f"closed-loop initialisation at PLA={pla!r}: the plant's n_LC, EPR "
+                           f"miss the references by {res.tolist()} (normalised) after "
+                           f"{INIT_ITERATIONS} Newton iterations; expected < {INIT_TOL}",
+                           inputs={"W_f": float(u[0]), "A_n": float(u[1])},
+                           residuals=res.tolist(), iterations=INIT_ITERATIONS)
+
+
+def run_closed_loop(plant, controller, scenario, step_s=0.01, law=None, progress=None):
+    """Run *scenario* in closed loop (the master algorithm of the module docstring).
+
+    Parameters
+    ----------
+    plant : FmuPlant or compatible
+        ``inputs``, ``outputs``, ``enter_initialization``, ``exit_initialization``, ``set``,
+        ``get``, ``step``.
+    controller : LawController or compatible
+        ``initialise(inputs, W_f, A_n)``, ``step(inputs, t, h)``, ``outputs()``.
+    scenario : Scenario
+    step_s : float
+        Communication step [s].
+    law : ControlLaw, optional
+        Gives the references and scaling for the initialisation (default: the
+        controller's own law).
+    progress : callable, optional
+        Called with the fraction done.
+
+    Returns
+    -------
+    dict
+        ``{"table": {column: array}, "timing": {"plant_s", "controller_s", "master_s"}}``;
+        columns ``time, PLA, EPR_offset, n_LC_ref, EPR_ref``, the plant's outputs, ``W_f``,
+        ``A_n``, ``W_f_loop``.
+    """
+    law = law if law is not None else controller.law
+    n_steps = int(round(scenario.duration_s / step_s))
+    if n_steps < 1 or abs(n_steps * step_s - scenario.duration_s) > 1e-9 * scenario.duration_s:
+        raise InputDataError(f"--step is {step_s!r} s; expected a divisor of the scenario's "
+                             f"{scenario.duration_s:g} s")
+    times = np.arange(n_steps + 1) * step_s
+    pla = scenario.pla(times)
+    offset = scenario.epr_offset(times)
+    names = list(plant.outputs)
+    measured = ("n_HC", "n_LC", "EPR", "T_t4")
+    pos = [names.index(n) for n in measured]
+    clock = {"plant_s": 0.0, "controller_s": 0.0}
+    t0 = time.perf_counter()
+    plant.enter_initialization(0.0, float(times[-1]))
+    s0 = law._setpoints(float(pla[0]), float(offset[0]))
+    guess = [law._phys("W_f", s0["W_f"]), law._phys("A_n", s0["A_n"])]
+    u0 = initial_inputs(plant, law, float(pla[0]), float(offset[0]), guess)
+    plant.set({"W_f": float(u0[0]), "A_n": float(u0[1])})
+    y0 = plant.get(names)
+    plant.exit_initialization()
+    inputs = {"PLA": float(pla[0]), "EPR_offset": float(offset[0])}
+    inputs.update({n: float(y0[p]) for n, p in zip(measured, pos)})
+    controller.initialise(inputs, float(u0[0]), float(u0[1]))
+    rows = np.empty((n_steps + 1, len(names)))
+    cmd = np.empty((n_steps + 1, 5))
+    for k in range(n_steps + 1):
+        out = controller.outputs()
+        a = time.perf_counter()
+        plant.set({"W_f": out["W_f"], "A_n": out["A_n"]})
+        y = plant.get(names)
+        b = time.perf_counter()
+        rows[k] = y
+        inputs = {"PLA": float(pla[k]), "EPR_offset": float(offset[k])}
+        inputs.update({n: float(y[p]) for n, p in zip(measured, pos)})
+        if k == n_steps:
+            law._setpoints(float(pla[k]), float(offset[k]))
+            out = controller.outputs()
+            cmd[k] = [out["W_f"], out["A_n"], out["W_f_loop"], out["n_LC_ref"], out["EPR_ref"]]
+            break
+        controller.step(inputs, float(times[k]), step_s)
+        c = time.perf_counter()
+        # the references of row k are those of the inputs of row k (set in this step)
+        after = controller.outputs()
+        cmd[k] = [out["W_f"], out["A_n"], out["W_f_loop"], after["n_LC_ref"],
+                  after["EPR_ref"]]
+        plant.step(float(times[k]), step_s)
+        d = time.perf_counter()
+        clock["plant_s"] += (b - a) + (d - c)
+        clock["controller_s"] += c - b
+        if progress is not None and k % 100 == 0:
+            progress(k / n_steps)
+    total = time.perf_counter() - t0
+    clock["master_s"] = max(0.0, total - clock["plant_s"] - clock["controller_s"])
+    table = {"time": times, "PLA": pla, "EPR_offset": offset, "n_LC_ref": cmd[:, 3],
+             "EPR_ref": cmd[:, 4]}
+    for j, n in enumerate(names):
+        table[n] = rows[:, j]
+    table["W_f"] = cmd[:, 0]
+    table["A_n"] = cmd[:, 1]
+    table["W_f_loop"] = cmd[:, 2]
+    return {"table": table, "timing": clock}
+
+
+def scenario_metrics(result, scenario, controller):
+    """``metrics.json`` content of one run (:mod:`..control.metrics`).
+
+    Parameters
+    ----------
+    result : dict
+        From :func:`run_closed_loop`.
+    scenario : Scenario
+    controller : Controller
+    """
+    from ..control import metrics as cm
+
+    tab = result["table"]
+    t = tab["time"]
+    window = t <= scenario.window_end_s + 1e-9
+    outputs, undefined = {}, {}
+    for name, ref in (("n_LC", "n_LC_ref"), ("EPR", "EPR_ref")):
+        span = controller.scaling[name][1] - controller.scaling[name][0]
+        outputs[name], und = cm.output_metrics(t[window], tab[name][window], tab[ref][window],
+                                               scenario.move_s, span)
+        for key, why in und.items():
+            undefined[f"outputs.{name}.{key}"] = why
+    lim = controller.limits
+    limits = {"T_t4": cm.limit_metrics(t, tab["T_t4"], lim["T_t4_max"]),
+              "n_HC": cm.limit_metrics(t, tab["n_HC"], lim["n_HC_max"])}
+    sat = {n: cm.saturation_seconds(t, tab[n], *lim[n]) for n in ("W_f", "A_n")}
+    return {"scenario": scenario.name, "outputs": outputs, "limits": limits,
+            "saturation_s": sat, "undefined": undefined, "timing_s": result["timing"]}
+
+
+def _plot(table, columns, ylabel, path, limit=None):
+    from ..report.plots import _pyplot
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 3.2))
+    for name, style in columns:
+        ax.plot(table["time"], table[name], style, linewidth=1.2, label=name)
+    if limit is not None:
+        ax.axhline(limit, color="red", linewidth=0.8, linestyle=":", label="limit")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+#: Columns of timeseries.csv before and after the plant's outputs.
+LEADING = ("time", "PLA", "n_LC_ref", "EPR_ref")
+TRAILING = ("W_f", "A_n")
+
+
+def write_closed_loop_report(result, metrics, controller, out_dir, title, plant_outputs):
+    """timeseries.csv, metrics.json, PNG plots and a self-contained index.html in *out_dir*.
+
+    Built in a temporary sibling folder and renamed to *out_dir* when complete
+    (:func:`..data.atomic.atomic_dir`).
+
+    Parameters
+    ----------
+    result : dict
+        From :func:`run_closed_loop`.
+    metrics : dict
+        From :func:`scenario_metrics`.
+    controller : Controller
+    out_dir : str or path-like
+    title : str
+    plant_outputs : sequence of str
+        The plant's output columns, in its order.
+    """
+    from ..data.atomic import atomic_dir, write_json, write_text
+    from ..data.table import write_table
+    from ..report import html
+
+    tab = result["table"]
+    columns = list(LEADING) + [n for n in plant_outputs if n not in TRAILING] + list(TRAILING)
+    with atomic_dir(out_dir, "closed-loop") as tmp:
+        write_table(tmp / "timeseries.csv", tab, columns)
+        write_json(tmp / "metrics.json", metrics)
+        lim = controller.limits
+        images = [
+            ("n_LC and its reference [rpm]", _plot(tab, [("n_LC_ref", "k--"), ("n_LC", "b-")],
+                                                   "n_LC [rpm]", tmp / "n_LC.png")),
+            ("EPR and its reference", _plot(tab, [("EPR_ref", "k--"), ("EPR", "b-")], "EPR",
+                                            tmp / "EPR.png")),
+            ("T_t4 [K] and its limit", _plot(tab, [("T_t4", "b-")], "T_t4 [K]",
+                                             tmp / "T_t4.png", lim["T_t4_max"])),
+            ("n_HC [rpm] and its limit", _plot(tab, [("n_HC", "b-")], "n_HC [rpm]",
+                                               tmp / "n_HC.png", lim["n_HC_max"])),
+            ("fuel flow W_f [kg/s] (actuator position)", _plot(tab, [("W_f", "g-")],
+                                                               "W_f [kg/s]", tmp / "W_f.png")),
+            ("nozzle area A_n [m²] (actuator position)", _plot(tab, [("A_n", "g-")],
+                                                               "A_n [m2]", tmp / "A_n.png")),
+        ]
+        rows = []
+        for name, m in metrics["outputs"].items():
+            rows.append([name, m["rise_time_s"], m["t95_s"], m["overshoot_percent"],
+                         m["settling_time_s"], m["steady_error_percent"], m["coupling_percent"]])
+        lim_rows = [[n, v["limit"], v["seconds_over"], v["worst_excess"]]
+                    for n, v in metrics["limits"].items()]
+        timing = metrics.get("timing_s", {})
+        sections = [
+            ("", f"<p>Scenario <b>{html.escape(metrics['scenario'])}</b>, controller "
+                 f"<b>{html.escape(controller.name)}</b> ({html.escape(controller.method)}, "
+                 f"{html.escape(controller.schedule)} schedule). Percentages of the commanded "
+                 f"change; times from the start of the move.</p>"),
+            ("Tracking", html.table(["output", "rise 10-90 % [s]", "t95 [s]", "overshoot %",
+                                     "2 % settling [s]", "steady error % of range",
+                                     "coupling % of range"], rows)),
+            ("Limits", html.table(["variable", "limit", "seconds over", "worst excess"],
+                                  lim_rows)),
+            ("Time split", html.table(["part", "wall time [s]"],
+                                      [[k, v] for k, v in timing.items()])),
+            ("Figures", "".join(html.image(p, c) for c, p in images)),
+        ]
+        write_text(tmp / "index.html", html.page(title, sections))
+    return metrics
