@@ -26,6 +26,15 @@ def register(subparsers):
                    help="gains from the EME at every point (default), fixed mid-point gains, "
                    "or designed on the NCL's linear models")
     d.set_defaults(handler=run_design)
+    e = sub.add_parser(
+        "export", help="export a controller file as a native C FMI 2.0 Co-Simulation FMU",
+        description="Generate and compile the control law in C (no Python at run time; the "
+        "FMI layer of the native EME FMU; sources/ for fmpy compile; state get/set), inputs "
+        "PLA, EPR_offset and the measurements, outputs the actuator positions W_f, A_n; "
+        "gains, schedules and limits as parameters. Validated with fmpy before it is written.")
+    e.add_argument("--controller", required=True, help="controller file (JSON)")
+    e.add_argument("--out", required=True, help="FMU file to write")
+    e.set_defaults(handler=run_export)
     s = sub.add_parser("scenarios", help="list the closed-loop scenarios",
                        description="The named scenarios of closed-loop.")
     s.set_defaults(handler=run_scenarios)
@@ -39,7 +48,8 @@ def register(subparsers):
         "and index.html into --out (built in a temporary folder, renamed when complete).")
     c.add_argument("--plant", required=True, help="plant FMU (the NCL FMU or an EME FMU with "
                    "T_t4)")
-    c.add_argument("--controller", required=True, help="controller file (JSON)")
+    c.add_argument("--controller", required=True, help="controller file (JSON) or controller "
+                   "FMU (control export)")
     c.add_argument("--scenario", required=True, help="scenario name (control scenarios)")
     c.add_argument("--out", required=True, help="report folder")
     bounded(c, "--step", float, *COMMUNICATION_STEP_S, 0.01,
@@ -70,6 +80,16 @@ def run_design(args):
               f"{r['max_real']:.3f} 1/s, damping {r['min_damping']:.3f}")
 
 
+def run_export(args):
+    """Build the controller FMU."""
+    from ..fmu.controller_build import build_controller_fmu
+
+    check_outputs([("--out", args.out)], [("--controller", args.controller)])
+    path, interface, guid = build_controller_fmu(args.controller, args.out)
+    print(f"wrote {path}: {interface.model_identifier}, GUID {guid}, "
+          f"{len(interface.variables)} variables; fmpy validate: no problems")
+
+
 def run_scenarios(args):
     """Print the scenarios."""
     from ..control.scenarios import SCENARIOS, Scenario
@@ -94,16 +114,27 @@ def run_closed_loop(args):
     check_output_dir(args.out, "--out")
     _check_not_inside(args.out, [args.plant, args.controller])
     scenario = Scenario(args.scenario)
-    controller = Controller.load(args.controller)
-    plant = FmuPlant(args.plant)
+    if str(args.controller).lower().endswith(".fmu"):
+        from ..cosim.closed_loop import FmuController
+        driver = FmuController(args.controller)
+        controller = driver.controller
+    else:
+        controller = Controller.load(args.controller)
+        driver = LawController(controller, args.step)
+    try:
+        plant = FmuPlant(args.plant)
+    except BaseException:
+        driver.close()
+        raise
     try:
         n_calls = int(round(scenario.duration_s / args.step)) // 100 + 1
         with Progress(n_calls, label="closed-loop", quiet=args.quiet) as progress:
-            result = run_closed_loop(plant, LawController(controller, args.step), scenario,
-                                     step_s=args.step, progress=lambda _f: progress.update())
+            result = run_closed_loop(plant, driver, scenario, step_s=args.step,
+                                     progress=lambda _f: progress.update())
         outputs = list(plant.outputs)
     finally:
         plant.close()
+        driver.close()
     metrics = scenario_metrics(result, scenario, controller)
     metrics["plant"] = pathlib.Path(args.plant).name
     metrics["controller"] = controller.name

@@ -115,6 +115,62 @@ class LawController:
         """Nothing to free."""
 
 
+class FmuController:
+    """A controller FMU (``eme-cosim control export``) as the master's controller.
+
+    Parameters
+    ----------
+    path : str or path-like
+    """
+
+    OUTPUTS = ("W_f", "A_n", "W_f_loop", "n_LC_ref", "EPR_ref")
+
+    def __init__(self, path):
+        import zipfile
+
+        from ..control.controller_file import Controller
+        from .runner import FmuRunner
+
+        try:
+            with zipfile.ZipFile(path) as archive:
+                data = archive.read("resources/controller.json")
+        except (OSError, KeyError, zipfile.BadZipFile) as exc:
+            raise InputDataError(f"controller FMU {path}: cannot read its "
+                                 f"resources/controller.json ({exc}); expected an FMU of "
+                                 f"eme-cosim control export") from None
+        import json
+        try:
+            self.controller = Controller(json.loads(data), source=f"controller FMU {path}")
+        except ValueError as exc:
+            raise InputDataError(f"controller FMU {path}: resources/controller.json is not "
+                                 f"JSON ({exc})") from None
+        self.runner = FmuRunner(path)
+
+    def law_for(self, step_s):
+        """The reference law of the FMU's controller file (references, scaling)."""
+        from ..control.law import ControlLaw
+        return ControlLaw(self.controller, step_s)
+
+    def initialise(self, inputs, W_f, A_n):
+        """Set the start inputs and W_f_start, A_n_start in initialization mode; exit it."""
+        values = dict(inputs)
+        values.update({"W_f_start": W_f, "A_n_start": A_n})
+        self.runner.initialize(values)
+
+    def step(self, inputs, time_s, step_s):
+        """Set the inputs; one doStep."""
+        self.runner.set(inputs)
+        self.runner.step(time_s, step_s)
+
+    def outputs(self):
+        """The FMU's outputs by name."""
+        return dict(zip(self.OUTPUTS, self.runner.get(list(self.OUTPUTS))))
+
+    def close(self):
+        """Free the instance."""
+        self.runner.close()
+
+
 def initial_inputs(plant, law, pla, epr_offset, guess):
     """Plant inputs whose steady n_LC, EPR equal the references at *pla* (Newton, init mode).
 
@@ -184,7 +240,8 @@ def run_closed_loop(plant, controller, scenario, step_s=0.01, law=None, progress
         columns ``time, PLA, EPR_offset, n_LC_ref, EPR_ref``, the plant's outputs, ``W_f``,
         ``A_n``, ``W_f_loop``.
     """
-    law = law if law is not None else controller.law
+    if law is None:
+        law = controller.law if hasattr(controller, "law") else controller.law_for(step_s)
     n_steps = int(round(scenario.duration_s / step_s))
     if n_steps < 1 or abs(n_steps * step_s - scenario.duration_s) > 1e-9 * scenario.duration_s:
         raise InputDataError(f"--step is {step_s!r} s; expected a divisor of the scenario's "
@@ -219,9 +276,10 @@ def run_closed_loop(plant, controller, scenario, step_s=0.01, law=None, progress
         inputs = {"PLA": float(pla[k]), "EPR_offset": float(offset[k])}
         inputs.update({n: float(y[p]) for n, p in zip(measured, pos)})
         if k == n_steps:
+            # the last row's references: those of its inputs (no step follows)
             law._setpoints(float(pla[k]), float(offset[k]))
-            out = controller.outputs()
-            cmd[k] = [out["W_f"], out["A_n"], out["W_f_loop"], out["n_LC_ref"], out["EPR_ref"]]
+            cmd[k] = [out["W_f"], out["A_n"], out["W_f_loop"],
+                      law._phys("n_LC", law.refs[0]), law._phys("EPR", law.refs[1])]
             break
         controller.step(inputs, float(times[k]), step_s)
         c = time.perf_counter()
