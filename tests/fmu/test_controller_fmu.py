@@ -119,5 +119,5 @@ def test_hostile_controller_name_reaches_c_inert(built, tmp_path):
     from eme_cosim.control.controller_file import Controller
     source = generate_controller_source(Controller.load(path), interface, guid)
     assert "Controller x */" not in source
-    assert "Controller x  int evil; / *" in source      # kept inside the comment
+    assert "Controller x * / int evil; / *" in source   # kept inside the comment
     assert out.is_file()
