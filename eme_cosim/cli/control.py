@@ -46,9 +46,11 @@ def register(subparsers):
         "then both step (one step of delay from a measurement to the actuators). Starts in "
         "equilibrium at the scenario's first PLA. Writes timeseries.csv, metrics.json, plots "
         "and index.html into --out (built in a temporary folder, renamed when complete).")
-    c.add_argument("--plant", required=True, help="plant FMU (the NCL FMU or an EME FMU with "
+    c.add_argument("--ssp", default=None, help="SSP archive of eme-cosim ssp (instead of "
+                   "--plant and --controller)")
+    c.add_argument("--plant", default=None, help="plant FMU (the NCL FMU or an EME FMU with "
                    "T_t4)")
-    c.add_argument("--controller", required=True, help="controller file (JSON) or controller "
+    c.add_argument("--controller", default=None, help="controller file (JSON) or controller "
                    "FMU (control export)")
     c.add_argument("--scenario", required=True, help="scenario name (control scenarios)")
     c.add_argument("--out", required=True, help="report folder")
@@ -56,6 +58,29 @@ def register(subparsers):
             "communication step [s] (default 0.01)", "s")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
     c.set_defaults(handler=run_closed_loop)
+
+    s = subparsers.add_parser(
+        "ssp", help="write the SSP 1.0 archive of a plant FMU and a controller FMU",
+        description="SystemStructure.ssd (SSP 1.0, validated against the XSDs fmpy ships) "
+        "wiring the controller's W_f, A_n to the plant and the plant's n_HC, n_LC, EPR, T_t4 "
+        "to the controller, with units and the communication step; the FMUs under "
+        "resources/. PLA and EPR_offset stay unconnected controller inputs (the scenario).")
+    s.add_argument("--plant", required=True, help="plant FMU")
+    s.add_argument("--controller", required=True, help="controller FMU (control export)")
+    s.add_argument("--out", required=True, help="SSP archive to write (.ssp)")
+    bounded(s, "--step", float, *COMMUNICATION_STEP_S, 0.01,
+            "communication step [s] (default 0.01)", "s")
+    s.set_defaults(handler=run_ssp)
+
+
+def run_ssp(args):
+    """Write the SSP archive."""
+    from ..fmu.ssp import write_ssp
+
+    check_outputs([("--out", args.out)], [("--plant", args.plant),
+                                          ("--controller", args.controller)])
+    path = write_ssp(args.plant, args.controller, args.out, step_s=args.step)
+    print(f"wrote {path}: SystemStructure.ssd (SSP 1.0, schema-valid), plant and controller")
 
 
 def run_design(args):
@@ -111,9 +136,23 @@ def run_closed_loop(args):
     from ..progress import Progress
     from .validate import _check_not_inside
 
+    import tempfile
+
+    from ..errors import InputDataError
+
+    if (args.ssp is None) == (args.plant is None or args.controller is None) \
+            or (args.ssp is not None and (args.plant or args.controller)):
+        raise InputDataError("closed-loop: give either --ssp or both --plant and "
+                             "--controller")
     check_output_dir(args.out, "--out")
-    _check_not_inside(args.out, [args.plant, args.controller])
+    _check_not_inside(args.out, [args.plant, args.controller, args.ssp])
     scenario = Scenario(args.scenario)
+    unpacked = None
+    if args.ssp is not None:
+        from ..fmu.ssp import read_ssp
+        unpacked = tempfile.TemporaryDirectory(prefix="emecosim_ssp_")
+        parts = read_ssp(args.ssp, unpacked.name)
+        args.plant, args.controller = str(parts["plant"]), str(parts["controller"])
     if str(args.controller).lower().endswith(".fmu"):
         from ..cosim.closed_loop import FmuController
         driver = FmuController(args.controller)
@@ -135,8 +174,12 @@ def run_closed_loop(args):
     finally:
         plant.close()
         driver.close()
+        if unpacked is not None:
+            unpacked.cleanup()
     metrics = scenario_metrics(result, scenario, controller)
     metrics["plant"] = pathlib.Path(args.plant).name
+    if args.ssp is not None:
+        metrics["ssp"] = pathlib.Path(args.ssp).name
     metrics["controller"] = controller.name
     write_closed_loop_report(result, metrics, controller, args.out,
                              f"Closed loop: {scenario.name}", outputs)

@@ -214,7 +214,8 @@ def initial_inputs(plant, law, pla, epr_offset, guess):
                            residuals=res.tolist(), iterations=INIT_ITERATIONS)
 
 
-def run_closed_loop(plant, controller, scenario, step_s=0.01, law=None, progress=None):
+def run_closed_loop(plant, controller, scenario, step_s=0.01, law=None, progress=None,
+                    order="gauss-seidel"):
     """Run *scenario* in closed loop (the master algorithm of the module docstring).
 
     Parameters
@@ -232,6 +233,10 @@ def run_closed_loop(plant, controller, scenario, step_s=0.01, law=None, progress
         controller's own law).
     progress : callable, optional
         Called with the fraction done.
+    order : {"gauss-seidel", "jacobi"}
+        ``gauss-seidel`` (default): the plant's outputs are read after its new inputs are
+        set (the module docstring). ``jacobi``: read before (the outputs of the previous
+        step's inputs), as libcosim's fixed-step master does; for the importer comparison.
 
     Returns
     -------
@@ -242,6 +247,8 @@ def run_closed_loop(plant, controller, scenario, step_s=0.01, law=None, progress
     """
     if law is None:
         law = controller.law if hasattr(controller, "law") else controller.law_for(step_s)
+    if order not in ("gauss-seidel", "jacobi"):
+        raise InputDataError(f"order is {order!r}; expected 'gauss-seidel' or 'jacobi'")
     n_steps = int(round(scenario.duration_s / step_s))
     if n_steps < 1 or abs(n_steps * step_s - scenario.duration_s) > 1e-9 * scenario.duration_s:
         raise InputDataError(f"--step is {step_s!r} s; expected a divisor of the scenario's "
@@ -269,8 +276,12 @@ def run_closed_loop(plant, controller, scenario, step_s=0.01, law=None, progress
     for k in range(n_steps + 1):
         out = controller.outputs()
         a = time.perf_counter()
-        plant.set({"W_f": out["W_f"], "A_n": out["A_n"]})
-        y = plant.get(names)
+        if order == "jacobi":
+            y = plant.get(names)
+            plant.set({"W_f": out["W_f"], "A_n": out["A_n"]})
+        else:
+            plant.set({"W_f": out["W_f"], "A_n": out["A_n"]})
+            y = plant.get(names)
         b = time.perf_counter()
         rows[k] = y
         inputs = {"PLA": float(pla[k]), "EPR_offset": float(offset[k])}
@@ -424,3 +435,80 @@ def write_closed_loop_report(result, metrics, controller, out_dir, title, plant_
         ]
         write_text(tmp / "index.html", html.page(title, sections))
     return metrics
+
+
+def run_closed_loop_libcosim(ssp_path, scenario, start, step_s=0.01):
+    """Run the SSP archive *ssp_path* in libcosim (a second importer) through *scenario*.
+
+    libcosim's fixed-step master is Jacobi: every FMU steps from ``t_k`` with the inputs it
+    holds, then the outputs are transferred along the SSP's connections. So the controller
+    sees the plant's outputs of ``t_k`` computed with the plant's inputs of the step before
+    (this module's master reads them after the new inputs are set); the two differ by the
+    plant's direct feedthrough times one step's actuator move.
+
+    Parameters
+    ----------
+    ssp_path : path-like
+        From :func:`..fmu.ssp.write_ssp`.
+    scenario : Scenario
+    start : mapping
+        Initial values: ``W_f``, ``A_n`` (the plant's inputs, also the controller's
+        ``W_f_start``, ``A_n_start``) and the measurements ``n_HC``, ``n_LC``, ``EPR``,
+        ``T_t4`` at the start (e.g. row 0 of :func:`run_closed_loop`).
+    step_s : float
+
+    Returns
+    -------
+    dict
+        ``{column: array}``: ``time`` and the plant outputs and controller outputs after
+        each step, with row 0 the start.
+    """
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+
+    from .libcosim_runner import NANOSECONDS_PER_SECOND, LibcosimError
+
+    log_output_level(CosimLogLevel.WARNING)
+    step_ns = int(round(step_s * NANOSECONDS_PER_SECOND))
+    execution = CosimExecution.from_ssp_file(ssp_path=str(ssp_path), step_size=step_ns)
+    slaves = {s: execution.slave_index_from_instance_name(s) for s in ("plant", "controller")}
+    refs = {}
+    for name, index in slaves.items():
+        refs[name] = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+    ctl, plant = slaves["controller"], slaves["plant"]
+    n_steps = int(round(scenario.duration_s / step_s))
+    times = np.arange(n_steps + 1) * step_s
+    pla, offset = scenario.pla(times), scenario.epr_offset(times)
+    for name in ("W_f", "A_n"):
+        execution.real_initial_value(plant, refs["plant"][name], float(start[name]))
+        execution.real_initial_value(ctl, refs["controller"][f"{name}_start"],
+                                     float(start[name]))
+    for name in ("n_HC", "n_LC", "EPR", "T_t4"):
+        execution.real_initial_value(ctl, refs["controller"][name], float(start[name]))
+    execution.real_initial_value(ctl, refs["controller"]["PLA"], float(pla[0]))
+    execution.real_initial_value(ctl, refs["controller"]["EPR_offset"], float(offset[0]))
+    manipulator = CosimManipulator.create_override()
+    observer = CosimObserver.create_last_value()
+    execution.add_manipulator(manipulator=manipulator)
+    execution.add_observer(observer=observer)
+    p_names = ["n_HC", "n_LC", "EPR", "T_t4"]
+    c_names = ["W_f", "A_n", "W_f_loop"]
+    sig = [refs["controller"]["PLA"], refs["controller"]["EPR_offset"]]
+    rows = {n: np.empty(n_steps + 1) for n in p_names + c_names}
+    for n in p_names:
+        rows[n][0] = start[n]
+    rows["W_f"][0], rows["A_n"][0], rows["W_f_loop"][0] = start["W_f"], start["A_n"], 0.0
+    for k in range(n_steps):
+        manipulator.slave_real_values(ctl, sig, [float(pla[k]), float(offset[k])])
+        if not execution.step():
+            raise LibcosimError(f"libcosim step {k} of {ssp_path} failed")
+        for n, v in zip(p_names, observer.last_real_values(plant,
+                                                           [refs["plant"][n] for n in p_names])):
+            rows[n][k + 1] = v
+        for n, v in zip(c_names, observer.last_real_values(
+                ctl, [refs["controller"][n] for n in c_names])):
+            rows[n][k + 1] = v
+    rows["time"] = times
+    return rows

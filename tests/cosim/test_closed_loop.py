@@ -92,6 +92,7 @@ class FixedLaw:
         self.u_ref = u_ref
 
     def _setpoints(self, pla, offset):
+        self.refs = (0.0, 0.0)
         return {"n_LC": 0.0, "EPR": 0.0, "W_f": self.u_ref[0], "A_n": self.u_ref[1]}
 
     def _norm(self, name, v):
