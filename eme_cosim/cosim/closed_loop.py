@@ -330,7 +330,10 @@ def scenario_metrics(result, scenario, controller):
 
     tab = result["table"]
     t = tab["time"]
-    window = t <= scenario.window_end_s + 1e-9
+    # a window ending before the run stops just before the next move (its row has the new
+    # reference already)
+    end = scenario.window_end_s
+    window = t <= end + 1e-9 if end >= scenario.duration_s else t < end - 1e-9
     outputs, undefined = {}, {}
     for name, ref in (("n_LC", "n_LC_ref"), ("EPR", "EPR_ref")):
         span = controller.scaling[name][1] - controller.scaling[name][0]

@@ -11,8 +11,8 @@ Variables (value references in this order): inputs ``PLA``, ``EPR_offset``, ``n_
 ``n_LC``, ``EPR``, ``T_t4``; outputs ``W_f``, ``A_n`` (actuator positions), ``W_f_loop``,
 ``n_LC_ref``, ``EPR_ref``; then the controller file's numbers as tunable parameters (scaling,
 set-point schedule, gain schedule, limits, actuators, anti-windup and reference-model time
-constants) and the fixed parameters ``W_f_start``, ``A_n_start``: the plant's inputs at the
-start, where the controller starts bumpless (set them in initialization mode).
+constants) and ``W_f_start``, ``A_n_start``: the plant's inputs at the start, where the
+controller starts bumpless (they act at fmi2ExitInitializationMode only).
 """
 
 import hashlib
@@ -140,9 +140,7 @@ def controller_interface(controller, identifier):
     b.add_output("EPR_ref", "1", "EPR reference of the last inputs", "output", "EPR_ref")
     params, _ = parameters(controller)
     for name, value, unit, text in params:
-        fixed = name in ("W_f_start", "A_n_start")
-        b.add(name, "parameter", "fixed" if fixed else "tunable", "exact", unit, text, value,
-              "coefficient", name)
+        b.add(name, "parameter", "tunable", "exact", unit, text, value, "coefficient", name)
     return FmuInterface(kind="controller", model_name="EME-designed turbofan controller",
                         model_identifier=identifier,
                         description=f"Gain-scheduled {controller.method.upper()} turbofan "
