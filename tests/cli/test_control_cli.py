@@ -116,3 +116,14 @@ def test_closed_loop_burst_on_the_ncl_meets_the_targets(tmp_path, controller_fil
     assert n_lc["settling_time_s"] <= 3.0 and n_lc["steady_error_percent"] <= 0.1
     assert met["limits"]["T_t4"]["seconds_over"] == 0.0
     assert met["limits"]["n_HC"]["seconds_over"] == 0.0
+
+
+def test_closed_loop_argument_errors_are_one_line(tmp_path, controller_file, eme_plant, capsys):
+    base = ["closed-loop", "--scenario", "burst", "--out", str(tmp_path / "r")]
+    assert main(base + ["--plant", str(eme_plant), "--controller", str(controller_file),
+                        "--step", "0.003"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--step is 0.003 s; expected a divisor" in err[0]
+    assert main(base + ["--plant", str(eme_plant)]) == 2
+    assert "either --ssp or both --plant and --controller" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
