@@ -85,9 +85,75 @@ def c_driver_ns(folder, ctrl_fmu, result):
     return out
 
 
+def _overlay(path, curves, ylabel):
+    from eme_cosim.report.plots import _pyplot
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 3.4))
+    for label, (t, y, style) in curves.items():
+        ax.plot(t, y, style, linewidth=1.2, label=label)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_report(folder, results, runs, eme_runs):
+    """index.html comparing the schedules on the NCL and the EME plant with the NCL plant."""
+    from eme_cosim.data.atomic import atomic_dir, write_json, write_text
+    from eme_cosim.report import html
+
+    with atomic_dir(folder, "control-benchmark") as tmp:
+        write_json(tmp / "results.json", results)
+        rows = []
+        for name in SCENARIOS:
+            for sched in ("eme", "fixed", "oracle"):
+                m = results["ncl"][name][sched]
+                o = m["outputs"]
+                rows.append([name, sched, o["n_LC"]["t95_s"], o["n_LC"]["overshoot_percent"],
+                             o["n_LC"]["settling_time_s"], o["EPR"]["t95_s"],
+                             o["EPR"]["overshoot_percent"], o["n_LC"]["coupling_percent"],
+                             m["limits"]["T_t4"]["seconds_over"],
+                             m["limits"]["n_HC"]["seconds_over"]])
+        rmse = [[n] + [r[o] for o in ("n_HC", "n_LC", "EPR", "T_t4")]
+                for n, r in results["rmse_eme_vs_ncl"].items()]
+        images = []
+        for name, output, label in (("burst", "n_LC", "n_LC [rpm]"),
+                                    ("burst", "T_t4", "T_t4 [K]"),
+                                    ("epr-step", "EPR", "EPR"), ("epr-step", "n_LC", "n_LC [rpm]")):
+            curves = {f"NCL, {s} schedule": (runs[(name, s)]["table"]["time"],
+                                             runs[(name, s)]["table"][output], st)
+                      for s, st in (("eme", "b-"), ("fixed", "g--"), ("oracle", "r:"))}
+            curves["EME plant, eme schedule"] = (eme_runs[name]["table"]["time"],
+                                                 eme_runs[name]["table"][output], "k-.")
+            png = _overlay(tmp / f"{name}_{output}.png", curves, label)
+            images.append((f"{name}: {output}", png))
+        sections = [
+            ("", "<p>Controllers designed on models/control/ncl_wf_an_t4.json (paper-method "
+                 "EME with T_t4): the EME gain schedule, fixed mid-point gains, and the NCL "
+                 "oracle schedule, each on the NCL FMU; the EME schedule also on the EME FMU. "
+                 "Percentages of the commanded change (coupling: of the range).</p>"),
+            ("NCL plant", html.table(["scenario", "schedule", "n_LC t95 [s]", "n_LC overshoot %",
+                                      "n_LC settling [s]", "EPR t95 [s]", "EPR overshoot %",
+                                      "n_LC coupling %", "T_t4 over [s]", "n_HC over [s]"],
+                                     rows, name_columns=2)),
+            ("EME plant vs NCL plant (RMSE, normalised)",
+             html.table(["scenario", "n_HC", "n_LC", "EPR", "T_t4"], rmse)),
+            ("Figures", "".join(html.image(p, c) for c, p in images)),
+        ]
+        write_text(tmp / "index.html", html.page("Closed-loop control: EME-designed vs "
+                                                 "baselines", sections))
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default=None, help="write the results as JSON")
+    parser.add_argument("--report", default=None, help="write a self-contained HTML "
+                        "comparison report into this folder")
     args = parser.parse_args()
     from eme_cosim.control.design import design
     from eme_cosim.control.scenarios import Scenario
@@ -132,6 +198,10 @@ def main():
         fmu_res, fmu_met = run(ncl, ctrls["eme"], Scenario("burst"), fmu=tmp / "CTRL.fmu")
         results["ncl_with_controller_fmu_timing_s"] = fmu_met["timing_s"]
         results["c_driver"] = c_driver_ns(tmp, tmp / "CTRL.fmu", fmu_res)
+        if args.report:
+            eme_runs = {name: run(eme, ctrls["eme"], Scenario(name))[0]
+                        for name in ("burst", "epr-step")}
+            write_report(args.report, results, runs, eme_runs)
     f = lambda v: "undef" if v is None else f"{v:.3f}"  # noqa: E731
     print("\nNCL plant (per scenario, per schedule): n_LC t95/overshoot/settling/steady, "
           "EPR t95/overshoot, coupling, T_t4 & n_HC seconds over")
