@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from ..errors import ModelFileError
+from .names import name_problem, shown
 
 #: The paper's input rectangle (Section 3.1): fuel flow [kg/s] and nozzle throat area [m²].
 PAPER_INPUT_RANGES = {"W_f": (1.5906, 2.4060), "A_n": (0.2577, 0.3144)}
@@ -27,14 +28,18 @@ class Normalisation:
     def __init__(self, ranges):
         self.ranges = {}
         for name, pair in ranges.items():
-            try:
-                low, high = (float(v) for v in pair)
-            except (TypeError, ValueError):
-                raise ModelFileError(f"scaling range of {name} is {pair!r}; expected "
-                                     f"[low, high] numbers") from None
-            if not (math.isfinite(low) and math.isfinite(high) and high > low):
-                raise ModelFileError(f"scaling range of {name} is [{low}, {high}]; expected "
-                                     f"finite low < high")
+            label = name if name_problem(name) is None else shown(name)
+            # numbers only: float() would also take "1e3" strings, booleans and numpy arrays
+            if not (isinstance(pair, (list, tuple)) and len(pair) == 2
+                    and all(isinstance(v, (int, float, np.floating, np.integer))
+                            and not isinstance(v, (bool, np.bool_)) for v in pair)):
+                raise ModelFileError(f"scaling range of {label} is {shown(pair)}; "
+                                     f"expected [low, high] numbers")
+            low, high = float(pair[0]), float(pair[1])
+            if not (math.isfinite(low) and math.isfinite(high) and high > low
+                    and math.isfinite(high - low)):
+                raise ModelFileError(f"scaling range of {label} is [{low!r}, {high!r}]; "
+                                     f"expected finite low < high with a finite span")
             self.ranges[name] = (low, high)
 
     def __contains__(self, name):

@@ -29,12 +29,28 @@ Runtime module: standard library, numpy, ``..errors`` and ``..data`` only.
 import json
 import math
 
+from ..data.names import name_problem, shown
 from ..data.scaling import Normalisation
 from ..errors import ModelFileError
-from .model import EMEModel, model_file_error
+from .model import DOMAIN_MARGIN, EMEModel, model_file_error
+from .structure import Structure
 
 FORMAT = "eme-cosim-model"
 FORMAT_VERSION = 1
+
+#: Highest manifold polynomial degree accepted (the paper uses 4, ``--cv-order`` tries 1..7).
+#: An unbounded order would let a model file allocate memory for hours (em_order 1e5).
+MAX_EM_ORDER = 10
+
+#: Most manifold coefficients per variable, ``C(em_order + m, m)`` with m inputs (1001 is
+#: order 10 with 4 inputs); bounds the exponent table for many inputs as well.
+MAX_EM_TERMS = 1001
+
+#: Most names per role (states, inputs, outputs); the dynamic coefficients grow as n² m.
+MAX_ROLE_NAMES = 32
+
+#: Largest model file read [bytes]; a paper model is ~10 kB, order 10 with 32 outputs < 2 MB.
+MAX_FILE_BYTES = 16 * 2 ** 20
 
 _LIST_FIELDS = ("states", "inputs", "outputs", "alpha")
 _DICT_FIELDS = ("units", "em_coefficients", "dynamic_coefficients", "domain")
@@ -100,13 +116,53 @@ def load_model(path):
         message (and ``problems``) names every bad field.
     """
     path = str(path)
+    with open(path, "rb") as handle:
+        raw = handle.read(MAX_FILE_BYTES + 1)
+    if len(raw) > MAX_FILE_BYTES:
+        raise ModelFileError(f"{path}: larger than {MAX_FILE_BYTES} bytes; expected an "
+                             f"eme-cosim model file (JSON)")
     try:
-        with open(path) as handle:
-            data = json.load(handle)
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ModelFileError(f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset "
+                             f"{exc.start}); expected an eme-cosim model file (JSON)") from None
+    try:
+        data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ModelFileError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno}, "
                              f"column {exc.colno})") from None
+    except (ValueError, RecursionError) as exc:   # 5000-digit integers, nesting 1e5 deep
+        raise ModelFileError(f"{path}: not a usable JSON document "
+                             f"({shown(str(exc), 80)})") from None
     return model_from_dict(data, source=path)
+
+
+def size_problems(n_states, n_inputs, n_outputs, em_order):
+    """Problems with the size of a model (roles and manifold order), before anything is built.
+
+    Parameters
+    ----------
+    n_states, n_inputs, n_outputs : int
+        Number of names of each role.
+    em_order : int
+        Manifold polynomial degree (already known to be an integer >= 0).
+
+    Returns
+    -------
+    list of str
+        Empty when every size is within :data:`MAX_ROLE_NAMES`, :data:`MAX_EM_ORDER` and
+        :data:`MAX_EM_TERMS`.
+    """
+    found = [f"{field} has {count} names; expected at most {MAX_ROLE_NAMES}"
+             for field, count in (("states", n_states), ("inputs", n_inputs),
+                                  ("outputs", n_outputs)) if count > MAX_ROLE_NAMES]
+    if em_order > MAX_EM_ORDER:
+        found.append(f"em_order is {em_order}; expected at most {MAX_EM_ORDER}")
+    elif n_inputs <= MAX_ROLE_NAMES and math.comb(em_order + n_inputs, n_inputs) > MAX_EM_TERMS:
+        found.append(f"em_order {em_order} with {n_inputs} inputs needs "
+                     f"{math.comb(em_order + n_inputs, n_inputs)} manifold coefficients per "
+                     f"variable; expected at most {MAX_EM_TERMS}")
+    return found
 
 
 def model_from_dict(data, source="model"):
@@ -116,23 +172,32 @@ def model_from_dict(data, source="model"):
                                source)
     problems = []
     if data.get("format") != FORMAT:
-        problems.append(f"format is {data.get('format')!r}; expected {FORMAT!r}")
+        problems.append(f"format is {shown(data.get('format'))}; expected {FORMAT!r}")
     if data.get("format_version") != FORMAT_VERSION:
-        problems.append(f"format_version is {data.get('format_version')!r}; expected "
+        problems.append(f"format_version is {shown(data.get('format_version'))}; expected "
                         f"{FORMAT_VERSION}")
+    lists_ok = True
     for field in _LIST_FIELDS:
         value = data.get(field)
         if not (isinstance(value, list) and all(isinstance(v, str) for v in value)):
-            problems.append(f"{field} is {value!r}; expected a list of names")
+            problems.append(f"{field} is {shown(value)}; expected a list of names")
+            lists_ok = False
     for field in _DICT_FIELDS:
         if not isinstance(data.get(field), dict):
-            problems.append(f"{field} is {data.get(field)!r}; expected an object")
+            problems.append(f"{field} is {shown(data.get(field))}; expected an object")
     order = data.get("em_order")
     if isinstance(order, bool) or not isinstance(order, int) or order < 0:
-        problems.append(f"em_order is {order!r}; expected an integer >= 0")
+        problems.append(f"em_order is {shown(order)}; expected an integer >= 0")
+    elif lists_ok:
+        problems.extend(size_problems(len(data["states"]), len(data["inputs"]),
+                                      len(data["outputs"]), order))
+    if lists_ok and not problems:
+        # the name grammar first: nothing below prints or uses a name before it is checked
+        problems.extend(Structure(data["states"], data["inputs"], data["outputs"],
+                                  data["alpha"]).problems())
     for field in ("fit", "provenance"):
         if field in data and not isinstance(data[field], dict):
-            problems.append(f"{field} is {data[field]!r}; expected an object")
+            problems.append(f"{field} is {shown(data[field])}; expected an object")
     scaling = None
     if "scaling" not in data:
         problems.append("scaling is missing; expected {name: [low, high]} or null")
@@ -143,12 +208,26 @@ def model_from_dict(data, source="model"):
             problems.append(str(exc))
     units = data.get("units")
     if isinstance(units, dict):
-        bad = [k for k, v in units.items() if not isinstance(v, str)]
+        bad = [shown(k) for k, v in units.items() if not isinstance(v, str)]
         if bad:
-            problems.append(f"units of {', '.join(bad)} are not strings")
+            problems.append(f"units of {', '.join(bad[:10])} are not strings")
+    problems.extend(_steady_alpha_problems(data))
+    if isinstance(data.get("domain"), dict):
+        for name, pair in data["domain"].items():
+            if (isinstance(pair, list) and len(pair) == 2
+                    and all(isinstance(v, float) and math.isfinite(v) for v in pair)
+                    and not math.isfinite(pair[1] - pair[0])):
+                label = name if name_problem(name) is None else shown(name)
+                problems.append(f"domain.{label} is {pair!r}; expected a finite span")
     if problems:
-        raise model_file_error(problems, source)
+        raise model_file_error(_short(problems), source)
     expected_units = set(data["states"]) | set(data["inputs"]) | set(data["outputs"])
+    for field, given in (("units", units), ("scaling", data["scaling"] or {})):
+        # a name no role uses would still travel into generated code and reports
+        extra = sorted(shown(k) for k in set(given) - expected_units)
+        if extra:
+            problems.append(f"{field} has unknown name(s) {', '.join(extra[:10])}; expected "
+                            f"only states, inputs and outputs")
     missing_units = sorted(expected_units - set(units))
     if missing_units:
         problems.append(f"units lacks {', '.join(missing_units)}")
@@ -164,8 +243,50 @@ def model_from_dict(data, source="model"):
         problems.extend(getattr(exc, "problems", [str(exc)]))
         model = None
     if problems:
-        raise model_file_error(problems, source)
+        raise model_file_error(_short(problems), source)
     return model
+
+
+#: Longest single problem message kept [characters]; a hostile file can make a list of
+#: missing or unexpected names megabytes long, and the CLI prints it on one line.
+MAX_PROBLEM_CHARS = 400
+
+
+def _short(problems):
+    return [p if len(p) <= MAX_PROBLEM_CHARS else
+            f"{p[:MAX_PROBLEM_CHARS]}... ({len(p)} characters)" for p in problems[:50]]
+
+
+def _steady_alpha_problems(data):
+    """``steady_alpha`` points must lie in the domain, within the extrapolation margin.
+
+    They are where ``linearize`` evaluates the model by default; a point like 1e308 would
+    overflow every polynomial. Only checked once ``domain`` and ``alpha`` are well formed
+    (otherwise their own messages say what is wrong).
+    """
+    points, domain, alpha = data.get("steady_alpha"), data.get("domain"), data.get("alpha")
+    if not (isinstance(points, list) and isinstance(domain, dict) and isinstance(alpha, list)):
+        return []
+    ranges = []
+    for name in alpha:
+        pair = domain.get(name)
+        if not (isinstance(pair, list) and len(pair) == 2
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                        and math.isfinite(v) for v in pair)
+                and pair[1] > pair[0] and math.isfinite(pair[1] - pair[0])):
+            return []
+        ranges.append((pair[0], pair[1]))
+    for row, point in enumerate(points):
+        if not (isinstance(point, list) and len(point) == len(ranges)
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in point)):
+            return []                       # shape and type: the model's own check names it
+        for (low, high), name, value in zip(ranges, alpha, point):
+            margin = DOMAIN_MARGIN * (high - low)
+            if not (low - margin <= value <= high + margin):
+                return [f"steady_alpha[{row}] {name} is {shown(value)}; expected a point of "
+                        f"the domain {name} in [{low!r}, {high!r}] (within the "
+                        f"{DOMAIN_MARGIN:g} extrapolation margin)"]
+    return []
 
 
 def _finite_or_null(value):

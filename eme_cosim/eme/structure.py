@@ -81,6 +81,10 @@ class Structure:
             dup = sorted({v for v in names if name_problem(v) is None and names.count(v) > 1})
             if dup:
                 found.append(f"{field} repeats {', '.join(dup)}; expected distinct names")
+        if any(name_problem(v) is not None
+               for names in (self.states, self.inputs, self.outputs, self.alpha) for v in names):
+            # the checks below print names: only once every name is known to be plain
+            return found
         both = sorted(set(self.states) & set(self.inputs))
         if both:
             found.append(f"states and inputs share {', '.join(both)}; expected disjoint roles")

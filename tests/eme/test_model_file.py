@@ -122,3 +122,143 @@ def test_nan_fit_numbers_are_written_as_null(tmp_path):
     path = tmp_path / "m.json"
     model.save(path)
     assert json.loads(path.read_text())["fit"] == {"rmse": None, "ok": 1.0}
+
+
+# ------------------------------------------------------------------ untrusted files (issue 15)
+def _good_text():
+    return json.dumps(_good())
+
+
+@pytest.mark.parametrize("label,data,fragment", [
+    ("utf-16", _good_text().encode("utf-16"), "not UTF-8 text (byte 0xff at offset 0)"),
+    ("latin-1", (_good_text()[:-1] + ', "x": "\u00e9"}').encode("latin-1"),
+     "not UTF-8 text (byte 0xe9"),
+    ("binary", bytes(range(256)) * 8, "not UTF-8 text"),
+    ("deep nesting", b"[" * 100000 + b"]" * 100000, "not a usable JSON document"),
+    ("huge integer", b'{"em_order": ' + b"9" * 5000 + b"}", "not a usable JSON document"),
+])
+def test_undecodable_model_files_are_one_line_errors(tmp_path, label, data, fragment):
+    path = tmp_path / "m.json"
+    path.write_bytes(data)
+    with pytest.raises(ModelFileError) as info:
+        EMEModel.load(path)
+    message = str(info.value)
+    assert fragment in message and "\n" not in message and len(message) < 400
+
+
+def test_an_fmu_given_as_model_is_refused(tmp_path):
+    import zipfile
+    path = tmp_path / "m.fmu"
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("binaries/linux64/m.so", bytes(range(256)) * 4)
+    with pytest.raises(ModelFileError, match="m.fmu: not (UTF-8 text|valid JSON)"):
+        EMEModel.load(path)
+
+
+def test_utf8_bom_model_file_loads(tmp_path):
+    path = tmp_path / "m.json"
+    path.write_bytes(_good_text().encode("utf-8-sig"))
+    assert EMEModel.load(path).alpha == ("n_LC", "A_n")
+
+
+def test_oversized_model_file_is_refused_unread(tmp_path):
+    from eme_cosim.eme.model_file import MAX_FILE_BYTES
+    path = tmp_path / "m.json"
+    path.write_bytes(b" " * (MAX_FILE_BYTES + 1))
+    with pytest.raises(ModelFileError, match=f"larger than {MAX_FILE_BYTES} bytes"):
+        EMEModel.load(path)
+
+
+@pytest.mark.parametrize("order", [11, 1000, 100000, 10 ** 18])
+def test_em_order_is_bounded_before_anything_is_built(order):
+    """em_order 1e5 used to run out of memory after 13-27 s; now refused at once."""
+    from eme_cosim.eme.model_file import MAX_EM_ORDER
+    data = _good()
+    data["em_order"] = order
+    with pytest.raises(ModelFileError) as info:
+        model_from_dict(data)
+    assert info.value.problems == [f"em_order is {order}; expected at most {MAX_EM_ORDER}"]
+
+
+def test_highest_em_order_is_accepted():
+    from eme_cosim.eme.model_file import MAX_EM_ORDER
+    from eme_cosim.eme.polynomial import coefficient_names
+    data = _good()
+    data["em_order"] = MAX_EM_ORDER
+    for var, coefs in data["em_coefficients"].items():
+        names = coefficient_names(var, 2, MAX_EM_ORDER)
+        data["em_coefficients"][var] = {n: coefs.get(n, 0.0) for n in names}
+    assert model_from_dict(data).em_order == MAX_EM_ORDER
+
+
+def test_many_inputs_are_bounded():
+    data = _good()
+    data["inputs"] = [f"u{i}" for i in range(40)]
+    with pytest.raises(ModelFileError, match="inputs has 40 names; expected at most 32"):
+        model_from_dict(data)
+    data["inputs"] = [f"u{i}" for i in range(8)]
+    with pytest.raises(ModelFileError, match="em_order 2 with 8 inputs needs 45 manifold"):
+        data["em_order"] = 2
+        data["inputs"] = [f"u{i}" for i in range(8)]
+        from eme_cosim.eme import model_file
+        old = model_file.MAX_EM_TERMS
+        model_file.MAX_EM_TERMS = 44
+        try:
+            model_from_dict(data)
+        finally:
+            model_file.MAX_EM_TERMS = old
+
+
+@pytest.mark.parametrize("points,fragment", [
+    ([[1e308, 0.5]], "steady_alpha[0] n_LC is 1e+308; expected a point of the domain"),
+    ([[0.5, 0.5], [0.5, -0.2]], "steady_alpha[1] A_n is -0.2"),
+])
+def test_steady_alpha_must_lie_in_the_domain(points, fragment):
+    data = _good()
+    data["steady_alpha"] = points
+    with pytest.raises(ModelFileError) as info:
+        model_from_dict(data)
+    assert fragment in str(info.value)
+
+
+def test_steady_alpha_within_the_margin_is_accepted():
+    data = _good()
+    low, high = data["domain"]["n_LC"]
+    data["steady_alpha"] = [[high + 0.09 * (high - low), data["domain"]["A_n"][0]]]
+    assert len(model_from_dict(data).steady_alpha) == 1
+
+
+@pytest.mark.parametrize("field,value,fragment", [
+    ("domain", {"n_LC": [-1e308, 1e308], "A_n": [0.0, 1.0]}, "domain.n_LC is [-1e+308, 1e+308]"),
+    ("scaling", {"W_f": [-1e308, 1e308]}, "scaling range of W_f is [-1e+308, 1e+308]"),
+    ("scaling", {"W_f": ["1", "2"]}, "scaling range of W_f is ['1', '2']"),
+    ("scaling", {"W_f": [True, 2]}, "scaling range of W_f is [True, 2]"),
+    ("scaling", {"\x1b[2J": [0, 1]}, "scaling has unknown name(s) '\\x1b[2J'"),
+    ("format", "x" * 10 ** 6, "format is 'xxxx"),
+])
+def test_absurd_numbers_and_hostile_text_are_named_briefly(field, value, fragment):
+    data = _good()
+    data[field] = value
+    with pytest.raises(ModelFileError) as info:
+        model_from_dict(data)
+    assert fragment in str(info.value) and len(str(info.value)) < 1000
+
+
+def test_hostile_names_are_refused_before_other_checks():
+    """A control character in a state name: the name grammar's message comes first and alone
+    (nothing else prints or uses the name)."""
+    data = _good()
+    data["states"] = ["n_HC", "n_\x00LC"]
+    with pytest.raises(ModelFileError) as info:
+        model_from_dict(data)
+    assert info.value.problems == ["states[1] is 'n_\\x00LC'; expected an identifier: ASCII "
+                                   "letters, digits and '_', not starting with a digit, 1-64 "
+                                   "characters"]
+
+
+def test_huge_lists_of_unexpected_names_give_a_short_message():
+    data = _good()
+    data["dynamic_coefficients"].update({f"k_z{i}": 0.0 for i in range(100000)})
+    with pytest.raises(ModelFileError) as info:
+        model_from_dict(data)
+    assert len(str(info.value)) < 1000 and "characters)" in str(info.value)
