@@ -18,6 +18,7 @@ from ..data.scaling import Normalisation
 from ..errors import EmeCosimError, IdentificationError
 from . import derivatives, dynamic_fit, manifold_fit, metrics, stability
 from .model import EMEModel
+from .model_file import size_problems
 from .structure import Structure
 
 LOG = logging.getLogger(__name__)
@@ -25,6 +26,9 @@ LOG = logging.getLogger(__name__)
 DEFAULT_STATES = ("n_HC", "n_LC")
 DEFAULT_INPUTS = ("W_f", "A_n")
 DEFAULT_OUTPUTS = ("EPR",)
+
+#: Fewest rows of a dynamic record: the plateau derivative estimate needs 3 samples.
+MIN_DYNAMIC_ROWS = 3
 
 
 def _columns(table, names, source):
@@ -42,16 +46,25 @@ def _columns(table, names, source):
     return out
 
 
+def _check_varies(columns, names, source, why):
+    """Refuse a constant column: nothing can be fitted to (or normalised by) it."""
+    for name, values in zip(names, columns.T):
+        if values.size and np.ptp(values) == 0:
+            raise IdentificationError(f"{source}: column {name} is constant "
+                                      f"({float(values[0])!r}); {why}")
+    for i, first in enumerate(names):
+        for j in range(i + 1, len(names)):
+            if np.array_equal(columns[:, i], columns[:, j]):
+                raise IdentificationError(f"{source}: columns {first} and {names[j]} are "
+                                          f"identical (a copied column?); expected separate "
+                                          f"measurements")
+
+
 def _scaling(kind, steady, names):
     if kind == "none":
         return None
     if kind != "minmax":
         raise IdentificationError(f"scaling is {kind!r}; expected 'minmax' or 'none'")
-    for name in names:
-        if np.ptp(steady[name]) == 0:
-            raise IdentificationError(f"steady data: column {name} is constant "
-                                      f"({float(steady[name][0])!r}); min-max normalisation "
-                                      f"needs a range")
     return Normalisation.from_data(steady, names)
 
 
@@ -106,10 +119,19 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
     problems = structure.problems()
     if problems:
         raise IdentificationError("; ".join(problems))
+    order_problems = ([] if cv_order else
+                      ([f"em_order is {em_order!r}; expected an integer >= 0"]
+                       if isinstance(em_order, bool) or not isinstance(em_order, int)
+                       or em_order < 0 else
+                       size_problems(len(states), len(inputs), len(all_outputs), em_order)))
+    if order_problems:
+        raise IdentificationError("; ".join(order_problems))
     if not dynamic:
         raise IdentificationError("no dynamic data; expected at least one dynamic record")
     variables = structure.z_names + structure.output_only
     steady_raw = _columns(steady, variables, "steady data")
+    _check_varies(steady_raw, variables, "steady data",
+                  "a manifold needs every variable to vary over the steady points")
     steady_tab = dict(zip(variables, steady_raw.T))
     norm = _scaling(scaling, steady_tab, variables)
 
@@ -165,8 +187,16 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
 def _dynamic_rows(em_model, record, source, to_n, window, degree):
     s = em_model.structure
     time_s = _columns(record, ["time"], source)[:, 0]
+    if len(time_s) < MIN_DYNAMIC_ROWS:
+        raise IdentificationError(f"{source}: {len(time_s)} row(s); expected at least "
+                                  f"{MIN_DYNAMIC_ROWS} (a derivative estimate needs 3 samples "
+                                  f"per input plateau)")
     if np.any(np.diff(time_s) <= 0):
         raise IdentificationError(f"{source}: time is not strictly increasing")
+    responses = tuple(s.states) + tuple(s.output_only)
+    _check_varies(_columns(record, responses, source), responses, source,
+                  "a dynamic record whose state or output never moves is a dead sensor or a "
+                  "copied column, and cannot be fitted")
     x = np.column_stack([to_n(v, c) for v, c in zip(s.states, _columns(record, s.states,
                                                                         source).T)])
     u = np.column_stack([to_n(v, c) for v, c in zip(s.inputs, _columns(record, s.inputs,

@@ -257,3 +257,51 @@ def test_near_rank_deficiency_warns_with_the_condition_number(caplog):
         cond = dynamic_fit._check_rank(dynamic_fit.regressors(alpha, dz), s)
     assert 1e6 < cond < 1e10
     assert "ill conditioned (condition number" in caplog.text
+
+
+# ------------------------------------------------------------ untrusted data (issue 15)
+def _copy(table):
+    return Table((k, np.array(v, dtype=float)) for k, v in table.items())
+
+
+@pytest.mark.parametrize("scaling", ["none", "minmax"])
+@pytest.mark.parametrize("where,column", [("steady", "n_LC"), ("steady", "EPR"),
+                                          ("dynamic", "n_LC"), ("dynamic", "EPR")])
+def test_constant_state_or_output_column_is_refused(wf_data, scaling, where, column):
+    """Used to give a model with R² -inf (or -2e31) on that column, labelled stable."""
+    plant, steady, dyn = wf_data
+    steady, dyn = _copy(steady), _copy(dyn)
+    (steady if where == "steady" else dyn)[column][:] = 0.5
+    source = "steady data" if where == "steady" else "dynamic data 1"
+    with pytest.raises(IdentificationError, match=f"{source}: column {column} is constant"):
+        identify(steady, [dyn], alpha=plant.alpha, scaling=scaling)
+
+
+@pytest.mark.parametrize("where", ["steady", "dynamic"])
+def test_duplicated_column_is_refused_by_name(wf_data, where):
+    plant, steady, dyn = wf_data
+    steady, dyn = _copy(steady), _copy(dyn)
+    table = steady if where == "steady" else dyn
+    table["n_LC"] = table["n_HC"].copy()
+    with pytest.raises(IdentificationError, match="columns n_HC and n_LC are identical"):
+        identify(steady, [dyn], alpha=plant.alpha, scaling="none")
+
+
+@pytest.mark.parametrize("rows", [1, 2])
+def test_too_short_dynamic_record_is_a_clear_error(wf_data, rows):
+    """Used to be a numpy ValueError (cannot reshape array of size 0)."""
+    plant, steady, dyn = wf_data
+    short = Table((k, v[:rows].copy()) for k, v in dyn.items())
+    with pytest.raises(IdentificationError, match=f"dynamic data 2: {rows} row"):
+        identify(steady, [dyn, short], alpha=plant.alpha, scaling="none")
+
+
+@pytest.mark.parametrize("order,fragment", [(11, "em_order is 11; expected at most 10"),
+                                            (100000, "em_order is 100000; expected at most"),
+                                            (-1, "em_order is -1; expected an integer >= 0"),
+                                            (2.5, "em_order is 2.5")])
+def test_em_order_is_bounded_before_fitting(wf_data, order, fragment):
+    """em_order 1e5 used to exhaust memory after 13-27 s."""
+    plant, steady, dyn = wf_data
+    with pytest.raises(IdentificationError, match=fragment):
+        identify(steady, [dyn], alpha=plant.alpha, scaling="none", em_order=order)
