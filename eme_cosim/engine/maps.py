@@ -28,7 +28,9 @@ import pathlib
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from ..data.json_file import read_json
+from ..data.json_file import (axis_problem, data_file_error, number_problem, read_json,
+                              table_problem)
+from ..data.names import name_problem, shown
 from ..errors import ModelFileError
 
 #: How far beyond the grid a lookup may go, as a fraction of the axis span.
@@ -142,10 +144,105 @@ class Grid2D:
         return tuple(values), off
 
 
-def _field(data, name, path):
-    if name not in data:
-        raise ModelFileError(f"map file {path}: missing field {name!r}")
-    return data[name]
+#: What each map kind must hold: (grid axes with their lower bound and whether it is
+#: excluded), (tables with bounds (low, high, low excluded)), design-point keys in
+#: ``defaults``. Efficiencies lie in [0, 1]; corrected flows and speeds are positive;
+#: compressor pressure ratios are >= 1; turbine pressure ratios > 1. The upper bounds
+#: (:data:`MAX_MAP_FLOW`, :data:`MAX_MAP_PR`) are far beyond any map and keep the cubic
+#: coefficients finite.
+MAX_MAP_FLOW = 1e6
+MAX_MAP_PR = 1e3
+MAP_LAYOUT = {
+    "compressor": {"axes": (("Nc", 0.0, True), ("Rline", None, False)),
+                   "tables": (("Wc", 0.0, MAX_MAP_FLOW, True), ("eff", 0.0, 1.0, False),
+                              ("PR", 1.0, MAX_MAP_PR, False)),
+                   "design": ("NcMap", "RlineMap")},
+    "turbine": {"axes": (("Np", 0.0, True), ("PR", 1.0, True)),
+                "tables": (("Wp", 0.0, MAX_MAP_FLOW, True), ("eff", 0.0, 1.0, False)),
+                "design": ("NpMap", "PRmap")},
+}
+
+
+def map_problems(data, kind):
+    """Every problem of a parsed map file of *kind* (empty list when it is usable).
+
+    Parameters
+    ----------
+    data : object
+        The parsed JSON.
+    kind : {"compressor", "turbine"}
+
+    Returns
+    -------
+    list of str
+        Missing keys, wrong types, axes that are not strictly increasing, tables whose shape
+        differs from the axes, non-finite or out-of-range values, design point off the grid.
+    """
+    if not isinstance(data, dict):
+        return [f"top level is {type(data).__name__}; expected an object"]
+    layout = MAP_LAYOUT[kind]
+    problems = []
+    if "name" in data and not isinstance(data["name"], str):
+        problems.append(f"name is {shown(data['name'])}; expected a string")
+    axes_ok = True
+    for axis, low, low_open in layout["axes"]:
+        problem = (f"{axis} is missing; expected the grid axis" if axis not in data
+                   else axis_problem(data[axis], axis, low=low, low_open=low_open))
+        if problem:
+            problems.append(problem)
+            axes_ok = False
+    (x_name, _, _), (y_name, _, _) = layout["axes"]
+    shape = (len(data[x_name]), len(data[y_name])) if axes_ok else None
+    for table, low, high, low_open in layout["tables"]:
+        if table not in data:
+            problems.append(f"{table} is missing; expected a table on ({x_name}, {y_name})")
+        else:
+            problem = table_problem(data[table], table, shape, low=low, high=high,
+                                    low_open=low_open)
+            if problem:
+                problems.append(problem)
+    defaults = data.get("defaults")
+    design = []
+    if not isinstance(defaults, dict):
+        problems.append(f"defaults is {shown(defaults)}; expected an object with "
+                        f"{', '.join(layout['design'])}")
+    else:
+        for key, (axis, _, _) in zip(layout["design"], layout["axes"]):
+            value = defaults.get(key)
+            problem = number_problem(value, f"defaults.{key}")
+            if problem is None and axes_ok:
+                problem = number_problem(value, f"defaults.{key}", low=data[axis][0],
+                                         high=data[axis][-1])
+            if problem:
+                problems.append(problem)
+            design.append(value)
+    if kind == "compressor":
+        stall = data.get("RlineStall")
+        problem = number_problem(stall, "RlineStall")
+        if problem is None and axes_ok:
+            problem = number_problem(stall, "RlineStall", low=data["Rline"][0],
+                                     high=data["Rline"][-1])
+        if problem:
+            problems.append(problem)
+    return problems
+
+
+def _checked(data, kind, path):
+    problems = map_problems(data, kind)
+    if problems:
+        raise data_file_error("map file", path, problems)
+    return data
+
+
+def _design_problems(names, values):
+    """The map values at its design point must allow scaling (division by them)."""
+    problems = []
+    for name, value in zip(names, values):
+        if name == "PR" and not value > 1.0:
+            problems.append(f"PR at the design point is {value!r}; expected > 1")
+        elif name != "PR" and not value > 0.0:
+            problems.append(f"{name} at the design point is {value!r}; expected > 0")
+    return problems
 
 
 class CompressorMap:
@@ -161,17 +258,18 @@ class CompressorMap:
     """
 
     def __init__(self, data, path="<map>"):
+        data = _checked(data, "compressor", path)
         self.name = data.get("name", str(path))
-        self.grid = Grid2D(_field(data, "Nc", path), _field(data, "Rline", path),
-                           {"Wc": _field(data, "Wc", path), "eff": _field(data, "eff", path),
-                            "PR": _field(data, "PR", path)})
-        defaults = _field(data, "defaults", path)
+        self.grid = Grid2D(data["Nc"], data["Rline"],
+                           {"Wc": data["Wc"], "eff": data["eff"], "PR": data["PR"]})
+        defaults = data["defaults"]
         self.nc_design = float(defaults["NcMap"])
         self.rline_design = float(defaults["RlineMap"])
-        self.rline_stall = float(_field(data, "RlineStall", path))
-        (wc, eff, pr), off = self.grid(self.nc_design, self.rline_design)
-        if off:
-            raise ModelFileError(f"map file {path}: design point off the grid")
+        self.rline_stall = float(data["RlineStall"])
+        (wc, eff, pr), _ = self.grid(self.nc_design, self.rline_design)
+        problems = _design_problems(("Wc", "eff", "PR"), (wc, eff, pr))
+        if problems:
+            raise data_file_error("map file", path, problems)
         self.wc_design, self.eff_design, self.pr_design = wc, eff, pr
         self.provenance = {k: data.get(k) for k in ("package", "source_module", "license")}
 
@@ -185,15 +283,16 @@ class TurbineMap:
     """Unscaled turbine map on (Np, PR): flow parameter Wp and efficiency."""
 
     def __init__(self, data, path="<map>"):
+        data = _checked(data, "turbine", path)
         self.name = data.get("name", str(path))
-        self.grid = Grid2D(_field(data, "Np", path), _field(data, "PR", path),
-                           {"Wp": _field(data, "Wp", path), "eff": _field(data, "eff", path)})
-        defaults = _field(data, "defaults", path)
+        self.grid = Grid2D(data["Np"], data["PR"], {"Wp": data["Wp"], "eff": data["eff"]})
+        defaults = data["defaults"]
         self.np_design = float(defaults["NpMap"])
         self.pr_design = float(defaults["PRmap"])
-        (wp, eff), off = self.grid(self.np_design, self.pr_design)
-        if off:
-            raise ModelFileError(f"map file {path}: design point off the grid")
+        (wp, eff), _ = self.grid(self.np_design, self.pr_design)
+        problems = _design_problems(("Wp", "eff"), (wp, eff))
+        if problems:
+            raise data_file_error("map file", path, problems)
         self.wp_design, self.eff_design = wp, eff
         self.provenance = {k: data.get(k) for k in ("package", "source_module", "license")}
 
@@ -203,14 +302,26 @@ class TurbineMap:
         return cls(read_json(path, "map file"), path)
 
 
-def load_map(maps_dir, name):
-    """Load the map ``<maps_dir>/<name>.json`` as a Compressor- or TurbineMap by its kind."""
+def load_map(maps_dir, name, kind=None):
+    """Load the map ``<maps_dir>/<name>.json`` as a Compressor- or TurbineMap by its kind.
+
+    Parameters
+    ----------
+    maps_dir : path-like
+        Folder of the map files.
+    name : str
+        The map's name: a plain name (:mod:`eme_cosim.data.names`), so it cannot point
+        outside *maps_dir*.
+    kind : {"compressor", "turbine"}, optional
+        The kind the caller needs; a map of the other kind is refused.
+    """
+    problem = name_problem(name, "map name")
+    if problem:
+        raise ModelFileError(f"map {problem}")
     path = pathlib.Path(maps_dir) / f"{name}.json"
     data = read_json(path, "map file")
-    kind = data.get("kind")
-    if kind == "compressor":
-        return CompressorMap(data, path)
-    if kind == "turbine":
-        return TurbineMap(data, path)
-    raise ModelFileError(f"map file {path}: kind is {kind!r}; expected 'compressor' or "
-                         f"'turbine'")
+    found = data.get("kind") if isinstance(data, dict) else None
+    if found not in MAP_LAYOUT or (kind is not None and found != kind):
+        expected = repr(kind) if kind else "'compressor' or 'turbine'"
+        raise ModelFileError(f"map file {path}: kind is {shown(found)}; expected {expected}")
+    return (CompressorMap if found == "compressor" else TurbineMap)(data, path)

@@ -23,8 +23,9 @@ Design point: :meth:`Turbofan.design` runs the cycle once from the design values
 import math
 import pathlib
 
-from ..data.json_file import read_json
+from ..data.json_file import data_file_error, number_problem, read_json
 from ..data.locations import models_dir as default_models_dir
+from ..data.names import name_problem, shown
 from ..data.scaling import Normalisation, PAPER_INPUT_RANGES
 from ..errors import ConvergenceError, ModelFileError, OutOfDomainError
 from . import thermo
@@ -50,14 +51,92 @@ _MAX_STEP = (0.25, 0.25, 0.08, 0.08, 0.05, 0.05)
 INPUT_LIMITS = {"W_f": (0.3, 4.0), "A_n": (0.10, 0.60)}
 
 
+#: The fields of ``turbofan.json``: section -> field -> (low, high, low excluded, high
+#: excluded, required). Pressure ratios exceed 1, efficiencies and recoveries lie in (0, 1],
+#: pressure-loss fractions in [0, 1), flows, speeds, inertias and temperatures are positive;
+#: the upper bounds keep every value inside what the thermodynamic tables and maps represent
+#: (T_MAX_K) or far beyond any real engine, so an absurd file cannot overflow the design cycle.
+_POSITIVE = (0.0, None, True, False)
+_FRACTION = (0.0, 1.0, True, False)
+_LOSS = (0.0, 1.0, False, True)
+DEFINITION_FIELDS = {
+    "ambient": {"T_K": (150.0, 400.0, False, False, False),
+                "p_Pa": (1000.0, 2e5, False, False, False),
+                "mach": (0.0, 1.0, False, True, False)},
+    "design": {"W2_kg_s": (0.0, 1e4, True, False, True), "BPR": (0.0, 20.0, True, False, True),
+               "fan_PR": (1.0, 10.0, True, False, True), "fan_eff": _FRACTION + (True,),
+               "hpc_PR": (1.0, 60.0, True, False, True), "hpc_eff": _FRACTION + (True,),
+               "T_t4_K": (300.0, thermo.T_MAX_K, False, False, True),
+               "hpt_eff": _FRACTION + (True,), "lpt_eff": _FRACTION + (True,),
+               "n_HC_rpm": (0.0, 1e6, True, False, True),
+               "n_LC_rpm": (0.0, 1e6, True, False, True),
+               "mixer_core_mach": (0.0, 1.0, True, True, True),
+               "fan_Rline": (None, None, False, False, False),
+               "hpc_Rline": (None, None, False, False, False),
+               "hpt_Np_map": _POSITIVE + (False,), "lpt_Np_map": _POSITIVE + (False,)},
+    "losses": {"inlet_recovery": _FRACTION + (True,), "duct25_dp_qp": _LOSS + (True,),
+               "combustor_dp_qp": _LOSS + (True,), "combustor_efficiency": _FRACTION + (True,),
+               "bypass_dp_qp": _LOSS + (True,), "jetpipe_dp_qp": _LOSS + (True,),
+               "nozzle_cv": _FRACTION + (True,), "nozzle_cd": _FRACTION + (True,),
+               "eta_mech_HP": _FRACTION + (True,), "eta_mech_LP": _FRACTION + (True,)},
+    "dynamics": {"J_HP_kg_m2": (0.0, 1e4, True, False, True),
+                 "J_LP_kg_m2": (0.0, 1e4, True, False, True)},
+}
+
+#: Map file of each component, by kind, and its default name.
+MAP_FIELDS = {"fan": ("compressor", "FanMap"), "hpc": ("compressor", "HPCMap"),
+              "hpt": ("turbine", "HPTMap"), "lpt": ("turbine", "LPTMap")}
+
+
+def definition_problems(definition):
+    """Every problem of a parsed engine definition (empty list when it is usable).
+
+    Parameters
+    ----------
+    definition : object
+        The parsed ``turbofan.json``.
+
+    Returns
+    -------
+    list of str
+        Missing sections or fields, wrong types, non-finite or out-of-range numbers (see
+        :data:`DEFINITION_FIELDS`), map names that are not plain names.
+    """
+    if not isinstance(definition, dict):
+        return [f"top level is {type(definition).__name__}; expected an object"]
+    problems = []
+    for section, fields in DEFINITION_FIELDS.items():
+        values = definition.get(section, {} if section == "ambient" else None)
+        if not isinstance(values, dict):
+            problems.append(f"{section} is {shown(values)}; expected an object")
+            continue
+        for key, (low, high, low_open, high_open, required) in fields.items():
+            if key not in values:
+                if required:
+                    problems.append(f"{section}.{key} is missing; expected a number")
+                continue
+            problem = number_problem(values[key], f"{section}.{key}", low=low, high=high,
+                                     low_open=low_open, high_open=high_open)
+            if problem:
+                problems.append(problem)
+    maps = definition.get("maps", {})
+    if not isinstance(maps, dict):
+        problems.append(f"maps is {shown(maps)}; expected an object {{component: map name}}")
+    else:
+        for key in sorted(set(maps) - set(MAP_FIELDS), key=str):
+            problems.append(f"maps has unknown component {shown(key)}; expected "
+                            f"{', '.join(MAP_FIELDS)}")
+        for key in MAP_FIELDS:
+            if key in maps:
+                problem = name_problem(maps[key], f"maps.{key}")
+                if problem:
+                    problems.append(problem)
+    return problems
+
+
 def _req(d, key, where):
-    if key not in d:
-        raise ModelFileError(f"engine definition: missing field {where}.{key}")
-    v = d[key]
-    if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
-        raise ModelFileError(f"engine definition: field {where}.{key} is {v!r}; expected a "
-                             f"finite number")
-    return float(v)
+    """A field of the (already validated) definition as a float."""
+    return float(d[key])
 
 
 class Turbofan:
@@ -75,6 +154,14 @@ class Turbofan:
         Folder with the map JSON files.
     scaling : Normalisation, optional
         Input/output normalisation (``turbofan_scaling.json``).
+    source : str
+        Where *definition* came from, for messages.
+
+    Raises
+    ------
+    ModelFileError
+        Listing every problem of the definition (:func:`definition_problems`) or of a map
+        file, or when the design cycle is infeasible.
     """
 
     OUTPUTS = OUTPUTS
@@ -82,28 +169,31 @@ class Turbofan:
     INPUTS = INPUTS
     STATES = STATES
 
-    def __init__(self, definition, maps_dir, scaling=None):
+    def __init__(self, definition, maps_dir, scaling=None, source="engine definition"):
+        problems = definition_problems(definition)
+        if problems:
+            raise data_file_error("engine definition", source, problems)
         self.definition = definition
         amb = definition.get("ambient", {})
         self.t_amb_k = float(amb.get("T_K", 288.15))
         self.p_amb_pa = float(amb.get("p_Pa", 101325.0))
         self.mach = float(amb.get("mach", 0.0))
-        d = definition.get("design")
-        if not isinstance(d, dict):
-            raise ModelFileError("engine definition: missing object 'design'")
-        losses = definition.get("losses", {})
-        maps = definition.get("maps", {})
-        dyn = definition.get("dynamics", {})
+        d = definition["design"]
+        losses = definition["losses"]
+        map_names = definition.get("maps", {})
+        maps = {key: load_map(maps_dir, map_names.get(key, default), kind)
+                for key, (kind, default) in MAP_FIELDS.items()}
+        dyn = definition["dynamics"]
         fuel = thermo.JET_A
         self.fuel = fuel
         self.inlet = Inlet(_req(losses, "inlet_recovery", "losses"))
-        self.fan = Compressor(load_map(maps_dir, maps.get("fan", "FanMap")), "fan")
+        self.fan = Compressor(maps["fan"], "fan")
         self.duct25 = Duct(_req(losses, "duct25_dp_qp", "losses"))
-        self.hpc = Compressor(load_map(maps_dir, maps.get("hpc", "HPCMap")), "HPC")
+        self.hpc = Compressor(maps["hpc"], "HPC")
         self.burner = Combustor(fuel, _req(losses, "combustor_dp_qp", "losses"),
                                 _req(losses, "combustor_efficiency", "losses"))
-        self.hpt = Turbine(load_map(maps_dir, maps.get("hpt", "HPTMap")), "HPT")
-        self.lpt = Turbine(load_map(maps_dir, maps.get("lpt", "LPTMap")), "LPT")
+        self.hpt = Turbine(maps["hpt"], "HPT")
+        self.lpt = Turbine(maps["lpt"], "LPT")
         self.bypass_duct = Duct(_req(losses, "bypass_dp_qp", "losses"))
         self.mixer = Mixer(fuel)
         self.jetpipe = Duct(_req(losses, "jetpipe_dp_qp", "losses"))
@@ -113,7 +203,14 @@ class Turbofan:
                               _req(losses, "eta_mech_HP", "losses"), _req(d, "n_HC_rpm", "design"))
         self.lp_shaft = Shaft(_req(dyn, "J_LP_kg_m2", "dynamics"),
                               _req(losses, "eta_mech_LP", "losses"), _req(d, "n_LC_rpm", "design"))
-        self.design_point = self.design(d)
+        try:
+            self.design_point = self.design(d)
+        except (ArithmeticError, ValueError) as exc:
+            if isinstance(exc, ModelFileError):
+                raise
+            # each value is in range, but together they admit no design cycle
+            raise ModelFileError(f"engine definition {source}: design cycle infeasible: "
+                                 f"{shown(str(exc), 200)}") from None
         self.scaling = scaling if scaling is not None else Normalisation(PAPER_INPUT_RANGES)
         self._steady_solver = BroydenNewton(6, tol=1e-9, max_step=_MAX_STEP,
                                             names=STEADY_UNKNOWNS)
@@ -456,6 +553,25 @@ def load_turbofan(models_dir=None):
     scaling = None
     scale_path = root / "engine" / "turbofan_scaling.json"
     if scale_path.is_file():
-        data = read_json(scale_path, "engine normalisation")
-        scaling = Normalisation.from_dict(data.get("scaling"))
-    return Turbofan(definition, root / "maps", scaling)
+        scaling = _read_scaling(scale_path)
+    return Turbofan(definition, root / "maps", scaling, source=str(path))
+
+
+def _read_scaling(path):
+    """The engine normalisation file: a range for every input and output."""
+    data = read_json(path, "engine normalisation")
+    ranges = data.get("scaling") if isinstance(data, dict) else None
+    if not isinstance(ranges, dict):
+        raise data_file_error("engine normalisation", path, [
+            f"scaling is {shown(ranges)}; expected an object {{name: [low, high]}}"])
+    problems = [f"scaling lacks {name}; expected [low, high]"
+                for name in INPUTS + OUTPUTS if name not in ranges]
+    problems += [f"scaling has unknown name {shown(name)}; expected {', '.join(INPUTS + OUTPUTS)}"
+                 for name in ranges if name not in INPUTS + OUTPUTS]
+    try:
+        scaling = Normalisation.from_dict(ranges)
+    except ModelFileError as exc:
+        problems.append(str(exc))
+    if problems:
+        raise data_file_error("engine normalisation", path, problems)
+    return scaling
