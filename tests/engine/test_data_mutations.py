@@ -240,3 +240,13 @@ def test_several_problems_are_reported_at_once(models_copy):
     assert any("Nc" in p and "increasing" in p for p in problems)
     assert any("eff[0][0]" in p for p in problems)
     assert any("RlineStall" in p for p in problems)
+
+
+@pytest.mark.parametrize("value", ["../engine/turbofan", "/etc/passwd", "Fan Map", ""])
+def test_map_names_cannot_leave_the_maps_folder(models_copy, value):
+    path = models_copy / "engine" / "turbofan.json"
+    data = json.loads(path.read_text())
+    data["maps"]["fan"] = value
+    path.write_text(json.dumps(data))
+    with pytest.raises(EmeCosimError, match=r"maps\.fan is .*expected an identifier"):
+        load_turbofan(models_copy)
