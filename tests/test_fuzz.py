@@ -319,10 +319,11 @@ def files_helper_issue(argv):
         dt_max = _number(options.get("--dt-max", "0.01"))
         if dt_max is not None and not 1e-4 <= dt_max <= 10:
             return "simulate --dt-max 1e-300 is ignored, 1e-7 runs for minutes"
-    if argv[0] == "metrics" and options.get("--reference", "").endswith(
-            ("const.csv", "short.csv")):
-        return "metrics: R² of a constant or one-row reference is infinite (traceback, " \
-               "output replaced by invalid JSON)"
+    if argv[0] == "metrics" and any(options.get(o, "").endswith(("const.csv", "const2.csv",
+                                                                  "short.csv"))
+                                    for o in ("--reference", "--candidate")):
+        return "metrics: R² over a constant reference or one common row is infinite " \
+               "(traceback, output replaced by invalid JSON)"
     return None
 
 

@@ -265,7 +265,8 @@ def _steady_alpha_problems(data):
     (otherwise their own messages say what is wrong).
     """
     points, domain, alpha = data.get("steady_alpha"), data.get("domain"), data.get("alpha")
-    if not (isinstance(points, list) and isinstance(domain, dict) and isinstance(alpha, list)):
+    if not (isinstance(points, list) and isinstance(domain, dict) and isinstance(alpha, list)
+            and all(isinstance(a, str) for a in alpha)):
         return []
     ranges = []
     for name in alpha:

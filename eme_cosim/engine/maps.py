@@ -321,7 +321,7 @@ def load_map(maps_dir, name, kind=None):
     path = pathlib.Path(maps_dir) / f"{name}.json"
     data = read_json(path, "map file")
     found = data.get("kind") if isinstance(data, dict) else None
-    if found not in MAP_LAYOUT or (kind is not None and found != kind):
+    if not isinstance(found, str) or found not in MAP_LAYOUT or (kind and found != kind):
         expected = repr(kind) if kind else "'compressor' or 'turbine'"
         raise ModelFileError(f"map file {path}: kind is {shown(found)}; expected {expected}")
     return (CompressorMap if found == "compressor" else TurbineMap)(data, path)

@@ -262,3 +262,13 @@ def test_huge_lists_of_unexpected_names_give_a_short_message():
     with pytest.raises(ModelFileError) as info:
         model_from_dict(data)
     assert len(str(info.value)) < 1000 and "characters)" in str(info.value)
+
+
+@pytest.mark.parametrize("field,value", [("alpha", [[]]), ("alpha", [{}, "A_n"]),
+                                         ("states", [["n_HC"]]), ("units", {"W_f": []})])
+def test_unhashable_names_are_named_not_a_type_error(field, value):
+    """Found by tests/test_fuzz.py: alpha [[]] was a TypeError (unhashable type: 'list')."""
+    data = _good()
+    data[field] = value
+    with pytest.raises(ModelFileError, match=field):
+        model_from_dict(data)

@@ -250,3 +250,14 @@ def test_map_names_cannot_leave_the_maps_folder(models_copy, value):
     path.write_text(json.dumps(data))
     with pytest.raises(EmeCosimError, match=r"maps\.fan is .*expected an identifier"):
         load_turbofan(models_copy)
+
+
+@pytest.mark.parametrize("kind", [[], {}, ["compressor"], None])
+def test_unhashable_map_kind_is_named(models_copy, kind):
+    """Found by tests/test_fuzz.py: kind [] was a TypeError (unhashable type: 'list')."""
+    path = models_copy / "maps" / "FanMap.json"
+    data = json.loads(path.read_text())
+    data["kind"] = kind
+    path.write_text(json.dumps(data))
+    with pytest.raises(EmeCosimError, match="FanMap.json: kind is .*; expected 'compressor'"):
+        load_turbofan(models_copy)
