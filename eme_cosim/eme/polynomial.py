@@ -13,8 +13,6 @@ underscores so names stay unambiguous.
 Runtime module: numpy and the standard library only (vendored into FMUs).
 """
 
-import itertools
-
 import numpy as np
 
 #: Letters of the paper's Table 1 (and Eq. 13/16 for the dynamic matrices).
@@ -39,7 +37,11 @@ def exponents(n_vars, order):
     if n_vars < 1 or order < 0:
         raise ValueError(f"exponents: n_vars={n_vars}, order={order}; expected n_vars >= 1 "
                          f"and order >= 0")
-    rows = [e for e in itertools.product(range(order + 1), repeat=n_vars) if sum(e) <= order]
+    # built degree by degree (not by filtering the (order + 1)^m product, which for 32
+    # inputs at order 1 would visit 4e9 tuples); same lexicographic order
+    rows = [()]
+    for _ in range(n_vars):
+        rows = [r + (e,) for r in rows for e in range(order - sum(r) + 1)]
     return np.array(rows, dtype=int).reshape(-1, n_vars)
 
 

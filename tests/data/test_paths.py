@@ -79,3 +79,19 @@ def test_bad_arguments_raise(kwargs):
 
 def test_all_names_listed():
     assert set(PATH_NAMES) == {"path1", "path2", "path12", "pathnew", "path3", "path12-noise"}
+
+
+def test_read_input_path_reads_what_paths_writes_and_refuses_other_encodings(tmp_path):
+    from eme_cosim.data.paths import read_input_path, standard_path
+    from eme_cosim.data.table import write_table
+    from eme_cosim.errors import InputDataError
+    path = tmp_path / "p.csv"
+    write_table(path, standard_path("path3", dt_s=0.5))
+    table = read_input_path(path)
+    assert list(table) == ["time", "W_f", "A_n"] and table.n_rows == 201
+    path.write_bytes(path.read_text().encode("utf-16"))
+    with pytest.raises(InputDataError, match="not UTF-8 text"):
+        read_input_path(path)
+    path.write_text("time,W_f,A_n,W_f\n0,2,0.3,2\n")
+    with pytest.raises(InputDataError, match="W_f repeated"):
+        read_input_path(path)

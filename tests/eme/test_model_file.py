@@ -272,3 +272,21 @@ def test_unhashable_names_are_named_not_a_type_error(field, value):
     data[field] = value
     with pytest.raises(ModelFileError, match=field):
         model_from_dict(data)
+
+
+def test_many_inputs_at_a_low_order_load_quickly():
+    """32 inputs at order 1: 33 terms, but the exponent table used to filter the 2^32-tuple
+    product (a hang); a model file may ask for it."""
+    from eme_cosim.eme.polynomial import exponents
+    table = exponents(32, 1)
+    assert table.shape == (33, 32) and table.sum(axis=1).max() == 1
+    assert table[0].sum() == 0 and table[-1, 0] == 1          # lexicographic: 0...0 first
+
+
+@pytest.mark.parametrize("m", [1, 2, 3, 4])
+def test_exponent_table_keeps_the_papers_lexicographic_order(m):
+    import itertools
+    from eme_cosim.eme.polynomial import exponents
+    for order in range(7):
+        expected = [e for e in itertools.product(range(order + 1), repeat=m) if sum(e) <= order]
+        assert exponents(m, order).tolist() == [list(e) for e in expected]
