@@ -220,7 +220,7 @@ def model_from_dict(data, source="model"):
                 label = name if name_problem(name) is None else shown(name)
                 problems.append(f"domain.{label} is {pair!r}; expected a finite span")
     if problems:
-        raise model_file_error(_short(problems), source)
+        raise _error(problems, source)
     expected_units = set(data["states"]) | set(data["inputs"]) | set(data["outputs"])
     for field, given in (("units", units), ("scaling", data["scaling"] or {})):
         # a name no role uses would still travel into generated code and reports
@@ -243,7 +243,7 @@ def model_from_dict(data, source="model"):
         problems.extend(getattr(exc, "problems", [str(exc)]))
         model = None
     if problems:
-        raise model_file_error(_short(problems), source)
+        raise _error(problems, source)
     return model
 
 
@@ -252,9 +252,27 @@ def model_from_dict(data, source="model"):
 MAX_PROBLEM_CHARS = 400
 
 
+def _error(problems, source):
+    """The :class:`ModelFileError` of *problems*: a bounded message, the full list in
+    ``problems``."""
+    err = model_file_error(_short(problems), source)
+    err.problems = list(problems)
+    return err
+
+
 def _short(problems):
-    return [p if len(p) <= MAX_PROBLEM_CHARS else
-            f"{p[:MAX_PROBLEM_CHARS]}... ({len(p)} characters)" for p in problems[:50]]
+    """Problems cut for a one-line message: each to :data:`MAX_PROBLEM_CHARS`, and no more
+    once the list passes five times that."""
+    kept, total = [], 0
+    for k, p in enumerate(problems):
+        if total > 5 * MAX_PROBLEM_CHARS:
+            kept.append(f"and {len(problems) - k} more problem(s)")
+            break
+        if len(p) > MAX_PROBLEM_CHARS:
+            p = f"{p[:MAX_PROBLEM_CHARS]}... ({len(p)} characters)"
+        kept.append(p)
+        total += len(p)
+    return kept
 
 
 def _steady_alpha_problems(data):
