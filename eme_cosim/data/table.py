@@ -39,9 +39,12 @@ MAX_CELL_CHARS = 131072
 MAX_TIME_S = 1.0e7
 
 #: A number cell: optional sign, decimal digits with an optional point, optional exponent;
-#: or nan/inf/infinity (parsed so the message can say "not finite"). ASCII only.
-NUMBER_PATTERN = re.compile(r"[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+#: or nan/inf/infinity (parsed so the message can say "not finite"). ASCII only, and
+#: unambiguous (each cell matches one way), so a failing 131072-digit cell is refused in
+#: linear time.
+NUMBER_PATTERN = re.compile(r"[+-]?(?:(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
                             r"|(?i:nan|inf|infinity))\Z")
+_OUTSIDE_ALPHABET = re.compile(r"[^0-9eE+\-.nNaAiIfFtTyY]")
 
 
 class Table(OrderedDict):
@@ -117,10 +120,12 @@ def read_table(path, required=(), nonnegative=(), time_column=None, min_rows=1):
         required.insert(0, time_column)
     checked = set(required) | set(nonnegative)
     for col_index, name in enumerate(header):
-        values = np.empty(len(data))
-        for row_index, (_, row) in enumerate(data):
-            values[row_index] = _parse_cell(row[col_index].strip(), path, name, row_index,
-                                            strict=name in checked)
+        cells = [row[col_index].strip() for _, row in data]
+        strict = name in checked
+        values = _parse_column(cells) if strict else None
+        if values is None or not np.all(np.isfinite(values)):
+            values = np.array([_parse_cell(cell, path, name, row_index, strict)
+                               for row_index, cell in enumerate(cells)], dtype=float)
         table[name] = values
     table.require(required, source=path)
     for name in nonnegative:
@@ -151,7 +156,7 @@ def _csv_rows(path):
     rows = []
     try:
         for row in reader:
-            if row and any(cell.strip() for cell in row):
+            if row and (row[0].strip() or any(cell.strip() for cell in row)):
                 rows.append((reader.line_num, row))
     except csv.Error as exc:
         raise InputDataError(f"{path}: line {reader.line_num}: CSV syntax error ({exc}); "
@@ -170,6 +175,21 @@ def _check_header(header, path):
     if repeated:
         raise InputDataError(f"{path}: column name(s) {', '.join(repeated)} repeated in the "
                              f"header; expected distinct column names")
+
+
+def _parse_column(cells):
+    """All *cells* as floats if each one is a number of :data:`NUMBER_PATTERN`, else ``None``.
+
+    The fast path of reading (a 100 000-row file): Python's ``float`` parses exactly that
+    grammar once underscores and non-ASCII characters are excluded, so one scan for a
+    character outside the grammar's alphabet replaces a regex match per cell.
+    """
+    if _OUTSIDE_ALPHABET.search("".join(cells)):
+        return None
+    try:
+        return np.array([float(cell) for cell in cells])
+    except ValueError:
+        return None
 
 
 def _parse_cell(cell, path, column, row_index, strict):

@@ -140,3 +140,21 @@ def test_nonnegative_column_is_checked_even_if_not_required(tmp_path):
 def test_epoch_scale_time_is_refused_but_long_records_are_fine(tmp_path):
     path = _write(tmp_path, "time,W_f\n0,1\n9.9e6,1\n")
     assert read_table(path, time_column="time")["time"][-1] == 9.9e6
+
+
+@pytest.mark.parametrize("cell", ["inf", "-Infinity", "nan", "+NaN", "1.e5", ".5E-3", "1e", ".",
+                                  "e5", "in", "infinit", "1e5e", "--1", "1+", "+-1", "1.2.3",
+                                  "NaNa", "5.", "-.5", "0e0", "1E+07"])
+def test_fast_column_path_agrees_with_the_number_grammar(tmp_path, cell):
+    """Columns are parsed with float() after an alphabet check; on that alphabet float()
+    accepts exactly NUMBER_PATTERN."""
+    from eme_cosim.data.table import NUMBER_PATTERN
+    path = _write(tmp_path, f"x,y\n{cell},1\n1,1\n")
+    if NUMBER_PATTERN.match(cell) and np.isfinite(float(cell)):
+        assert read_table(path, required=["x"])["x"][0] == float(cell)
+    elif NUMBER_PATTERN.match(cell):
+        with pytest.raises(InputDataError, match="is not finite"):
+            read_table(path, required=["x"])
+    else:
+        with pytest.raises(InputDataError, match="is not a number"):
+            read_table(path, required=["x"])
