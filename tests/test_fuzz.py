@@ -373,6 +373,72 @@ def test_cli_succeeds_or_fails_with_one_line(cli_files, data):
             _check_output(out, status, err)
 
 
+@pytest.fixture(scope="module")
+def identify_files(tmp_path_factory):
+    """Steady and dynamic CSVs of the alpha = W_f, A_n preset, and broken variants."""
+    import numpy as np
+
+    from eme_cosim.data.paths import normalised_path
+    from eme_cosim.data.table import Table, write_table
+    folder = tmp_path_factory.mktemp("fuzz_identify")
+    plant = EMEModel.load(PRESET)
+    alphas = [[i / 7, j / 7] for i in range(8) for j in range(8)]
+    steady = Table((v, np.array([plant.equilibrium(a)[v] for a in alphas]))
+                   for v in plant.variables)
+    write_table(folder / "steady.csv", steady)
+    t, wf, an = normalised_path("pathnew", dt_s=0.05)
+    dyn = plant.simulate(Table(time=t, W_f=wf, A_n=an), dt_max_s=0.01)
+    write_table(folder / "dyn.csv", dyn)
+    write_table(folder / "dyn_short.csv", Table((k, v[:2]) for k, v in dyn.items()))
+    write_table(folder / "dyn_const.csv", Table((k, v if k != "n_LC" else v * 0 + 0.5)
+                                                for k, v in dyn.items()))
+    write_table(folder / "steady_copy.csv", Table((k, v if k != "n_LC" else steady["n_HC"])
+                                                  for k, v in steady.items()))
+    text = (folder / "steady.csv").read_text()
+    (folder / "steady_dup.csv").write_text(text.replace("EPR", "n_LC", 1))
+    (folder / "steady_u16.csv").write_bytes(text.encode("utf-16"))
+    return folder
+
+
+NAME_LISTS = st.sampled_from(["W_f,A_n", "n_HC,A_n", "n_LC,A_n", "W_f", "EPR,A_n", "W_f,W_f",
+                              "n_HC,n_LC", "", "a*/b,A_n", "W_f,A_n,n_HC", "x\x00,A_n"])
+
+
+@fuzz_settings(25)
+@given(data=st.data())
+def test_cli_identify_succeeds_or_fails_with_one_line(identify_files, data):
+    def f(name):
+        return str(identify_files / name)
+    steady = data.draw(st.sampled_from(["steady.csv", "steady.csv", "steady_copy.csv",
+                                        "steady_dup.csv", "steady_u16.csv", "dyn.csv"]))
+    dynamic = data.draw(st.lists(st.sampled_from(["dyn.csv", "dyn.csv", "dyn_short.csv",
+                                                  "dyn_const.csv", "steady.csv"]),
+                                 min_size=1, max_size=2))
+    argv = ["identify", "--steady", f(steady), "--alpha", data.draw(NAME_LISTS),
+            "--scaling", data.draw(st.sampled_from(["none", "minmax"]))]
+    for d in dynamic:
+        argv += ["--dynamic", f(d)]
+    if data.draw(st.booleans()):
+        argv += ["--em-order", data.draw(st.sampled_from(["0", "1", "2", "4", "10", "11", "-1",
+                                                          "100000", "1e3", "x"]))]
+    for option in ("--states", "--inputs", "--outputs"):
+        if data.draw(st.integers(0, 3)) == 0:
+            argv += [option, data.draw(NAME_LISTS)]
+    with tempfile.TemporaryDirectory() as folder:
+        out = pathlib.Path(folder) / "m.json"
+        out.write_text(SENTINEL)
+        status, err = _run_in_process(argv + ["--out", str(out)])
+        assert status in (0, 2), (argv, status, err)
+        if status == 2:
+            error_lines = [line for line in err.splitlines()
+                           if line.strip() and not line.startswith(("usage:", " "))]
+            assert len(error_lines) == 1 and "Traceback" not in err, (argv, err)
+            assert out.read_text() == SENTINEL, f"output replaced on failure: {err!r}"
+        else:
+            json.loads(out.read_text(), parse_constant=lambda token: pytest.fail(token))
+            EMEModel.load(out)
+
+
 # a few end-to-end cases in a real process: the exit status and stderr as a user sees them
 SUBPROCESS_CASES = [
     ["simulate", "--model", "{fmu}", "--input", "{norm}", "--out", "{out}.csv"],
