@@ -32,8 +32,9 @@ def survey_grid(domain, alpha_names, steady_alpha=None, points=DENSE_POINTS):
     """:func:`dense_grid` restricted to the convex hull of *steady_alpha* (if given)."""
     grid = dense_grid(domain, alpha_names, points)
     steady_alpha = None if steady_alpha is None else np.asarray(steady_alpha, dtype=float)
-    if steady_alpha is None or len(steady_alpha) <= len(alpha_names) + 1:
-        return grid
+    if (steady_alpha is None or len(alpha_names) < 2
+            or len(steady_alpha) <= len(alpha_names) + 1):
+        return grid             # one scheduling variable: the hull is the domain interval
     from scipy.spatial import Delaunay, QhullError
     spans = np.array([domain[a][1] - domain[a][0] for a in alpha_names])
     try:

@@ -169,7 +169,7 @@ class Turbofan:
     INPUTS = INPUTS
     STATES = STATES
 
-    def __init__(self, definition, maps_dir, scaling=None, source="engine definition"):
+    def __init__(self, definition, maps_dir, scaling=None, source="turbofan.json"):
         problems = definition_problems(definition)
         if problems:
             raise data_file_error("engine definition", source, problems)

@@ -305,3 +305,11 @@ def test_em_order_is_bounded_before_fitting(wf_data, order, fragment):
     plant, steady, dyn = wf_data
     with pytest.raises(IdentificationError, match=fragment):
         identify(steady, [dyn], alpha=plant.alpha, scaling="none", em_order=order)
+
+
+def test_one_scheduling_variable_survey_grid():
+    """Found by tests/test_fuzz.py (identify --alpha W_f --inputs W_f): the convex hull of
+    one-dimensional steady points was a scipy ValueError (Need at least 2-D data)."""
+    points = np.linspace(0.2, 0.8, 7)[:, None]
+    grid = stability.survey_grid({"W_f": (0.2, 0.8)}, ("W_f",), points, points=5)
+    np.testing.assert_allclose(grid[:, 0], [0.2, 0.35, 0.5, 0.65, 0.8])
