@@ -29,7 +29,7 @@ Runtime module: standard library, numpy, ``..errors`` and ``..data`` only.
 import json
 import math
 
-from ..data.names import name_problem, shown
+from ..data.names import NAME_RULE, name_problem, shown
 from ..data.scaling import Normalisation
 from ..errors import ModelFileError
 from .model import DOMAIN_MARGIN, EMEModel, model_file_error
@@ -223,11 +223,12 @@ def model_from_dict(data, source="model"):
         raise _error(problems, source)
     expected_units = set(data["states"]) | set(data["inputs"]) | set(data["outputs"])
     for field, given in (("units", units), ("scaling", data["scaling"] or {})):
-        # a name no role uses would still travel into generated code and reports
-        extra = sorted(shown(k) for k in set(given) - expected_units)
-        if extra:
-            problems.append(f"{field} has unknown name(s) {', '.join(extra[:10])}; expected "
-                            f"only states, inputs and outputs")
+        # entries for other variables are allowed (the study stores every engine unit), but
+        # a key still travels into generated code and reports: it obeys the name grammar
+        bad = sorted(shown(k) for k in set(given) - expected_units if name_problem(k))
+        if bad:
+            problems.append(f"{field} has invalid name(s) {', '.join(bad[:10])}; expected "
+                            f"{NAME_RULE}")
     missing_units = sorted(expected_units - set(units))
     if missing_units:
         problems.append(f"units lacks {', '.join(missing_units)}")

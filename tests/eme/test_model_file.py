@@ -233,7 +233,7 @@ def test_steady_alpha_within_the_margin_is_accepted():
     ("scaling", {"W_f": [-1e308, 1e308]}, "scaling range of W_f is [-1e+308, 1e+308]"),
     ("scaling", {"W_f": ["1", "2"]}, "scaling range of W_f is ['1', '2']"),
     ("scaling", {"W_f": [True, 2]}, "scaling range of W_f is [True, 2]"),
-    ("scaling", {"\x1b[2J": [0, 1]}, "scaling has unknown name(s) '\\x1b[2J'"),
+    ("scaling", {"\x1b[2J": [0, 1]}, "scaling has invalid name(s) '\\x1b[2J'"),
     ("format", "x" * 10 ** 6, "format is 'xxxx"),
 ])
 def test_absurd_numbers_and_hostile_text_are_named_briefly(field, value, fragment):
@@ -290,3 +290,14 @@ def test_exponent_table_keeps_the_papers_lexicographic_order(m):
     for order in range(7):
         expected = [e for e in itertools.product(range(order + 1), repeat=m) if sum(e) <= order]
         assert exponents(m, order).tolist() == [list(e) for e in expected]
+
+
+def test_units_and_scaling_may_describe_other_variables_with_valid_names():
+    """The study's models carry the units of every engine output (T_t4, F_n, ...)."""
+    data = _good()
+    data["units"]["T_t4"] = "K"
+    data["scaling"] = None
+    assert model_from_dict(data).units["T_t4"] == "K"
+    data["units"]["T t4*/"] = "K"
+    with pytest.raises(ModelFileError, match="units has invalid name"):
+        model_from_dict(data)
