@@ -81,8 +81,11 @@ class Structure:
             dup = sorted({v for v in names if name_problem(v) is None and names.count(v) > 1})
             if dup:
                 found.append(f"{field} repeats {', '.join(dup)}; expected distinct names")
-        # invalid names are reported above: the messages below print valid names only
-        both = sorted(v for v in set(self.states) & set(self.inputs) if name_problem(v) is None)
+        if any(name_problem(v) is not None
+               for names in (self.states, self.inputs, self.outputs, self.alpha) for v in names):
+            # the checks below print names: only once every name is known to be plain
+            return found
+        both = sorted(set(self.states) & set(self.inputs))
         if both:
             found.append(f"states and inputs share {', '.join(both)}; expected disjoint roles")
         out_in = sorted(v for v in set(self.outputs) & set(self.inputs)

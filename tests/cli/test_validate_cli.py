@@ -124,7 +124,8 @@ def test_an_input_inside_the_report_folder_is_refused(tmp_path, synthetic_fmu, c
 
 def test_a_huge_time_gap_is_refused_not_allocated(tmp_path, synthetic_fmu, capsys):
     inp = tmp_path / "gap.csv"
-    write_table(inp, Table(time=np.array([0.0, 1e9]), W_f=np.array([1.0, 1.0]),
+    write_table(inp, Table(time=np.array([0.0, 9e6]),  # |time| <= MAX_TIME_S
+ W_f=np.array([1.0, 1.0]),
                            A_n=np.array([0.2, 0.2])))
     status = main(["validate", "--reference", str(synthetic_fmu.path), "--candidate",
                    str(synthetic_fmu.path), "--input", str(inp), "--out", str(tmp_path / "r"),
