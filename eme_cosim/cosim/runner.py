@@ -163,8 +163,11 @@ class FmuRunner:
         return {n: (r["low"], r["high"]) for n, r in ranges.items() if len(r) == 2}
 
     def unit(self, name):
-        """Unit of variable *name* (``""`` when none)."""
-        return self.variables[name].unit or ""
+        """Unit of variable *name* (its own or its declared type's; ``""`` when none)."""
+        var = self.variables[name]
+        declared = getattr(var, "declaredType", None)
+        return var.unit or (getattr(declared, "unit", None) if declared is not None else None) \
+            or ""
 
     # ------------------------------------------------------------------ calls
     def _call(self, function, call):

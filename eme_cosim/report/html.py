@@ -90,8 +90,8 @@ def page(title, sections):
             + "\n".join(parts) + "</body></html>\n")
 
 
-def validation_page(title, metrics, images, log=()):
-    """The report of a side-by-side validation (see :mod:`eme_cosim.cosim.harness`).
+def validation_page(title, metrics, images, log=(), limits=None, failed=None):
+    """The report of a side-by-side validation (see :mod:`eme_cosim.cosim.report`).
 
     Parameters
     ----------
@@ -102,12 +102,16 @@ def validation_page(title, metrics, images, log=()):
         Captions and PNG files.
     log : sequence of str
         The FMUs' log messages (shown, at most :data:`MAX_LOG_LINES` of them).
+    limits : mapping, optional
+        Pass/fail limits (``validate --fail-on``).
+    failed : list of dict, optional
+        The limits exceeded (:func:`eme_cosim.cosim.limits.failures`).
     """
     ref = metrics["reference"]
     settings = metrics.get("settings", {})
     timing_rows = [[pathlib.Path(ref["fmu"]).stem, "reference", ref["wall_s"],
                     ref["realtime_factor"]]]
-    metric_rows = []
+    metric_rows, band_rows, unit_rows = [], [], []
     for name, entry in metrics["candidates"].items():
         timing_rows.append([name, "candidate", entry["wall_s"], entry["realtime_factor"]])
         for output, m in entry["outputs"].items():
@@ -115,6 +119,21 @@ def validation_page(title, metrics, images, log=()):
             worst = max((abs(v) for v in plateaus if v is not None), default=None)
             metric_rows.append([name, output, m["sse"], m["rmse"], r2_number(m["r2"]), m["max_abs"],
                                 m["fit_percent"], len(plateaus), worst])
+            band = m.get("band")
+            if band:
+                band_rows.append([name, output, band["samples_outside"], band["samples"],
+                                  band["max_excess"],
+                                  "-" if band["first_outside_s"] is None
+                                  else number(band["first_outside_s"]),
+                                  "pass" if band["passed"] else "FAIL"])
+            unit, norm = m.get("unit", {}), m.get("normalisation", {})
+            if unit or norm:
+                converted = (f"x {number(unit['factor'], 8)} + {number(unit['offset'], 8)}"
+                             if unit.get("converted") else "-")
+                unit_rows.append([name, output, escape(unit.get("reference", "") or "-"),
+                                  escape(unit.get("candidate", "") or "-"), converted,
+                                  escape(norm.get("source", "")), norm.get("low", "-"),
+                                  norm.get("high", "-")])
     intro = (f"<p>Reference <b>{escape(pathlib.Path(ref['fmu']).name)}</b> and "
              f"{len(metrics['candidates'])} candidate FMU(s) driven in lockstep with fmpy, "
              f"communication step {number(settings.get('step_s', ''))} s, "
@@ -123,9 +142,16 @@ def validation_page(title, metrics, images, log=()):
              f"Errors are in normalised units ({escape(settings.get('units', ''))}).</p>")
     sections = [
         ("", intro),
+        *([("Limits", _limits_html(limits, failed))] if limits else []),
         ("Accuracy (normalised units)", table(
             ["candidate", "output", "SSE", "RMSE", "R²", "max |error|", "fit %",
              "plateaus", "max |plateau error|"], metric_rows, name_columns=2)),
+        ("Tolerance band", _band_intro(settings.get("band")) + table(
+            ["candidate", "output", "samples outside", "samples", "max excess",
+             "first outside [s]", "verdict"], band_rows, name_columns=2)),
+        ("Units and normalisation", table(
+            ["candidate", "output", "reference unit", "candidate unit", "conversion",
+             "normalisation", "low", "high"], unit_rows, name_columns=2)),
         ("Speed", table(["FMU", "role", "wall time [s]", "real-time factor"], timing_rows,
                         name_columns=2)),
         ("Figures", "".join(image(path, caption) for caption, path in images)),
@@ -135,6 +161,23 @@ def validation_page(title, metrics, images, log=()):
 
 
 MAX_LOG_LINES = 50
+
+
+def _band_intro(band):
+    if not band:
+        return ""
+    return (f"<p>Band half-width {number(band['abs'])} (normalised) + {number(band['rel'])} "
+            f"× |reference|, time-shift tolerance ±{number(band['shift_s'])} s.</p>")
+
+
+def _limits_html(limits, failed):
+    given = ", ".join(escape(k if k == "band" else f"{k}={v:g}") for k, v in limits.items())
+    if not failed:
+        return f"<p>Limits {given}: <b>all met</b>.</p>"
+    rows = [[r["candidate"], r["output"], r["metric"], number(r["value"]),
+             number(r["limit"])] for r in failed]
+    return (f"<p>Limits {given}: <b>{len(failed)} exceeded</b>.</p>"
+            + table(["candidate", "output", "metric", "value", "limit"], rows, name_columns=3))
 
 
 def _log_html(log):

@@ -71,14 +71,31 @@ def plot_response(time_s, output, reference_name, reference, candidates, path):
     return path
 
 
-def plot_inputs(time_s, inputs, path):
-    """The input histories (physical units) as two stacked panels."""
+def plot_inputs(time_s, inputs, path, units=None):
+    """The input histories (physical units) as stacked panels.
+
+    Parameters
+    ----------
+    time_s : array_like
+        Time [s].
+    inputs : mapping of str to array_like
+        Input histories.
+    path : path-like
+        PNG to write.
+    units : mapping of str to str, optional
+        Unit of each input (default: ``W_f`` kg/s, ``A_n`` m²).
+
+    Returns
+    -------
+    pathlib.Path
+    """
     plt = _pyplot()
-    fig, axes = plt.subplots(len(inputs), 1, figsize=(7.0, 3.6), sharex=True)
-    units = {"W_f": "kg/s", "A_n": "m$^2$"}
+    fig, axes = plt.subplots(len(inputs), 1, figsize=(7.0, 1.2 + 1.2 * len(inputs)),
+                             sharex=True)
+    units = units or {"W_f": "kg/s", "A_n": "m$^2$"}
     for ax, (name, values) in zip(np.atleast_1d(axes), inputs.items()):
         ax.plot(time_s, values, color="black", linewidth=1.2)
-        ax.set_ylabel(f"{name} [{units.get(name, '')}]")
+        ax.set_ylabel(f"{name} [{units.get(name, '') or '-'}]")
         ax.grid(True, alpha=0.3)
     np.atleast_1d(axes)[-1].set_xlabel("time [s]")
     fig.tight_layout()
@@ -88,7 +105,8 @@ def plot_inputs(time_s, inputs, path):
     return path
 
 
-def plot_side_by_side(time_s, inputs, reference_name, reference, candidates, out_dir):
+def plot_side_by_side(time_s, inputs, reference_name, reference, candidates, out_dir,
+                      input_units=None):
     """Inputs figure and one figure per output compared (``plot_<output>.png``).
 
     Parameters
@@ -102,6 +120,8 @@ def plot_side_by_side(time_s, inputs, reference_name, reference, candidates, out
     candidates : mapping of str to mapping
         Candidate -> (output -> normalised values).
     out_dir : path-like
+    input_units : mapping of str to str, optional
+        Units of the inputs (for the axis labels).
 
     Returns
     -------
@@ -109,7 +129,7 @@ def plot_side_by_side(time_s, inputs, reference_name, reference, candidates, out
         ``(caption, path)`` in display order.
     """
     out_dir = pathlib.Path(out_dir)
-    images = [("Inputs", plot_inputs(time_s, inputs, out_dir / "inputs.png"))]
+    images = [("Inputs", plot_inputs(time_s, inputs, out_dir / "inputs.png", input_units))]
     for output, values in reference.items():
         shown = {name: outs[output] for name, outs in candidates.items() if output in outs}
         if not shown:
@@ -117,4 +137,84 @@ def plot_side_by_side(time_s, inputs, reference_name, reference, candidates, out
         path = plot_response(time_s, output, reference_name, values, shown,
                              out_dir / f"plot_{output}.png")
         images.append((f"{output}: responses (normalised) and absolute error", path))
+    return images
+
+
+def plot_band(time_s, output, reference_name, reference, lower, upper, candidates, path):
+    """One output's tolerance band: the band shaded, reference and candidates, and every
+    candidate sample outside the band marked.
+
+    Parameters
+    ----------
+    time_s : array_like
+        Time [s].
+    output : str
+        Output name (for labels).
+    reference_name : str
+        Legend label of the reference.
+    reference, lower, upper : array_like
+        Reference values and the band's limits (normalised).
+    candidates : mapping of str to (array_like, array_like)
+        Candidate name -> (values, boolean mask of the samples outside the band).
+    path : path-like
+        PNG to write.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 3.8))
+    time_s = np.asarray(time_s)
+    ax.fill_between(time_s, lower, upper, color="0.85", label="tolerance band", step=None)
+    ax.plot(time_s, reference, label=f"{reference_name} (reference)", **REFERENCE_STYLE)
+    for k, (name, (values, outside)) in enumerate(candidates.items()):
+        colour = CANDIDATE_COLOURS[k % len(CANDIDATE_COLOURS)]
+        values, outside = np.asarray(values), np.asarray(outside, dtype=bool)
+        ax.plot(time_s, values, "--", color=colour, linewidth=1.1,
+                label=f"{name}: {int(outside.sum())} samples outside")
+        if outside.any():
+            ax.plot(time_s[outside], values[outside], "x", color=colour, markersize=4)
+    ax.set_ylabel(f"{LABELS.get(output, output)} (normalised)")
+    ax.set_xlabel("time [s]")
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    path = pathlib.Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_bands(time_s, reference_name, reference, candidates, bands, out_dir):
+    """One band figure per compared output (``band_<output>.png``).
+
+    Parameters
+    ----------
+    time_s : array_like
+        Time [s].
+    reference_name : str
+        Legend label of the reference.
+    reference : mapping of str to array_like
+        Output -> normalised reference values.
+    candidates : mapping of str to mapping
+        Candidate -> (output -> normalised values).
+    bands : mapping
+        Output -> ``(lower, upper, {candidate: outside mask})``.
+    out_dir : path-like
+        Folder of the PNG files.
+
+    Returns
+    -------
+    list of (str, pathlib.Path)
+        ``(caption, path)`` in display order.
+    """
+    out_dir = pathlib.Path(out_dir)
+    images = []
+    for output, (lower, upper, outside) in bands.items():
+        shown = {name: (candidates[name][output], mask) for name, mask in outside.items()}
+        path = plot_band(time_s, output, reference_name, reference[output], lower, upper,
+                         shown, out_dir / f"band_{output}.png")
+        images.append((f"{output}: tolerance band around the reference (normalised), "
+                       f"samples outside marked", path))
     return images

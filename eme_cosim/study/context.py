@@ -4,7 +4,7 @@ import dataclasses
 import pathlib
 import time
 
-from ..cosim.harness import json_safe
+from ..cosim.report import json_safe
 from ..data.atomic import write_json
 from ..progress import Progress, stage
 

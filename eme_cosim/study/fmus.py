@@ -4,7 +4,8 @@ run the fmpy side-by-side harness on path12 and path3."""
 import logging
 import pathlib
 
-from ..cosim.harness import run_side_by_side, write_report
+from ..cosim.report import write_report
+from ..cosim.sidebyside import run_side_by_side
 from ..errors import FMUBuildError
 from ..fmu.pythonfmu_build import build_eme_fmu, build_ncl_fmu, validate
 from .identification import case_label

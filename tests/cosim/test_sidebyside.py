@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from drive import run_fmpy
-from eme_cosim.cosim.harness import communication_grid, run_side_by_side, write_report
+from eme_cosim.cosim.report import write_report
+from eme_cosim.cosim.sidebyside import communication_grid, run_side_by_side
 from eme_cosim.data.paths import standard_path
 from eme_cosim.data.table import Table
 from eme_cosim.errors import InputDataError
@@ -145,7 +146,7 @@ def test_html_report_is_self_contained(report):
     out, metrics, _ = report
     text = (out / "index.html").read_text()
     images = text.count('src="data:image/png;base64,')
-    assert images == 4  # inputs + three outputs
+    assert images == 7  # inputs + three outputs + three bands
     assert "http://" not in text and "https://" not in text and "<script" not in text
     start = text.index('src="data:image/png;base64,') + len('src="data:image/png;base64,')
     data = base64.b64decode(text[start:text.index('"', start)])
@@ -189,7 +190,8 @@ def test_normalised_inputs_need_ranges_from_an_fmu(preset_fmus):
 
 
 def test_normalised_outputs_prefer_the_reference_ranges():
-    from eme_cosim.cosim.harness import FmuRun, normalised_outputs
+    from eme_cosim.cosim.compare import compared_outputs
+    from eme_cosim.cosim.sidebyside import FmuRun
     ref = FmuRun("ref", "ref.fmu", {"n_HC": np.array([10.0, 20.0]),
                                     "n_HC_norm": np.array([0.0, 1.0]),
                                     "alpha_n_HC_norm": np.array([0.0, 1.0])},
@@ -199,14 +201,17 @@ def test_normalised_outputs_prefer_the_reference_ranges():
                       {}, {"n_HC": (0.0, 100.0)}, 1.0, 1.0, [])
     normalised = FmuRun("c2", "c2.fmu", {"n_HC_norm": np.array([0.25, 0.75])}, {}, {}, 1.0,
                         1.0, [])
-    assert normalised_outputs(physical, ref)["n_HC"].tolist() == [0.5, 1.0]
-    assert normalised_outputs(normalised, ref)["n_HC"].tolist() == [0.25, 0.75]
-    assert list(normalised_outputs(ref, ref)) == ["n_HC"]
+    [p] = compared_outputs(ref, physical)
+    assert p.name == "n_HC" and p.candidate.tolist() == [0.5, 1.0]
+    assert p.reference.tolist() == [0.0, 1.0]
+    [p] = compared_outputs(ref, normalised)
+    assert p.candidate.tolist() == [0.25, 0.75]
+    assert [c.name for c in compared_outputs(ref, ref)] == ["n_HC"]
 
 
 # --- report placement and standard JSON (issue 15), on a synthetic run (no FMU needed) -----
 def _synthetic_result(constant=False):
-    from eme_cosim.cosim.harness import FmuRun, SideBySide
+    from eme_cosim.cosim.sidebyside import FmuRun, SideBySide
 
     t = np.arange(0.0, 3.0, 0.5)
     ref_y = np.full(t.size, 0.4) if constant else np.linspace(0.1, 0.9, t.size)
@@ -283,7 +288,7 @@ def test_undefined_metrics_are_null_with_a_reason_in_every_file(tmp_path):
 
 
 def test_communication_points_are_bounded():
-    from eme_cosim.cosim.harness import MAX_COMMUNICATION_POINTS
+    from eme_cosim.cosim.sidebyside import MAX_COMMUNICATION_POINTS
 
     table = Table(time=np.array([0.0, 1e9]), W_f=np.array([1.0, 1.0]), A_n=np.array([0.2, 0.2]))
     # before issue 15: numpy tried to allocate 745 GiB
