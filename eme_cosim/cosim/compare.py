@@ -277,6 +277,16 @@ def shared_outputs(ref, cand):
 def _pair(ref, cand, base, ref_key, ranges):
     y_ref = np.asarray(ref.outputs[ref_key], dtype=float)
     if ref_key != base:                       # the reference has X_norm only (a preset)
+        rng = ranges.get(base) or ref.ranges.get(base)
+        if base in cand.outputs and rng is not None:
+            # a physical candidate on the scale of the range the reference carries
+            low, high = rng
+            info = {"unit": {"reference": "1 (normalised output)",
+                             "candidate": cand.units.get(base, ""), "converted": False},
+                    "normalisation": {"source": FROM_FILE if base in ranges else FROM_FMU,
+                                      "low": float(low), "high": float(high)}}
+            y = np.asarray(cand.outputs[base], dtype=float)
+            return Compared(base, y_ref, (y - low) / (high - low), np.abs(y_ref), info)
         if ref_key not in cand.outputs:
             return None
         info = {"unit": {"reference": "1", "candidate": "1", "converted": False},
