@@ -67,7 +67,8 @@ class FmuRun:
     variables : dict
         ``common name -> the FMU's own variable name`` where the name map renamed one.
     unset_inputs : list of str
-        FMU inputs the input table does not drive (held at their start values).
+        FMU inputs (its own names) the input table does not drive (held at their start
+        values).
     """
 
     name: str
@@ -305,7 +306,7 @@ class _Driven:
                                  f"(nor its _norm form) for the input table's column(s); the FMU's "
                                  f"inputs are {have}; expected every table column among them, "
                                  f"or a name map (--map {self.path.name}:FMU_NAME=COLUMN)")
-        self.unset_inputs = [self.common[v] for v in self.runner.inputs if v not in mapping]
+        self.unset_inputs = [v for v in self.runner.inputs if v not in mapping]
         return mapping
 
     def values(self, inputs, k):

@@ -12,6 +12,8 @@ import math
 import zipfile
 from xml.etree import ElementTree as ET
 
+import pytest
+
 #: Steady values in rad/s and 1: ``N = c0 + c1 Wf + c2 A8``.
 STEADY = {"N1": (300.0, 400.0, -200.0), "N2": (800.0, 300.0, 100.0), "EPR": (1.0, 1.2, -1.5)}
 
@@ -141,3 +143,31 @@ def expected_outputs(time_s, wf, a8, tau):
                  + (v - (STEADY[n][0] + STEADY[n][1] * wf[k] + STEADY[n][2] * a8[k])) * keep
                  for n, v in x.items()}
     return rows
+
+
+#: ``<Unit>`` of a unit no table knows, declared with its BaseUnit (1000 rpm).
+KRPM = ('<Unit name="krpm"><BaseUnit rad="1" s="-1" factor="{:.17g}"/></Unit>'
+        .format(1000 * 2 * math.pi / 60))
+#: Name map of every toy onto the NCL/EME names.
+TO_NCL = {"Wf": "W_f", "A8": "A_n", "N2": "n_HC", "N1": "n_LC"}
+#: Name map of the toys' inputs onto the input table's columns.
+INPUTS = {"Wf": "W_f", "A8": "A_n"}
+
+
+def _toys(folder):
+    return {
+        "toy_a": build_toy(folder, "toy_a"),
+        "toy_rpm": build_toy(folder, "toy_rpm", speed_unit="rpm", scale=60 / (2 * math.pi)),
+        "toy_krpm": build_toy(folder, "toy_krpm", tau=0.8, speed_unit="krpm",
+                              scale=60 / (2 * math.pi) / 1000, definitions=KRPM),
+        "toy_kelvin": build_toy(folder, "toy_kelvin", units={"Wf": "kg/s", "A8": "m2",
+                                                             "N1": "K", "N2": "rad/s",
+                                                             "EPR": "1"}),
+    }
+
+
+@pytest.fixture(scope="session")
+def toy_fmus(tmp_path_factory):
+    """``{name: path}``: ``toy_a`` (rad/s, tau 0.5 s), ``toy_rpm`` (the same in rpm),
+    ``toy_krpm`` (krpm declared with a BaseUnit, tau 0.8 s), ``toy_kelvin`` (N1 in K)."""
+    return _toys(tmp_path_factory.mktemp("toys"))
