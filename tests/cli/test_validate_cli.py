@@ -132,3 +132,92 @@ def test_a_huge_time_gap_is_refused_not_allocated(tmp_path, synthetic_fmu, capsy
     err = capsys.readouterr().err
     assert status == 2 and err.count("\n") == 1 and "communication points" in err
     assert not (tmp_path / "r").exists()
+
+
+# --- issue 17: any FMUs, --map, --fail-on ------------------------------------------------------
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "cosim"))
+from toy_fmus import toy_fmus  # noqa: E402,F401
+
+
+@pytest.fixture()
+def toy_input(tmp_path):
+    """W_f and A_n steps over 3 s."""
+    t = np.arange(0.0, 3.0 + 1e-9, 0.5)
+    path = tmp_path / "toy_input.csv"
+    write_table(path, Table(time=t, W_f=np.where(t < 1.0, 1.8, 2.1), A_n=np.full(t.size, 0.28)))
+    return path
+
+
+def _toy_args(toy_fmus, toy_input, out, candidate="toy_rpm", *extra):
+    return ["validate", "--reference", str(toy_fmus["toy_a"]), "--candidate",
+            str(toy_fmus[candidate]), "--input", str(toy_input), "--out", str(out), "--step",
+            "0.05", "--quiet", "--map", "toy_a.fmu:Wf=W_f,A8=A_n",
+            "--map", f"{toy_fmus[candidate]}:Wf=W_f,A8=A_n", *extra]
+
+
+def test_fail_on_limits_met_is_exit_0(tmp_path, toy_fmus, toy_input, capsys):
+    out = tmp_path / "r"
+    assert main(_toy_args(toy_fmus, toy_input, out, "toy_rpm", "--fail-on",
+                          "rmse=1e-9,max_abs=1e-9,band")) == 0
+    text = capsys.readouterr().out
+    assert "every --fail-on limit met" in text
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["candidates"]["toy_rpm"]["outputs"]["N1"]["unit"]["converted"] is True
+
+
+def test_fail_on_limit_exceeded_is_exit_1_with_the_table(tmp_path, toy_fmus, toy_input, capsys):
+    out = tmp_path / "r"
+    status = main(_toy_args(toy_fmus, toy_input, out, "toy_krpm", "--fail-on",
+                            "rmse=0.01,band", "--band", "abs=0.01,shift=0", "--outputs", "N2"))
+    captured = capsys.readouterr()
+    assert status == 1 and captured.err == ""
+    lines = captured.out.splitlines()
+    start = lines.index("validate: 2 limit(s) exceeded (--fail-on):")
+    assert lines[start + 1].split() == ["candidate", "output", "metric", "value", "limit"]
+    assert lines[start + 2].split()[:3] == ["toy_krpm", "N2", "rmse"]
+    assert lines[start + 3].split()[:3] == ["toy_krpm", "N2", "band"]
+    assert (out / "index.html").is_file() and "exceeded" in (out / "index.html").read_text()
+    assert (out / "band_N2.png").is_file() and not (out / "band_N1.png").exists()
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--fail-on", "rmse=x"], "--fail-on: limits 'rmse=x': 'x' for 'rmse' is not a number"),
+    (["--fail-on", "rsme=0.1"], "unknown metric 'rsme'"),
+    (["--band", "abs=-1"], "abs = '-1' is out of range 0..10"),
+    (["--map", "Wf=W_f"], "--map 'Wf=W_f': no 'FMU:' before the pairs"),
+    (["--map", "toy_c.fmu:Wf=W_f"], "name map for 'toy_c.fmu': not one of the FMUs"),
+    (["--outputs", "N1,bad name"], "--outputs name"),
+])
+def test_bad_options_are_exit_2_one_line(tmp_path, toy_fmus, toy_input, capsys, extra, message):
+    out = tmp_path / "r"
+    assert main(_toy_args(toy_fmus, toy_input, out, "toy_rpm", *extra)) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert not out.exists()
+
+
+def test_incompatible_unit_is_exit_2_naming_it(tmp_path, toy_fmus, toy_input, capsys):
+    out = tmp_path / "r"
+    assert main(_toy_args(toy_fmus, toy_input, out, "toy_kelvin")) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "output N1 of toy_kelvin.fmu" in err and "'K'" in err
+    assert not out.exists()
+
+
+def test_an_input_csv_with_other_columns_drives_fmus_with_those_names(tmp_path, toy_fmus,
+                                                                       capsys):
+    inp = tmp_path / "wf.csv"
+    inp.write_text("time,Wf,A8\n0,1.8,0.28\n1,2.0,0.28\n2,2.0,0.28\n")
+    out = tmp_path / "r"
+    assert main(["validate", "--reference", str(toy_fmus["toy_a"]), "--candidate",
+                 str(toy_fmus["toy_rpm"]), "--input", str(inp), "--out", str(out), "--step",
+                 "0.1", "--quiet"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["settings"]["inputs"] == ["Wf", "A8"]
+    assert metrics["settings"]["input_units"] == {"Wf": "kg/s", "A8": "m2"}
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time,Wf,A8\n0,1.8,0.28\n1,oops,0.28\n")
+    assert main(["validate", "--reference", str(toy_fmus["toy_a"]), "--candidate",
+                 str(toy_fmus["toy_rpm"]), "--input", str(bad), "--out", str(tmp_path / "r2"),
+                 "--quiet"]) == 2
+    assert "column Wf, row 2: value 'oops' is not a number" in capsys.readouterr().err
