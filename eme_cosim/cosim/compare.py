@@ -268,10 +268,14 @@ def shared_outputs(ref, cand):
     -------
     list of str
     """
-    return [b for b, key in _candidates_of(ref)
-            if (key == b and (b in cand.outputs or (b + NORM_SUFFIX in cand.outputs
-                                                    and b in ref.ranges)))
-            or (key != b and key in cand.outputs)]
+    shared = []
+    for base, key in _candidates_of(ref):
+        try:
+            if _pair(ref, cand, base, key, {}) is not None:
+                shared.append(base)
+        except InputDataError:        # shared, but in an incompatible unit
+            shared.append(base)
+    return shared
 
 
 def _pair(ref, cand, base, ref_key, ranges):

@@ -18,6 +18,15 @@ LABELS = {"n_HC": "$n_{HC}$", "n_LC": "$n_{LC}$", "EPR": "$EPR$", "PR_C": "$PR_C
           "T_t4": "$T_{t4}$", "F_n": "$F_n$", "SM_fan": "$SM_{fan}$", "SM_HPC": "$SM_{HPC}$"}
 
 
+def _save(plt, fig, path):
+    """Lay out *fig*, write it to the PNG *path*, close it; returns the path."""
+    fig.tight_layout()
+    path = pathlib.Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def _pyplot():
     import matplotlib
     matplotlib.use("Agg")
@@ -64,11 +73,7 @@ def plot_response(time_s, output, reference_name, reference, candidates, path):
     bottom.set_ylabel("absolute error")
     bottom.set_xlabel("time [s]")
     bottom.grid(True, alpha=0.3)
-    fig.tight_layout()
-    path = pathlib.Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_inputs(time_s, inputs, path, units=None):
@@ -98,11 +103,7 @@ def plot_inputs(time_s, inputs, path, units=None):
         ax.set_ylabel(f"{name} [{units.get(name, '') or '-'}]")
         ax.grid(True, alpha=0.3)
     np.atleast_1d(axes)[-1].set_xlabel("time [s]")
-    fig.tight_layout()
-    path = pathlib.Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_side_by_side(time_s, inputs, reference_name, reference, candidates, out_dir,
@@ -179,11 +180,7 @@ def plot_band(time_s, output, reference_name, reference, lower, upper, candidate
     ax.set_xlabel("time [s]")
     ax.legend(loc="best", fontsize=8)
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    path = pathlib.Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_bands(time_s, reference_name, reference, candidates, bands, out_dir):
