@@ -17,7 +17,7 @@ import shutil
 import sys
 import tempfile
 
-from ..errors import EmeCosimError
+from ..errors import EmeCosimError, InputDataError
 
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
@@ -87,6 +87,25 @@ class StepRejected(EmeCosimError, RuntimeError):
         super().__init__(f"{function} returned {STATUS_NAMES[status]}: {texts}")
 
 
+def _read_model_description(read, path):
+    """fmpy's ``read_model_description`` of *path*; a file that is not an FMU (not a zip, no
+    or an invalid modelDescription.xml) is an :class:`InputDataError` naming the file."""
+    import zipfile
+
+    if not os.path.isfile(path):
+        raise FileNotFoundError(2, "FMU not found", path)
+    try:
+        return read(path)
+    except (zipfile.BadZipFile, KeyError, ValueError, SyntaxError) as exc:
+        # fmpy's ValidationError is an Exception listing the schema problems; lxml's parse
+        # errors are SyntaxErrors; a zip without modelDescription.xml raises KeyError
+        raise InputDataError(f"{path}: not a valid FMI 2.0 FMU: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - fmpy.model_description.ValidationError
+        if type(exc).__name__ == "ValidationError":
+            raise InputDataError(f"{path}: not a valid FMI 2.0 FMU: {exc}") from None
+        raise
+
+
 class FmuRunner:
     """One instance of an FMU, loaded with fmpy.
 
@@ -114,7 +133,8 @@ class FmuRunner:
         from fmpy.fmi2 import FMU2Slave
 
         self.fmu_path = str(fmu_path)
-        self.model_description = read_model_description(self.fmu_path)
+        self.model_description = _read_model_description(read_model_description,
+                                                         self.fmu_path)
         md = self.model_description
         self.variables = {v.name: v for v in md.modelVariables}
         self.vr = {v.name: v.valueReference for v in md.modelVariables}

@@ -294,3 +294,18 @@ def test_communication_points_are_bounded():
     # before issue 15: numpy tried to allocate 745 GiB
     with pytest.raises(InputDataError, match=f"at most {MAX_COMMUNICATION_POINTS}"):
         communication_grid(table, 0.01)
+
+
+def test_a_file_that_is_not_an_fmu_is_a_data_error(tmp_path, toy_fmus):
+    junk = tmp_path / "junk.fmu"
+    junk.write_text("junk")
+    table = Table(time=np.array([0.0, 1.0]), W_f=np.array([2.0, 2.0]), A_n=np.array([0.28, 0.28]))
+    # before: zipfile.BadZipFile escaped (a traceback from eme-cosim validate)
+    with pytest.raises(InputDataError, match="junk.fmu: not a valid FMI 2.0 FMU: File is not a"):
+        run_side_by_side(junk, [toy_fmus["toy_a"]], table, 0.5)
+    no_xml = tmp_path / "empty.fmu"
+    import zipfile as _zip
+    with _zip.ZipFile(no_xml, "w") as zf:
+        zf.writestr("readme.txt", "no model description")
+    with pytest.raises(InputDataError, match="empty.fmu: not a valid FMI 2.0 FMU"):
+        run_side_by_side(no_xml, [toy_fmus["toy_a"]], table, 0.5)
