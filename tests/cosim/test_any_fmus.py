@@ -58,6 +58,15 @@ def test_recorded_outputs_are_the_toys_own_values_under_common_names(toy_fmus):
     assert v.result.candidates[0].variables == {"W_f": "Wf", "A_n": "A8"}
 
 
+def test_candidate_inputs_are_converted_to_its_units(toy_fmus):
+    v = validate(toy_fmus["toy_a"], toy_fmus["toy_lbs"], _inputs(), step_s=STEP_S,
+                 maps=_maps("toy_a", "toy_lbs"))
+    # toy_lbs is toy_a reading Wf in lb/s: equal outputs only if 2.1 kg/s arrives as 4.63 lb/s
+    for name, m in v.output_metrics().items():
+        assert m["max_abs"] < 1e-12, name
+    assert v.result.input_units == {"W_f": "kg/s", "A_n": "m2"}
+
+
 def test_a_unit_declared_with_its_base_unit_is_converted_by_the_fmus_factor(toy_fmus):
     v = validate(toy_fmus["toy_a"], toy_fmus["toy_krpm"], _inputs(), step_s=STEP_S,
                  maps=_maps("toy_a", "toy_krpm"))

@@ -24,6 +24,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Real
 STEADY = {steady!r}
 TAU = {tau!r}
 SCALE = {scale!r}
+WF_SCALE = {wf_scale!r}
 
 
 class {cls}(Fmi2Slave):
@@ -41,7 +42,8 @@ class {cls}(Fmi2Slave):
             self.register_variable(Real(name, causality=Fmi2Causality.output))
 
     def _steady(self):
-        return {{k: c0 + c1 * self.Wf + c2 * self.A8 for k, (c0, c1, c2) in STEADY.items()}}
+        wf = self.Wf * WF_SCALE
+        return {{k: c0 + c1 * wf + c2 * self.A8 for k, (c0, c1, c2) in STEADY.items()}}
 
     def _publish(self):
         self.N1 = self._x["N1"] * SCALE
@@ -62,7 +64,7 @@ class {cls}(Fmi2Slave):
 
 
 def build_toy(folder, name, tau=0.5, speed_unit="rad/s", scale=1.0, units=None,
-              definitions=""):
+              definitions="", wf_scale=1.0):
     """Build ``folder/<name>.fmu``; returns its path.
 
     Parameters
@@ -81,12 +83,14 @@ def build_toy(folder, name, tau=0.5, speed_unit="rad/s", scale=1.0, units=None,
         Units declared per variable (default Wf kg/s, A8 m2, N1/N2 *speed_unit*, EPR 1).
     definitions : str
         XML of ``<Unit>`` elements for ``<UnitDefinitions>`` (none when empty).
+    wf_scale : float
+        The steady values use ``Wf * wf_scale`` (e.g. 0.45359237 for an ``Wf`` in lb/s).
     """
     from pythonfmu.builder import FmuBuilder
 
     cls = "Toy" + "".join(part.capitalize() for part in name.split("_"))
     script = folder / f"{name}.py"
-    script.write_text(SCRIPT.format(steady=STEADY, tau=tau, scale=scale, cls=cls))
+    script.write_text(SCRIPT.format(steady=STEADY, tau=tau, scale=scale, wf_scale=wf_scale, cls=cls))
     build = folder / f"build_{name}"
     build.mkdir()
     built = FmuBuilder.build_FMU(script, dest=build)
@@ -160,6 +164,9 @@ def _toys(folder):
         "toy_rpm": build_toy(folder, "toy_rpm", speed_unit="rpm", scale=60 / (2 * math.pi)),
         "toy_krpm": build_toy(folder, "toy_krpm", tau=0.8, speed_unit="krpm",
                               scale=60 / (2 * math.pi) / 1000, definitions=KRPM),
+        "toy_lbs": build_toy(folder, "toy_lbs", wf_scale=0.45359237,
+                             units={"Wf": "lb/s", "A8": "m2", "N1": "rad/s", "N2": "rad/s",
+                                    "EPR": "1"}),
         "toy_kelvin": build_toy(folder, "toy_kelvin", units={"Wf": "kg/s", "A8": "m2",
                                                              "N1": "K", "N2": "rad/s",
                                                              "EPR": "1"}),
@@ -169,5 +176,6 @@ def _toys(folder):
 @pytest.fixture(scope="session")
 def toy_fmus(tmp_path_factory):
     """``{name: path}``: ``toy_a`` (rad/s, tau 0.5 s), ``toy_rpm`` (the same in rpm),
-    ``toy_krpm`` (krpm declared with a BaseUnit, tau 0.8 s), ``toy_kelvin`` (N1 in K)."""
+    ``toy_krpm`` (krpm declared with a BaseUnit, tau 0.8 s), ``toy_lbs`` (toy_a with
+    its input Wf in lb/s), ``toy_kelvin`` (N1 in K)."""
     return _toys(tmp_path_factory.mktemp("toys"))
