@@ -143,7 +143,7 @@ def run(args):
     """
     import pathlib
 
-    from ..cosim.compare import compare, read_ranges
+    from ..cosim.compare import check_comparable, compare, read_ranges
     from ..cosim.limits import failure_table, failures
     from ..cosim.report import write_report
     from ..cosim.sidebyside import check_maps, communication_grid, read_inputs, \
@@ -174,7 +174,7 @@ def run(args):
     with Progress(n_points, label="validate", quiet=args.quiet) as progress:
         result = run_side_by_side(args.reference, args.candidate, table, step_s=args.step,
                                   progress=progress, record_linear=not args.skip_linear,
-                                  maps=maps)
+                                  maps=maps, before_run=check_comparable(args.outputs, ranges))
     metrics = compare(result, args.outputs, ranges, args.band)
     write_report(result, args.out, title=f"FMU side-by-side validation: {source}",
                  metrics=metrics, outputs=args.outputs, ranges=ranges, band=args.band,

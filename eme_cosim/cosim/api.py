@@ -13,7 +13,7 @@ import pathlib
 
 from ..data.table import Table
 from ..errors import InputDataError
-from .compare import Band, check_ranges, compare, read_ranges
+from .compare import Band, check_comparable, check_ranges, compare, read_ranges
 from .limits import check_limits, failure_table, failures
 from .report import write_report as _write_report
 from .sidebyside import read_inputs, run_side_by_side
@@ -191,5 +191,6 @@ def validate(reference, candidates, inputs, step_s=0.01, maps=None, outputs=None
         outputs = [outputs] if isinstance(outputs, str) else list(outputs)
     band = _band(band)
     result = run_side_by_side(reference, candidates, _table(inputs), step_s=step_s,
-                              progress=progress, record_linear=record_linear, maps=maps)
+                              progress=progress, record_linear=record_linear, maps=maps,
+                              before_run=check_comparable(outputs, ranges))
     return Validation(result, outputs, ranges, band)

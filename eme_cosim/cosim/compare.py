@@ -331,6 +331,29 @@ def _pair(ref, cand, base, ref_key, ranges):
     return Compared(base, ref_norm, cand_norm, np.abs(y_ref) / span, info)
 
 
+def check_comparable(outputs=None, ranges=None):
+    """A ``before_run`` check for :func:`eme_cosim.cosim.sidebyside.run_side_by_side`: every
+    candidate shares an output with the reference (the asked-for *outputs*, if given) in a
+    convertible unit, so a mismatch is refused before the first step.
+
+    Parameters
+    ----------
+    outputs : sequence of str, optional
+        As for :func:`compare`.
+    ranges : mapping, optional
+        As for :func:`compare`.
+
+    Returns
+    -------
+    callable
+        ``check(reference, candidates)``, raising :class:`InputDataError`.
+    """
+    def check(reference, candidates):
+        for cand in candidates:
+            compared_outputs(reference, cand, outputs, ranges)
+    return check
+
+
 def band_check(time_s, compared, band):
     """The band around the reference and the candidate samples outside it.
 

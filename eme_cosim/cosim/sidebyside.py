@@ -338,6 +338,15 @@ class _Driven:
                                exc.status, exc.messages) from None
         self.wall_s += _time.perf_counter() - t0
 
+    def placeholder(self):
+        """An :class:`FmuRun` with one zero sample per output: the interface without a run
+        (for checks of names and units before the first step)."""
+        outputs = {self.common[v]: np.zeros(1) for v in self.output_vars}
+        units = {self.common[v]: self.runner.unit(v) for v in self.output_vars}
+        return FmuRun(self.path.stem, str(self.path), outputs, units, self.ranges, 0.0, None,
+                      [], self.unit_definitions, {c: v for v, c in self.common.items() if c != v},
+                      list(self.unset_inputs))
+
     def result(self, duration_s):
         """The :class:`FmuRun` of this FMU over *duration_s* simulated seconds."""
         data = np.array(self.records, dtype=float).reshape(len(self.records), -1)
@@ -394,7 +403,7 @@ def check_maps(maps, fmus):
 
 
 def run_side_by_side(reference, candidates, table, step_s=0.01, progress=None,
-                     record_linear=True, maps=None):
+                     record_linear=True, maps=None, before_run=None):
     """Drive *reference* and *candidates* in lockstep on the inputs of *table*.
 
     Parameters
@@ -416,6 +425,10 @@ def run_side_by_side(reference, candidates, table, step_s=0.01, progress=None,
         they cost a linearization per read, so the timing is lower with them.
     maps : mapping, optional
         Name maps, ``{FMU path, file name or stem: {FMU variable: common name}}``.
+    before_run : callable, optional
+        Called as ``before_run(reference, candidates)`` with one-sample placeholder
+        :class:`FmuRun` objects once every FMU is loaded, before the first step: a check that
+        raises (e.g. on an incompatible unit) stops the run before minutes of co-simulation.
 
     Returns
     -------
@@ -442,6 +455,8 @@ def run_side_by_side(reference, candidates, table, step_s=0.01, progress=None,
         driven.append(ref)
         for path in candidates:
             driven.append(_Driven(path, names, ref, _map_for(path, maps), record_linear))
+        if before_run is not None:
+            before_run(ref.placeholder(), [d.placeholder() for d in driven[1:]])
         for d in driven:
             d.initialize(inputs, grid[0], grid[-1])
         for k in range(len(grid)):

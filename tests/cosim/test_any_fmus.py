@@ -83,10 +83,19 @@ def test_a_unit_declared_with_its_base_unit_is_converted_by_the_fmus_factor(toy_
     assert n2["max_abs"] > 0.05  # tau 0.8 s against 0.5 s: a real difference
 
 
+class _Counter:
+    steps = 0
+
+    def update(self):
+        self.steps += 1
+
+
 def test_incompatible_units_are_refused_naming_output_and_units(toy_fmus):
+    progress = _Counter()
     with pytest.raises(UnitMismatch) as info:
         validate(toy_fmus["toy_a"], toy_fmus["toy_kelvin"], _inputs(), step_s=STEP_S,
-                 maps=_maps("toy_a", "toy_kelvin"))
+                 maps=_maps("toy_a", "toy_kelvin"), progress=progress)
+    assert progress.steps == 0              # refused before the first communication point
     text = str(info.value)
     assert "output N1 of toy_kelvin.fmu" in text and "'K'" in text and "'rad/s'" in text
     assert "cannot be converted" in text
@@ -124,9 +133,11 @@ def test_outputs_selection_and_a_ranges_file(toy_fmus, tmp_path):
     ref = v.result.reference.outputs["N1"]
     cand = v.result.candidates[0].outputs["N1"] * 1000 * TO_RAD_S
     assert m["max_abs"] == pytest.approx(np.max(np.abs(cand - ref)) / 200.0, rel=1e-12)
+    progress = _Counter()
     with pytest.raises(InputDataError, match="output.s. 'N3' not in both"):
         validate(toy_fmus["toy_a"], toy_fmus["toy_rpm"], _inputs(), step_s=STEP_S,
-                 maps=_maps("toy_a", "toy_rpm"), outputs=["N1", "N3"])
+                 maps=_maps("toy_a", "toy_rpm"), outputs=["N1", "N3"], progress=progress)
+    assert progress.steps == 0
     ranges.write_text(json.dumps({"N1": [1100.0, 900.0], "N2": "wide"}))
     with pytest.raises(InputDataError, match="'N1': \\[1100.0, 900.0\\]; 'N2': 'wide'"):
         validate(toy_fmus["toy_a"], toy_fmus["toy_rpm"], _inputs(), step_s=STEP_S,
