@@ -22,7 +22,8 @@ def add_allow_unstable(parser):
 
 
 def register(subparsers):
-    """Add the ``identify``, ``simulate``, ``linearize``, ``metrics`` and ``show`` commands."""
+    """Add the ``identify``, ``simulate``, ``linearize``, ``jacobian-check``, ``metrics`` and
+    ``show`` commands."""
     p = subparsers.add_parser(
         "identify", help="identify an EME model from steady and dynamic CSV data",
         description="Two-step identification (paper Section 3): manifold polynomials from the "
@@ -83,6 +84,23 @@ def register(subparsers):
     p.add_argument("--out", required=True, help="result JSON")
     add_allow_unstable(p)
     p.set_defaults(handler=run_linearize)
+
+    p = subparsers.add_parser(
+        "jacobian-check", help="compare a model's completed linear models with the NCL's",
+        description="Ground truth for Property 1: at each steady point (default: the 10 x 10 "
+        "steady grid plus its 9 x 9 midpoints) the engine's finite-difference linear model and "
+        "the model's completed one at the engine's equilibrium alpha; eigenvalues of both "
+        "(paired), relative errors of each eigenvalue and of the A, B, C, D entries (entries "
+        "below 10 %% of their matrix's largest excluded, C/D rows of the outputs that are not "
+        "states), max/median summaries. Engine-normalised units.")
+    p.add_argument("--model", required=True, help="model file (JSON)")
+    p.add_argument("--at", default=None, help="CSV with columns W_f, A_n (default: grid and "
+                   "midpoints)")
+    p.add_argument("--out", required=True, help="result JSON")
+    p.add_argument("--models-dir", default=None, help="engine models folder (default: built-in)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_allow_unstable(p)
+    p.set_defaults(handler=run_jacobian_check)
 
     p = subparsers.add_parser(
         "metrics", help="accuracy metrics of a response against a reference",
@@ -258,6 +276,41 @@ def _require_finite(value, where):
     if bad is not None:
         raise InputDataError(f"{where}: {bad} is not finite; the model's coefficients give no "
                              f"finite linear model there")
+
+
+# --------------------------------------------------------------------------- jacobian-check
+def run_jacobian_check(args):
+    """Write the EME-vs-NCL linear model comparison and print its summary."""
+    from ..data.atomic import write_json
+    from ..data.table import read_table
+    from ..eme.model import EMEModel
+    from ..engine import load_turbofan
+    from ..errors import InputDataError
+    from ..progress import Progress
+    from ..study.jacobian_check import default_points, jacobian_check
+
+    check_outputs([("--out", args.out)], [("--model", args.model), ("--at", args.at)])
+    model = EMEModel.load(args.model)
+    missing = [v for v in model.inputs if v not in ("W_f", "A_n")]
+    if missing:
+        raise InputDataError(f"model {model.name}: input(s) {', '.join(missing)} are not the "
+                             f"engine's (W_f, A_n); jacobian-check compares with the NCL "
+                             f"turbofan")
+    model.check_usable(allow_unstable=args.allow_unstable, context="jacobian-check")
+    if args.at is None:
+        points = default_points()
+    else:
+        table = read_table(args.at, required=["W_f", "A_n"], nonnegative=["W_f", "A_n"])
+        points = [(float(w), float(a)) for w, a in zip(table["W_f"], table["A_n"])]
+    engine = load_turbofan(args.models_dir)
+    with Progress(len(points), "jacobian-check", quiet=args.quiet) as bar:
+        result = jacobian_check(model, engine, points, progress=bar)
+    write_json(args.out, result)
+    summary = result["summary"]
+    eig = ", ".join(f"eig {e['rank']} median {100 * e['median']:.2f} % max "
+                    f"{100 * e['max']:.2f} %" for e in summary["eigenvalues"])
+    print(f"{model.name}: {summary['points']} points; {eig}; all within 5 % at "
+          f"{100 * summary['all_eigenvalues_within_5pct']:.1f} % -> {args.out}")
 
 
 # --------------------------------------------------------------------------- metrics
