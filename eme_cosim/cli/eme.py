@@ -54,6 +54,11 @@ def register(subparsers):
     bounded(p, "--derivative-degree", int, *DERIVATIVE_DEGREE, DEFAULT_DEGREE,
             f"Savitzky-Golay polynomial degree, at most the window - 2 (default "
             f"{DEFAULT_DEGREE})")
+    p.add_argument("--no-settle-correction", action="store_true",
+                   help="do not subtract, on each settled plateau, the manifold polynomial's "
+                   "error at the plateau's end from the deviations of its rows (the correction "
+                   "is on by default: it removes the bias toward zero dynamics that the "
+                   "manifold error gives settled rows)")
     p.add_argument("--name", default=None, help="model name (default: the output file stem)")
     p.set_defaults(handler=run_identify)
 
@@ -161,7 +166,8 @@ def run_identify(args):
         "steady": {"file": str(args.steady), "sha256": _sha256(args.steady)},
         "dynamic": [{"file": str(d), "sha256": _sha256(d)} for d in args.dynamic],
         "settings": {"alpha": args.alpha, "em_order": args.em_order, "scaling": args.scaling,
-                     "enforce_stability": args.enforce_stability, "cv_order": args.cv_order},
+                     "enforce_stability": args.enforce_stability, "cv_order": args.cv_order,
+                     "settle_correction": not args.no_settle_correction},
     }
     provenance["settings"]["derivatives"] = {"method": "Savitzky-Golay within plateaus",
                                              "window": window, "degree": degree}
@@ -171,7 +177,8 @@ def run_identify(args):
                      enforce_stability=args.enforce_stability, cv_order=args.cv_order,
                      units=units, provenance=provenance,
                      name=args.name or pathlib.Path(args.out).stem,
-                     derivative_window=window, derivative_degree=degree)
+                     derivative_window=window, derivative_degree=degree,
+                     settle_correction=not args.no_settle_correction)
     elapsed = time.perf_counter() - start
     model.save(args.out)
     _print_summary(model, elapsed, args.out)
@@ -184,8 +191,11 @@ def _print_summary(model, elapsed_s, out):
     for var, rep in fit["manifold"]["variables"].items():
         print(f"  EM {var:>6}: error {rep['error_min']:+.4f} .. {rep['error_max']:+.4f}, "
               f"RMSE {rep['rmse']:.4g}")
+    settle = fit["dynamics"].get("settle_correction", {})
+    corrected = (f", settle correction on {settle['corrected']} of {settle['plateaus']} "
+                 f"plateaus" if settle.get("enabled") else "")
     print(f"  dynamics: {fit['dynamics']['n_rows']} rows, condition number "
-          f"{fit['dynamics']['condition_number']:.3g}")
+          f"{fit['dynamics']['condition_number']:.3g}{corrected}")
     st = fit["stability"]
     print(f"  stability: worst Re(eig A) {st['dense_worst_real']:.4g} 1/s on the dense grid "
           f"({'stable' if st['stable'] else 'UNSTABLE'})")

@@ -6,6 +6,23 @@
    deviations are taken from the fitted manifold, and the affine coefficients are fitted by
    linear least squares (:mod:`.dynamic_fit`), optionally constrained to stability.
 
+Plateau-end (settle) correction, on by default: on a settled plateau the state derivative is
+zero while the deviation ``dz`` from the *fitted* manifold equals that polynomial's own error
+at the plateau's equilibrium (up to ~0.005 normalised on the engine, the size of a small-signal
+deviation). Those rows say "x' = 0 at dz != 0", which pulls G toward zero and makes the
+completed Jacobians far too slow (issue 9). With the correction, the manifold error measured at
+the settled end of each plateau (mean over its last :data:`SETTLE_TAIL_S` seconds) is
+subtracted from ``dz`` and from the output deviation on every row of that plateau, so the fit
+sees deviations from the plateau's true equilibrium. A plateau counts as settled when the mean
+of every state derivative over its last :data:`SETTLE_TAIL_S` seconds is at most
+:data:`SETTLE_REL` times the largest |derivative| on the plateau (or below
+:data:`SETTLE_ABS`, a plateau with no transient). The test is strict on purpose: on an
+unsettled plateau the end deviation still holds part of the transient, and subtracting it from
+every row biases G by about the ratio of the two rates divided by the small deviations of the
+late rows (a 5e-4 ratio gave 2 % on a slow synthetic plant). Plateaus that fail it (slow plants
+on short plateaus; records with input noise, where the state never settles) are left as they
+are, so the correction never makes such data worse than the uncorrected fit.
+
 Everything is fitted in normalised units: ``scaling="minmax"`` takes each variable's range
 from the steady data (stored in the model), ``"none"`` uses the data as given.
 """
@@ -25,6 +42,16 @@ LOG = logging.getLogger(__name__)
 DEFAULT_STATES = ("n_HC", "n_LC")
 DEFAULT_INPUTS = ("W_f", "A_n")
 DEFAULT_OUTPUTS = ("EPR",)
+
+#: Largest ratio of a plateau's mean tail derivative to its peak |derivative| for the plateau
+#: to count as settled in the plateau-end correction (the engine's path12 and pathnew plateaus:
+#: <= 7.4e-9; the paper-preset plants' 5-s plateaus: 1e-15..1e-4, so some stay uncorrected).
+SETTLE_REL = 1e-8
+#: Mean tail |derivative| below which a plateau counts as settled whatever its peak (a plateau
+#: that starts at its equilibrium has no transient to compare with).
+SETTLE_ABS = 1e-9
+#: Tail of a plateau [s] over which settling is tested and the manifold error averaged.
+SETTLE_TAIL_S = 0.5
 
 
 def _columns(table, names, source):
@@ -59,7 +86,8 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
              outputs=DEFAULT_OUTPUTS, em_order=4, scaling="minmax", enforce_stability=False,
              cv_order=False, units=None, provenance=None, name="eme",
              derivative_window=derivatives.DEFAULT_WINDOW,
-             derivative_degree=derivatives.DEFAULT_DEGREE, validate=True):
+             derivative_degree=derivatives.DEFAULT_DEGREE, validate=True,
+             settle_correction=True):
     """Identify an EME model.
 
     Parameters
@@ -88,6 +116,9 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
         Savitzky-Golay settings (:func:`.derivatives.plateau_derivatives`).
     validate : bool
         Simulate the identified model on each dynamic record and report the metrics.
+    settle_correction : bool
+        Apply the plateau-end correction (module docstring); the dynamics report counts the
+        corrected plateaus.
 
     Returns
     -------
@@ -135,9 +166,13 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
     em_model = EMEModel(states, inputs, all_outputs, alpha, em_order, em_coef, zero_dyn,
                         domain, units=units, scaling=norm)
     rows = [_dynamic_rows(em_model, rec, f"dynamic data {i + 1}", to_n, derivative_window,
-                          derivative_degree) for i, rec in enumerate(dynamic)]
+                          derivative_degree, settle_correction) for i, rec in enumerate(dynamic)]
     a_all, dz_all, xd_all, yd_all = (np.vstack([r[k] for r in rows]) for k in range(4))
     kg, kh, dyn_report = dynamic_fit.fit_dynamics(structure, a_all, dz_all, xd_all, yd_all)
+    dyn_report["settle_correction"] = {
+        "enabled": bool(settle_correction),
+        "plateaus": int(sum(r[4]["plateaus"] for r in rows)),
+        "corrected": int(sum(r[4]["corrected"] for r in rows))}
     if enforce_stability:
         # the report checks the dense grid and the steady points: constrain both
         grid = np.vstack([stability.survey_grid(domain, structure.alpha, alpha_steady),
@@ -162,7 +197,7 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
     return model
 
 
-def _dynamic_rows(em_model, record, source, to_n, window, degree):
+def _dynamic_rows(em_model, record, source, to_n, window, degree, settle_correction=True):
     s = em_model.structure
     time_s = _columns(record, ["time"], source)[:, 0]
     if np.any(np.diff(time_s) <= 0):
@@ -182,7 +217,52 @@ def _dynamic_rows(em_model, record, source, to_n, window, degree):
     nf = len(s.free_pos)
     dz = z[:, list(s.free_pos)] - em[:, :nf]
     y_dev = y - em[:, nf:]
-    return alpha[valid], dz[valid], xdot[valid], y_dev[valid]
+    info = {"plateaus": 0, "corrected": 0}
+    if settle_correction:
+        info = settle_correct(time_s, u, xdot, valid, dz, y_dev)
+    return alpha[valid], dz[valid], xdot[valid], y_dev[valid], info
+
+
+def settle_correct(time_s, inputs, xdot, valid, dz, y_dev):
+    """Plateau-end correction (module docstring), in place on *dz* and *y_dev*.
+
+    Parameters
+    ----------
+    time_s : numpy.ndarray
+        ``(N,)`` sample times [s].
+    inputs : numpy.ndarray
+        ``(N, m)`` inputs (plateaus as :func:`.derivatives.segment_starts` cuts them).
+    xdot : numpy.ndarray
+        ``(N, n)`` derivative estimates (NaN where not valid).
+    valid : numpy.ndarray
+        ``(N,)`` rows with a derivative.
+    dz, y_dev : numpy.ndarray
+        ``(N, n)`` free deviations and ``(N, r')`` output deviations, corrected in place.
+
+    Returns
+    -------
+    dict
+        ``{"plateaus": number of plateaus, "corrected": number corrected}``.
+    """
+    starts = derivatives.segment_starts(inputs)
+    ends = np.append(starts[1:], len(inputs))
+    corrected = 0
+    for s0, s1 in zip(starts, ends):
+        # the tail: samples of the plateau within SETTLE_TAIL_S of its last one; a plateau
+        # shorter than twice that has no settled part to speak of
+        if time_s[s1 - 1] - time_s[s0] < 2 * SETTLE_TAIL_S:
+            continue
+        tail = np.arange(s0, s1)[time_s[s0:s1] >= time_s[s1 - 1] - SETTLE_TAIL_S]
+        if len(tail) < 2 or not np.all(valid[tail]):
+            continue
+        rate = np.max(np.abs(np.mean(xdot[tail], axis=0)))
+        peak = np.max(np.abs(xdot[s0:s1][valid[s0:s1]]))
+        if rate > max(SETTLE_REL * peak, SETTLE_ABS):
+            continue
+        dz[s0:s1] -= np.mean(dz[tail], axis=0)
+        y_dev[s0:s1] -= np.mean(y_dev[tail], axis=0)
+        corrected += 1
+    return {"plateaus": int(len(starts)), "corrected": corrected}
 
 
 def _named(structure, kg, kh):

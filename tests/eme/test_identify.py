@@ -257,3 +257,55 @@ def test_near_rank_deficiency_warns_with_the_condition_number(caplog):
         cond = dynamic_fit._check_rank(dynamic_fit.regressors(alpha, dz), s)
     assert 1e6 < cond < 1e10
     assert "ill conditioned (condition number" in caplog.text
+
+
+# ----------------------------------------------------------------- plateau-end correction
+def _long_plateau_path(hold_s=40.0, dt_s=0.01):
+    """path12's levels with plateaus long enough for the presets' slow modes to settle."""
+    levels = np.arange(9) / 8.0
+    wf = np.concatenate([levels, levels])
+    an = np.concatenate([levels, levels[::-1]])
+    n = int(round(hold_s / dt_s))
+    wf, an = np.append(np.repeat(wf, n), wf[-1]), np.append(np.repeat(an, n), an[-1])
+    return Table(time=np.arange(wf.size) * dt_s, W_f=wf, A_n=an)
+
+
+@pytest.mark.parametrize("preset", ["paper_wf_an", "paper_nhc_an"])
+def test_settle_correction_removes_the_manifold_error_bias(preset):
+    """A manifold of too low an order (2 for a quartic plant) leaves errors ~1e-2 at the
+    plateaus' equilibria. Uncorrected, the settled rows (x' = 0 at dz = that error) bias the
+    dynamic coefficients by O(1); corrected, the state rows come back to the derivative
+    estimate's accuracy when alpha is constant on a plateau (W_f, A_n); when alpha moves with
+    a state (n_HC, A_n) the error taken at the plateau's end is only an approximation along
+    the transient (measured: 3.73 -> 1.59 for order 2, 2.38 -> 0.83 for order 3)."""
+    plant = load_preset(preset)
+    steady = steady_of(plant)
+    dyn = plant.simulate(_long_plateau_path(), dt_max_s=0.0025)
+    errors = {}
+    for correction in (False, True):
+        model = identify(steady, [dyn], alpha=plant.alpha, em_order=2, scaling="none",
+                         validate=False, settle_correction=correction)
+        errors[correction] = max(abs(model.dynamic_coefficients[k] - v)
+                                 for k, v in plant.dynamic_coefficients.items()
+                                 if k[2] in "ab")
+        info = model.fit["dynamics"]["settle_correction"]
+        assert info["enabled"] is correction
+    assert info["corrected"] == info["plateaus"] == 18
+    assert errors[False] > 0.5
+    if preset == "paper_wf_an":
+        assert errors[True] < DYN_TOL
+    else:
+        assert errors[True] < errors[False] / 2
+
+
+def test_settle_correction_keeps_exact_data_exact():
+    """With the plant's own manifold order the correction changes nothing measurable."""
+    plant = load_preset("paper_wf_an")
+    model = identify(steady_of(plant), [plant.simulate(_long_plateau_path(),
+                                                       dt_max_s=0.0025)],
+                     alpha=plant.alpha, em_order=plant.em_order, scaling="none",
+                     validate=False)
+    assert model.fit["dynamics"]["settle_correction"]["corrected"] == 18
+    for name, value in plant.dynamic_coefficients.items():
+        tol = OUT_TOL if name[2] in "cd" else DYN_TOL
+        assert abs(model.dynamic_coefficients[name] - value) < tol, name
