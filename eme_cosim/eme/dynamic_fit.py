@@ -29,16 +29,25 @@ RANK_TOL = 1e-10
 COND_WARN = 1e6
 
 
-def regressors(alpha, dz):
-    """Regressor matrix ``(N, n_free (m + 1))``: column ``j (m + 1) + t`` is ``phi_t dz_j``."""
+def regressors(alpha, dz, structure=None):
+    """Regressor matrix ``(N, n_free T)``: column ``j T + t`` is ``phi_t dz_j``.
+
+    ``phi`` is *structure*'s dynamic basis (``T`` terms; the paper's ``[alpha, 1]`` when
+    *structure* is None or of degree 1).
+    """
     alpha = np.asarray(alpha, dtype=float)
-    phi = np.column_stack([alpha, np.ones(len(alpha))])
+    phi = (structure.dynamic_basis(alpha) if structure is not None
+           else np.column_stack([alpha, np.ones(len(alpha))]))
     return (np.asarray(dz, dtype=float)[:, :, None] * phi[:, None, :]).reshape(len(alpha), -1)
 
 
 def column_labels(structure):
-    """Human-readable label of every regressor column (``dn_LC*n_HC``, ``dW_f*1``)."""
-    terms = list(structure.alpha) + ["1"]
+    """Human-readable label of every regressor column (``dn_LC*n_HC``, ``dW_f*1``,
+    ``dW_f*n_HC^2*A_n``)."""
+    terms = []
+    for e in structure.dyn_exps:
+        parts = [a if v == 1 else f"{a}^{v}" for a, v in zip(structure.alpha, e) if v]
+        terms.append("*".join(parts) or "1")
     return [f"d{v}*{t}" for v in structure.free_vars for t in terms]
 
 
@@ -89,24 +98,24 @@ def fit_dynamics(structure, alpha, dz, xdot, y_dev):
     Returns
     -------
     kg, kh : numpy.ndarray
-        ``(n, n, m + 1)`` and ``(r', n, m + 1)`` coefficients.
+        ``(n, n, T)`` and ``(r', n, T)`` coefficients (T terms of the dynamic basis).
     report : dict
         ``{"n_rows", "condition_number", "state_rmse": [...], "output_rmse": [...]}``
         (residual RMS of each equation, normalised units [1/s] and [-]).
     """
-    phi = regressors(alpha, dz)
+    phi = regressors(alpha, dz, structure)
     if phi.shape[0] < phi.shape[1]:
         raise IdentificationError(f"dynamic data have {phi.shape[0]} usable row(s); the "
                                   f"{phi.shape[1]} regressors need at least as many")
     cond = _check_rank(phi, structure)
-    n, m = structure.n, structure.m
+    n, terms = structure.n, structure.n_dyn_terms
     nf = len(structure.free_pos)
     rhs = np.column_stack([np.asarray(xdot, dtype=float), np.asarray(y_dev, dtype=float)])
     sol, *_ = np.linalg.lstsq(phi, rhs, rcond=None)
     resid = phi @ sol - rhs
     rms = np.sqrt(np.mean(resid ** 2, axis=0))
-    kg = sol[:, :n].T.reshape(n, nf, m + 1)
-    kh = sol[:, n:].T.reshape(rhs.shape[1] - n, nf, m + 1)
+    kg = sol[:, :n].T.reshape(n, nf, terms)
+    kh = sol[:, n:].T.reshape(rhs.shape[1] - n, nf, terms)
     report = {"n_rows": int(phi.shape[0]), "condition_number": cond,
               "state_rmse": rms[:n].tolist(), "output_rmse": rms[n:].tolist()}
     return kg, kh, report
@@ -148,7 +157,7 @@ def enforce_stability(structure, kg, alpha, dz, xdot, grid_alpha, grid_em_grad, 
     ----------
     structure : Structure
     kg : numpy.ndarray
-        Unconstrained state-row coefficients ``(n, n, m + 1)`` (start point).
+        Unconstrained state-row coefficients ``(n, n, T)`` (start point).
     alpha, dz, xdot : array_like
         The regression data of :func:`fit_dynamics`.
     grid_alpha : array_like
@@ -173,7 +182,7 @@ def enforce_stability(structure, kg, alpha, dz, xdot, grid_alpha, grid_em_grad, 
     """
     from scipy.optimize import minimize
 
-    phi = regressors(alpha, dz)
+    phi = regressors(alpha, dz, structure)
     xdot = np.asarray(xdot, dtype=float)
     shape = kg.shape
     gram = phi.T @ phi
@@ -181,7 +190,7 @@ def enforce_stability(structure, kg, alpha, dz, xdot, grid_alpha, grid_em_grad, 
     cross = phi.T @ xdot                                  # (p, n)
     total = float(np.sum(xdot ** 2))
     grid_alpha = np.asarray(grid_alpha, dtype=float)
-    phi_g = np.column_stack([grid_alpha, np.ones(len(grid_alpha))])
+    phi_g = structure.dynamic_basis(grid_alpha)
     zfree_g = np.asarray(grid_em_grad, dtype=float)
 
     def cost(k_flat):

@@ -87,7 +87,7 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
              cv_order=False, units=None, provenance=None, name="eme",
              derivative_window=derivatives.DEFAULT_WINDOW,
              derivative_degree=derivatives.DEFAULT_DEGREE, validate=True,
-             settle_correction=True):
+             settle_correction=True, dynamic_degree=1):
     """Identify an EME model.
 
     Parameters
@@ -119,6 +119,8 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
     settle_correction : bool
         Apply the plateau-end correction (module docstring); the dynamics report counts the
         corrected plateaus.
+    dynamic_degree : int
+        Total degree in alpha of every G and H entry (1 = the paper's affine Eq. 13/16).
 
     Returns
     -------
@@ -133,7 +135,7 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
         deficiency, failed stability enforcement.
     """
     all_outputs = tuple(states) + tuple(o for o in outputs if o not in states)
-    structure = Structure(states, inputs, all_outputs, alpha)
+    structure = Structure(states, inputs, all_outputs, alpha, dynamic_degree)
     problems = structure.problems()
     if problems:
         raise IdentificationError("; ".join(problems))
@@ -164,7 +166,7 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
     # a model with the fitted manifold and zero dynamics evaluates the deviations
     zero_dyn = dict.fromkeys(structure.dynamic_names(), 0.0)
     em_model = EMEModel(states, inputs, all_outputs, alpha, em_order, em_coef, zero_dyn,
-                        domain, units=units, scaling=norm)
+                        domain, units=units, scaling=norm, dynamic_degree=dynamic_degree)
     rows = [_dynamic_rows(em_model, rec, f"dynamic data {i + 1}", to_n, derivative_window,
                           derivative_degree, settle_correction) for i, rec in enumerate(dynamic)]
     a_all, dz_all, xd_all, yd_all = (np.vstack([r[k] for r in rows]) for k in range(4))
@@ -188,7 +190,7 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
         raise IdentificationError(f"dynamic fit produced non-finite {', '.join(bad)}")
     model = EMEModel(states, inputs, all_outputs, alpha, em_order, em_coef, dyn_coef, domain,
                      units=units, scaling=norm, steady_alpha=alpha_steady,
-                     provenance=provenance, name=name)
+                     provenance=provenance, name=name, dynamic_degree=dynamic_degree)
     report = {"manifold": em_report, "dynamics": dyn_report,
               "stability": stability.stability_report(model)}
     if validate:

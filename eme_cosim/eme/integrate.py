@@ -123,7 +123,7 @@ def linear_rk4_path(model, x0, u, dt, n_sub):
     alpha = u[:, [p - n for p in s.alpha_pos]]
     em = polynomial.monomials(alpha, model._exps) @ model._P.T
     x_e = em[:, :n]                           # free variables are the states, in order
-    phi = np.column_stack([alpha, np.ones(len(alpha))])
+    phi = s.dynamic_basis(alpha)
     a_mat = np.einsum("ijt,kt->kij", model._Kg, phi)[:-1]        # (N-1, n, n)
     m_mat = a_mat * (dt / n_sub)[:, None, None]
     eye = np.broadcast_to(np.eye(n), m_mat.shape)
@@ -173,12 +173,14 @@ class Kernel:
         #: every scheduling variable is an input: linear in x over a held input row
         self.linear = all(p >= s.n for p in s.alpha_pos)
         #: two states, two inputs, one scheduling state: see :func:`one_state_rk4_path`
-        self.one_state = (s.n == 2 and s.m == 2
+        self.one_state = (s.n == 2 and s.m == 2 and s.dynamic_degree == 1
                           and sum(p < s.n for p in s.alpha_pos) == 1)
         self.alpha_pos = list(s.alpha_pos)
         self.free_pos = list(s.free_pos)
-        self.order = model.em_order
+        self.order = max(model.em_order, s.dynamic_degree)
         self.exps = [tuple(int(v) for v in e) for e in model._exps]
+        #: exponent rows of the dynamic terms beyond the affine ones (degree >= 2)
+        self.dyn_higher = [tuple(int(v) for v in e) for e in s.dyn_exps[s.m + 1:]]
         self.p_free = model._P[:len(s.free_pos)].tolist()
         self.kg = model._Kg.tolist()
         self.p_out = model._P[len(s.free_pos):].tolist()
@@ -207,15 +209,31 @@ class Kernel:
                 mono.append(v)
         dz = [z[p] - sum(map(mul, coefs, mono))
               for p, coefs in zip(self.free_pos, self.p_free)]
+        if self.dyn_higher:
+            # the dynamic basis [alpha, 1, higher terms], each term as polynomial.monomials
+            # forms it (products of the power table in variable order): same rounding
+            phi = alpha + [1.0]
+            for e in self.dyn_higher:
+                v = powers[0][e[0]]
+                for t in range(1, len(e)):
+                    v = v * powers[t][e[t]]
+                phi.append(v)
+            return phi, mono, dz
         return alpha, mono, dz
 
-    @staticmethod
-    def _affine_times(rows, alpha, dz):
+    def _affine_times(self, rows, phi, dz):
         out = []
+        if self.dyn_higher:
+            for row in rows:
+                acc = 0.0
+                for entry, d in zip(row, dz):
+                    acc += sum(map(mul, entry, phi)) * d
+                out.append(acc)
+            return out
         for row in rows:
             acc = 0.0
             for entry, d in zip(row, dz):
-                acc += (sum(map(mul, entry, alpha)) + entry[-1]) * d
+                acc += (sum(map(mul, entry, phi)) + entry[-1]) * d
             out.append(acc)
         return out
 

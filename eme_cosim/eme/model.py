@@ -121,6 +121,9 @@ class EMEModel:
     fit, provenance : dict, optional
         Fit report and provenance, carried into the model file unchanged.
     name : str, optional
+    dynamic_degree : int, optional
+        Total degree in alpha of every entry of G and H (1, the paper's affine form, to 3;
+        names in :mod:`.structure`).
 
     Raises
     ------
@@ -130,8 +133,8 @@ class EMEModel:
 
     def __init__(self, states, inputs, outputs, alpha, em_order, em_coefficients,
                  dynamic_coefficients, domain, units=None, scaling=None, steady_alpha=None,
-                 fit=None, provenance=None, name="eme"):
-        self.structure = Structure(states, inputs, outputs, alpha)
+                 fit=None, provenance=None, name="eme", dynamic_degree=1):
+        self.structure = Structure(states, inputs, outputs, alpha, dynamic_degree)
         s = self.structure
         problems = s.problems()
         if not (isinstance(em_order, int) and not isinstance(em_order, bool) and em_order >= 0):
@@ -140,6 +143,7 @@ class EMEModel:
             raise model_file_error(problems)
         self.states, self.inputs, self.outputs, self.alpha = s.states, s.inputs, s.outputs, s.alpha
         self.em_order = em_order
+        self.dynamic_degree = dynamic_degree
         self.name = name
         self.units = {v: "1" for v in s.z_names + s.output_only}
         self.units.update(units or {})
@@ -195,9 +199,9 @@ class EMEModel:
         lookup = dict(zip(names, values.tolist()))
         g_names, h_names = s.dynamic_names_grid()
         kg = np.array([[[lookup[t] for t in e] for e in row] for row in g_names],
-                      dtype=float).reshape(s.n, len(s.free_pos), s.m + 1)
+                      dtype=float).reshape(s.n, len(s.free_pos), s.n_dyn_terms)
         kh = np.array([[[lookup[t] for t in e] for e in row] for row in h_names],
-                      dtype=float).reshape(len(s.output_only), len(s.free_pos), s.m + 1)
+                      dtype=float).reshape(len(s.output_only), len(s.free_pos), s.n_dyn_terms)
         return lookup, kg, kh
 
     @staticmethod
@@ -324,12 +328,12 @@ class EMEModel:
         return self._P @ grads.T
 
     def _parts(self, x_n, u_n):
-        """``alpha``, manifold values, free deviations and ``[alpha, 1]`` at (x, u)."""
+        """``alpha``, manifold values, free deviations and the dynamic basis at (x, u)."""
         z = np.concatenate([np.asarray(x_n, dtype=float), np.asarray(u_n, dtype=float)])
         alpha = z[self._alpha_pos]
         em = self._P @ polynomial.monomials(alpha, self._exps)
         dz = z[self._free_pos] - em[:len(self._free_pos)]
-        phi = np.append(alpha, 1.0)
+        phi = self.structure.dynamic_basis(alpha)
         return alpha, em, dz, phi
 
     def state_derivative(self, x_n, u_n):
@@ -366,7 +370,7 @@ class EMEModel:
         em = polynomial.monomials(alpha, self._exps) @ self._P.T
         nf = len(self._free_pos)
         dz = z[:, self._free_pos] - em[:, :nf]
-        phi = np.column_stack([alpha, np.ones(len(alpha))])
+        phi = self.structure.dynamic_basis(alpha)
         h = np.einsum("rjt,kt->krj", self._Kh, phi)
         y_only = em[:, nf:] + np.einsum("krj,kj->kr", h, dz)
         s = self.structure
@@ -588,7 +592,7 @@ class EMEModel:
         LinearModel
         """
         alpha_n = np.asarray(alpha_n, dtype=float)
-        phi = np.append(alpha_n, 1.0)
+        phi = self.structure.dynamic_basis(alpha_n)
         A, B, C, D = completion.complete(self.structure, self._Kg @ phi, self._Kh @ phi,
                                          self.em_gradient(alpha_n))
         return LinearModel(alpha_n, A, B, C, D, self.states, self.inputs, self.outputs)
@@ -608,7 +612,7 @@ class EMEModel:
             matrices to rounding).
         """
         alphas = np.asarray(alphas, dtype=float).reshape(-1, self.structure.m)
-        phi = np.column_stack([alphas, np.ones(len(alphas))])
+        phi = self.structure.dynamic_basis(alphas)
         g = np.einsum("ijt,kt->kij", self._Kg, phi)
         h = np.einsum("ijt,kt->kij", self._Kh, phi)
         grads = polynomial.monomial_gradients(alphas, self._exps)       # (N, m, K)

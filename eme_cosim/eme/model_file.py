@@ -1,14 +1,15 @@
 """EME model files (JSON): layout, validation on load, writing.
 
-Layout (``format_version`` 1)::
+Layout (``format_version`` 2)::
 
     {
-      "format": "eme-cosim-model", "format_version": 1, "name": "...",
+      "format": "eme-cosim-model", "format_version": 2, "name": "...",
       "states": ["n_HC", "n_LC"], "inputs": ["W_f", "A_n"],
       "outputs": ["n_HC", "n_LC", "EPR"], "alpha": ["n_HC", "A_n"],
       "units": {"W_f": "kg/s", ...},                 # physical units of the data
       "scaling": {"W_f": [low, high], ...} | null,   # normalisation; null = data as given
       "em_order": 4,
+      "dynamic_degree": 1,                           # total degree of G, H entries (1..3)
       "em_coefficients": {"n_LC": {"k_l00": ..., ...}, "W_f": {...}, "EPR": {...}},
       "dynamic_coefficients": {"k_a21": ..., ...},
       "domain": {"n_HC": [0, 1], "A_n": [0, 1]},     # normalised alpha ranges identified on
@@ -16,6 +17,9 @@ Layout (``format_version`` 1)::
       "fit": {...},                                  # fit report (free-form, finite or null)
       "provenance": {...}                            # data SHA-256, tool version, date, ...
     }
+
+Version 1 files (written before ``dynamic_degree`` existed, always the paper's affine form) are
+read as ``dynamic_degree`` 1 and must not carry the field; version 2 files must carry it.
 
 Loading collects every problem (missing or mistyped field, wrong coefficient set, non-finite
 value, inconsistent roles) and raises one :class:`ModelFileError` naming the fields; its
@@ -35,10 +39,13 @@ from ..data.names import (MAX_DERIVED_NAME_LENGTH, MAX_NAME_LENGTH, name_problem
 from ..data.scaling import Normalisation
 from ..errors import ModelFileError
 from .model import EMEModel, model_file_error
+from .polynomial import MAX_DYNAMIC_DEGREE
 from .structure import Structure
 
 FORMAT = "eme-cosim-model"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: Versions :func:`model_from_dict` reads (1: affine dynamics only, no ``dynamic_degree``).
+READABLE_VERSIONS = (1, 2)
 
 _LIST_FIELDS = ("states", "inputs", "outputs", "alpha")
 _DICT_FIELDS = ("units", "em_coefficients", "dynamic_coefficients", "domain")
@@ -57,6 +64,7 @@ def model_to_dict(model):
         "units": dict(model.units),
         "scaling": None if model.scaling is None else model.scaling.to_dict(),
         "em_order": model.em_order,
+        "dynamic_degree": model.dynamic_degree,
         "em_coefficients": {v: dict(c) for v, c in model.em_coefficients.items()},
         "dynamic_coefficients": dict(model.dynamic_coefficients),
         "domain": {a: list(r) for a, r in model.domain.items()},
@@ -123,9 +131,22 @@ def model_from_dict(data, source="model"):
     problems = []
     if data.get("format") != FORMAT:
         problems.append(f"format is {data.get('format')!r}; expected {FORMAT!r}")
-    if data.get("format_version") != FORMAT_VERSION:
-        problems.append(f"format_version is {data.get('format_version')!r}; expected "
-                        f"{FORMAT_VERSION}")
+    version = data.get("format_version")
+    if isinstance(version, bool) or version not in READABLE_VERSIONS:
+        problems.append(f"format_version is {version!r}; expected one of "
+                        f"{', '.join(map(str, READABLE_VERSIONS))}")
+        version = None
+    degree = 1
+    if version == 1 and "dynamic_degree" in data:
+        problems.append("dynamic_degree is given in a format_version 1 file; expected it "
+                        "only from format_version 2 (version 1 is affine)")
+    elif version == 2:
+        degree = data.get("dynamic_degree")
+        if (isinstance(degree, bool) or not isinstance(degree, int)
+                or not 1 <= degree <= MAX_DYNAMIC_DEGREE):
+            problems.append(f"dynamic_degree is {degree!r}; expected an integer "
+                            f"1..{MAX_DYNAMIC_DEGREE}")
+            degree = 1
     for field in _LIST_FIELDS:
         value = data.get(field)
         if not (isinstance(value, list) and all(isinstance(v, str) for v in value)):
@@ -177,7 +198,7 @@ def model_from_dict(data, source="model"):
             dynamic_coefficients=data["dynamic_coefficients"], domain=data["domain"],
             units=units, scaling=scaling, steady_alpha=data.get("steady_alpha"),
             fit=data.get("fit"), provenance=data.get("provenance"),
-            name=data.get("name", "eme"))
+            name=data.get("name", "eme"), dynamic_degree=degree)
     except ModelFileError as exc:
         problems.extend(getattr(exc, "problems", [str(exc)]))
         model = None

@@ -47,6 +47,38 @@ def exponents(n_vars, order):
     return np.array(rows, dtype=int).reshape(-1, n_vars)
 
 
+#: Largest total degree of the dynamic coefficients G(alpha), H(alpha) (``--dynamic-degree``).
+MAX_DYNAMIC_DEGREE = 3
+
+
+def dynamic_exponents(n_vars, degree):
+    """Multi-indices of the dynamic basis of total degree <= *degree* (1..3).
+
+    The paper's affine terms come first in the paper's order, ``alpha_1 .. alpha_m, 1``
+    (Eq. 13/16: ``k_a21 alpha_1 + k_a22 alpha_2 + k_a23``), then the terms of degree 2 and
+    more in :func:`exponents` order; so a degree-1 basis is exactly the paper's.
+
+    Parameters
+    ----------
+    n_vars : int
+        Number of scheduling variables m (>= 1).
+    degree : int
+        Total degree (>= 1).
+
+    Returns
+    -------
+    numpy.ndarray
+        Integer array ``(T, n_vars)``.
+    """
+    if n_vars < 1 or degree < 1:
+        raise ValueError(f"dynamic_exponents: n_vars={n_vars}, degree={degree}; expected "
+                         f"n_vars >= 1 and degree >= 1")
+    affine = [tuple(int(k == t) for k in range(n_vars)) for t in range(n_vars)]
+    affine.append((0,) * n_vars)
+    higher = [tuple(int(v) for v in e) for e in exponents(n_vars, degree) if sum(e) >= 2]
+    return np.array(affine + higher, dtype=int).reshape(-1, n_vars)
+
+
 def n_terms(n_vars, order):
     """Number of coefficients of a total-degree polynomial (``C(order + m, m)``)."""
     return len(exponents(n_vars, order))

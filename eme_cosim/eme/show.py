@@ -52,5 +52,9 @@ def format_model(model):
         head,
         _side_by_side(f"The coefficients of the EM (alpha = [{alpha}]), order "
                       f"{model.em_order}", em_cols),
-        _side_by_side(f"The coefficients of the EME (alpha = [{alpha}]) model", dyn_cols),
+        _side_by_side(f"The coefficients of the EME (alpha = [{alpha}]) model, dynamic "
+                      f"degree {model.dynamic_degree}"
+                      + (" (affine, Eq. 13/16)" if model.dynamic_degree == 1 else
+                         " (k_<entry>_x<exponents of alpha>: terms of degree >= 2)"),
+                      dyn_cols),
     ])

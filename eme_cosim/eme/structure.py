@@ -13,8 +13,17 @@ the constant), so ``a12`` of a 2x2 ``A`` is ``k_a21, k_a22, k_a23``. ``C`` and `
 the outputs that are not states, in the order of ``outputs`` (the paper's Eq. 9 has EPR first,
 so ``c12`` is ``k_c2*``). Indices of 10 or more are separated by ``_``.
 
+Dynamic degree (``dynamic_degree`` d, 1..3; 1 is the paper's affine form): every entry of G
+and H is a polynomial of total degree d in alpha. Its first m + 1 terms are the paper's, named
+as above; each term of degree 2 or more is named by the entry and the exponents of alpha_1 ..
+alpha_m after ``_x``: ``k_a2_x20`` multiplies alpha_1^2 in ``a12``, ``k_a2_x11`` alpha_1
+alpha_2, ``k_b3_x03`` alpha_2^3 in ``b21`` (exponents of 10 or more, impossible for d <= 3,
+would be separated by ``_``). ``_x`` cannot occur in a paper-style name, so no two names clash.
+
 Runtime module: standard library and numpy only (vendored into FMUs).
 """
+
+import numpy as np
 
 from ..data.names import name_problem
 from . import polynomial
@@ -45,7 +54,8 @@ class Structure:
         Variables with a manifold polynomial: the free variables, then ``output_only``.
     """
 
-    def __init__(self, states, inputs, outputs, alpha):
+    def __init__(self, states, inputs, outputs, alpha, dynamic_degree=1):
+        self.dynamic_degree = dynamic_degree
         self.states = tuple(states)
         self.inputs = tuple(inputs)
         self.outputs = tuple(outputs)
@@ -57,6 +67,11 @@ class Structure:
         self.free_pos = tuple(i for i, v in enumerate(self.z_names) if v not in self.alpha)
         self.free_vars = tuple(self.z_names[i] for i in self.free_pos)
         self.em_vars = self.free_vars + self.output_only
+        ok_degree = (isinstance(dynamic_degree, int) and not isinstance(dynamic_degree, bool)
+                     and 1 <= dynamic_degree <= polynomial.MAX_DYNAMIC_DEGREE)
+        #: exponent rows of the dynamic basis (:func:`.polynomial.dynamic_exponents`)
+        self.dyn_exps = polynomial.dynamic_exponents(max(len(self.inputs), 1),
+                                                     dynamic_degree if ok_degree else 1)
 
     @property
     def n(self):
@@ -90,6 +105,11 @@ class Structure:
         if out_in:
             found.append(f"outputs include input(s) {', '.join(out_in)}; expected states or "
                          f"other outputs")
+        if not (isinstance(self.dynamic_degree, int)
+                and not isinstance(self.dynamic_degree, bool)
+                and 1 <= self.dynamic_degree <= polynomial.MAX_DYNAMIC_DEGREE):
+            found.append(f"dynamic_degree is {self.dynamic_degree!r}; expected an integer "
+                         f"1..{polynomial.MAX_DYNAMIC_DEGREE}")
         if len(self.alpha) != len(self.inputs):
             found.append(f"alpha has {len(self.alpha)} name(s) {list(self.alpha)}; expected "
                          f"{len(self.inputs)} (one per input)")
@@ -99,6 +119,32 @@ class Structure:
                          f"inputs; expected names among "
                          f"{', '.join(v for v in self.z_names if name_problem(v) is None)}")
         return found
+
+    @property
+    def n_dyn_terms(self):
+        """Number of terms of every dynamic entry (m + 1 for the affine form)."""
+        return len(self.dyn_exps)
+
+    def dynamic_basis(self, alpha):
+        """The dynamic basis ``[alpha_1 .. alpha_m, 1, higher terms]`` at *alpha*.
+
+        Parameters
+        ----------
+        alpha : array_like
+            ``(m,)`` or ``(N, m)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(T,)`` or ``(N, T)``.
+        """
+        alpha = np.asarray(alpha, dtype=float)
+        if self.dynamic_degree == 1:
+            # the affine basis as the paper (and format 1) built it: bit-identical results
+            if alpha.ndim == 1:
+                return np.append(alpha, 1.0)
+            return np.column_stack([alpha, np.ones(len(alpha))])
+        return polynomial.monomials(alpha, self.dyn_exps)
 
     # ----------------------------------------------------------------------------- names
     def em_coefficient_names(self, variable, order):
@@ -142,7 +188,13 @@ class Structure:
             ``(g_names, h_names)``: ``g_names[i][j][t]`` for state row i, free variable j,
             term t; ``h_names[r][j][t]`` for the r-th output that is not a state.
         """
+        m = self.m
+
         def term_name(letter, q, t):
+            if t > m + 1:                      # a term of degree >= 2: named by exponents
+                e = self.dyn_exps[t - 1]
+                sep = "_" if any(v >= 10 for v in e) else ""
+                return f"k_{letter}{q}_x" + sep.join(str(int(v)) for v in e)
             sep = "_" if (q >= 10 or t >= 10) else ""
             return f"k_{letter}{q}{sep}{t}"
 
@@ -152,7 +204,8 @@ class Structure:
                 row = []
                 for j in range(len(self.free_pos)):
                     letter, q, _, _ = self.entry_of_free(kind, i, j)
-                    row.append([term_name(letter, q, t) for t in range(1, self.m + 2)])
+                    row.append([term_name(letter, q, t)
+                                for t in range(1, self.n_dyn_terms + 1)])
                 out.append(row)
             return out
 

@@ -238,8 +238,8 @@ def test_an_unstable_model_is_refused_then_allowed_with_a_warning(caplog):
     model = tampered("ncl_wf_an", flip_a11)
     table = standard_path("path12")
     with pytest.raises(ModelFileError, match=r"simulate: model ncl_wf_an is unstable on its "
-                       r"domain: A\(alpha\) has the eigenvalue 4\.756\+0j 1/s at alpha = "
-                       r"\(W_f=0, A_n=0\).*pass --allow-unstable"):
+                       r"domain: A\(alpha\) has the eigenvalue 23\.78\+0j 1/s at alpha = "
+                       r"\(W_f=1, A_n=1\).*pass --allow-unstable"):
         model.simulate(table)
     with caplog.at_level(logging.WARNING):
         with pytest.raises(OutOfDomainError, match=r"diverged at row \d+ \(t=\S+ s\).*"
