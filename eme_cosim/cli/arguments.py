@@ -14,7 +14,7 @@ import re
 import sys
 
 from ..data.atomic import check_distinct, check_file_target
-from ..eme.polynomial import MAX_ORDER
+from ..eme.polynomial import MAX_DYNAMIC_DEGREE, MAX_ORDER
 
 # The accepted range of every bounded option, in one place (inclusive; shown in --help).
 #: Largest internal RK4 step of the EME model [s] (``simulate --dt-max``, ``export --dt``):
@@ -33,6 +33,8 @@ NOISE = (0.0, 1.0)
 GRID_LEVELS = (2, 100)
 #: Manifold polynomial order of ``identify --em-order``.
 EM_ORDER = (0, MAX_ORDER)
+#: ``identify --dynamic-degree``: total degree of the dynamic entries (1 = paper's affine form).
+DYNAMIC_DEGREE = (1, MAX_DYNAMIC_DEGREE)
 #: Savitzky-Golay window [samples] and degree of ``identify``.
 DERIVATIVE_WINDOW = (3, 501)
 DERIVATIVE_DEGREE = (1, 10)

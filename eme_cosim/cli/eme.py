@@ -1,8 +1,8 @@
 """CLI commands of the EME models: identify, simulate, linearize, metrics, show."""
 
 from ..eme.derivatives import DEFAULT_DEGREE, DEFAULT_WINDOW
-from .arguments import (DERIVATIVE_DEGREE, DERIVATIVE_WINDOW, EM_ORDER, EME_STEP_S, bounded,
-                        check_outputs)
+from .arguments import (DERIVATIVE_DEGREE, DERIVATIVE_WINDOW, DYNAMIC_DEGREE, EM_ORDER,
+                        EME_STEP_S, bounded, check_outputs)
 
 #: Physical units of the turbofan's variables (used when identifying from its CSV files).
 TURBOFAN_UNITS = {"W_f": "kg/s", "A_n": "m2", "n_HC": "rpm", "n_LC": "rpm", "EPR": "1",
@@ -54,6 +54,9 @@ def register(subparsers):
     bounded(p, "--derivative-degree", int, *DERIVATIVE_DEGREE, DEFAULT_DEGREE,
             f"Savitzky-Golay polynomial degree, at most the window - 2 (default "
             f"{DEFAULT_DEGREE})")
+    bounded(p, "--dynamic-degree", int, *DYNAMIC_DEGREE, 1,
+            "total degree in alpha of every G and H entry (default 1, the paper's affine "
+            "Eq. 13/16); higher-degree terms are named k_<entry>_x<exponents>")
     p.add_argument("--no-settle-correction", action="store_true",
                    help="do not subtract, on each settled plateau, the manifold polynomial's "
                    "error at the plateau's end from the deviations of its rows (the correction "
@@ -167,7 +170,8 @@ def run_identify(args):
         "dynamic": [{"file": str(d), "sha256": _sha256(d)} for d in args.dynamic],
         "settings": {"alpha": args.alpha, "em_order": args.em_order, "scaling": args.scaling,
                      "enforce_stability": args.enforce_stability, "cv_order": args.cv_order,
-                     "settle_correction": not args.no_settle_correction},
+                     "settle_correction": not args.no_settle_correction,
+                     "dynamic_degree": args.dynamic_degree},
     }
     provenance["settings"]["derivatives"] = {"method": "Savitzky-Golay within plateaus",
                                              "window": window, "degree": degree}
@@ -178,7 +182,8 @@ def run_identify(args):
                      units=units, provenance=provenance,
                      name=args.name or pathlib.Path(args.out).stem,
                      derivative_window=window, derivative_degree=degree,
-                     settle_correction=not args.no_settle_correction)
+                     settle_correction=not args.no_settle_correction,
+                     dynamic_degree=args.dynamic_degree)
     elapsed = time.perf_counter() - start
     model.save(args.out)
     _print_summary(model, elapsed, args.out)
@@ -187,7 +192,8 @@ def run_identify(args):
 def _print_summary(model, elapsed_s, out):
     fit = model.fit
     print(f"identified {model.name}: alpha = {', '.join(model.alpha)}, order "
-          f"{model.em_order}, {elapsed_s:.2f} s -> {out}")
+          f"{model.em_order}, dynamic degree {model.dynamic_degree}, {elapsed_s:.2f} s -> "
+          f"{out}")
     for var, rep in fit["manifold"]["variables"].items():
         print(f"  EM {var:>6}: error {rep['error_min']:+.4f} .. {rep['error_max']:+.4f}, "
               f"RMSE {rep['rmse']:.4g}")

@@ -41,6 +41,8 @@ class Structure:
         Eq. 11/15). States not listed are still available through :attr:`states`.
     alpha : sequence of str
         The m scheduling variables, each a state or an input.
+    dynamic_degree : int
+        Total degree in alpha of every G and H entry (1..3; 1 is the paper's affine form).
 
     Attributes
     ----------

@@ -250,7 +250,10 @@ def _sizes(ctx):
         ("N_MANIFOLD", len(s.em_vars), "manifold polynomials: " + ", ".join(s.em_vars)),
         ("N_TERMS", len(ctx.exps), f"terms of a total-degree-{m.em_order} polynomial in "
          f"{s.m} variables"),
-        ("MAX_POWER", max(int(ctx.exps.max(initial=0)), 0), "highest power of one alpha"),
+        ("N_DYN_TERMS", s.n_dyn_terms, f"terms of every G/H entry (dynamic degree "
+         f"{s.dynamic_degree}: alpha_1..alpha_m, 1, then higher terms)"),
+        ("MAX_POWER", max(int(ctx.exps.max(initial=0)), s.dynamic_degree, 0),
+         "highest power of one alpha"),
         ("N_COEFFICIENTS", len(ctx.coefficient_vars), "tunable coefficients"),
         ("N_LINEAR", n_linear, "entries of A, B, C, D"),
         ("N_LINEAR_OUTPUTS", ctx.n_linear_outputs, "FMU outputs of the linear model"),
@@ -276,7 +279,8 @@ def _coefficients(ctx):
             for j, entry in enumerate(row):
                 letter, q, mr, mc = s.entry_of_free(kind, i, j)
                 for t, name in enumerate(entry):
-                    term = f"x {m.alpha[t]}" if t < s.m else "constant"
+                    term = (f"x {m.alpha[t]}" if t < s.m else "constant" if t == s.m
+                            else f"x {_term_text(m.alpha, s.dyn_exps[t])}")
                     what[name] = (f"{letter}{mr + 1}{mc + 1}(alpha) {term} term (Eq. 13/16, "
                                   f"{ctx.table('dynamic')})")
     enum_lines = []
@@ -332,17 +336,22 @@ def _structure(ctx):
             out.append(f"    {_note(label[i])} {{" + ", ".join(entries) + "}")
         return ",\n".join(out)
 
-    lines += ["", _block("Slots of the affine terms [alpha_1 .. alpha_m, 1] of G = identified "
-                         "columns of [A B]: [state row][free variable][term]."),
-              "static const int G_COEFFICIENT[NX][NFREE][NALPHA + 1] = {",
+    lines += ["", _block("Exponent rows of the dynamic basis: [alpha_1 .. alpha_m, 1] (the "
+                         "paper's affine terms), then the terms of degree >= 2."),
+              "static const int DYN_EXPONENTS[N_DYN_TERMS][NALPHA] = {",
+              _array(["{" + ", ".join(str(int(v)) for v in e) + "}" for e in s.dyn_exps],
+                     per_line=8), "};", ""]
+    lines += [_block("Slots of the basis terms of G = identified columns of [A B]: "
+                     "[state row][free variable][term]."),
+              "static const int G_COEFFICIENT[NX][NFREE][N_DYN_TERMS] = {",
               grid_text(g_names, [f"d {x}/dt" for x in s.states]), "};", ""]
     lines += [_block("The same for H = identified columns of [C D] (outputs that are not "
                      "states)."),
-              "static const int H_COEFFICIENT[NYO > 0 ? NYO : 1][NFREE][NALPHA + 1] = {"]
+              "static const int H_COEFFICIENT[NYO > 0 ? NYO : 1][NFREE][N_DYN_TERMS] = {"]
     if h_names:
         lines.append(grid_text(h_names, list(s.output_only)))
     else:
-        lines.append("    {{" + ", ".join("{" + ", ".join(["0"] * (s.m + 1)) + "}"
+        lines.append("    {{" + ", ".join("{" + ", ".join(["0"] * s.n_dyn_terms) + "}"
                                           for _ in s.free_pos) + "}} /* unused */")
     lines.append("};")
     out_state = [s.states.index(o) if o in s.states else -1 for o in m.outputs]

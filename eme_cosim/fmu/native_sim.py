@@ -89,7 +89,7 @@ def structure_key(model):
     """What the generated C depends on: roles, names and polynomial order of *model*."""
     s = model.structure
     return (tuple(s.states), tuple(s.inputs), tuple(s.outputs), tuple(s.alpha),
-            int(model.em_order))
+            int(model.em_order), int(model.dynamic_degree))
 
 
 def clear_loaded():
@@ -113,7 +113,8 @@ def _canonical_model(model):
     em = {var: {name: 0.0 for name in s.em_coefficient_names(var, order)} for var in s.em_vars}
     dynamic = {name: 0.0 for name in s.dynamic_names()}
     return EMEModel(s.states, s.inputs, s.outputs, s.alpha, order, em, dynamic,
-                    domain={a: (0.0, 1.0) for a in s.alpha}, name="eme_batch")
+                    domain={a: (0.0, 1.0) for a in s.alpha}, name="eme_batch",
+                    dynamic_degree=model.dynamic_degree)
 
 
 def _coefficient_names(model):

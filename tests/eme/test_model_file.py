@@ -81,6 +81,12 @@ def _mutations():
         ("units", setv("units", {"W_f": "kg/s"}), "units lacks"),
         ("steady_alpha", setv("steady_alpha", [[0.1, 0.2, 0.3]]), "steady_alpha has shape"),
         ("duplicate", setv("states", ["n_HC", "n_HC"]), "states repeats n_HC"),
+        ("degree missing", drop("dynamic_degree"), "dynamic_degree is None"),
+        ("degree 4", setv("dynamic_degree", 4), "dynamic_degree is 4; expected an integer 1..3"),
+        ("degree bool", setv("dynamic_degree", True), "dynamic_degree is True"),
+        ("degree in version 1", setv("format_version", 1),
+         "dynamic_degree is given in a format_version 1 file"),
+        ("degree 2 coefficients", setv("dynamic_degree", 2), "dynamic_coefficients lacks k_a1_x02"),
     ]
 
 
@@ -122,3 +128,31 @@ def test_nan_fit_numbers_are_written_as_null(tmp_path):
     path = tmp_path / "m.json"
     model.save(path)
     assert json.loads(path.read_text())["fit"] == {"rmse": None, "ok": 1.0}
+
+
+def test_version_1_files_are_read_as_affine(tmp_path):
+    """Files written before dynamic_degree existed (format 1) load as degree 1 and are
+    rewritten as format 2 with the same coefficients."""
+    data = _good()
+    assert data["format_version"] == 2 and data["dynamic_degree"] == 1
+    del data["dynamic_degree"]
+    data["format_version"] = 1
+    model = model_from_dict(data)
+    assert model.dynamic_degree == 1
+    assert model.dynamic_coefficients == nlc_an_model().dynamic_coefficients
+    again = model_to_dict(model)
+    assert again["format_version"] == 2 and again["dynamic_degree"] == 1
+
+
+def test_degree_names_are_distinct_and_paper_style_first():
+    from eme_cosim.eme.structure import Structure
+    s = Structure(["n_HC", "n_LC"], ["W_f", "A_n"], ["n_HC", "n_LC", "EPR"], ["n_HC", "A_n"], 3)
+    names = s.dynamic_names()
+    assert len(names) == len(set(names)) == 6 * 10
+    g_names, _ = s.dynamic_names_grid()
+    # a12 (free n_LC in row 1): the paper's three terms, then degree 2 and 3 by exponents
+    assert g_names[0][0] == ["k_a21", "k_a22", "k_a23", "k_a2_x02", "k_a2_x03", "k_a2_x11",
+                             "k_a2_x12", "k_a2_x20", "k_a2_x21", "k_a2_x30"]
+    affine = Structure(["n_HC", "n_LC"], ["W_f", "A_n"], ["n_HC", "n_LC", "EPR"],
+                       ["n_HC", "A_n"]).dynamic_names()
+    assert [n for n in names if "_x" not in n] == affine
