@@ -54,6 +54,11 @@ def register(subparsers):
     bounded(p, "--derivative-degree", int, *DERIVATIVE_DEGREE, DEFAULT_DEGREE,
             f"Savitzky-Golay polynomial degree, at most the window - 2 (default "
             f"{DEFAULT_DEGREE})")
+    p.add_argument("--method", choices=("paper", "local"), default="paper",
+                   help="paper: the two-step method on staircase records (default); local: "
+                   "records of small steps around base equilibria (e.g. `eme-cosim paths "
+                   "local-steps`), one intercept per base point, G(alpha), H(alpha) fitted "
+                   "jointly")
     bounded(p, "--dynamic-degree", int, *DYNAMIC_DEGREE, 1,
             "total degree in alpha of every G and H entry (default 1, the paper's affine "
             "Eq. 13/16); higher-degree terms are named k_<entry>_x<exponents>")
@@ -171,7 +176,7 @@ def run_identify(args):
         "settings": {"alpha": args.alpha, "em_order": args.em_order, "scaling": args.scaling,
                      "enforce_stability": args.enforce_stability, "cv_order": args.cv_order,
                      "settle_correction": not args.no_settle_correction,
-                     "dynamic_degree": args.dynamic_degree},
+                     "dynamic_degree": args.dynamic_degree, "method": args.method},
     }
     provenance["settings"]["derivatives"] = {"method": "Savitzky-Golay within plateaus",
                                              "window": window, "degree": degree}
@@ -183,7 +188,7 @@ def run_identify(args):
                      name=args.name or pathlib.Path(args.out).stem,
                      derivative_window=window, derivative_degree=degree,
                      settle_correction=not args.no_settle_correction,
-                     dynamic_degree=args.dynamic_degree)
+                     dynamic_degree=args.dynamic_degree, method=args.method)
     elapsed = time.perf_counter() - start
     model.save(args.out)
     _print_summary(model, elapsed, args.out)
@@ -200,6 +205,10 @@ def _print_summary(model, elapsed_s, out):
     settle = fit["dynamics"].get("settle_correction", {})
     corrected = (f", settle correction on {settle['corrected']} of {settle['plateaus']} "
                  f"plateaus" if settle.get("enabled") else "")
+    local = fit["dynamics"].get("local")
+    if local:
+        corrected = (f", local method: {local['groups']} groups around "
+                     f"{len(local['base_points'])} base points")
     print(f"  dynamics: {fit['dynamics']['n_rows']} rows, condition number "
           f"{fit['dynamics']['condition_number']:.3g}{corrected}")
     st = fit["stability"]

@@ -1,6 +1,6 @@
 """CLI command ``eme-cosim paths NAME --out F.csv``: the standard input paths."""
 
-from ..data.paths import PATH_NAMES
+from ..data.paths import LOCAL_AMPLITUDE, LOCAL_BASE, LOCAL_HOLD_S, PATH_NAMES
 from .arguments import NOISE, PATH_DT_S, SEED, bounded, check_outputs
 
 
@@ -10,10 +10,16 @@ def register(subparsers):
         "paths", help="write a standard input path (time, W_f, A_n) to CSV",
         description="Write a standard input path as CSV with columns time [s], W_f [kg/s], "
         "A_n [m^2]. See README for each path's definition.")
-    p.add_argument("name", choices=PATH_NAMES, help="path name")
+    p.add_argument("name", choices=PATH_NAMES + ("local-steps",), help="path name")
     p.add_argument("--out", required=True, help="output CSV file")
     bounded(p, "--dt", float, *PATH_DT_S, 0.01, "sample interval [s] (default 0.01)", "s")
     add_noise_arguments(p)
+    bounded(p, "--base", int, *LOCAL_BASE, 4,
+            "local-steps: base points per input (default 4: 16 base equilibria)")
+    bounded(p, "--amplitude", float, *LOCAL_AMPLITUDE, 0.02,
+            "local-steps: step size, fraction of each input's range (default 0.02)")
+    bounded(p, "--hold", float, *LOCAL_HOLD_S, 3.0,
+            "local-steps: hold of every step [s] (default 3; 2x at each base point)", "s")
     p.set_defaults(handler=run)
 
 
@@ -30,5 +36,10 @@ def run(args):
     from ..data.table import write_table
 
     check_outputs([("--out", args.out)])
-    table = standard_path(args.name, dt_s=args.dt, seed=args.seed, noise=args.noise)
+    if args.name == "local-steps":
+        from ..data.paths import local_steps_path
+        table = local_steps_path(base=args.base, amplitude=args.amplitude, hold_s=args.hold,
+                                 dt_s=args.dt)
+    else:
+        table = standard_path(args.name, dt_s=args.dt, seed=args.seed, noise=args.noise)
     write_table(args.out, table)

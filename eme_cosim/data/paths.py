@@ -17,6 +17,9 @@ meant to be held between rows (zero-order hold); a step happens exactly at a pla
   that lie on neither diagonal nor on the Halton set, including single-input moves.
 - ``path12-noise``: path12 plus seeded Gaussian noise (standard deviation ``noise`` in
   normalised units, default 0.01) on both inputs, independently at every sample.
+
+``local-steps`` (:func:`local_steps_path`, ``eme-cosim paths local-steps``) is the design for
+``identify --method local``: small steps around base x base equilibria.
 """
 
 import numpy as np
@@ -155,6 +158,81 @@ def standard_path(name, dt_s=0.01, seed=0, noise=0.01, input_ranges=None):
     scaling = Normalisation(input_ranges or PAPER_INPUT_RANGES)
     return Table(time=time_s, W_f=scaling.to_phys("W_f", wf_n),
                  A_n=scaling.to_phys("A_n", an_n))
+
+
+#: Offsets (in units of the amplitude) held after each base point's settling hold: each input
+#: up and down, then both together, back to the base point between the pairs. Consecutive
+#: values differ by at most 2 amplitudes in each input.
+LOCAL_STEP_OFFSETS = ((1, 0), (-1, 0), (0, 0), (0, 1), (0, -1), (0, 0), (1, 1), (-1, -1),
+                      (0, 0))
+#: Bounds of the local-steps design (``eme-cosim paths local-steps``): base points per input,
+#: amplitude (fraction of each input's range; a pair's jump is twice it and must stay within
+#: :data:`eme_cosim.eme.local_fit.LOCAL_MAX_STEP`; base points must stay at least
+#: ``BASE_MOVE_MIN`` apart) and hold [s].
+LOCAL_BASE = (2, 10)
+LOCAL_AMPLITUDE = (0.001, 0.03)
+LOCAL_HOLD_S = (0.5, 60.0)
+
+
+def local_steps_path(base=4, amplitude=0.02, hold_s=3.0, dt_s=0.01, input_ranges=None):
+    """Small steps around base x base equilibria of the input rectangle, as a :class:`Table`.
+
+    Base points: levels ``amplitude .. 1 - amplitude`` of each normalised input (so every step
+    stays inside the rectangle), visited W_f level by level with A_n alternately rising and
+    falling. At each base point the inputs hold it for ``2 hold_s`` (settling after the move),
+    then take the offsets :data:`LOCAL_STEP_OFFSETS` times *amplitude*, *hold_s* each.
+    Duration ``base^2 (2 + 9) hold_s`` (528 s for the defaults).
+
+    Parameters
+    ----------
+    base : int
+        Base points per input (:data:`LOCAL_BASE`).
+    amplitude : float
+        Step size, fraction of each input's range (:data:`LOCAL_AMPLITUDE`).
+    hold_s : float
+        Hold of each step [s] (:data:`LOCAL_HOLD_S`).
+    dt_s : float
+        Sample interval [s]; must divide *hold_s*.
+    input_ranges : mapping, optional
+        Physical input ranges; the paper's by default.
+
+    Returns
+    -------
+    Table
+        ``time, W_f, A_n`` in physical units.
+
+    Raises
+    ------
+    InputDataError
+        A parameter outside its bounds, or *dt_s* not dividing *hold_s*.
+    """
+    checks = (("base", base, LOCAL_BASE), ("amplitude", amplitude, LOCAL_AMPLITUDE),
+              ("hold_s", hold_s, LOCAL_HOLD_S))
+    for label, value, (low, high) in checks:
+        if isinstance(value, bool) or not (low <= value <= high):
+            raise InputDataError(f"{label} is {value!r}; expected {low}..{high}")
+    if int(base) != base:
+        raise InputDataError(f"base is {base!r}; expected an integer")
+    per = hold_s / dt_s if dt_s > 0 else float("nan")
+    if not (dt_s > 0 and abs(per - round(per)) < 1e-9):
+        raise InputDataError(f"dt_s is {dt_s!r}; expected a positive step that divides "
+                             f"hold_s = {hold_s} s")
+    n_hold = int(round(per))
+    levels = np.linspace(amplitude, 1.0 - amplitude, int(base))
+    wf_parts, an_parts = [], []
+    for i, w in enumerate(levels):
+        for a in (levels if i % 2 == 0 else levels[::-1]):
+            wf_parts.append(np.full(2 * n_hold, w))
+            an_parts.append(np.full(2 * n_hold, a))
+            for dw, da in LOCAL_STEP_OFFSETS:
+                wf_parts.append(np.full(n_hold, w + dw * amplitude))
+                an_parts.append(np.full(n_hold, a + da * amplitude))
+    wf = np.concatenate(wf_parts)
+    an = np.concatenate(an_parts)
+    wf, an = np.append(wf, wf[-1]), np.append(an, an[-1])
+    scaling = Normalisation(input_ranges or PAPER_INPUT_RANGES)
+    return Table(time=np.arange(wf.size) * dt_s, W_f=scaling.to_phys("W_f", wf),
+                 A_n=scaling.to_phys("A_n", an))
 
 
 def read_input_path(path):

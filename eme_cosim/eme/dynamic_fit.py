@@ -104,13 +104,13 @@ def fit_dynamics(structure, alpha, dz, xdot, y_dev):
         (residual RMS of each equation, normalised units [1/s] and [-]).
     """
     phi = regressors(alpha, dz, structure)
+    rhs = np.column_stack([np.asarray(xdot, dtype=float), np.asarray(y_dev, dtype=float)])
     if phi.shape[0] < phi.shape[1]:
         raise IdentificationError(f"dynamic data have {phi.shape[0]} usable row(s); the "
                                   f"{phi.shape[1]} regressors need at least as many")
     cond = _check_rank(phi, structure)
     n, terms = structure.n, structure.n_dyn_terms
     nf = len(structure.free_pos)
-    rhs = np.column_stack([np.asarray(xdot, dtype=float), np.asarray(y_dev, dtype=float)])
     sol, *_ = np.linalg.lstsq(phi, rhs, rcond=None)
     resid = phi @ sol - rhs
     rms = np.sqrt(np.mean(resid ** 2, axis=0))

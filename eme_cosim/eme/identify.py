@@ -33,7 +33,7 @@ import numpy as np
 
 from ..data.scaling import Normalisation
 from ..errors import EmeCosimError, IdentificationError
-from . import derivatives, dynamic_fit, manifold_fit, metrics, stability
+from . import derivatives, dynamic_fit, local_fit, manifold_fit, metrics, stability
 from .model import EMEModel
 from .structure import Structure
 
@@ -87,7 +87,7 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
              cv_order=False, units=None, provenance=None, name="eme",
              derivative_window=derivatives.DEFAULT_WINDOW,
              derivative_degree=derivatives.DEFAULT_DEGREE, validate=True,
-             settle_correction=True, dynamic_degree=1):
+             settle_correction=True, dynamic_degree=1, method="paper"):
     """Identify an EME model.
 
     Parameters
@@ -121,6 +121,10 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
         corrected plateaus.
     dynamic_degree : int
         Total degree in alpha of every G and H entry (1 = the paper's affine Eq. 13/16).
+    method : {"paper", "local"}
+        ``"paper"``: the two-step method on any staircase records; ``"local"``: records of
+        small steps around base equilibria (:mod:`.local_fit`: local linear models, then
+        G(alpha), H(alpha) fitted to them; *settle_correction* does not apply).
 
     Returns
     -------
@@ -141,6 +145,8 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
         raise IdentificationError("; ".join(problems))
     if not dynamic:
         raise IdentificationError("no dynamic data; expected at least one dynamic record")
+    if method not in ("paper", "local"):
+        raise IdentificationError(f"method is {method!r}; expected 'paper' or 'local'")
     variables = structure.z_names + structure.output_only
     steady_raw = _columns(steady, variables, "steady data")
     steady_tab = dict(zip(variables, steady_raw.T))
@@ -167,14 +173,38 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
     zero_dyn = dict.fromkeys(structure.dynamic_names(), 0.0)
     em_model = EMEModel(states, inputs, all_outputs, alpha, em_order, em_coef, zero_dyn,
                         domain, units=units, scaling=norm, dynamic_degree=dynamic_degree)
-    rows = [_dynamic_rows(em_model, rec, f"dynamic data {i + 1}", to_n, derivative_window,
-                          derivative_degree, settle_correction) for i, rec in enumerate(dynamic)]
-    a_all, dz_all, xd_all, yd_all = (np.vstack([r[k] for r in rows]) for k in range(4))
+    if method == "local":
+        spans = np.array([np.ptp(to_n(v, steady_tab[v])) for v in structure.inputs])
+        rows, labels = [], []
+        for i, rec in enumerate(dynamic):
+            a, z, xd, yo, grp = _local_rows(em_model, rec, f"dynamic data {i + 1}", to_n,
+                                            derivative_window, derivative_degree, spans)
+            rows.append((a, z, xd, yo))
+            labels.append(grp + (max(lab.max() for lab in labels) + 1 if labels else 0))
+        groups = np.concatenate(labels)
+        a_loc, z_loc, xd_loc, yo_loc = (np.vstack([r[k] for r in rows]) for k in range(4))
+        bases = local_fit.base_points(a_loc, groups)
+        local_fit.check_base_points(bases, structure.n_dyn_terms, dynamic_degree)
+        local_models = local_fit.local_models(structure, a_loc, z_loc, xd_loc, yo_loc, groups)
+        a_all, dz_all, xd_all, yd_all = local_fit.stage2_rows(structure, local_models)
+    else:
+        rows = [_dynamic_rows(em_model, rec, f"dynamic data {i + 1}", to_n, derivative_window,
+                              derivative_degree, settle_correction)
+                for i, rec in enumerate(dynamic)]
+        a_all, dz_all, xd_all, yd_all = (np.vstack([r[k] for r in rows]) for k in range(4))
     kg, kh, dyn_report = dynamic_fit.fit_dynamics(structure, a_all, dz_all, xd_all, yd_all)
-    dyn_report["settle_correction"] = {
-        "enabled": bool(settle_correction),
-        "plateaus": int(sum(r[4]["plateaus"] for r in rows)),
-        "corrected": int(sum(r[4]["corrected"] for r in rows))}
+    dyn_report["method"] = method
+    if method == "local":
+        dyn_report["local"] = {"groups": int(len(np.unique(groups))),
+                               "rows": int(len(groups)),
+                               "base_points": bases.tolist(),
+                               "local_max_step": local_fit.LOCAL_MAX_STEP,
+                               "base_move_min": local_fit.BASE_MOVE_MIN}
+    else:
+        dyn_report["settle_correction"] = {
+            "enabled": bool(settle_correction),
+            "plateaus": int(sum(r[4]["plateaus"] for r in rows)),
+            "corrected": int(sum(r[4]["corrected"] for r in rows))}
     if enforce_stability:
         # the report checks the dense grid and the steady points: constrain both
         grid = np.vstack([stability.survey_grid(domain, structure.alpha, alpha_steady),
@@ -199,7 +229,8 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
     return model
 
 
-def _dynamic_rows(em_model, record, source, to_n, window, degree, settle_correction=True):
+def _record_arrays(em_model, record, source, to_n, window, degree):
+    """Checked, normalised arrays of one record: time, inputs, alpha, dz, x', valid, y_dev."""
     s = em_model.structure
     time_s = _columns(record, ["time"], source)[:, 0]
     if np.any(np.diff(time_s) <= 0):
@@ -219,6 +250,28 @@ def _dynamic_rows(em_model, record, source, to_n, window, degree, settle_correct
     nf = len(s.free_pos)
     dz = z[:, list(s.free_pos)] - em[:, :nf]
     y_dev = y - em[:, nf:]
+    return time_s, u, alpha, dz, xdot, valid, y_dev
+
+
+def _local_rows(em_model, record, source, to_n, window, degree, spans):
+    """Rows of one record for the local mode, with their group labels (:mod:`.local_fit`)."""
+    time_s, u, alpha, dz, xdot, valid, y_dev = _record_arrays(em_model, record, source, to_n,
+                                                              window, degree)
+    groups = local_fit.local_groups(time_s, u, spans, source)
+    keep = valid & (groups >= 0)
+    s = em_model.structure
+    x = np.column_stack([to_n(v, c) for v, c in zip(s.states, _columns(record, s.states,
+                                                                        source).T)])
+    y = (np.column_stack([to_n(v, c) for v, c in
+                          zip(s.output_only, _columns(record, s.output_only, source).T)])
+         if s.output_only else np.zeros((len(time_s), 0)))
+    z = np.column_stack([x, u])
+    return alpha[keep], z[keep], xdot[keep], y[keep], groups[keep]
+
+
+def _dynamic_rows(em_model, record, source, to_n, window, degree, settle_correction=True):
+    time_s, u, alpha, dz, xdot, valid, y_dev = _record_arrays(em_model, record, source, to_n,
+                                                              window, degree)
     info = {"plateaus": 0, "corrected": 0}
     if settle_correction:
         info = settle_correct(time_s, u, xdot, valid, dz, y_dev)

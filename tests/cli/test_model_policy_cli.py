@@ -75,7 +75,7 @@ def test_an_unstable_model_is_refused_by_every_command(tmp_path, flipped):
         line = _one_error_line(err)
         assert status == 2, command
         assert (f"{command}: model ncl_wf_an is unstable on its domain: A(alpha) has the "
-                f"eigenvalue 4.756+0j 1/s at alpha = (W_f=0, A_n=0)") in line, line
+                f"eigenvalue 23.78+0j 1/s at alpha = (W_f=1, A_n=1)") in line, line
         assert "--allow-unstable" in line
         assert not pathlib.Path(rest[-1]).exists(), command
 

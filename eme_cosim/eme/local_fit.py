@@ -1,0 +1,252 @@
+"""Local-model identification (issue 9, ``identify --method local``): small steps around base
+equilibria.
+
+Data: records of small input steps (at most :data:`LOCAL_MAX_STEP` of each input's steady-data
+range) around a few base equilibria, moving from one base point to the next by jumps of at
+least :data:`BASE_MOVE_MIN` (the design of :func:`eme_cosim.data.paths.local_steps_path`, or a
+rig's own records). A jump in between is neither local nor a base move and is refused, naming
+the row and both limits.
+
+Each record is cut into *groups*: the plateaus between two base moves, around one base
+equilibrium. The plateau that follows a base move is a large-signal transient: its rows are
+not used (it only brings the engine to the new base point).
+
+Stage 1, one local linear model per group: ``x' = [A B] (z - z_b)`` and
+``y = y_b + [C D] (z - z_b)`` (outputs that are not states), with the base point ``z_b``
+unknown: one intercept per group and equation, i.e. every regressor and right-hand side is
+centred on its group mean (Frisch-Waugh), then ordinary least squares on ``z = [x, u]``. The
+free columns of the local ``[A B]`` and ``[C D]`` are the EME's G and H at the base point
+(differentiate ``x' = G(alpha) dz`` with respect to the free variables at fixed alpha): no
+manifold polynomial enters, so its error (up to the size of the small deviations, the bias
+of the paper's method that the plateau-end correction removes on settled plateaus) cannot
+reach G, and no plateau has to be settled. The scheduling columns are not used: the
+completion (Property 2) rebuilds them from the manifold's gradient, as for every EME model.
+Stage 2: the coefficients of G(alpha), H(alpha) of the model's dynamic degree are the least-
+squares fit of those local models at the groups' mean alpha (:func:`stage2_rows` turns them
+into rows of :func:`.dynamic_fit.fit_dynamics`, so its rank check and
+:func:`.dynamic_fit.enforce_stability` apply unchanged).
+
+The symmetric up-and-down steps of the design make the local fit's bias from the plant's
+curvature cancel to first order in the step size; what is left is O(amplitude^2) relative.
+
+A degree-d entry has ``C(d + m, m)`` coefficients: at least that many distinct base points
+are needed (refused otherwise, naming the counts).
+
+Runtime module: numpy only.
+"""
+
+import numpy as np
+
+from ..errors import IdentificationError
+from . import derivatives
+
+#: Largest input jump (fraction of the input's steady-data range) that is a local step.
+LOCAL_MAX_STEP = 0.06
+#: Smallest input jump (fraction of the range) that is a move to a new base point.
+BASE_MOVE_MIN = 0.10
+#: Distinct base points are those whose alpha differ by more than this (normalised range).
+BASE_DISTINCT = 0.5 * BASE_MOVE_MIN
+
+
+def local_groups(time_s, inputs, spans, source):
+    """Group index of every sample (-1: not used) of one record.
+
+    Parameters
+    ----------
+    time_s : numpy.ndarray
+        ``(N,)`` sample times [s].
+    inputs : numpy.ndarray
+        ``(N, m)`` inputs in the units the fit uses.
+    spans : numpy.ndarray
+        ``(m,)`` each input's range in the steady data (same units).
+    source : str
+        Record name for messages.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N,)`` int: the group of each sample, -1 for the samples of a plateau that follows
+        a base move.
+
+    Raises
+    ------
+    IdentificationError
+        No small step at all, or a jump between the local and the base-move limits.
+    """
+    starts = derivatives.segment_starts(inputs)
+    ends = np.append(starts[1:], len(inputs))
+    group = np.full(len(inputs), -1, dtype=int)
+    current = 0
+    small = 0
+    for k, (s0, s1) in enumerate(zip(starts, ends)):
+        if k > 0:
+            jump = np.abs(inputs[s0] - inputs[s0 - 1]) / spans
+            worst = int(np.argmax(jump))
+            if np.max(jump) >= BASE_MOVE_MIN:
+                current += 1
+                continue                    # a large-signal transient: rows not used
+            if np.max(jump) > LOCAL_MAX_STEP:
+                raise IdentificationError(
+                    f"{source}: row {s0 + 1} (t = {time_s[s0]:.6g} s): input {worst + 1} jumps "
+                    f"by {jump[worst]:.3g} of its steady-data range; --method local takes "
+                    f"steps of at most {LOCAL_MAX_STEP} (local) and treats jumps of "
+                    f"{BASE_MOVE_MIN} or more as moves to a new base point; a step in between "
+                    f"is too large to be local")
+            small += 1
+        group[s0:s1] = current
+    if small == 0:
+        raise IdentificationError(
+            f"{source}: no small steps (input jumps of at most {LOCAL_MAX_STEP} of the steady "
+            f"data's range); --method local needs small steps around base equilibria, e.g. "
+            f"`eme-cosim paths local-steps`")
+    return group
+
+
+def base_points(alpha, groups):
+    """Distinct base points (mean alpha of each group, merged within :data:`BASE_DISTINCT`).
+
+    Parameters
+    ----------
+    alpha : numpy.ndarray
+        ``(N, m)`` normalised scheduling variables of the used rows.
+    groups : numpy.ndarray
+        ``(N,)`` group of each row (>= 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(B, m)`` distinct base points.
+    """
+    centres = np.array([alpha[groups == g].mean(axis=0) for g in np.unique(groups)])
+    distinct = []
+    for c in centres:
+        if all(np.max(np.abs(c - d)) > BASE_DISTINCT for d in distinct):
+            distinct.append(c)
+    return np.array(distinct)
+
+
+def check_base_points(points, n_terms, degree):
+    """Refuse too few distinct base points for the dynamic degree.
+
+    Parameters
+    ----------
+    points : numpy.ndarray
+        ``(B, m)`` distinct base points.
+    n_terms : int
+        Coefficients of one entry at this degree.
+    degree : int
+        The dynamic degree.
+
+    Raises
+    ------
+    IdentificationError
+    """
+    if len(points) < n_terms:
+        raise IdentificationError(
+            f"local-step data have {len(points)} distinct base point(s); dynamic degree "
+            f"{degree} has {n_terms} coefficients per entry and needs at least {n_terms} base "
+            f"points (e.g. `eme-cosim paths local-steps --base 4` gives 16), or a lower "
+            f"--dynamic-degree")
+
+
+def local_models(structure, alpha, z, xdot, y_only, groups):
+    """Stage 1: the local linear model of every group.
+
+    Parameters
+    ----------
+    structure : Structure
+    alpha : numpy.ndarray
+        ``(N, m)`` normalised scheduling variables of the used rows.
+    z : numpy.ndarray
+        ``(N, n + m)`` states and inputs.
+    xdot : numpy.ndarray
+        ``(N, n)`` derivative estimates.
+    y_only : numpy.ndarray
+        ``(N, r')`` outputs that are not states.
+    groups : numpy.ndarray
+        ``(N,)`` group of each row.
+
+    Returns
+    -------
+    list of dict
+        ``{"alpha": mean alpha (m,), "G": (n, n_free), "H": (r', n_free), "rows": count}``.
+
+    Raises
+    ------
+    IdentificationError
+        A group whose rows do not excite every state and input independently.
+    """
+    free = list(structure.free_pos)
+    out = []
+    for g in np.unique(groups):
+        rows = groups == g
+        reg = centre_within(z[rows], np.zeros(rows.sum()))
+        rhs = centre_within(np.column_stack([xdot[rows], y_only[rows]]),
+                            np.zeros(rows.sum()))
+        norms = np.linalg.norm(reg, axis=0)
+        sv = np.linalg.svd(reg / np.where(norms > 0, norms, 1.0), compute_uv=False)
+        if np.any(norms == 0) or sv[-1] <= 1e-8 * sv[0]:
+            dead = [structure.z_names[k] for k in np.flatnonzero(norms == 0)]
+            mean = alpha[rows].mean(axis=0)
+            raise IdentificationError(
+                f"local-step data: the group around alpha = "
+                f"({', '.join(f'{a}={v:.3g}' for a, v in zip(structure.alpha, mean))}) does "
+                f"not move every state and input independently"
+                + (f" ({', '.join(dead)} constant)" if dead else "")
+                + "; step each input on its own and both together around every base point")
+        sol, *_ = np.linalg.lstsq(reg, rhs, rcond=None)      # (n + m, n + r')
+        jac = sol.T
+        out.append({"alpha": alpha[rows].mean(axis=0), "G": jac[:structure.n][:, free],
+                    "H": jac[structure.n:][:, free], "rows": int(rows.sum())})
+    return out
+
+
+def stage2_rows(structure, models):
+    """Rows for :func:`.dynamic_fit.fit_dynamics` whose least squares is stage 2.
+
+    For every local model and free variable j: ``alpha`` = the model's, ``dz`` = the unit
+    vector e_j, ``x'`` = column j of its G and the output deviation column j of its H; then
+    ``x' = G(alpha) dz`` on these rows is the fit of G(alpha) to the local models.
+
+    Parameters
+    ----------
+    structure : Structure
+    models : list of dict
+        From :func:`local_models`.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``alpha (K, m), dz (K, n_free), xdot (K, n), y_dev (K, r')``.
+    """
+    nf = len(structure.free_pos)
+    alpha, dz, xdot, ydev = [], [], [], []
+    for mdl in models:
+        for j in range(nf):
+            alpha.append(mdl["alpha"])
+            dz.append(np.eye(nf)[j])
+            xdot.append(mdl["G"][:, j])
+            ydev.append(mdl["H"][:, j])
+    return (np.array(alpha), np.array(dz), np.array(xdot),
+            np.array(ydev).reshape(len(dz), -1))
+
+
+def centre_within(values, groups):
+    """*values* ``(N, k)`` minus their mean within each group (the per-group intercepts).
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+    groups : numpy.ndarray
+        ``(N,)`` group labels.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    values = np.asarray(values, dtype=float)
+    out = values.copy()
+    for g in np.unique(groups):
+        rows = groups == g
+        out[rows] -= values[rows].mean(axis=0)
+    return out
