@@ -32,6 +32,35 @@ DEFAULT_WINDOW = 15
 DEFAULT_DEGREE = 5
 
 
+#: Fraction of an input's range below which a jump never starts a segment (default rule).
+RANGE_FLOOR = 0.01
+
+
+def default_threshold(inputs, floor=RANGE_FLOOR):
+    """The default jump threshold per input: max(*floor* x range, 6 robust sigma of the
+    sample-to-sample changes) (module docstring); inf for a constant input.
+
+    Parameters
+    ----------
+    inputs : numpy.ndarray
+        ``(N, m)`` input samples.
+    floor : float
+        Fraction of the range (the local mode's small steps use a lower one).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(m,)``.
+    """
+    inputs = np.asarray(inputs, dtype=float)
+    inputs = inputs.reshape(len(inputs), -1)
+    span = np.ptp(inputs, axis=0)
+    centred = np.diff(inputs, axis=0) - np.median(np.diff(inputs, axis=0), axis=0)
+    noise = 1.4826 * np.median(np.abs(centred), axis=0)
+    threshold = np.maximum(floor * span, 6.0 * noise)
+    return np.where(threshold > 0, threshold, np.inf)
+
+
 def segment_starts(inputs, threshold=None):
     """Indices where a new input plateau segment starts (always including 0).
 
@@ -51,11 +80,7 @@ def segment_starts(inputs, threshold=None):
     inputs = inputs.reshape(len(inputs), -1)
     diffs = np.abs(np.diff(inputs, axis=0))
     if threshold is None:
-        span = np.ptp(inputs, axis=0)
-        centred = np.diff(inputs, axis=0) - np.median(np.diff(inputs, axis=0), axis=0)
-        noise = 1.4826 * np.median(np.abs(centred), axis=0)
-        threshold = np.maximum(0.01 * span, 6.0 * noise)
-        threshold = np.where(threshold > 0, threshold, np.inf)
+        threshold = default_threshold(inputs)
     threshold = np.broadcast_to(np.asarray(threshold, dtype=float), (inputs.shape[1],))
     jumps = np.flatnonzero(np.any(diffs > threshold, axis=1)) + 1
     return np.concatenate([[0], jumps]).astype(int)

@@ -229,7 +229,7 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
     return model
 
 
-def _record_arrays(em_model, record, source, to_n, window, degree):
+def _record_arrays(em_model, record, source, to_n, window, degree, threshold=None):
     """Checked, normalised arrays of one record: time, inputs, alpha, dz, x', valid, y_dev."""
     s = em_model.structure
     time_s = _columns(record, ["time"], source)[:, 0]
@@ -242,7 +242,9 @@ def _record_arrays(em_model, record, source, to_n, window, degree):
     y = (np.column_stack([to_n(v, c) for v, c in
                           zip(s.output_only, _columns(record, s.output_only, source).T)])
          if s.output_only else np.zeros((len(time_s), 0)))
-    xdot, valid = derivatives.plateau_derivatives(time_s, x, u, window=window, degree=degree)
+    xdot, valid = derivatives.plateau_derivatives(
+        time_s, x, u, window=window, degree=degree,
+        threshold=None if threshold is None else threshold(u))
     z = np.column_stack([x, u])
     alpha = z[:, list(s.alpha_pos)]
     from .polynomial import monomials
@@ -255,8 +257,8 @@ def _record_arrays(em_model, record, source, to_n, window, degree):
 
 def _local_rows(em_model, record, source, to_n, window, degree, spans):
     """Rows of one record for the local mode, with their group labels (:mod:`.local_fit`)."""
-    time_s, u, alpha, dz, xdot, valid, y_dev = _record_arrays(em_model, record, source, to_n,
-                                                              window, degree)
+    time_s, u, alpha, dz, xdot, valid, y_dev = _record_arrays(
+        em_model, record, source, to_n, window, degree, local_fit.segment_threshold)
     groups = local_fit.local_groups(time_s, u, spans, source)
     keep = valid & (groups >= 0)
     s = em_model.structure

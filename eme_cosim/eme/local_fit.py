@@ -11,10 +11,14 @@ Each record is cut into *groups*: the plateaus between two base moves, around on
 equilibrium. The plateau that follows a base move is a large-signal transient: its rows are
 not used (it only brings the engine to the new base point).
 
-Stage 1, one local linear model per group: ``x' = [A B] (z - z_b)`` and
-``y = y_b + [C D] (z - z_b)`` (outputs that are not states), with the base point ``z_b``
-unknown: one intercept per group and equation, i.e. every regressor and right-hand side is
-centred on its group mean (Frisch-Waugh), then ordinary least squares on ``z = [x, u]``. The
+Stage 1, one local model per group: ``x' = [A B] (z - z_b) + quadratic terms`` and
+``y = y_b + [C D] (z - z_b) + quadratic terms`` (outputs that are not states), with the base
+point ``z_b`` unknown: one intercept per group and equation, i.e. every regressor and right-
+hand side is centred on its group mean (Frisch-Waugh), then ordinary least squares on
+``z = [x, u]`` and the products of its deviations. The quadratic terms absorb the plant's
+curvature: without them it biases the linear part by O(step size), because the state
+responses to the up and down steps are not symmetric (on the engine: both eigenvalues within
+5 % at 77 % / 71 % of the grid with them left out, 86 % / 83 % with them, 2 % steps). The
 free columns of the local ``[A B]`` and ``[C D]`` are the EME's G and H at the base point
 (differentiate ``x' = G(alpha) dz`` with respect to the free variables at fixed alpha): no
 manifold polynomial enters, so its error (up to the size of the small deviations, the bias
@@ -25,9 +29,6 @@ Stage 2: the coefficients of G(alpha), H(alpha) of the model's dynamic degree ar
 squares fit of those local models at the groups' mean alpha (:func:`stage2_rows` turns them
 into rows of :func:`.dynamic_fit.fit_dynamics`, so its rank check and
 :func:`.dynamic_fit.enforce_stability` apply unchanged).
-
-The symmetric up-and-down steps of the design make the local fit's bias from the plant's
-curvature cancel to first order in the step size; what is left is O(amplitude^2) relative.
 
 A degree-d entry has ``C(d + m, m)`` coefficients: at least that many distinct base points
 are needed (refused otherwise, naming the counts).
@@ -44,6 +45,9 @@ from . import derivatives
 LOCAL_MAX_STEP = 0.06
 #: Smallest input jump (fraction of the range) that is a move to a new base point.
 BASE_MOVE_MIN = 0.10
+#: Fraction of an input's range below which a jump does not cut a plateau in local-step data
+#: (the paper method's 1 % would miss steps smaller than that).
+SEGMENT_FLOOR = 1e-4
 #: Distinct base points are those whose alpha differ by more than this (normalised range).
 BASE_DISTINCT = 0.5 * BASE_MOVE_MIN
 
@@ -73,7 +77,7 @@ def local_groups(time_s, inputs, spans, source):
     IdentificationError
         No small step at all, or a jump between the local and the base-move limits.
     """
-    starts = derivatives.segment_starts(inputs)
+    starts = derivatives.segment_starts(inputs, segment_threshold(inputs))
     ends = np.append(starts[1:], len(inputs))
     group = np.full(len(inputs), -1, dtype=int)
     current = 0
@@ -100,6 +104,22 @@ def local_groups(time_s, inputs, spans, source):
             f"data's range); --method local needs small steps around base equilibria, e.g. "
             f"`eme-cosim paths local-steps`")
     return group
+
+
+def segment_threshold(inputs):
+    """Plateau-cutting threshold of local-step data (:data:`SEGMENT_FLOOR` of the range).
+
+    Parameters
+    ----------
+    inputs : numpy.ndarray
+        ``(N, m)`` inputs.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(m,)``.
+    """
+    return derivatives.default_threshold(inputs, SEGMENT_FLOOR)
 
 
 def base_points(alpha, groups):
@@ -194,8 +214,13 @@ def local_models(structure, alpha, z, xdot, y_only, groups):
                 f"not move every state and input independently"
                 + (f" ({', '.join(dead)} constant)" if dead else "")
                 + "; step each input on its own and both together around every base point")
-        sol, *_ = np.linalg.lstsq(reg, rhs, rcond=None)      # (n + m, n + r')
-        jac = sol.T
+        # quadratic terms of the deviations absorb the plant's curvature, which otherwise
+        # biases the linear part by O(step size) (the state responses are not symmetric)
+        k = reg.shape[1]
+        quad = np.column_stack([reg[:, a] * reg[:, b] for a in range(k) for b in range(a, k)])
+        full = np.column_stack([reg, centre_within(quad, np.zeros(len(quad)))])
+        sol, *_ = np.linalg.lstsq(full, rhs, rcond=None)
+        jac = sol[:k].T                                       # (n + r', n + m)
         out.append({"alpha": alpha[rows].mean(axis=0), "G": jac[:structure.n][:, free],
                     "H": jac[structure.n:][:, free], "rows": int(rows.sum())})
     return out

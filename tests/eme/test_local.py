@@ -1,0 +1,156 @@
+"""Local-model identification (issue 9, ``identify --method local``): recovery on synthetic
+plants of dynamic degree 1, 2, 3, refusal of data that are not local-step data, and the
+engine's Jacobian at a point between the base points.
+
+Recovery tolerance: the local models are exact to O(amplitude^2) (the quadratic terms of the
+local fit absorb the curvature) and otherwise limited by the Savitzky-Golay derivative
+estimate, as in the paper method's tests. With 0.1 % steps the completed A, B at interior
+points agree with the plant's to 0.4-1.1e-6 of the largest entry and C, D to 2.8e-6
+(measured; 2 % steps give ~1e-3, 0.2 % the same as 0.1 %: the derivative estimate is the
+floor); ``JAC_TOL = 5e-6`` relative. The degree-3
+coefficients themselves are fitted from 16 base points and come out within 7e-5
+(``COEF_TOL = 2e-4``, the paper method's ``DYN_TOL``).
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from eme_cosim.cli import main
+from eme_cosim.data.paths import local_steps_path, normalised_path
+from eme_cosim.data.table import Table
+from eme_cosim.eme.identify import identify
+from eme_cosim.eme.model_file import model_from_dict, model_to_dict
+from eme_cosim.eme.structure import Structure
+from eme_cosim.errors import IdentificationError
+from tests.eme.conftest import load_preset
+from tests.eme.test_identify import steady_of
+
+JAC_TOL = 5e-6
+COEF_TOL = 2e-4
+UNIT = {"W_f": (0.0, 1.0), "A_n": (0.0, 1.0)}
+POINTS = ([0.3, 0.4], [0.7, 0.6], [0.5, 0.5], [0.45, 0.8])
+
+
+def plant_of(name, degree, seed=1):
+    """A paper preset with terms of degree 2..*degree* added to every G and H entry."""
+    doc = model_to_dict(load_preset(name))
+    s = Structure(doc["states"], doc["inputs"], doc["outputs"], doc["alpha"], degree)
+    rng = np.random.default_rng(seed)
+    doc["dynamic_coefficients"] = {
+        n: doc["dynamic_coefficients"].get(n, float(rng.uniform(-0.1, 0.1)))
+        for n in s.dynamic_names()}
+    doc["dynamic_degree"] = degree
+    return model_from_dict(doc)
+
+
+@pytest.mark.parametrize("degree", [1, 2, 3])
+@pytest.mark.parametrize("name", ["paper_wf_an", "paper_nhc_an"])
+def test_local_mode_recovers_polynomial_dynamics(name, degree):
+    plant = plant_of(name, degree)
+    record = plant.simulate(local_steps_path(amplitude=0.001, input_ranges=UNIT),
+                            dt_max_s=0.0025)
+    model = identify(steady_of(plant), [record], alpha=plant.alpha, em_order=plant.em_order,
+                     scaling="none", validate=False, method="local", dynamic_degree=degree)
+    assert model.dynamic_degree == degree
+    assert model.fit["dynamics"]["local"]["groups"] == 16
+    for key, value in plant.dynamic_coefficients.items():
+        assert abs(model.dynamic_coefficients[key] - value) < COEF_TOL, key
+    for alpha in POINTS:
+        got, want = model.linearize(alpha), plant.linearize(alpha)
+        for mat in "ABCD":
+            ref = getattr(want, mat)
+            assert np.max(np.abs(getattr(got, mat) - ref)) <= JAC_TOL * np.max(np.abs(ref)), \
+                (mat, alpha)
+
+
+def _unit_path(name):
+    t, wf, an = normalised_path(name)
+    return Table(time=t, W_f=wf, A_n=an)
+
+
+def test_large_steps_only_are_no_local_data():
+    plant = load_preset("paper_wf_an")
+    record = plant.simulate(_unit_path("path12"), dt_max_s=0.0025)
+    with pytest.raises(IdentificationError, match=r"dynamic data 1: no small steps \(input "
+                       r"jumps of at most 0\.06 of the steady data's range\)"):
+        identify(steady_of(plant), [record], alpha=plant.alpha, em_order=4, scaling="none",
+                 validate=False, method="local")
+
+
+def test_steps_between_the_limits_name_the_row_and_both_limits():
+    plant = load_preset("paper_wf_an")
+    path = local_steps_path(amplitude=0.001, input_ranges=UNIT)
+    wf = np.asarray(path["W_f"]).copy()
+    wf[4000:4300] += 0.08                     # one 8 % step: neither local nor a base move
+    path["W_f"] = wf
+    record = plant.simulate(path, dt_max_s=0.0025)
+    with pytest.raises(IdentificationError) as info:
+        identify(steady_of(plant), [record], alpha=plant.alpha, em_order=4, scaling="none",
+                 validate=False, method="local")
+    text = str(info.value)
+    assert "row 4001 (t = 40 s): input 1 jumps by 0.08" in text
+    assert "at most 0.06 (local)" in text and "0.1 or more as moves" in text
+
+
+def test_too_few_base_points_for_the_degree():
+    plant = load_preset("paper_wf_an")
+    record = plant.simulate(local_steps_path(base=3, amplitude=0.001, input_ranges=UNIT),
+                            dt_max_s=0.0025)
+    with pytest.raises(IdentificationError, match=r"9 distinct base point\(s\); dynamic "
+                       r"degree 3 has 10 coefficients per entry and needs at least 10"):
+        identify(steady_of(plant), [record], alpha=plant.alpha, em_order=4, scaling="none",
+                 validate=False, method="local", dynamic_degree=3)
+    # degree 2 (6 coefficients) is identifiable from the same 9 base points
+    model = identify(steady_of(plant), [record], alpha=plant.alpha, em_order=4,
+                     scaling="none", validate=False, method="local", dynamic_degree=2)
+    assert model.fit["dynamics"]["local"]["groups"] == 9
+
+
+def test_cli_refuses_path12_for_the_local_method_and_writes_nothing(tmp_path, capsys):
+    from eme_cosim.data.table import write_table
+    plant = load_preset("paper_wf_an")
+    steady = steady_of(plant)
+    write_table(tmp_path / "steady.csv", steady)
+    write_table(tmp_path / "dyn.csv", plant.simulate(_unit_path("path12"), dt_max_s=0.0025))
+    out = tmp_path / "m.json"
+    status = main(["identify", "--steady", str(tmp_path / "steady.csv"), "--dynamic",
+                   str(tmp_path / "dyn.csv"), "--alpha", "W_f,A_n", "--scaling", "none",
+                   "--method", "local", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert status == 2 and "no small steps" in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_local_steps_path_command(tmp_path):
+    out = tmp_path / "ls.csv"
+    assert main(["paths", "local-steps", "--out", str(out), "--base", "2", "--hold", "1"]) == 0
+    from eme_cosim.data.table import read_table
+    table = read_table(out)
+    expected = local_steps_path(base=2, hold_s=1.0)
+    assert len(table["time"]) == len(expected["time"]) == 4 * 11 * 100 + 1
+    assert np.allclose(table["W_f"], expected["W_f"]) and np.allclose(table["A_n"],
+                                                                       expected["A_n"])
+    assert main(["paths", "local-steps", "--out", str(out), "--amplitude", "0.2"]) == 2
+
+
+@pytest.mark.slow
+def test_engine_jacobian_between_base_points():
+    """Degree 3 from 4 x 4 base points (2-s holds, 352 s of engine time): at two points that
+    are no base point both eigenvalues within 5 % of ``engine.linearize`` (measured <= 2.7 %)."""
+    from eme_cosim.engine import load_turbofan
+    from eme_cosim.engine.grid import steady_grid
+    from eme_cosim.study.jacobian_check import compare_point
+    engine = load_turbofan()
+    steady = steady_grid(engine)
+    path = local_steps_path(base=4, hold_s=2.0)
+    record = engine.simulate(path["time"], path["W_f"], path["A_n"])
+    for alpha in (["n_HC", "A_n"], ["W_f", "A_n"]):
+        model = identify(steady, [record], alpha, method="local", dynamic_degree=3,
+                         validate=False)
+        for w, a in ((0.35, 0.6), (0.6, 0.3)):
+            lin = engine.linearize(engine.scaling.to_phys("W_f", w),
+                                   engine.scaling.to_phys("A_n", a))
+            errors = compare_point(model, lin, engine.scaling)["eigenvalue_relative_error"]
+            assert max(errors) < 0.05, (alpha, w, a, errors)
