@@ -1,4 +1,4 @@
-"""Identify the two paper models from the NCL engine's data (run from the repository root).
+"""Identify the EME models of the NCL engine (run from the repository root).
 
 ``python models/identified/generate_identified.py`` runs, in a temporary folder, exactly::
 
@@ -7,9 +7,15 @@
     eme-cosim ncl simulate --input path12.in.csv --out path12.csv
     eme-cosim identify --steady steady.csv --dynamic path12.csv --alpha n_HC,A_n --out ncl_nhc_an.json
     eme-cosim identify --steady steady.csv --dynamic path12.csv --alpha W_f,A_n --out ncl_wf_an.json
+    eme-cosim paths local-steps --out local.in.csv
+    eme-cosim ncl simulate --input local.in.csv --out local.csv
+    eme-cosim identify --steady steady.csv --dynamic local.csv --alpha n_HC,A_n --method local --dynamic-degree 3 --out ncl_local_nhc_an.json
+    eme-cosim identify --steady steady.csv --dynamic local.csv --alpha W_f,A_n --method local --dynamic-degree 3 --out ncl_local_wf_an.json
 
-and copies the two model files here. Their provenance holds the data files' SHA-256 and these
-commands (the CSVs themselves are not committed: they are regenerated in ~15 s).
+and copies the four model files here: the paper's two-step method on path12 (``ncl_*``) and
+the local-model method (issue 9) on the local-steps design (``ncl_local_*``, dynamic degree 3,
+the control-oriented ones: their completed Jacobians match the engine's). Their provenance holds the data files' SHA-256 and these
+commands (the CSVs themselves are not committed: they are regenerated in ~1 min).
 """
 
 import os
@@ -32,11 +38,21 @@ COMMANDS = [
      "--out", "ncl_nhc_an.json"],
     ["identify", "--steady", "steady.csv", "--dynamic", "path12.csv", "--alpha", "W_f,A_n",
      "--out", "ncl_wf_an.json"],
+    ["paths", "local-steps", "--out", "local.in.csv"],
+    ["ncl", "simulate", "--input", "local.in.csv", "--out", "local.csv", "--quiet"],
+    ["identify", "--steady", "steady.csv", "--dynamic", "local.csv", "--alpha", "n_HC,A_n",
+     "--method", "local", "--dynamic-degree", "3", "--out", "ncl_local_nhc_an.json"],
+    ["identify", "--steady", "steady.csv", "--dynamic", "local.csv", "--alpha", "W_f,A_n",
+     "--method", "local", "--dynamic-degree", "3", "--out", "ncl_local_wf_an.json"],
 ]
+
+#: The model files written (and copied beside this script).
+MODEL_FILES = ("ncl_nhc_an.json", "ncl_wf_an.json", "ncl_local_nhc_an.json",
+               "ncl_local_wf_an.json")
 
 
 def main():
-    """Regenerate ``ncl_nhc_an.json`` and ``ncl_wf_an.json`` beside this script."""
+    """Regenerate :data:`MODEL_FILES` beside this script."""
     here = pathlib.Path(__file__).resolve().parent
     cwd = os.getcwd()
     with tempfile.TemporaryDirectory() as tmp:
@@ -45,7 +61,7 @@ def main():
             for argv in COMMANDS:
                 if cli(argv) != 0:
                     raise SystemExit(f"command failed: eme-cosim {' '.join(argv)}")
-            for name in ("ncl_nhc_an.json", "ncl_wf_an.json"):
+            for name in MODEL_FILES:
                 model = EMEModel.load(name)
                 model.provenance["regenerate"] = [
                     "eme-cosim " + " ".join(a for a in argv if a != "--quiet")

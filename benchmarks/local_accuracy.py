@@ -1,0 +1,75 @@
+"""Benchmark: issue 9's targets for the local-model method (dynamic degree 3, both alphas).
+
+``python benchmarks/local_accuracy.py`` runs the NCL engine on the 10 x 10 steady grid, the
+default local-steps design (``eme-cosim paths local-steps``: 4 x 4 base points, 2 % steps,
+3-s holds, 528 s of engine time), path12 and path3, identifies both alphas with
+``method="local", dynamic_degree=3`` (timed, without the self-validation) and prints:
+
+- the completed-Jacobian accuracy over the grid + midpoints (181 points) against
+  ``engine.linearize``: per eigenvalue median / max relative error and the fraction within
+  5 %, the fraction of points with both within 5 %, A and B entry medians (targets: >= 90 %,
+  worst <= 10 %, medians <= 5 %);
+- RMSE and R² per output on path12 and path3, normalised (targets: RMSE <= 0.003,
+  R² >= 0.999; neither path was used for the identification);
+- the dense-grid stability survey (target: stable);
+- the identify time (target < 5 s) and the data's simulated duration (target <= 600 s).
+"""
+
+import logging
+import sys
+import time
+
+import numpy as np
+
+OUTPUTS = ("n_HC", "n_LC", "EPR")
+
+
+def main():
+    """Run the benchmark and print the results."""
+    from eme_cosim.data.paths import local_steps_path, standard_path
+    from eme_cosim.eme.identify import identify
+    from eme_cosim.eme.metrics import compare_responses
+    from eme_cosim.engine import load_turbofan
+    from eme_cosim.engine.grid import steady_grid
+    from eme_cosim.study.jacobian_check import compare_point, default_points, summarise
+
+    logging.basicConfig(level=logging.ERROR)
+    engine = load_turbofan()
+    steady = steady_grid(engine)
+    design = local_steps_path()
+    local = engine.simulate(design["time"], design["W_f"], design["A_n"])
+    print(f"local-steps data: {design['time'][-1]:.0f} s of engine time, "
+          f"{len(design['time'])} rows")
+    paths = {}
+    for name in ("path12", "path3"):
+        table = standard_path(name)
+        paths[name] = (table, engine.simulate(table["time"], table["W_f"], table["A_n"]))
+    lins = [engine.linearize(w, a) for w, a, _ in default_points()]
+    for alpha in (("n_HC", "A_n"), ("W_f", "A_n")):
+        start = time.perf_counter()
+        model = identify(steady, [local], alpha, method="local", dynamic_degree=3,
+                         validate=False)
+        elapsed = time.perf_counter() - start
+        print(f"\nalpha = {','.join(alpha)}: identify {elapsed:.2f} s (target < 5 s)")
+        s = summarise([compare_point(model, lin, engine.scaling) for lin in lins])
+        for e in s["eigenvalues"]:
+            print(f"  eigenvalue {e['rank']}: median {100 * e['median']:.2f} %, max "
+                  f"{100 * e['max']:.2f} %, within 5 % at {100 * e['within_5pct']:.1f} %")
+        print(f"  both within 5 %: {100 * s['all_eigenvalues_within_5pct']:.1f} % of "
+              f"{s['points']} points; A median {100 * s['entries']['A']['median']:.2f} %, "
+              f"B median {100 * s['entries']['B']['median']:.2f} %")
+        for name, (table, response) in paths.items():
+            sim = model.simulate(table)
+            m = compare_responses(response, sim, OUTPUTS, inputs=("W_f", "A_n"),
+                                  scaling=engine.scaling)
+            print(f"  {name}: " + ", ".join(f"{o} RMSE {m[o]['rmse']:.4f} R2 {m[o]['r2']:.5f}"
+                                            for o in OUTPUTS))
+        st = model.fit["stability"]
+        print(f"  stability: worst Re(eig A) {st['dense_worst_real']:.3f} 1/s on "
+              f"{st['dense_points']} dense points ({'stable' if st['stable'] else 'UNSTABLE'})")
+    return 0
+
+
+if __name__ == "__main__":
+    np.seterr(all="ignore")
+    sys.exit(main())
