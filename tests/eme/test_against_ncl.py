@@ -147,3 +147,26 @@ def test_committed_identified_models_are_not_stale(ncl, models, alpha, file_name
             assert committed.em_coefficients[var][name] == pytest.approx(value, abs=1e-8), name
     for name, value in fresh.dynamic_coefficients.items():
         assert committed.dynamic_coefficients[name] == pytest.approx(value, abs=1e-5), name
+
+
+@pytest.mark.slow
+def test_committed_local_models_are_not_stale(ncl, repo_root):
+    """``models/identified/ncl_local_*.json`` are what the current engine and the local method
+    give (the default local-steps design, dynamic degree 3; regenerate with
+    ``python models/identified/generate_identified.py``)."""
+    from eme_cosim.data.paths import local_steps_path
+    from eme_cosim.eme.model import EMEModel
+
+    engine, steady, _ = ncl
+    design = local_steps_path()
+    record = engine.simulate(design["time"], design["W_f"], design["A_n"])
+    for alpha, file_name in ((("n_HC", "A_n"), "ncl_local_nhc_an.json"),
+                             (("W_f", "A_n"), "ncl_local_wf_an.json")):
+        committed = EMEModel.load(repo_root / "models" / "identified" / file_name)
+        fresh = identify(steady, [record], alpha=alpha, method="local", dynamic_degree=3,
+                         validate=False)
+        assert committed.dynamic_degree == 3 and committed.alpha == fresh.alpha
+        for name, value in fresh.dynamic_coefficients.items():
+            # degree-3 coefficients are larger than the affine ones (up to ~30): relative
+            assert committed.dynamic_coefficients[name] == pytest.approx(
+                value, abs=1e-5 * max(1.0, abs(value))), name
