@@ -111,6 +111,23 @@ def _split(A, B, C, D, rows):
             "D_all": {n: D[k] for n, k in rows.items()}}
 
 
+def python_control():
+    """The python-control package, or :class:`ControllerFileError` saying how to install it.
+
+    A folder named ``control`` on ``sys.path`` without python-control installed (the
+    repository's ``models/control/`` when run from the clone) imports as an empty namespace
+    package, so the module is checked for the functions this design uses, not just imported.
+    """
+    try:
+        import control
+    except ImportError:
+        control = None
+    if control is None or not hasattr(control, "lqr"):
+        raise ControllerFileError("controller design needs the python-control package "
+                                  "(not installed); pip install 'eme-cosim[control]'")
+    return control
+
+
 def lqi_gains(lin, tau_s):
     """LQI gains (2 x 6) of one local model (``control.lqr`` on :func:`augmented`).
 
@@ -120,8 +137,7 @@ def lqi_gains(lin, tau_s):
         ``A, B, C, D`` (tracked rows).
     tau_s : sequence of float
     """
-    import control
-
+    control = python_control()
     Aa, Ba = augmented(lin["A"], lin["B"], lin["C"], lin["D"], tau_s)
     K, _, _ = control.lqr(Aa, Ba, np.diag(Q_STATES), np.diag(R_INPUTS))
     return np.asarray(K, dtype=float)
@@ -170,8 +186,7 @@ def local_report(lin, K, tau_s):
     K : array_like
     tau_s : sequence of float
     """
-    import control
-
+    control = python_control()
     Aa, Ba = augmented(lin["A"], lin["B"], lin["C"], lin["D"], tau_s)
     eig = np.linalg.eigvals(Aa - Ba @ K)
     damping = [(-e.real / abs(e)) if abs(e) > 0 else 1.0 for e in eig]
