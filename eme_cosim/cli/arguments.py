@@ -14,7 +14,7 @@ import re
 import sys
 
 from ..data.atomic import check_distinct, check_file_target
-from ..eme.polynomial import MAX_ORDER
+from ..eme.polynomial import MAX_DYNAMIC_DEGREE, MAX_ORDER
 from ..engine.ambient import ENVELOPE
 
 # The accepted range of every bounded option, in one place (inclusive; shown in --help).
@@ -41,6 +41,8 @@ DT_ISA_K = ENVELOPE["dT_ISA_K"]
 ENVELOPE_LEVELS = (2, 20)
 #: Manifold polynomial order of ``identify --em-order``.
 EM_ORDER = (0, MAX_ORDER)
+#: ``identify --dynamic-degree``: total degree of the dynamic entries (1 = paper's affine form).
+DYNAMIC_DEGREE = (1, MAX_DYNAMIC_DEGREE)
 #: Savitzky-Golay window [samples] and degree of ``identify``.
 DERIVATIVE_WINDOW = (3, 501)
 DERIVATIVE_DEGREE = (1, 10)

@@ -1,8 +1,8 @@
 """CLI commands of the EME models: identify, simulate, linearize, metrics, show."""
 
 from ..eme.derivatives import DEFAULT_DEGREE, DEFAULT_WINDOW
-from .arguments import (DERIVATIVE_DEGREE, DERIVATIVE_WINDOW, EM_ORDER, EME_STEP_S, bounded,
-                        check_outputs)
+from .arguments import (DERIVATIVE_DEGREE, DERIVATIVE_WINDOW, DYNAMIC_DEGREE, EM_ORDER,
+                        EME_STEP_S, bounded, check_outputs)
 
 #: Physical units of the turbofan's variables (used when identifying from its CSV files).
 TURBOFAN_UNITS = {"W_f": "kg/s", "A_n": "m2", "n_HC": "rpm", "n_LC": "rpm", "EPR": "1",
@@ -22,7 +22,8 @@ def add_allow_unstable(parser):
 
 
 def register(subparsers):
-    """Add the ``identify``, ``simulate``, ``linearize``, ``metrics`` and ``show`` commands."""
+    """Add the ``identify``, ``simulate``, ``linearize``, ``jacobian-check``, ``metrics`` and
+    ``show`` commands."""
     p = subparsers.add_parser(
         "identify", help="identify an EME model from steady and dynamic CSV data",
         description="Two-step identification (paper Section 3): manifold polynomials from the "
@@ -53,6 +54,19 @@ def register(subparsers):
     bounded(p, "--derivative-degree", int, *DERIVATIVE_DEGREE, DEFAULT_DEGREE,
             f"Savitzky-Golay polynomial degree, at most the window - 2 (default "
             f"{DEFAULT_DEGREE})")
+    p.add_argument("--method", choices=("paper", "local"), default="paper",
+                   help="paper: the two-step method on staircase records (default); local: "
+                   "records of small steps around base equilibria (e.g. `eme-cosim paths "
+                   "local-steps`), one intercept per base point, G(alpha), H(alpha) fitted "
+                   "jointly")
+    bounded(p, "--dynamic-degree", int, *DYNAMIC_DEGREE, 1,
+            "total degree in alpha of every G and H entry (default 1, the paper's affine "
+            "Eq. 13/16); higher-degree terms are named k_<entry>_x<exponents>")
+    p.add_argument("--no-settle-correction", action="store_true",
+                   help="do not subtract, on each settled plateau, the manifold polynomial's "
+                   "error at the plateau's end from the deviations of its rows (the correction "
+                   "is on by default: it removes the bias toward zero dynamics that the "
+                   "manifold error gives settled rows)")
     p.add_argument("--name", default=None, help="model name (default: the output file stem)")
     p.set_defaults(handler=run_identify)
 
@@ -83,6 +97,23 @@ def register(subparsers):
     p.add_argument("--out", required=True, help="result JSON")
     add_allow_unstable(p)
     p.set_defaults(handler=run_linearize)
+
+    p = subparsers.add_parser(
+        "jacobian-check", help="compare a model's completed linear models with the NCL's",
+        description="Ground truth for Property 1: at each steady point (default: the 10 x 10 "
+        "steady grid plus its 9 x 9 midpoints) the engine's finite-difference linear model and "
+        "the model's completed one at the engine's equilibrium alpha; eigenvalues of both "
+        "(paired), relative errors of each eigenvalue and of the A, B, C, D entries (entries "
+        "below 10 %% of their matrix's largest excluded, C/D rows of the outputs that are not "
+        "states), max/median summaries. Engine-normalised units.")
+    p.add_argument("--model", required=True, help="model file (JSON)")
+    p.add_argument("--at", default=None, help="CSV with columns W_f, A_n (default: grid and "
+                   "midpoints)")
+    p.add_argument("--out", required=True, help="result JSON")
+    p.add_argument("--models-dir", default=None, help="engine models folder (default: built-in)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_allow_unstable(p)
+    p.set_defaults(handler=run_jacobian_check)
 
     p = subparsers.add_parser(
         "metrics", help="accuracy metrics of a response against a reference",
@@ -143,7 +174,9 @@ def run_identify(args):
         "steady": {"file": str(args.steady), "sha256": _sha256(args.steady)},
         "dynamic": [{"file": str(d), "sha256": _sha256(d)} for d in args.dynamic],
         "settings": {"alpha": args.alpha, "em_order": args.em_order, "scaling": args.scaling,
-                     "enforce_stability": args.enforce_stability, "cv_order": args.cv_order},
+                     "enforce_stability": args.enforce_stability, "cv_order": args.cv_order,
+                     "settle_correction": not args.no_settle_correction,
+                     "dynamic_degree": args.dynamic_degree, "method": args.method},
     }
     provenance["settings"]["derivatives"] = {"method": "Savitzky-Golay within plateaus",
                                              "window": window, "degree": degree}
@@ -153,7 +186,9 @@ def run_identify(args):
                      enforce_stability=args.enforce_stability, cv_order=args.cv_order,
                      units=units, provenance=provenance,
                      name=args.name or pathlib.Path(args.out).stem,
-                     derivative_window=window, derivative_degree=degree)
+                     derivative_window=window, derivative_degree=degree,
+                     settle_correction=not args.no_settle_correction,
+                     dynamic_degree=args.dynamic_degree, method=args.method)
     elapsed = time.perf_counter() - start
     model.save(args.out)
     _print_summary(model, elapsed, args.out)
@@ -162,12 +197,20 @@ def run_identify(args):
 def _print_summary(model, elapsed_s, out):
     fit = model.fit
     print(f"identified {model.name}: alpha = {', '.join(model.alpha)}, order "
-          f"{model.em_order}, {elapsed_s:.2f} s -> {out}")
+          f"{model.em_order}, dynamic degree {model.dynamic_degree}, {elapsed_s:.2f} s -> "
+          f"{out}")
     for var, rep in fit["manifold"]["variables"].items():
         print(f"  EM {var:>6}: error {rep['error_min']:+.4f} .. {rep['error_max']:+.4f}, "
               f"RMSE {rep['rmse']:.4g}")
+    settle = fit["dynamics"].get("settle_correction", {})
+    corrected = (f", settle correction on {settle['corrected']} of {settle['plateaus']} "
+                 f"plateaus" if settle.get("enabled") else "")
+    local = fit["dynamics"].get("local")
+    if local:
+        corrected = (f", local method: {local['groups']} groups around "
+                     f"{len(local['base_points'])} base points")
     print(f"  dynamics: {fit['dynamics']['n_rows']} rows, condition number "
-          f"{fit['dynamics']['condition_number']:.3g}")
+          f"{fit['dynamics']['condition_number']:.3g}{corrected}")
     st = fit["stability"]
     print(f"  stability: worst Re(eig A) {st['dense_worst_real']:.4g} 1/s on the dense grid "
           f"({'stable' if st['stable'] else 'UNSTABLE'})")
@@ -258,6 +301,41 @@ def _require_finite(value, where):
     if bad is not None:
         raise InputDataError(f"{where}: {bad} is not finite; the model's coefficients give no "
                              f"finite linear model there")
+
+
+# --------------------------------------------------------------------------- jacobian-check
+def run_jacobian_check(args):
+    """Write the EME-vs-NCL linear model comparison and print its summary."""
+    from ..data.atomic import write_json
+    from ..data.table import read_table
+    from ..eme.model import EMEModel
+    from ..engine import load_turbofan
+    from ..errors import InputDataError
+    from ..progress import Progress
+    from ..study.jacobian_check import default_points, jacobian_check
+
+    check_outputs([("--out", args.out)], [("--model", args.model), ("--at", args.at)])
+    model = EMEModel.load(args.model)
+    missing = [v for v in model.inputs if v not in ("W_f", "A_n")]
+    if missing:
+        raise InputDataError(f"model {model.name}: input(s) {', '.join(missing)} are not the "
+                             f"engine's (W_f, A_n); jacobian-check compares with the NCL "
+                             f"turbofan")
+    model.check_usable(allow_unstable=args.allow_unstable, context="jacobian-check")
+    if args.at is None:
+        points = default_points()
+    else:
+        table = read_table(args.at, required=["W_f", "A_n"], nonnegative=["W_f", "A_n"])
+        points = [(float(w), float(a)) for w, a in zip(table["W_f"], table["A_n"])]
+    engine = load_turbofan(args.models_dir)
+    with Progress(len(points), "jacobian-check", quiet=args.quiet) as bar:
+        result = jacobian_check(model, engine, points, progress=bar)
+    write_json(args.out, result)
+    summary = result["summary"]
+    eig = ", ".join(f"eig {e['rank']} median {100 * e['median']:.2f} % max "
+                    f"{100 * e['max']:.2f} %" for e in summary["eigenvalues"])
+    print(f"{model.name}: {summary['points']} points; {eig}; all within 5 % at "
+          f"{100 * summary['all_eigenvalues_within_5pct']:.1f} % -> {args.out}")
 
 
 # --------------------------------------------------------------------------- metrics

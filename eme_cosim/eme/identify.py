@@ -6,6 +6,23 @@
    deviations are taken from the fitted manifold, and the affine coefficients are fitted by
    linear least squares (:mod:`.dynamic_fit`), optionally constrained to stability.
 
+Plateau-end (settle) correction, on by default: on a settled plateau the state derivative is
+zero while the deviation ``dz`` from the *fitted* manifold equals that polynomial's own error
+at the plateau's equilibrium (up to ~0.005 normalised on the engine, the size of a small-signal
+deviation). Those rows say "x' = 0 at dz != 0", which pulls G toward zero and makes the
+completed Jacobians far too slow (issue 9). With the correction, the manifold error measured at
+the settled end of each plateau (mean over its last :data:`SETTLE_TAIL_S` seconds) is
+subtracted from ``dz`` and from the output deviation on every row of that plateau, so the fit
+sees deviations from the plateau's true equilibrium. A plateau counts as settled when the mean
+of every state derivative over its last :data:`SETTLE_TAIL_S` seconds is at most
+:data:`SETTLE_REL` times the largest |derivative| on the plateau (or below
+:data:`SETTLE_ABS`, a plateau with no transient). The test is strict on purpose: on an
+unsettled plateau the end deviation still holds part of the transient, and subtracting it from
+every row biases G by about the ratio of the two rates divided by the small deviations of the
+late rows (a 5e-4 ratio gave 2 % on a slow synthetic plant). Plateaus that fail it (slow plants
+on short plateaus; records with input noise, where the state never settles) are left as they
+are, so the correction never makes such data worse than the uncorrected fit.
+
 Everything is fitted in normalised units: ``scaling="minmax"`` takes each variable's range
 from the steady data (stored in the model), ``"none"`` uses the data as given.
 """
@@ -16,7 +33,7 @@ import numpy as np
 
 from ..data.scaling import Normalisation
 from ..errors import EmeCosimError, IdentificationError
-from . import derivatives, dynamic_fit, manifold_fit, metrics, stability
+from . import derivatives, dynamic_fit, local_fit, manifold_fit, metrics, stability
 from .model import EMEModel
 from .model_file import size_problems
 from .structure import Structure
@@ -27,6 +44,15 @@ DEFAULT_STATES = ("n_HC", "n_LC")
 DEFAULT_INPUTS = ("W_f", "A_n")
 DEFAULT_OUTPUTS = ("EPR",)
 
+#: Largest ratio of a plateau's mean tail derivative to its peak |derivative| for the plateau
+#: to count as settled in the plateau-end correction (the engine's path12 and pathnew plateaus:
+#: <= 7.4e-9; the paper-preset plants' 5-s plateaus: 1e-15..1e-4, so some stay uncorrected).
+SETTLE_REL = 1e-8
+#: Mean tail |derivative| below which a plateau counts as settled whatever its peak (a plateau
+#: that starts at its equilibrium has no transient to compare with).
+SETTLE_ABS = 1e-9
+#: Tail of a plateau [s] over which settling is tested and the manifold error averaged.
+SETTLE_TAIL_S = 0.5
 #: Fewest rows of a dynamic record: the plateau derivative estimate needs 3 samples.
 MIN_DYNAMIC_ROWS = 3
 
@@ -72,7 +98,8 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
              outputs=DEFAULT_OUTPUTS, em_order=4, scaling="minmax", enforce_stability=False,
              cv_order=False, units=None, provenance=None, name="eme",
              derivative_window=derivatives.DEFAULT_WINDOW,
-             derivative_degree=derivatives.DEFAULT_DEGREE, validate=True):
+             derivative_degree=derivatives.DEFAULT_DEGREE, validate=True,
+             settle_correction=True, dynamic_degree=1, method="paper"):
     """Identify an EME model.
 
     Parameters
@@ -101,6 +128,15 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
         Savitzky-Golay settings (:func:`.derivatives.plateau_derivatives`).
     validate : bool
         Simulate the identified model on each dynamic record and report the metrics.
+    settle_correction : bool
+        Apply the plateau-end correction (module docstring); the dynamics report counts the
+        corrected plateaus.
+    dynamic_degree : int
+        Total degree in alpha of every G and H entry (1 = the paper's affine Eq. 13/16).
+    method : {"paper", "local"}
+        ``"paper"``: the two-step method on any staircase records; ``"local"``: records of
+        small steps around base equilibria (:mod:`.local_fit`: local linear models, then
+        G(alpha), H(alpha) fitted to them; *settle_correction* does not apply).
 
     Returns
     -------
@@ -115,7 +151,7 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
         deficiency, failed stability enforcement.
     """
     all_outputs = tuple(states) + tuple(o for o in outputs if o not in states)
-    structure = Structure(states, inputs, all_outputs, alpha)
+    structure = Structure(states, inputs, all_outputs, alpha, dynamic_degree)
     problems = structure.problems()
     if problems:
         raise IdentificationError("; ".join(problems))
@@ -128,6 +164,8 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
         raise IdentificationError("; ".join(order_problems))
     if not dynamic:
         raise IdentificationError("no dynamic data; expected at least one dynamic record")
+    if method not in ("paper", "local"):
+        raise IdentificationError(f"method is {method!r}; expected 'paper' or 'local'")
     variables = structure.z_names + structure.output_only
     steady_raw = _columns(steady, variables, "steady data")
     _check_varies(steady_raw, variables, "steady data",
@@ -155,11 +193,39 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
     # a model with the fitted manifold and zero dynamics evaluates the deviations
     zero_dyn = dict.fromkeys(structure.dynamic_names(), 0.0)
     em_model = EMEModel(states, inputs, all_outputs, alpha, em_order, em_coef, zero_dyn,
-                        domain, units=units, scaling=norm)
-    rows = [_dynamic_rows(em_model, rec, f"dynamic data {i + 1}", to_n, derivative_window,
-                          derivative_degree) for i, rec in enumerate(dynamic)]
-    a_all, dz_all, xd_all, yd_all = (np.vstack([r[k] for r in rows]) for k in range(4))
+                        domain, units=units, scaling=norm, dynamic_degree=dynamic_degree)
+    if method == "local":
+        spans = np.array([np.ptp(to_n(v, steady_tab[v])) for v in structure.inputs])
+        rows, labels = [], []
+        for i, rec in enumerate(dynamic):
+            a, z, xd, yo, grp = _local_rows(em_model, rec, f"dynamic data {i + 1}", to_n,
+                                            derivative_window, derivative_degree, spans)
+            rows.append((a, z, xd, yo))
+            labels.append(grp + (max(lab.max() for lab in labels) + 1 if labels else 0))
+        groups = np.concatenate(labels)
+        a_loc, z_loc, xd_loc, yo_loc = (np.vstack([r[k] for r in rows]) for k in range(4))
+        bases = local_fit.base_points(a_loc, groups)
+        local_fit.check_base_points(bases, structure.n_dyn_terms, dynamic_degree)
+        local_models = local_fit.local_models(structure, a_loc, z_loc, xd_loc, yo_loc, groups)
+        a_all, dz_all, xd_all, yd_all = local_fit.stage2_rows(structure, local_models)
+    else:
+        rows = [_dynamic_rows(em_model, rec, f"dynamic data {i + 1}", to_n, derivative_window,
+                              derivative_degree, settle_correction)
+                for i, rec in enumerate(dynamic)]
+        a_all, dz_all, xd_all, yd_all = (np.vstack([r[k] for r in rows]) for k in range(4))
     kg, kh, dyn_report = dynamic_fit.fit_dynamics(structure, a_all, dz_all, xd_all, yd_all)
+    dyn_report["method"] = method
+    if method == "local":
+        dyn_report["local"] = {"groups": int(len(np.unique(groups))),
+                               "rows": int(len(groups)),
+                               "base_points": bases.tolist(),
+                               "local_max_step": local_fit.LOCAL_MAX_STEP,
+                               "base_move_min": local_fit.BASE_MOVE_MIN}
+    else:
+        dyn_report["settle_correction"] = {
+            "enabled": bool(settle_correction),
+            "plateaus": int(sum(r[4]["plateaus"] for r in rows)),
+            "corrected": int(sum(r[4]["corrected"] for r in rows))}
     if enforce_stability:
         # the report checks the dense grid and the steady points: constrain both
         grid = np.vstack([stability.survey_grid(domain, structure.alpha, alpha_steady),
@@ -175,7 +241,7 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
         raise IdentificationError(f"dynamic fit produced non-finite {', '.join(bad)}")
     model = EMEModel(states, inputs, all_outputs, alpha, em_order, em_coef, dyn_coef, domain,
                      units=units, scaling=norm, steady_alpha=alpha_steady,
-                     provenance=provenance, name=name)
+                     provenance=provenance, name=name, dynamic_degree=dynamic_degree)
     report = {"manifold": em_report, "dynamics": dyn_report,
               "stability": stability.stability_report(model)}
     if validate:
@@ -184,7 +250,8 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
     return model
 
 
-def _dynamic_rows(em_model, record, source, to_n, window, degree):
+def _record_arrays(em_model, record, source, to_n, window, degree, threshold=None):
+    """Checked, normalised arrays of one record: time, inputs, alpha, dz, x', valid, y_dev."""
     s = em_model.structure
     time_s = _columns(record, ["time"], source)[:, 0]
     if len(time_s) < MIN_DYNAMIC_ROWS:
@@ -204,7 +271,9 @@ def _dynamic_rows(em_model, record, source, to_n, window, degree):
     y = (np.column_stack([to_n(v, c) for v, c in
                           zip(s.output_only, _columns(record, s.output_only, source).T)])
          if s.output_only else np.zeros((len(time_s), 0)))
-    xdot, valid = derivatives.plateau_derivatives(time_s, x, u, window=window, degree=degree)
+    xdot, valid = derivatives.plateau_derivatives(
+        time_s, x, u, window=window, degree=degree,
+        threshold=None if threshold is None else threshold(u))
     z = np.column_stack([x, u])
     alpha = z[:, list(s.alpha_pos)]
     from .polynomial import monomials
@@ -212,7 +281,74 @@ def _dynamic_rows(em_model, record, source, to_n, window, degree):
     nf = len(s.free_pos)
     dz = z[:, list(s.free_pos)] - em[:, :nf]
     y_dev = y - em[:, nf:]
-    return alpha[valid], dz[valid], xdot[valid], y_dev[valid]
+    return time_s, u, alpha, dz, xdot, valid, y_dev
+
+
+def _local_rows(em_model, record, source, to_n, window, degree, spans):
+    """Rows of one record for the local mode, with their group labels (:mod:`.local_fit`)."""
+    time_s, u, alpha, dz, xdot, valid, y_dev = _record_arrays(
+        em_model, record, source, to_n, window, degree, local_fit.segment_threshold)
+    groups = local_fit.local_groups(time_s, u, spans, source)
+    keep = valid & (groups >= 0)
+    s = em_model.structure
+    x = np.column_stack([to_n(v, c) for v, c in zip(s.states, _columns(record, s.states,
+                                                                        source).T)])
+    y = (np.column_stack([to_n(v, c) for v, c in
+                          zip(s.output_only, _columns(record, s.output_only, source).T)])
+         if s.output_only else np.zeros((len(time_s), 0)))
+    z = np.column_stack([x, u])
+    return alpha[keep], z[keep], xdot[keep], y[keep], groups[keep]
+
+
+def _dynamic_rows(em_model, record, source, to_n, window, degree, settle_correction=True):
+    time_s, u, alpha, dz, xdot, valid, y_dev = _record_arrays(em_model, record, source, to_n,
+                                                              window, degree)
+    info = {"plateaus": 0, "corrected": 0}
+    if settle_correction:
+        info = settle_correct(time_s, u, xdot, valid, dz, y_dev)
+    return alpha[valid], dz[valid], xdot[valid], y_dev[valid], info
+
+
+def settle_correct(time_s, inputs, xdot, valid, dz, y_dev):
+    """Plateau-end correction (module docstring), in place on *dz* and *y_dev*.
+
+    Parameters
+    ----------
+    time_s : numpy.ndarray
+        ``(N,)`` sample times [s].
+    inputs : numpy.ndarray
+        ``(N, m)`` inputs (plateaus as :func:`.derivatives.segment_starts` cuts them).
+    xdot : numpy.ndarray
+        ``(N, n)`` derivative estimates (NaN where not valid).
+    valid : numpy.ndarray
+        ``(N,)`` rows with a derivative.
+    dz, y_dev : numpy.ndarray
+        ``(N, n)`` free deviations and ``(N, r')`` output deviations, corrected in place.
+
+    Returns
+    -------
+    dict
+        ``{"plateaus": number of plateaus, "corrected": number corrected}``.
+    """
+    starts = derivatives.segment_starts(inputs)
+    ends = np.append(starts[1:], len(inputs))
+    corrected = 0
+    for s0, s1 in zip(starts, ends):
+        # the tail: samples of the plateau within SETTLE_TAIL_S of its last one; a plateau
+        # shorter than twice that has no settled part to speak of
+        if time_s[s1 - 1] - time_s[s0] < 2 * SETTLE_TAIL_S:
+            continue
+        tail = np.arange(s0, s1)[time_s[s0:s1] >= time_s[s1 - 1] - SETTLE_TAIL_S]
+        if len(tail) < 2 or not np.all(valid[tail]):
+            continue
+        rate = np.max(np.abs(np.mean(xdot[tail], axis=0)))
+        peak = np.max(np.abs(xdot[s0:s1][valid[s0:s1]]))
+        if rate > max(SETTLE_REL * peak, SETTLE_ABS):
+            continue
+        dz[s0:s1] -= np.mean(dz[tail], axis=0)
+        y_dev[s0:s1] -= np.mean(y_dev[tail], axis=0)
+        corrected += 1
+    return {"plateaus": int(len(starts)), "corrected": corrected}
 
 
 def _named(structure, kg, kh):
