@@ -18,7 +18,7 @@ from ..errors import EmeCosimError
 from .arguments import OneLineParser, one_line
 
 #: Modules of this package that register subcommands, in the order ``--help`` lists them.
-COMMAND_MODULES = ("ncl", "paths", "eme", "export", "validate", "demo")
+COMMAND_MODULES = ("ncl", "paths", "eme", "export", "validate", "batch", "demo")
 
 EXIT_USAGE = 2
 

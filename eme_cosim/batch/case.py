@@ -1,0 +1,329 @@
+"""One case of a batch study, as a worker runs it.
+
+The :class:`Job` (FMUs, scenarios, metrics: everything but the case's axis values) is
+shipped to the workers once; :func:`run_case` runs one case and returns its row. A worker
+extracts and instantiates each FMU once per thread (a ``threading.local`` cache: an FMU
+instance is never shared between threads) and calls ``fmi2Reset`` between cases, so the
+cost of loading an FMU (0.8 s for the NCL FMU) is paid once per worker, not per case.
+A case on a reset instance gives bit-identical results to one on a fresh instance (tests).
+
+FMUs travel as bytes when the job says so (a scheduler on another machine: no shared file
+system); each worker process writes them once to its own temporary folder. A case that
+fails (a rejected step, a solver failure, an FMU error, the per-case timeout) returns its
+message as ``status``; its instances are discarded (the next case instantiates afresh).
+"""
+
+import atexit
+import dataclasses
+import os
+import pathlib
+import shutil
+import tempfile
+import threading
+import time
+
+import numpy as np
+
+from ..cosim.harness import (INPUT_NAMES, LINEAR_OUTPUT, SideBySide, _Driven,
+                             communication_grid, compare)
+from ..cosim.runner import FmuRunner
+from ..errors import EmeCosimError
+from .scenarios import case_inputs
+
+#: Status of a case that ran to the end.
+OK = "ok"
+
+
+class CaseTimeout(EmeCosimError, RuntimeError):
+    """A case ran longer than the study's per-case ``timeout``."""
+
+
+@dataclasses.dataclass(frozen=True)
+class FmuSource:
+    """An FMU as the workers get it: by path (same machine) or as bytes (anywhere).
+
+    Attributes
+    ----------
+    name : str
+        The FMU's name in the study.
+    digest : str
+        SHA-256 of the file (the workers' cache key).
+    path : str
+        The file on the client's machine.
+    data : bytes or None
+        The file content, when shipped.
+    parameters : tuple of str
+        Names of the FMU's Real parameters (settable per case).
+    """
+
+    name: str
+    digest: str
+    path: str
+    data: bytes = None
+    parameters: tuple = ()
+
+
+@dataclasses.dataclass(frozen=True)
+class Job:
+    """Everything the workers need besides the case's axis values.
+
+    Attributes
+    ----------
+    fmus : tuple of FmuSource
+        Reference first (when there is one).
+    reference : str or None
+        Name of the reference FMU.
+    scenarios : dict
+        ``name -> ScenarioSpec``.
+    targets : dict
+        ``axis name -> target`` (``input.noise`` ... or ``FMU.PARAMETER``).
+    step_s, timeout_s : float
+        Communication step and per-case wall-time limit [s].
+    compare : tuple of str
+        Metrics vs the reference (``rmse`` ...) per candidate and output.
+    outputs : tuple of str or None
+        Outputs the metrics cover (``None``: all shared with the reference).
+    final, peak : tuple of str
+        Outputs whose final and peak (maximum) values are kept, per FMU that has them.
+    series : tuple of str
+        Outputs kept as time series (``("*",)``: every output).
+    """
+
+    fmus: tuple
+    reference: str
+    scenarios: dict
+    targets: dict
+    step_s: float
+    timeout_s: float
+    compare: tuple
+    outputs: tuple
+    final: tuple
+    peak: tuple
+    series: tuple
+
+    def shipped(self):
+        """This job with every FMU's bytes inside (for workers without the client's files)."""
+        fmus = tuple(dataclasses.replace(f, data=pathlib.Path(f.path).read_bytes())
+                     for f in self.fmus)
+        return dataclasses.replace(self, fmus=fmus)
+
+
+# --------------------------------------------------------------------------- worker caches
+_THREAD = threading.local()
+_LOCK = threading.Lock()
+_FILES = {}        # digest -> FMU file in this process (shipped bytes written once)
+_RUNNERS = []      # every cached runner of this process, closed at exit
+_TEMP = {}
+
+
+def _fmu_file(source):
+    """A file holding *source* on this worker (written once per process when shipped)."""
+    if source.data is None:
+        return source.path
+    with _LOCK:
+        path = _FILES.get(source.digest)
+        if path is None:
+            if "dir" not in _TEMP:
+                _TEMP["dir"] = tempfile.mkdtemp(prefix=f"eme-cosim-batch-{os.getpid()}-")
+            path = os.path.join(_TEMP["dir"], f"{source.digest[:16]}.fmu")
+            pathlib.Path(path).write_bytes(source.data)
+            _FILES[source.digest] = path
+        return path
+
+
+def _runner(source):
+    """This thread's instance of *source*: created once, reset before every later use."""
+    cache = getattr(_THREAD, "runners", None)
+    if cache is None:
+        cache = _THREAD.runners = {}
+    entry = cache.get(source.digest)
+    if entry is None:
+        runner = FmuRunner(_fmu_file(source), instance_name=source.name, logging_on=False)
+        with _LOCK:
+            _RUNNERS.append(runner)
+        cache[source.digest] = entry = [runner, False]
+    elif entry[1]:
+        entry[0].fmu.reset()
+    entry[1] = True          # used: the next case resets it first
+    del entry[0].messages[:]  # this case's log only (the list is shared with the callback)
+    return entry[0]
+
+
+def _discard(source):
+    """Close this thread's instance of *source* (after a failed case)."""
+    cache = getattr(_THREAD, "runners", {})
+    entry = cache.pop(source.digest, None)
+    if entry is not None:
+        try:
+            entry[0].close()
+        except Exception:  # noqa: BLE001 - an instance after an error; the next case starts afresh
+            pass
+
+
+@atexit.register
+def _close_all():
+    for runner in _RUNNERS:
+        try:
+            runner.close()
+        except Exception:  # noqa: BLE001 - process exit: best effort
+            pass
+    if "dir" in _TEMP:
+        shutil.rmtree(_TEMP["dir"], ignore_errors=True)
+
+
+class _Cached(_Driven):
+    """The harness's lockstep driver (:class:`eme_cosim.cosim.harness._Driven`: input
+    mapping, normalised inputs, timing) on a cached, reset instance instead of a new one."""
+
+    def __init__(self, runner, input_ranges):
+        self.path = pathlib.Path(runner.fmu_path)
+        self.runner = runner
+        self.ranges = runner.normalisation_ranges()
+        self.input_map = self._input_map(input_ranges)
+        self.output_names = [o for o in runner.outputs if not LINEAR_OUTPUT.match(o)]
+        self.records = []
+        self.wall_s = 0.0
+
+
+# --------------------------------------------------------------------------- one case
+def case_table(job, values):
+    """The input table of the case with axis *values* (scenario, noise, seed, scaling)."""
+    noise, seed, scale = 0.0, 0, {}
+    for axis, target in job.targets.items():
+        if target == "input.noise":
+            noise = values[axis]
+        elif target == "input.seed":
+            seed = values[axis]
+        elif target.startswith("input.scale."):
+            scale[target[len("input.scale."):]] = values[axis]
+    return case_inputs(job.scenarios[values["scenario"]].table(), noise, seed, scale)
+
+
+def _parameters(job, values):
+    """``FMU name -> {parameter: value}`` of the case."""
+    out = {}
+    for axis, target in job.targets.items():
+        if not target.startswith("input."):
+            fmu, _, variable = target.partition(".")
+            out.setdefault(fmu, {})[variable] = float(values[axis])
+    return out
+
+
+def simulate_case(job, values):
+    """Run the FMUs of *job* in lockstep on the case with axis *values*.
+
+    Parameters
+    ----------
+    job : Job
+        The study's job.
+    values : dict
+        ``axis name -> value`` (with ``scenario``).
+
+    Returns
+    -------
+    SideBySide
+        The reference (or the first FMU) as ``reference``, the others as candidates.
+
+    Raises
+    ------
+    CaseTimeout
+        When the case runs longer than ``job.timeout_s``.
+    eme_cosim.cosim.runner.StepRejected, eme_cosim.errors.EmeCosimError
+        On an FMU or input error.
+    """
+    start = time.perf_counter()
+    table = case_table(job, values)
+    grid, inputs = communication_grid(table, job.step_s)
+    params = _parameters(job, values)
+    driven = []
+    try:
+        for source in job.fmus:
+            runner = _runner(source)
+            d = _Cached(runner, driven[0].ranges if driven else {})
+            driven.append(d)
+            runner.set(params.get(source.name, {}))
+            d.initialize(inputs, grid[0], grid[-1])
+        deadline = start + job.timeout_s
+        for k in range(len(grid)):
+            step = job.step_s if k + 1 < len(grid) else None
+            for d in driven:
+                d.advance(inputs, k, grid[k], step)
+            if time.perf_counter() > deadline:
+                raise CaseTimeout(f"case ran longer than the timeout of {job.timeout_s:g} s "
+                                  f"(stopped at t={float(grid[k]):.6g} s of "
+                                  f"{float(grid[-1]):.6g} s)")
+    except BaseException:
+        for source in job.fmus:
+            _discard(source)
+        raise
+    duration = float(grid[-1] - grid[0])
+    runs = [d.result(duration) for d in driven]
+    for run, source in zip(runs, job.fmus):
+        run.name = source.name
+    return SideBySide(grid, inputs, job.step_s, runs[0], runs[1:])
+
+
+def case_metrics(job, result):
+    """The metric columns of one case (``FMU.OUTPUT.METRIC -> float or None``)."""
+    row = {}
+    if job.reference is not None and job.compare:
+        metrics = compare(result)
+        for cand, entry in metrics["candidates"].items():
+            for output, m in entry["outputs"].items():
+                if job.outputs is None or output in job.outputs:
+                    for name in job.compare:
+                        row[f"{cand}.{output}.{name}"] = m[name]
+    for run in [result.reference, *result.candidates]:
+        for output in job.final:
+            if output in run.outputs:
+                row[f"{run.name}.{output}.final"] = float(run.outputs[output][-1])
+        for output in job.peak:
+            if output in run.outputs:
+                row[f"{run.name}.{output}.peak"] = float(np.max(run.outputs[output]))
+    return row
+
+
+def case_series(job, result):
+    """The kept time series of one case: ``column -> array`` (``time``, inputs, outputs)."""
+    out = {"time": result.time_s, **{n: result.inputs[n] for n in INPUT_NAMES}}
+    for run in [result.reference, *result.candidates]:
+        for output, values in run.outputs.items():
+            if "*" in job.series or output in job.series:
+                out[f"{run.name}.{output}"] = values
+    return out
+
+
+def run_case(job, case_id, values):
+    """Run one case and return its row; a failure is a row whose ``status`` is the message.
+
+    Parameters
+    ----------
+    job : Job
+        The study's job.
+    case_id : str
+        The case id (``c000042``).
+    values : dict
+        ``axis name -> value`` (with ``scenario``).
+
+    Returns
+    -------
+    dict
+        ``{"case", "status", "wall_s", "metrics": {...}, "series": dict or None}``.
+    """
+    from ..cli.arguments import one_line
+
+    start = time.perf_counter()
+    series = None
+    try:
+        result = simulate_case(job, values)
+        metrics = case_metrics(job, result)
+        if job.series:
+            series = case_series(job, result)
+        status = OK
+    except Exception as exc:  # noqa: BLE001 - every failure of a case is its recorded status
+        metrics = {}
+        status = one_line(f"{type(exc).__name__}: {exc}") or type(exc).__name__
+        if status == OK:
+            status = f"error: {status}"
+    return {"case": case_id, "status": status, "wall_s": time.perf_counter() - start,
+            "metrics": metrics, "series": series}
