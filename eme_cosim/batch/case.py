@@ -103,7 +103,8 @@ class Job:
 
     def shipped(self):
         """This job with every FMU's bytes inside (for workers without the client's files)."""
-        fmus = tuple(dataclasses.replace(f, data=pathlib.Path(f.path).read_bytes())
+        fmus = tuple(f if f.data is not None
+                     else dataclasses.replace(f, data=pathlib.Path(f.path).read_bytes())
                      for f in self.fmus)
         return dataclasses.replace(self, fmus=fmus)
 
@@ -322,8 +323,6 @@ def run_case(job, case_id, values):
         status = OK
     except Exception as exc:  # noqa: BLE001 - every failure of a case is its recorded status
         metrics = {}
-        status = one_line(f"{type(exc).__name__}: {exc}") or type(exc).__name__
-        if status == OK:
-            status = f"error: {status}"
+        status = one_line(f"{type(exc).__name__}: {exc}")
     return {"case": case_id, "status": status, "wall_s": time.perf_counter() - start,
             "metrics": metrics, "series": series}

@@ -33,6 +33,7 @@ from ..data.atomic import OUTPUT_MARKER, OutputRefused, check_output_dir, write_
 from ..errors import InputDataError, ValidationError
 from . import results
 from .case import FmuSource, Job, run_case
+from .study import _headed
 
 LOG = logging.getLogger(__name__)
 
@@ -138,16 +139,38 @@ def _quote(args):
 
 
 def _run_distributed(func, shared, items, on_result, scheduler, workers):
+    import contextlib
+
+    import distributed  # noqa: F401 - creates its loggers, so they can be quietened first
+
+    # distributed logs every worker start and stop at INFO, and connection resets while a
+    # cluster shuts down as errors; a failed case is reported in its row instead
+    quiet = not logging.getLogger().isEnabledFor(logging.DEBUG)
+    loggers = {name: logging.getLogger(name) for name in list(logging.root.manager.loggerDict)
+               if name.split(".")[0] in ("distributed", "tornado", "asyncio")}
+    levels = {name: lg.level for name, lg in loggers.items()}
+    try:
+        if quiet:
+            for lg in loggers.values():
+                lg.setLevel(logging.CRITICAL)
+        with contextlib.ExitStack() as stack:
+            _distributed(func, shared, items, on_result, scheduler, workers, stack)
+    finally:
+        for name, level in levels.items():
+            loggers[name].setLevel(level)
+
+
+def _distributed(func, shared, items, on_result, scheduler, workers, stack):
     from distributed import Client, LocalCluster, as_completed
 
-    cluster = None
     if scheduler == "local":
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
-        client = Client(cluster)
+        cluster = stack.enter_context(LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+            silence_logs=logging.CRITICAL))
+        client = stack.enter_context(Client(cluster))
     else:
         try:
-            client = Client(scheduler, timeout=30)
+            client = stack.enter_context(Client(scheduler, timeout=30))
         except (OSError, TimeoutError, ValueError) as exc:
             raise InputDataError(f"--scheduler {scheduler!r}: cannot connect to a Dask "
                                  f"scheduler there ({exc}); expected local, processes, "
@@ -174,9 +197,6 @@ def _run_distributed(func, shared, items, on_result, scheduler, workers):
     finally:
         if futures:
             client.cancel([f for _, f in futures.values()])
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 # --------------------------------------------------------------------------- preparing a job
@@ -275,7 +295,7 @@ def make_job(study, fmu_paths):
         if output != "*" and output not in outputs:
             problems.append(f"[outputs].series: no FMU has the output {output!r}")
     if problems:
-        raise ValidationError([f"{study.path}: {p}" for p in problems])
+        raise ValidationError(_headed(study.path, problems))
     order = list(sources)
     if study.reference is not None:
         order.remove(study.reference)

@@ -100,7 +100,7 @@ class CsvScenario:
         else:
             path = base_dir / file
             if not path.is_file():
-                out.append(f"{where}.file {str(path)!r} does not exist")
+                out.append(f"{where}.file {file!r} does not exist")
             else:
                 try:
                     read_input_path(path)

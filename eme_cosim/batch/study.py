@@ -177,8 +177,7 @@ def load_study(path):
         raise ValidationError([f"study file {str(path)!r} is not valid TOML: {exc}"]) from None
     base = base_dir_of(path)
     problems = []
-    where = f"study file {path.name}"
-    _unknown(where, doc, TOP_KEYS, problems)
+    _unknown("top level", doc, TOP_KEYS, problems)
 
     settings = _table(doc, "study", problems)
     _unknown("[study]", settings, STUDY_KEYS, problems)
@@ -220,10 +219,16 @@ def load_study(path):
         problems.append(f"the study has {n_cases} cases; expected at most {MAX_CASES} "
                         f"(split it into several studies)")
     if problems:
-        raise ValidationError([f"{path}: {p}" for p in problems])
+        raise ValidationError(_headed(path, problems))
     return Study(path=path, text=text, name=name, step_s=float(step),
                  timeout_s=float(timeout), reference=reference, fmus=fmus,
                  scenarios=scenarios, axes=axes, metrics=metrics, series=series)
+
+
+def _headed(path, problems):
+    """*problems* with the first one naming the file and the count (one message, short)."""
+    return [f"study file {str(path)!r}: {len(problems)} problem(s): {problems[0]}",
+            *problems[1:]]
 
 
 def _fmus(table, base, problems):
@@ -254,7 +259,7 @@ def _fmus(table, base, problems):
                 continue
             file = (base / value).resolve()
             if not file.is_file():
-                problems.append(f"{where}.{kind}: {str(file)!r} does not exist")
+                problems.append(f"{where}.{kind}: {value!r} does not exist")
             fields[kind] = file
         else:
             if entry["builtin"] not in BUILTINS:
