@@ -155,6 +155,8 @@ def _discard(source):
     cache = getattr(_THREAD, "runners", {})
     entry = cache.pop(source.digest, None)
     if entry is not None:
+        with _LOCK:
+            _RUNNERS.remove(entry[0])
         try:
             entry[0].close()
         except Exception:  # noqa: BLE001 - an instance after an error; the next case starts afresh

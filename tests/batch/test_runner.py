@@ -1,0 +1,125 @@
+"""Running studies: every scheduler equals the serial run, failures are rows, instances are
+reused, an existing scheduler gets the FMUs as bytes."""
+
+import pyarrow.parquet as pq
+import pytest
+
+from eme_cosim.batch import case as case_module
+from eme_cosim.batch.runner import make_job, run_study, run_tasks
+from eme_cosim.batch.study import load_study
+
+from .studies import SMALL
+
+FAILING = "[1.0, 1.01, 1.5]"   # W_f x 1.5 is beyond both models' input range
+
+
+def _cases(out_dir):
+    return pq.read_table(out_dir / "cases.parquet")
+
+
+def _without_wall(table):
+    return table.drop(["wall_s"])
+
+
+@pytest.fixture(scope="module")
+def serial_run(tmp_path_factory, native_fmus):
+    folder = tmp_path_factory.mktemp("serial")
+    path = folder / "study.toml"
+    path.write_text(SMALL.format(ref=native_fmus["ref"], cand=native_fmus["cand"], stop=10.0,
+                                 scales=FAILING, timeout=120))
+    study = load_study(path)
+    result = run_study(study, folder / "serial", scheduler="serial", quiet=True)
+    return study, result, _cases(folder / "serial")
+
+
+def test_serial_run_rows_metrics_and_failures(serial_run):
+    study, result, table = serial_run
+    out = study.path.parent / "serial"
+    assert study.n_cases == 2 * 2 * 3 * 2 == table.num_rows == result.ran
+    assert table.column("case").to_pylist() == [c for c, _ in study.cases()]
+    rows = table.to_pylist()
+    failed = [r for r in rows if r["status"] != "ok"]
+    # path12's first 10 s hold the lowest W_f: x1.5 stays in range there; path3 leaves it
+    assert len(failed) == result.failed == 4
+    assert all(r["scale"] == 1.5 and r["scenario"] == "p3" for r in failed)
+    assert all("outside the allowed range" in r["status"] for r in failed)
+    assert all(r["cand.n_HC.rmse"] is None for r in failed)
+    ok = [r for r in rows if r["status"] == "ok"]
+    assert all(0 < r["cand.n_HC.rmse"] < 0.01 for r in ok)
+    # R² of a constant reference (both scenarios' first 10 s hold, without noise) is
+    # undefined: null
+    assert all((r["cand.n_HC.r2"] is None) == (r["noise"] == 0) for r in ok)
+    assert all(r["cand.EPR.r2"] is None or r["cand.EPR.r2"] <= 1 for r in ok)
+    assert all(r["ref.n_HC.final"] > 1000 and r["cand.EPR.peak"] > 1 for r in ok)
+    for name in ("case", "scenario", "dt", "scale", "noise", "status", "wall_s"):
+        assert name in table.column_names
+    # the kept series: one file per ok case with the asked output of both FMUs
+    series = pq.read_table(out / "series" / f"{ok[0]['case']}.parquet")
+    assert series.column_names == ["time", "W_f", "A_n", "ref.n_HC", "cand.n_HC"]
+    assert series.column("ref.n_HC").to_pylist()[-1] == ok[0]["ref.n_HC.final"]
+    html = (out / "index.html").read_text()
+    assert "Failed cases" in html and failed[0]["case"] in html and "Parameter map" in html
+    assert not list((out / "parts").glob("*.parquet"))
+
+
+def test_local_cluster_of_two_processes_equals_serial(serial_run, tmp_path):
+    study, _, serial = serial_run
+    run_study(study, tmp_path / "local", scheduler="local", workers=2, quiet=True)
+    assert _without_wall(_cases(tmp_path / "local")).equals(_without_wall(serial))
+
+
+@pytest.mark.parametrize("scheduler", ["threads", "processes"])
+def test_dask_local_schedulers_equal_serial(serial_run, tmp_path, scheduler):
+    study, _, serial = serial_run
+    run_study(study, tmp_path / scheduler, scheduler=scheduler, workers=2, quiet=True)
+    assert _without_wall(_cases(tmp_path / scheduler)).equals(_without_wall(serial))
+
+
+def test_existing_scheduler_gets_the_fmus_as_bytes(serial_run, tmp_path):
+    """A scheduler address: the job carries the FMU bytes; paths the workers cannot open
+    must not matter (no shared file system)."""
+    import dataclasses
+
+    from distributed import LocalCluster
+
+    study, _, serial = serial_run
+    job = make_job(study, {n: e.fmu for n, e in study.fmus.items()}).shipped()
+    job = dataclasses.replace(job, fmus=tuple(dataclasses.replace(f, path="/nonexistent.fmu")
+                                              for f in job.fmus))
+    rows = {}
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        run_tasks(case_module.run_case, job, list(study.cases()),
+                  lambda key, row, error: rows.setdefault(key, (row, error)),
+                  scheduler=cluster.scheduler_address)
+    expected = serial.to_pylist()
+    assert sorted(rows) == [r["case"] for r in expected]
+    for r in expected:
+        row, error = rows[r["case"]]
+        assert error is None and row["status"] == r["status"]
+        for name, value in row["metrics"].items():
+            assert value == r[name], name
+
+
+def test_an_instance_is_reused_and_reset_between_cases(write_study, tmp_path):
+    """Serial: one instance per FMU for all ok cases (a failed case discards it), and a
+    reused instance gives the results of a fresh one."""
+    study = load_study(write_study())
+    job = make_job(study, {n: e.fmu for n, e in study.fmus.items()})
+    case_module._THREAD.runners = {}
+    before = len(case_module._RUNNERS)
+    cases = list(study.cases())
+    rows = [case_module.run_case(job, c, v) for c, v in cases[:4]]
+    assert len(case_module._RUNNERS) - before == 2
+    case_module._THREAD.runners = {}        # a fresh instance for the same case
+    again = case_module.run_case(job, *cases[3])
+    assert again["metrics"] == rows[3]["metrics"] and rows[3]["status"] == "ok"
+
+
+def test_a_case_over_its_timeout_is_a_failed_row(write_study, tmp_path):
+    study = load_study(write_study(stop=200.0, timeout=0.1))
+    job = make_job(study, {n: e.fmu for n, e in study.fmus.items()})
+    cid, values = next(iter(study.cases()))
+    row = case_module.run_case(job, cid, values)
+    assert row["status"].startswith("CaseTimeout: case ran longer than the timeout of 0.1 s")
+    assert row["metrics"] == {}
