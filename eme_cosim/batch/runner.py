@@ -165,7 +165,7 @@ def _distributed(func, shared, items, on_result, scheduler, workers, stack):
 
     if scheduler == "local":
         cluster = stack.enter_context(LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
             silence_logs=logging.CRITICAL))
         client = stack.enter_context(Client(cluster))
     else:

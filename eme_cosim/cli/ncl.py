@@ -1,6 +1,7 @@
 """CLI commands ``eme-cosim ncl steady|simulate|linearize``: the reference NCL turbofan."""
 
 from .arguments import GRID_LEVELS, NCL_STEP_S, bounded, check_outputs
+from .batch import add_scheduler_arguments
 
 STEADY_COLUMNS = ("W_f", "A_n", "n_HC", "n_LC", "EPR", "PR_C", "T_t4", "F_n", "SM_fan", "SM_HPC")
 SIM_COLUMNS = ("time",) + STEADY_COLUMNS
@@ -22,6 +23,7 @@ def register(subparsers):
     bounded(s, "--an-levels", int, *GRID_LEVELS, 10, "number of A_n levels (default 10)")
     s.add_argument("--models-dir", default=None, help="models folder (default: built-in)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_scheduler_arguments(s, default=None)   # issue 12: the grid on the batch machinery
     s.set_defaults(handler=run_steady)
 
     m = sub.add_parser("simulate", help="transient response to an input CSV (time, W_f, A_n)",
@@ -58,9 +60,13 @@ def run_steady(args):
     from ..progress import Progress
 
     check_outputs([("--out", args.out)])
-    engine = _engine(args)
     with Progress(args.wf_levels * args.an_levels, "steady", quiet=args.quiet) as bar:
-        table = steady_grid(engine, args.wf_levels, args.an_levels, progress=bar)
+        if args.scheduler is not None:
+            from ..batch.steady import steady_grid_on
+            table = steady_grid_on(args.scheduler, args.workers, args.wf_levels,
+                                   args.an_levels, args.models_dir, progress=bar)
+        else:
+            table = steady_grid(_engine(args), args.wf_levels, args.an_levels, progress=bar)
     write_table(args.out, table, STEADY_COLUMNS)
 
 

@@ -1,0 +1,87 @@
+"""``eme-cosim ncl steady --scheduler ...``: the steady grid on the batch machinery.
+
+One task per W_f level computes that level's A_n points in order (warm-started from its
+neighbour, as :func:`eme_cosim.engine.grid.steady_grid`), on a copy of a pristine engine
+loaded once per worker process: every task starts from the same solver state, so the
+result does not depend on the scheduler or the number of workers (``--scheduler serial``
+and ``local`` agree bit for bit). It differs from the run without ``--scheduler`` (one
+warm start across the whole grid) within the solver's tolerance only.
+"""
+
+import copy
+import threading
+
+import numpy as np
+
+from ..data.scaling import PAPER_INPUT_RANGES
+from ..data.table import Table
+from ..engine.grid import GRID_COLUMNS
+from .runner import run_tasks
+
+_ENGINES = {}
+_LOCK = threading.Lock()
+
+
+def _pristine(models_dir):
+    from ..engine import load_turbofan
+
+    with _LOCK:
+        if models_dir not in _ENGINES:
+            _ENGINES[models_dir] = load_turbofan(models_dir)
+        return copy.deepcopy(_ENGINES[models_dir])
+
+
+def _level(models_dir, key, args):
+    """The steady points of one W_f level (a task)."""
+    w_f, an_levels = args
+    engine = _pristine(models_dir)
+    rows = {c: [] for c in GRID_COLUMNS}
+    for a_n in np.linspace(*PAPER_INPUT_RANGES["A_n"], an_levels):
+        op = engine.steady_state(w_f, float(a_n))
+        for c in GRID_COLUMNS:
+            rows[c].append(float(op[c]))
+    return rows
+
+
+def steady_grid_on(scheduler, workers, wf_levels=10, an_levels=10, models_dir=None,
+                   progress=None):
+    """The steady grid of :func:`eme_cosim.engine.grid.steady_grid`, one task per W_f level.
+
+    Parameters
+    ----------
+    scheduler : str
+        As ``eme-cosim batch --scheduler``.
+    workers : int
+        Workers (processes or threads).
+    wf_levels, an_levels : int
+        Levels per input (>= 2).
+    models_dir : path-like, optional
+        The models folder (default: built-in).
+    progress : eme_cosim.progress.Progress, optional
+        Advanced by *an_levels* per finished level.
+
+    Returns
+    -------
+    Table
+        Rows in the order of :func:`eme_cosim.engine.grid.steady_grid`.
+    """
+    models_dir = None if models_dir is None else str(models_dir)
+    wf = np.linspace(*PAPER_INPUT_RANGES["W_f"], wf_levels)
+    items = [(f"wf{k:04d}", (float(w), an_levels)) for k, w in enumerate(wf)]
+    done, errors = {}, []
+
+    def on_result(key, result, error):
+        if error is not None:
+            errors.append(error)
+        done[key] = result
+        if progress is not None:
+            progress.update(an_levels)
+
+    run_tasks(_level, models_dir, items, on_result, scheduler, workers)
+    if errors:
+        raise errors[0]
+    rows = {c: [] for c in GRID_COLUMNS}
+    for key, _ in items:
+        for c in GRID_COLUMNS:
+            rows[c].extend(done[key][c])
+    return Table((c, np.array(v)) for c, v in rows.items())
