@@ -328,3 +328,23 @@ def run_case(job, case_id, values):
         status = one_line(f"{type(exc).__name__}: {exc}")
     return {"case": case_id, "status": status, "wall_s": time.perf_counter() - start,
             "metrics": metrics, "series": series}
+
+
+def run_cases(job, key, cases):
+    """Run a chunk of cases (one task): :func:`run_case` for each ``(case id, values)``.
+
+    Parameters
+    ----------
+    job : Job
+        The study's job.
+    key : str
+        The chunk's task key.
+    cases : list of (str, dict)
+        Case ids and axis values.
+
+    Returns
+    -------
+    list of dict
+        One row per case, in order.
+    """
+    return [run_case(job, case_id, values) for case_id, values in cases]

@@ -32,7 +32,7 @@ import time
 from ..data.atomic import OUTPUT_MARKER, OutputRefused, check_output_dir, write_json, write_text
 from ..errors import InputDataError, ValidationError
 from . import results
-from .case import FmuSource, Job, run_case
+from .case import FmuSource, Job, run_cases
 from .study import _headed
 
 LOG = logging.getLogger(__name__)
@@ -43,6 +43,10 @@ LOCAL_SCHEDULERS = ("local", "processes", "threads", "serial")
 FLUSH_S = 1.0
 FLUSH_ROWS = 500
 KIND = "batch"
+#: Cases per task: enough tasks per worker to balance the load, few enough that the
+#: scheduler's cost per task (milliseconds) stays small against short cases.
+TASKS_PER_WORKER = 16
+MAX_CHUNK = 32
 
 
 class Interrupted(Exception):
@@ -465,16 +469,20 @@ def run_study(study, out_dir, scheduler="local", workers=2, resume=False, quiet=
     done = results.finished(out_dir) if existing else None
     done_ids = set(done.column("case").to_pylist()) if done is not None else set()
     cases = [(cid, values) for cid, values in study.cases() if cid not in done_ids]
+    # serial: one case per task (no scheduler cost to amortise; Ctrl-C loses no finished case)
+    chunks = chunked(cases, workers) if scheduler != "serial" else [(c, [(c, v)]) for c, v in cases]
     sink = _Sink(out_dir, axis_types(study), dict(cases))
     bar = _bar(len(done_ids), study.n_cases, quiet)
     interrupted = False
+    members = dict(chunks)
 
-    def on_result(key, row, error):
-        sink.add(key, row, error)
-        bar.update(1)
+    def on_result(key, rows, error):
+        for k, (cid, _) in enumerate(members[key]):
+            sink.add(cid, None if rows is None else rows[k], error)
+        bar.update(len(members[key]))
 
     try:
-        run_tasks(run_case, job, cases, on_result, scheduler, workers)
+        run_tasks(run_cases, job, chunks, on_result, scheduler, workers)
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -488,6 +496,26 @@ def run_study(study, out_dir, scheduler="local", workers=2, resume=False, quiet=
     if interrupted:
         raise Interrupted(0 if table is None else table.num_rows, study.n_cases)
     return result
+
+
+def chunked(cases, workers):
+    """*cases* in task-sized chunks ``[(key, [(case id, values), ...]), ...]``.
+
+    Parameters
+    ----------
+    cases : list of (str, dict)
+        The cases to run.
+    workers : int
+        Workers sharing them.
+
+    Returns
+    -------
+    list of (str, list)
+    """
+    import math
+
+    size = max(1, min(MAX_CHUNK, math.ceil(len(cases) / (TASKS_PER_WORKER * workers))))
+    return [(cases[k][0], cases[k:k + size]) for k in range(0, len(cases), size)]
 
 
 def _bar(initial, total, quiet):
