@@ -123,3 +123,33 @@ def test_a_case_over_its_timeout_is_a_failed_row(write_study, tmp_path):
     row = case_module.run_case(job, cid, values)
     assert row["status"].startswith("CaseTimeout: case ran longer than the timeout of 0.1 s")
     assert row["metrics"] == {}
+
+
+def test_a_case_equals_the_harness_run_and_a_mid_run_rejection_is_its_status(write_study):
+    """The batch driver (cached instances, raw FMI calls) against the harness's own
+    side-by-side run and metrics: bit for bit; and a step refused in the middle of a run."""
+    from eme_cosim.cosim.harness import compare, run_side_by_side
+
+    study = load_study(write_study(stop=100.0))
+    job = make_job(study, {n: e.fmu for n, e in study.fmus.items()})
+    cid, values = next((c, v) for c, v in study.cases()
+                       if v["scenario"] == "p3" and v["noise"] == 0.01 and v["dt"] == 0.01)
+    row = case_module.run_case(job, cid, values)
+    assert row["status"] == "ok"
+    table = case_module.case_table(job, values)
+    fmus = {f.name: f.path for f in job.fmus}
+    result = run_side_by_side(fmus["ref"], [fmus["cand"]], table, step_s=study.step_s,
+                              record_linear=False)
+    expected = compare(result)["candidates"]["cand"]["outputs"]
+    for output in ("n_HC", "n_LC", "EPR"):
+        for metric in ("rmse", "r2", "max_abs"):
+            assert row["metrics"][f"cand.{output}.{metric}"] == expected[output][metric]
+    assert row["series"]["cand.n_HC"].tolist() == result.candidates[0].outputs["n_HC"].tolist()
+
+    # x1.2: path3 jumps to W_f_norm 0.85 at 30 s (2.74 kg/s), beyond the models' range
+    # (<= 2.48754 kg/s): refused there, in the middle of the run
+    values = dict(values, scale=1.2)
+    row = case_module.run_case(job, cid, values)
+    assert " of ref.fmu at t=" in row["status"] and "outside the allowed range" in row["status"]
+    t = float(row["status"].split(" at t=")[1].split(" s")[0])
+    assert abs(t - 30.0) < 0.015
