@@ -32,6 +32,9 @@ from .scenarios import case_inputs
 
 #: Status of a case that ran to the end.
 OK = "ok"
+#: Set by the client on Ctrl-C under the threaded scheduler: a chunk stops after its
+#: current case (its rows are not recorded; the cases run again with --resume).
+STOP = threading.Event()
 
 
 class CaseTimeout(EmeCosimError, RuntimeError):
@@ -408,4 +411,9 @@ def run_cases(job, key, cases):
     list of dict
         One row per case, in order.
     """
-    return [run_case(job, case_id, values) for case_id, values in cases]
+    rows = []
+    for case_id, values in cases:
+        if STOP.is_set():
+            break
+        rows.append(run_case(job, case_id, values))
+    return rows

@@ -32,7 +32,7 @@ import time
 from ..data.atomic import OUTPUT_MARKER, OutputRefused, check_output_dir, write_json, write_text
 from ..errors import InputDataError, ValidationError
 from . import results
-from .case import FmuSource, Job, run_cases
+from .case import STOP, FmuSource, Job, run_cases
 from .study import _headed
 
 LOG = logging.getLogger(__name__)
@@ -133,8 +133,16 @@ def _run_dask_local(func, shared, items, on_result, scheduler, workers):
     try:
         with Report():
             get(graph, keys, num_workers=workers, pool=pool, **extra)
+    except KeyboardInterrupt:
+        # stop now rather than after the running chunks: threads finish their current case
+        # (STOP), worker processes are ended (their cases are not recorded, so rerun later)
+        STOP.set()
+        for process in list((getattr(pool, "_processes", None) or {}).values()):
+            process.terminate()
+        raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+        STOP.clear()
 
 
 def _quote(args):
@@ -477,9 +485,10 @@ def run_study(study, out_dir, scheduler="local", workers=2, resume=False, quiet=
     members = dict(chunks)
 
     def on_result(key, rows, error):
-        for k, (cid, _) in enumerate(members[key]):
+        chunk = members[key] if rows is None else members[key][:len(rows)]
+        for k, (cid, _) in enumerate(chunk):
             sink.add(cid, None if rows is None else rows[k], error)
-        bar.update(len(members[key]))
+        bar.update(len(chunk))
 
     try:
         run_tasks(run_cases, job, chunks, on_result, scheduler, workers)

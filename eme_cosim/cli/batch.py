@@ -100,6 +100,10 @@ def run(args):
         import sys
         print(f"eme-cosim: {exc}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except KeyboardInterrupt:   # while the FMUs were built: the folder was not created yet
+        import sys
+        print("eme-cosim: interrupted before the first case; nothing written", file=sys.stderr)
+        return EXIT_INTERRUPTED
     if not args.quiet:
         print(f"{result.total} cases: {result.skipped} already done, {result.ran} run "
               f"({result.failed} failed) in {result.wall_s:.1f} s; results: "
