@@ -158,22 +158,28 @@ def eme_thousand(folder, eme, n_cases, step):
 
 
 def extrapolate(ncl_case_s, eme_case_s, per_task_s, tasks_per_s):
+    from eme_cosim.batch.runner import MAX_CHUNK
+
     nodes, cores = 100, 32
     workers = nodes * cores
+    # the scheduler's rate: measured here (a shared, loaded 2-core machine) and Dask's
+    # documented ~1 ms of scheduler time per task (a dedicated scheduler core)
+    rates = {"measured here": tasks_per_s, "Dask's ~1 ms/task": 1000.0}
     print(f"  assumptions: {nodes} nodes x {cores} cores, one single-threaded worker per "
-          f"core, per-case costs as measured here, the Dask scheduler's task rate as "
-          f"measured here ({tasks_per_s:.0f} tasks/s on one busy core of this machine; a "
-          f"dedicated scheduler core does a few thousand)")
+          f"core ({workers} workers), per-case costs as measured here, up to {MAX_CHUNK} "
+          f"cases per task")
     for label, case_s in (("NCL path12", ncl_case_s), ("native EME path12", eme_case_s)):
-        compute = workers / (case_s + per_task_s) * 3600
-        sched = tasks_per_s * 3600
-        bound = min(compute, sched)
-        limit = "the workers (compute)" if compute <= sched else "the scheduler (tasks/s)"
-        print(f"  {label}: workers could do {compute:,.0f} cases/h, the scheduler "
-              f"dispatches {sched:,.0f} tasks/h -> {bound:,.0f} cases/h, limited by {limit}")
-    print("  an envelope x scenario x Monte Carlo study of 20 flight conditions x 6 scenarios "
-          f"x 100 draws = 12,000 NCL cases: "
-          f"{12000 / min(workers / ncl_case_s, tasks_per_s) / 60:.1f} min")
+        compute = workers / (case_s + per_task_s / MAX_CHUNK) * 3600
+        for name, rate in rates.items():
+            sched = rate * MAX_CHUNK * 3600
+            limit = "the workers (compute)" if compute <= sched else "the scheduler"
+            print(f"  {label}: workers {compute:,.0f} cases/h; scheduler ({name}, "
+                  f"{rate:.0f} tasks/s) {sched:,.0f} cases/h -> {min(compute, sched):,.0f} "
+                  f"cases/h, limited by {limit}")
+    study = 20 * 6 * 100
+    print(f"  envelope x scenario x Monte Carlo: 20 flight conditions x 6 scenarios x 100 "
+          f"draws = {study:,} NCL path12 cases: {study / (workers / ncl_case_s) / 60:.1f} min "
+          f"of compute on {workers} workers")
 
 
 def main():
