@@ -24,8 +24,9 @@ import time
 
 import numpy as np
 
-from ..cosim.harness import (INPUT_NAMES, LINEAR_OUTPUT, SideBySide, _Driven,
-                             communication_grid, compare)
+from ..cosim.compare import compare
+from ..cosim.sidebyside import LINEAR_OUTPUT, SideBySide, _Driven, communication_grid
+from ..data.paths import INPUT_NAMES
 from ..cosim.runner import FmuRunner, StepRejected
 from ..errors import EmeCosimError
 from .scenarios import case_inputs
@@ -178,20 +179,17 @@ def _close_all():
 
 
 class _Cached(_Driven):
-    """The harness's lockstep driver (:class:`eme_cosim.cosim.harness._Driven`: input
-    mapping, normalised inputs, timing, result) on a cached, reset instance instead of a new
-    one, with a faster :meth:`advance`: the same FMI calls with the same values (so the same
-    results bit for bit) through preallocated ctypes arrays, without fmpy's per-call array
-    building; fmpy's own wrappers are used where its raw function table is unavailable."""
+    """The harness's lockstep driver (:class:`eme_cosim.cosim.sidebyside._Driven`: input
+    mapping, unit conversion, normalised inputs, timing, result) on a cached, reset instance
+    instead of a new one, with a faster :meth:`advance`: the same FMI calls with the same
+    values (so the same results bit for bit) through preallocated ctypes arrays, without
+    fmpy's per-call array building; fmpy's own wrappers are used where its raw function
+    table is unavailable."""
 
-    def __init__(self, runner, input_ranges):
+    def __init__(self, runner, reference=None):
         self.path = pathlib.Path(runner.fmu_path)
         self.runner = runner
-        self.ranges = runner.normalisation_ranges()
-        self.input_map = self._input_map(input_ranges)
-        self.output_names = [o for o in runner.outputs if not LINEAR_OUTPUT.match(o)]
-        self.records = []
-        self.wall_s = 0.0
+        self._setup(INPUT_NAMES, reference, {}, record_linear=False)
         self._raw = None
 
     def bind(self, inputs):
@@ -205,9 +203,11 @@ class _Cached(_Driven):
         names = list(self.input_map)
         columns = []
         for name in names:
-            base, rng = self.input_map[name]
-            v = np.asarray(inputs[base], dtype=float)
+            column, rng, convert = self.input_map[name]
+            v = np.asarray(inputs[column], dtype=float)
             # elementwise IEEE operations: the values of _Driven.values, point by point
+            if convert is not None:
+                v = convert[0] * v + convert[1]
             columns.append((v if rng is None else (v - rng[0]) / (rng[1] - rng[0])).tolist())
         vr = self.runner.vr
         self._raw = {
@@ -216,10 +216,10 @@ class _Cached(_Driven):
             "columns": columns, "n_in": len(names),
             "in_vr": (fmi2ValueReference * len(names))(*[vr[n] for n in names]),
             "in_val": (fmi2Real * len(names))(),
-            "n_out": len(self.output_names),
-            "out_vr": (fmi2ValueReference * len(self.output_names))(
-                *[vr[n] for n in self.output_names]),
-            "out_val": (fmi2Real * len(self.output_names))(),
+            "n_out": len(self.output_vars),
+            "out_vr": (fmi2ValueReference * len(self.output_vars))(
+                *[vr[n] for n in self.output_vars]),
+            "out_val": (fmi2Real * len(self.output_vars))(),
         }
 
     def advance(self, inputs, k, time_s, step_s):
@@ -305,7 +305,7 @@ def simulate_case(job, values):
     try:
         for source in job.fmus:
             runner = _runner(source)
-            d = _Cached(runner, driven[0].ranges if driven else {})
+            d = _Cached(runner, driven[0] if driven else None)
             driven.append(d)
             runner.set(params.get(source.name, {}))
             d.initialize(inputs, grid[0], grid[-1])
@@ -327,7 +327,8 @@ def simulate_case(job, values):
     runs = [d.result(duration) for d in driven]
     for run, source in zip(runs, job.fmus):
         run.name = source.name
-    return SideBySide(grid, inputs, job.step_s, runs[0], runs[1:])
+    return SideBySide(grid, inputs, job.step_s, runs[0], runs[1:],
+                      {n: driven[0].units.get(n, "") for n in INPUT_NAMES})
 
 
 def case_metrics(job, result):

@@ -23,7 +23,7 @@ import pathlib
 
 import numpy as np
 
-from ..cosim.harness import METRIC_COLUMNS
+from ..cosim.report import METRIC_COLUMNS
 from ..data.names import name_problem, shown
 from ..errors import ValidationError
 from .scenarios import SCENARIO_KINDS, ScenarioSpec, base_dir_of

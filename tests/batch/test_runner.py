@@ -128,7 +128,8 @@ def test_a_case_over_its_timeout_is_a_failed_row(write_study, tmp_path):
 def test_a_case_equals_the_harness_run_and_a_mid_run_rejection_is_its_status(write_study):
     """The batch driver (cached instances, raw FMI calls) against the harness's own
     side-by-side run and metrics: bit for bit; and a step refused in the middle of a run."""
-    from eme_cosim.cosim.harness import compare, run_side_by_side
+    from eme_cosim.cosim.compare import compare
+    from eme_cosim.cosim.sidebyside import run_side_by_side
 
     study = load_study(write_study(stop=100.0))
     job = make_job(study, {n: e.fmu for n, e in study.fmus.items()})
