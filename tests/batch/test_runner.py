@@ -68,6 +68,7 @@ def test_local_cluster_of_two_processes_equals_serial(serial_run, tmp_path):
     assert _without_wall(_cases(tmp_path / "local")).equals(_without_wall(serial))
 
 
+@pytest.mark.slow   # the benchmark checks the same identity; the LocalCluster test is fast
 @pytest.mark.parametrize("scheduler", ["threads", "processes"])
 def test_dask_local_schedulers_equal_serial(serial_run, tmp_path, scheduler):
     study, _, serial = serial_run

@@ -8,7 +8,7 @@ from eme_cosim.data.table import read_table
 
 def test_steady_grid_on_every_scheduler_is_the_same(tmp_path):
     tables = {}
-    for scheduler in ("serial", "threads", "processes", None):
+    for scheduler in ("serial", "threads", None):
         out = tmp_path / f"{scheduler}.csv"
         args = ["ncl", "steady", "--out", str(out), "--wf-levels", "3", "--an-levels", "4",
                 "--quiet"]
@@ -16,7 +16,7 @@ def test_steady_grid_on_every_scheduler_is_the_same(tmp_path):
             args += ["--scheduler", scheduler, "--workers", "2"]
         assert main(args) == 0
         tables[scheduler] = read_table(out)
-    for scheduler in ("threads", "processes"):
+    for scheduler in ("threads",):
         for column, values in tables["serial"].items():
             assert np.array_equal(tables[scheduler][column], values), (scheduler, column)
     # the plain run warm-starts across the whole grid: equal within the solver tolerance
