@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from ..cosim.compare import compare
-from ..cosim.sidebyside import LINEAR_OUTPUT, SideBySide, _Driven, communication_grid
+from ..cosim.sidebyside import SideBySide, _Driven, communication_grid
 from ..data.paths import INPUT_NAMES
 from ..cosim.runner import FmuRunner, StepRejected
 from ..errors import EmeCosimError

@@ -202,7 +202,7 @@ def _distributed(func, shared, items, on_result, scheduler, workers, stack):
             key = futures[future.key][0]
             try:
                 result, error = future.result(), None
-            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: reported as the case's status
+            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: the cases' status
                 result, error = None, exc
             on_result(key, result, error)
             future.release()
