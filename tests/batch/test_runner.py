@@ -118,7 +118,10 @@ def test_an_instance_is_reused_and_reset_between_cases(write_study, tmp_path):
 
 
 def test_a_case_over_its_timeout_is_a_failed_row(write_study, tmp_path):
-    study = load_study(write_study(stop=200.0, timeout=0.1))
+    # 1.8 million communication points at a step of 1e-4 s: far beyond 0.1 s on any machine
+    path = write_study(stop=200.0, timeout=0.1)
+    path.write_text(path.read_text().replace('name = "small"', 'name = "small"\nstep = 0.0001'))
+    study = load_study(path)
     job = make_job(study, {n: e.fmu for n, e in study.fmus.items()})
     cid, values = next(iter(study.cases()))
     row = case_module.run_case(job, cid, values)
