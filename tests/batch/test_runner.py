@@ -120,7 +120,7 @@ def test_an_instance_is_reused_and_reset_between_cases(write_study, tmp_path):
 def test_a_case_over_its_timeout_is_a_failed_row(write_study, tmp_path):
     # 180,000 communication points at a step of 1e-3 s (~1.5 s at best): far beyond 0.1 s
     path = write_study(stop=200.0, timeout=0.1)
-    path.write_text(path.read_text().replace('name = "small"', 'name = "small"\nstep = 0.0001'))
+    path.write_text(path.read_text().replace('name = "small"', 'name = "small"\nstep = 0.001'))
     study = load_study(path)
     job = make_job(study, {n: e.fmu for n, e in study.fmus.items()})
     cid, values = next(iter(study.cases()))
