@@ -7,6 +7,8 @@ turn any of them into one line on stderr with exit status 2.
 This module imports nothing but the standard library: it is vendored into FMU resources.
 """
 
+import re
+
 
 class EmeCosimError(Exception):
     """Base class of every error raised deliberately by eme-cosim."""
@@ -102,3 +104,29 @@ class ControllerFileError(EmeCosimError, ValueError):
     def __init__(self, problems):
         self.problems = list(problems)
         super().__init__("; ".join(self.problems))
+
+
+# ----------------------------------------------------------------- messages on one line
+#: Longest error message printed (a hostile model file can make one of megabytes).
+MAX_MESSAGE = 1000
+
+#: A numpy scalar's repr inside a message (``np.float64(100.0)``): printed as the number.
+_NUMPY_REPR = re.compile(r"np\.(?:float|int|uint|complex|bool_?)\d*\(([^()]*)\)")
+
+
+def one_line(text):
+    """*text* as one line of at most :data:`MAX_MESSAGE` characters, numpy reprs as numbers.
+
+    Parameters
+    ----------
+    text : str
+        A message.
+
+    Returns
+    -------
+    str
+    """
+    text = _NUMPY_REPR.sub(r"\1", " ".join(str(text).split()))
+    if len(text) > MAX_MESSAGE:
+        text = f"{text[:MAX_MESSAGE]}... (message of {len(text)} characters cut)"
+    return text

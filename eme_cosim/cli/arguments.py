@@ -10,12 +10,12 @@ existing directory.
 
 import argparse
 import math
-import re
 import sys
 
 from ..data.atomic import check_distinct, check_file_target
 from ..eme.polynomial import MAX_DYNAMIC_DEGREE, MAX_ORDER
 from ..engine.ambient import ENVELOPE
+from ..errors import MAX_MESSAGE, one_line  # noqa: F401  (the CLI's message rule)
 
 # The accepted range of every bounded option, in one place (inclusive; shown in --help).
 #: Largest internal RK4 step of the EME model [s] (``simulate --dt-max``, ``export --dt``):
@@ -46,31 +46,6 @@ DYNAMIC_DEGREE = (1, MAX_DYNAMIC_DEGREE)
 #: Savitzky-Golay window [samples] and degree of ``identify``.
 DERIVATIVE_WINDOW = (3, 501)
 DERIVATIVE_DEGREE = (1, 10)
-
-
-#: Longest error message printed (a hostile model file can make one of megabytes).
-MAX_MESSAGE = 1000
-
-#: A numpy scalar's repr inside a message (``np.float64(100.0)``): printed as the number.
-_NUMPY_REPR = re.compile(r"np\.(?:float|int|uint|complex|bool_?)\d*\(([^()]*)\)")
-
-
-def one_line(text):
-    """*text* as one line of at most :data:`MAX_MESSAGE` characters, numpy reprs as numbers.
-
-    Parameters
-    ----------
-    text : str
-        A message.
-
-    Returns
-    -------
-    str
-    """
-    text = _NUMPY_REPR.sub(r"\1", " ".join(str(text).split()))
-    if len(text) > MAX_MESSAGE:
-        text = f"{text[:MAX_MESSAGE]}... (message of {len(text)} characters cut)"
-    return text
 
 
 class OneLineParser(argparse.ArgumentParser):
