@@ -18,19 +18,15 @@ controller starts bumpless (they act at fmi2ExitInitializationMode only).
 import hashlib
 import json
 import pathlib
-import shutil
-import tempfile
 
 from ..control.controller_file import SCALED, Controller
 from ..control.law import LAW_INPUTS, SETPOINT_COLUMNS
-from ..data.atomic import atomic_path
 from ..errors import FMUBuildError
 from . import native_codegen
 from .interface import FmuInterface, _Builder
 from .model_description import model_description_xml
-from .native_build import (FMI_HEADERS, NATIVE_CAPABILITIES, NATIVE_LOG_CATEGORIES, _c_identifier,
-                           _guid_of, _validate, _write_zip, fmi_header_dir, platform_dir,
-                           run_compiler)
+from .native_build import (NATIVE_CAPABILITIES, NATIVE_LOG_CATEGORIES, c_identifier, guid_of,
+                           package_native_fmu, platform_dir, run_compiler)
 
 TEMPLATE_NAME = "controller.c.in"
 SOURCE_FILES = ("controller.c", "fmi2_cosim.c")
@@ -217,40 +213,21 @@ def build_controller_fmu(controller_path, out_path, cc=None, validate=True):
     for name in (TEMPLATE_NAME, "fmi2_cosim.c", *native_codegen.HEADER_FILES):
         digest.update((native_codegen.NATIVE_SOURCE_DIR / name).read_bytes())
     content = digest.hexdigest()
-    identifier = f"CTRL_native_{_c_identifier(controller.name, 24)}_{content[:10]}"
+    identifier = f"CTRL_native_{c_identifier(controller.name, 24)}_{content[:10]}"
     interface = controller_interface(controller, identifier)
     xml = model_description_xml(interface, capabilities=NATIVE_CAPABILITIES,
                                 source_files=SOURCE_FILES, content_digest=content,
                                 log_categories=NATIVE_LOG_CATEGORIES)
-    guid = _guid_of(xml)
+    guid = guid_of(xml)
     c_source = generate_controller_source(controller, interface, guid)
     platform, suffix = platform_dir()
-    with atomic_path(out_path) as partial, \
-            tempfile.TemporaryDirectory(prefix="emecosim_ctrl_") as tmp:
-        stage = pathlib.Path(tmp) / "fmu"
-        sources = stage / "sources"
-        sources.mkdir(parents=True)
-        (stage / "modelDescription.xml").write_text(xml, encoding="utf-8")
-        (sources / "controller.c").write_text(c_source)
-        shutil.copyfile(native_codegen.NATIVE_SOURCE_DIR / "fmi2_cosim.c",
-                        sources / "fmi2_cosim.c")
-        for name in native_codegen.HEADER_FILES:
-            shutil.copyfile(native_codegen.NATIVE_SOURCE_DIR / name, sources / name)
-        headers = fmi_header_dir()
-        for name in FMI_HEADERS:
-            shutil.copyfile(headers / name, sources / name)
-        resources = stage / "resources"
-        resources.mkdir()
-        (resources / "controller.json").write_bytes(data)
-        (resources / "interface.json").write_text(interface.to_json())
-        binary = stage / "binaries" / platform / (identifier + suffix)
-        # the actuator and reference-model lags call exp(): libm after the sources
-        run_compiler([*(sources / n for n in SOURCE_FILES), "-lm"], binary,
-                     include_dirs=[sources], cc=cc, label="controller FMU")
-        _write_zip(stage, partial)
-        if validate:
-            problems = _validate(partial)
-            if problems:
-                raise FMUBuildError(f"{out_path}: fmpy validate found {len(problems)} "
-                                    f"problem(s): " + "; ".join(problems) + " (nothing written)")
+    # the actuator and reference-model lags call exp(): libm after the sources
+    package_native_fmu(
+        out_path, xml, "controller.c", c_source,
+        {"controller.json": data, "interface.json": interface.to_json()},
+        lambda sources, binary: run_compiler([*(sources / n for n in SOURCE_FILES), "-lm"],
+                                             binary, include_dirs=[sources], cc=cc,
+                                             label="controller FMU"),
+        binary_name=identifier + suffix, platform=platform, validate=validate,
+        prefix="emecosim_ctrl_")
     return out_path, interface, guid

@@ -173,7 +173,22 @@ def _digest(model_bytes, options):
     return h.hexdigest()
 
 
-def _c_identifier(text, limit):
+def c_identifier(text, limit):
+    """A C identifier made of *text*: each character that is not ASCII alphanumeric
+    becomes ``_``, cut to *limit* characters, ``_`` stripped at both ends.
+
+    Parameters
+    ----------
+    text : str
+        Any name (a model or controller name).
+    limit : int
+        Largest length kept (before the stripping).
+
+    Returns
+    -------
+    str
+        The identifier part, ``"model"`` if nothing is left.
+    """
     # ASCII only: str.isalnum() is true for 'é' or Arabic-Indic digits, not C identifiers
     ident = "".join(ch if ch.isascii() and ch.isalnum() else "_" for ch in text)[:limit]
     ident = ident.strip("_")
@@ -274,6 +289,81 @@ def _write_zip(stage, out_path):
             zf.writestr(info, path.read_bytes())
 
 
+def package_native_fmu(out_path, xml, c_name, c_source, resources, compile_fn, binary_name,
+                       platform, validate=True, prefix="emecosim_native_"):
+    """Stage, compile, zip and (optionally) validate a native FMU, written atomically.
+
+    The one layout of the native FMUs (EME model and controller): ``modelDescription.xml``;
+    ``sources/`` with *c_name*, ``fmi2_cosim.c``, the template headers and the FMI headers;
+    ``resources/`` with *resources*; the binary under ``binaries/<platform>/``. Built and
+    validated under a temporary name beside *out_path* and renamed to it only then: a failed
+    build leaves an existing FMU as it was and no partial file.
+
+    Parameters
+    ----------
+    out_path : path-like
+        The ``.fmu`` to write.
+    xml : str
+        The modelDescription.xml text.
+    c_name : str
+        File name of the generated C source in ``sources/``.
+    c_source : str
+        Its text.
+    resources : dict
+        ``{file name: bytes or str}`` written into ``resources/`` (str as text).
+    compile_fn : callable
+        ``compile_fn(sources_dir, binary_path)`` compiles the binary; its result is returned.
+    binary_name : str
+        File name of the binary (model identifier and platform suffix).
+    platform : str
+        The ``binaries/`` platform folder (see :func:`platform_dir`).
+    validate : bool
+        Run fmpy's validator; problems raise and nothing is written.
+    prefix : str
+        Prefix of the temporary build folder.
+
+    Returns
+    -------
+    object
+        What *compile_fn* returned.
+
+    Raises
+    ------
+    FMUBuildError
+        If the FMU fails fmpy's validator (or *compile_fn* raises it).
+    """
+    out_path = pathlib.Path(out_path)
+    with atomic_path(out_path) as partial, tempfile.TemporaryDirectory(prefix=prefix) as tmp:
+        stage = pathlib.Path(tmp) / "fmu"
+        sources = stage / "sources"
+        sources.mkdir(parents=True)
+        (stage / "modelDescription.xml").write_text(xml, encoding="utf-8")
+        (sources / c_name).write_text(c_source)
+        shutil.copyfile(native_codegen.NATIVE_SOURCE_DIR / "fmi2_cosim.c",
+                        sources / "fmi2_cosim.c")
+        for name in native_codegen.HEADER_FILES:
+            shutil.copyfile(native_codegen.NATIVE_SOURCE_DIR / name, sources / name)
+        headers = fmi_header_dir()
+        for name in FMI_HEADERS:
+            shutil.copyfile(headers / name, sources / name)
+        res_dir = stage / "resources"
+        res_dir.mkdir()
+        for name, content in resources.items():
+            if isinstance(content, str):
+                (res_dir / name).write_text(content)
+            else:
+                (res_dir / name).write_bytes(content)
+        binary = stage / "binaries" / platform / binary_name
+        result = compile_fn(sources, binary)
+        _write_zip(stage, partial)
+        if validate:
+            problems = _validate(partial)
+            if problems:
+                raise FMUBuildError(f"{out_path}: fmpy validate found {len(problems)} "
+                                    f"problem(s): " + "; ".join(problems) + " (nothing written)")
+    return result
+
+
 def build_native_fmu(model_path, out_path, dt_max_s=0.01, linear_outputs=True, cc=None,
                      validate=True):
     """Export an EME model file as a native C FMI 2.0 Co-Simulation FMU.
@@ -314,48 +404,38 @@ def build_native_fmu(model_path, out_path, dt_max_s=0.01, linear_outputs=True, c
     options = json.dumps({"dt_max_s": dt_max_s, "linear_outputs": bool(linear_outputs)},
                          sort_keys=True)
     content = _digest(model_bytes, options)
-    identifier = f"EME_native_{_c_identifier(model.name, 24)}_{content[:10]}"
+    identifier = f"EME_native_{c_identifier(model.name, 24)}_{content[:10]}"
     interface = model_interface(model, identifier, dt_max_s=dt_max_s,
                                  linear_outputs=linear_outputs)
     xml = model_description_xml(interface, capabilities=NATIVE_CAPABILITIES,
                                 source_files=native_codegen.SOURCE_FILES,
                                 content_digest=content, log_categories=NATIVE_LOG_CATEGORIES)
-    guid = _guid_of(xml)
+    guid = guid_of(xml)
     c_source = native_codegen.generate_model_source(model, interface, guid)
     platform, suffix = platform_dir()
-    # built and validated under a temporary name beside out_path, renamed to it only then: a
-    # failed build leaves an existing FMU as it was and no partial file
-    with atomic_path(out_path) as partial, \
-            tempfile.TemporaryDirectory(prefix="emecosim_native_") as tmp:
-        stage = pathlib.Path(tmp) / "fmu"
-        sources = stage / "sources"
-        sources.mkdir(parents=True)
-        (stage / "modelDescription.xml").write_text(xml, encoding="utf-8")
-        (sources / "eme_model.c").write_text(c_source)
-        shutil.copyfile(native_codegen.NATIVE_SOURCE_DIR / "fmi2_cosim.c",
-                        sources / "fmi2_cosim.c")
-        for name in native_codegen.HEADER_FILES:
-            shutil.copyfile(native_codegen.NATIVE_SOURCE_DIR / name, sources / name)
-        headers = fmi_header_dir()
-        for name in FMI_HEADERS:
-            shutil.copyfile(headers / name, sources / name)
-        resources = stage / "resources"
-        resources.mkdir()
-        (resources / "model.json").write_bytes(model_bytes)
-        (resources / "interface.json").write_text(interface.to_json())
-        binary = stage / "binaries" / platform / (identifier + suffix)
-        command, output = compile_binary(sources, binary, cc=cc)
-        _write_zip(stage, partial)
-        if validate:
-            problems = _validate(partial)
-            if problems:
-                raise FMUBuildError(f"{out_path}: fmpy validate found {len(problems)} "
-                                    f"problem(s): " + "; ".join(problems) + " (nothing written)")
+    command, output = package_native_fmu(
+        out_path, xml, "eme_model.c", c_source,
+        {"model.json": model_bytes, "interface.json": interface.to_json()},
+        lambda sources, binary: compile_binary(sources, binary, cc=cc),
+        binary_name=identifier + suffix, platform=platform, validate=validate,
+        prefix="emecosim_native_")
     LOG.info("wrote native FMU %s (GUID %s)", out_path, guid)
     return NativeBuildResult(out_path, interface, guid, identifier, command, output)
 
 
-def _guid_of(xml_text):
+def guid_of(xml_text):
+    """The ``guid`` attribute of a modelDescription.xml text.
+
+    Parameters
+    ----------
+    xml_text : str
+        The text :func:`model_description_xml` returned (an XML declaration line first).
+
+    Returns
+    -------
+    str
+        The GUID.
+    """
     from xml.etree import ElementTree as ET
 
     root = ET.fromstring(xml_text.split("\n", 1)[1])
