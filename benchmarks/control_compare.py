@@ -86,20 +86,13 @@ def c_driver_ns(folder, ctrl_fmu, result):
 
 
 def _overlay(path, curves, ylabel):
-    from eme_cosim.report.plots import _pyplot
+    from eme_cosim.report.plots import _pyplot, save_time_plot
 
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 3.4))
     for label, (t, y, style) in curves.items():
         ax.plot(t, y, style, linewidth=1.2, label=label)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel(ylabel)
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_time_plot(plt, fig, ax, ylabel, path)
 
 
 def write_report(folder, results, runs, eme_runs):

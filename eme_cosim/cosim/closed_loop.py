@@ -350,7 +350,7 @@ def scenario_metrics(result, scenario, controller):
 
 
 def _plot(table, columns, ylabel, path, limit=None):
-    from ..report.plots import _pyplot
+    from ..report.plots import _pyplot, save_time_plot
 
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 3.2))
@@ -358,14 +358,7 @@ def _plot(table, columns, ylabel, path, limit=None):
         ax.plot(table["time"], table[name], style, linewidth=1.2, label=name)
     if limit is not None:
         ax.axhline(limit, color="red", linewidth=0.8, linestyle=":", label="limit")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel(ylabel)
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_time_plot(plt, fig, ax, ylabel, path)
 
 
 #: Columns of timeseries.csv before and after the plant's outputs.

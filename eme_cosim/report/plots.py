@@ -27,6 +27,33 @@ def _save(plt, fig, path):
     return path
 
 
+def save_time_plot(plt, fig, ax, ylabel, path):
+    """Finish a single-axes time history and write it: ``time [s]`` and *ylabel* as axis
+    labels, a light grid, the legend; then laid out, written and closed.
+
+    Parameters
+    ----------
+    plt : module
+        ``matplotlib.pyplot`` (from :func:`_pyplot`).
+    fig : matplotlib.figure.Figure
+        The figure of *ax*.
+    ax : matplotlib.axes.Axes
+        The axes with the curves (each with a label).
+    ylabel : str
+        Label of the value axis.
+    path : path-like
+        PNG to write.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    return _save(plt, fig, path)
+
 def _pyplot():
     import matplotlib
     matplotlib.use("Agg")
