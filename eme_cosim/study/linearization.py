@@ -6,6 +6,7 @@ import numpy as np
 
 from ..eme.stability import stability_report
 from .figures import plot_eigenvalue_real_parts
+from .jacobian_check import rescaler
 
 #: Matrix entries compared between the EME and NCL linearizations (EPR is the only output
 #: that is not a state).
@@ -62,7 +63,7 @@ def _compare(model, engine, ncl):
     eme = model.linearize(alpha_n)
     row = ncl["outputs"].index(COMPARED_OUTPUT)
     eme_row = list(eme.outputs).index(COMPARED_OUTPUT)
-    to_engine = _rescaler(model.scaling, engine.scaling)
+    to_engine = rescaler(model.scaling, engine.scaling)
     states, inputs, epr = model.states, model.inputs, [COMPARED_OUTPUT]
     pairs = {"A": (to_engine(eme.A, states, states), ncl["A_norm"]),
              "B": (to_engine(eme.B, states, inputs), ncl["B_norm"]),
@@ -77,21 +78,3 @@ def _compare(model, engine, ncl):
             "relative_error": rel,
             "eig_eme": sorted(eme.eigenvalues.real.tolist()),
             "eig_ncl": sorted(np.asarray(ncl["eigenvalues"]).real.tolist())}
-
-
-def _rescaler(model_scaling, engine_scaling):
-    """Map a normalised matrix from the model's normalisation to the engine's.
-
-    ``M_engine[i, j] = M_model[i, j] * (span_model_i / span_engine_i) *
-    (span_engine_j / span_model_j)`` for rows i and columns j; the identity when both
-    normalisations agree (the full demo, where both come from the same 10 x 10 grid).
-    """
-    def span_ratio(name):
-        return model_scaling.span(name) / engine_scaling.span(name)
-
-    def rescale(matrix, rows, cols):
-        r = np.array([span_ratio(n) for n in rows])
-        c = np.array([span_ratio(n) for n in cols])
-        return np.asarray(matrix) * r[:, None] / c[None, :]
-
-    return rescale
