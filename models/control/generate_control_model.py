@@ -16,17 +16,13 @@ and these commands; ``tests/control/test_control_model.py`` checks that the comm
 what a fresh identification gives.
 """
 
-import os
 import pathlib
-import shutil
 import sys
-import tempfile
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from eme_cosim.cli import main as cli  # noqa: E402
-from eme_cosim.eme.model import EMEModel  # noqa: E402
+from eme_cosim.cli.regenerate import regenerate_models  # noqa: E402
 
 FILE = "ncl_wf_an_t4.json"
 COMMANDS = [
@@ -40,22 +36,8 @@ COMMANDS = [
 
 def main():
     """Regenerate ``ncl_wf_an_t4.json`` beside this script."""
-    here = pathlib.Path(__file__).resolve().parent
-    cwd = os.getcwd()
-    with tempfile.TemporaryDirectory() as tmp:
-        os.chdir(tmp)
-        try:
-            for argv in COMMANDS:
-                if cli(argv) != 0:
-                    raise SystemExit(f"command failed: eme-cosim {' '.join(argv)}")
-            model = EMEModel.load(FILE)
-            model.provenance["regenerate"] = [
-                "eme-cosim " + " ".join(a for a in argv if a != "--quiet") for argv in COMMANDS]
-            model.provenance["generator"] = "models/control/generate_control_model.py"
-            model.save(FILE)
-            shutil.copy(FILE, here / FILE)
-        finally:
-            os.chdir(cwd)
+    regenerate_models(COMMANDS, [FILE], pathlib.Path(__file__).resolve().parent,
+                      "models/control/generate_control_model.py")
 
 
 if __name__ == "__main__":

@@ -18,17 +18,13 @@ the control-oriented ones: their completed Jacobians match the engine's). Their 
 commands (the CSVs themselves are not committed: they are regenerated in ~1 min).
 """
 
-import os
 import pathlib
-import shutil
 import sys
-import tempfile
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from eme_cosim.cli import main as cli  # noqa: E402
-from eme_cosim.eme.model import EMEModel  # noqa: E402
+from eme_cosim.cli.regenerate import regenerate_models  # noqa: E402
 
 COMMANDS = [
     ["ncl", "steady", "--out", "steady.csv", "--quiet"],
@@ -53,24 +49,8 @@ MODEL_FILES = ("ncl_nhc_an.json", "ncl_wf_an.json", "ncl_local_nhc_an.json",
 
 def main():
     """Regenerate :data:`MODEL_FILES` beside this script."""
-    here = pathlib.Path(__file__).resolve().parent
-    cwd = os.getcwd()
-    with tempfile.TemporaryDirectory() as tmp:
-        os.chdir(tmp)
-        try:
-            for argv in COMMANDS:
-                if cli(argv) != 0:
-                    raise SystemExit(f"command failed: eme-cosim {' '.join(argv)}")
-            for name in MODEL_FILES:
-                model = EMEModel.load(name)
-                model.provenance["regenerate"] = [
-                    "eme-cosim " + " ".join(a for a in argv if a != "--quiet")
-                    for argv in COMMANDS]
-                model.provenance["generator"] = "models/identified/generate_identified.py"
-                model.save(name)
-                shutil.copy(name, here / name)
-        finally:
-            os.chdir(cwd)
+    regenerate_models(COMMANDS, MODEL_FILES, pathlib.Path(__file__).resolve().parent,
+                      "models/identified/generate_identified.py")
 
 
 if __name__ == "__main__":
