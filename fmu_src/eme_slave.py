@@ -270,8 +270,7 @@ class EmeSlave(Fmi2Slave):
             setter = setters[vr] if 0 <= vr < len(setters) else None
             if setter is None:
                 # the guard layer refuses these first; never raise into pythonfmu
-                self._error(f"fmi2SetReal: value reference {vr!r} is not an input or a "
-                            f"parameter; it cannot be set")
+                self._error(self._rt.not_settable_message(vr))
                 return None
             setter(value)
         return None
@@ -439,11 +438,11 @@ class EmeSlave(Fmi2Slave):
             self._error(f"coefficients rejected, keeping the previous ones: {exc}")
 
     def _error(self, text):
-        self.log(self._rt.fmi_text(f"{self._rt.MESSAGE_PREFIX} {self.instance_name}: {text}"),
+        self.log(self._rt.instance_message(self.instance_name, text),
                  Fmi2Status.error)
 
     def _warning(self, text):
-        self.log(self._rt.fmi_text(f"{self._rt.MESSAGE_PREFIX} {self.instance_name}: {text}"),
+        self.log(self._rt.instance_message(self.instance_name, text),
                  Fmi2Status.warning)
 
     # ---------------------------------------------------------------- FMI

@@ -258,6 +258,31 @@ def fmi_text(message):
     return message.replace("%", "%%")
 
 
+def instance_message(instance_name, text):
+    """The text an FMU instance logs: the FMU prefix, the instance name and *text*, made
+    safe for pythonfmu's logger (:func:`fmi_text`).
+
+    Parameters
+    ----------
+    instance_name : str
+        The FMU instance's name.
+    text : str
+        The message.
+    """
+    return fmi_text(f"{MESSAGE_PREFIX} {instance_name}: {text}")
+
+
+def not_settable_message(vr):
+    """fmi2SetReal's refusal of a value reference that is not an input or a parameter.
+
+    Parameters
+    ----------
+    vr : int
+        The value reference.
+    """
+    return (f"fmi2SetReal: value reference {vr!r} is not an input or a parameter; it "
+            f"cannot be set")
+
 def require_packages(names):
     """Import *names* (``numpy``, ``scipy``) or raise ImportError naming the missing one.
 

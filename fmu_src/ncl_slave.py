@@ -182,8 +182,7 @@ class NclSlave(Fmi2Slave):
         for vr, value in zip(vrs, values):
             var = self.vars.get(vr) if 0 <= vr < count else None
             if var is None or var.setter is None:
-                self._error(f"fmi2SetReal: value reference {vr!r} is not an input or a "
-                            f"parameter; it cannot be set")
+                self._error(self._rt.not_settable_message(vr))
                 return None
             var.setter(value)
         return None
@@ -197,11 +196,11 @@ class NclSlave(Fmi2Slave):
         return cls._runtime.state_from_bytes(state)
 
     def _error(self, text):
-        self.log(self._rt.fmi_text(f"{self._rt.MESSAGE_PREFIX} {self.instance_name}: {text}"),
+        self.log(self._rt.instance_message(self.instance_name, text),
                  Fmi2Status.error)
 
     def _warning(self, text):
-        self.log(self._rt.fmi_text(f"{self._rt.MESSAGE_PREFIX} {self.instance_name}: {text}"),
+        self.log(self._rt.instance_message(self.instance_name, text),
                  Fmi2Status.warning)
 
     def _current(self):
