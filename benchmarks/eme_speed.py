@@ -5,8 +5,9 @@
 - the identification time of the alpha = (n_HC, A_n) and alpha = (W_f, A_n) models from the
   standard data (NCL steady grid + NCL path12; target < 10 s each),
 - the wall time of simulating path12 (0.01-s rows) with the EME model, once with the Python
-  backend and once with the compiled backend (``EMEModel.simulate(backend=...)``; its one-off
-  compilation, or loading from the cache, is timed separately), the time per RK4 step, the
+  backend and once with the compiled backend (``native_sim.simulate(model, table,
+  backend=...)``; its one-off compilation, or loading from the cache, is timed separately),
+  the time per RK4 step, the
   largest difference between the two backends, and the ratio of each to the NCL engine's
   wall time (target: EME >= 100x faster).
 
@@ -24,6 +25,7 @@ from eme_cosim.data.paths import standard_path
 from eme_cosim.data.table import Table
 from eme_cosim.eme.identify import identify
 from eme_cosim.eme.model import EMEModel
+from eme_cosim.fmu import native_sim
 
 
 def _ncl_data():
@@ -105,15 +107,13 @@ def _best_of(model, inputs, backend, runs=5):
     times = []
     for _ in range(runs):
         start = time.perf_counter()
-        result = model.simulate(inputs, backend=backend)
+        result = native_sim.simulate(model, inputs, backend=backend)
         times.append(time.perf_counter() - start)
     return min(times), result
 
 
 def _loop_time(model, inputs, runs=5):
     """Shortest time of the compiled RK4 loop alone (no steady state, checks or tables)."""
-    from eme_cosim.fmu import native_sim
-
     u = np.column_stack([model.to_norm(name, inputs[name]) for name in model.inputs])
     x0 = model.steady_state(u[0])
     dt = np.diff(np.asarray(inputs["time"], dtype=float))
@@ -130,8 +130,6 @@ def _loop_time(model, inputs, runs=5):
 def _native_unavailable(model, inputs):
     """Prepare the compiled backend (compile or load, timed); the reason if it cannot."""
     from eme_cosim.errors import NativeBackendError
-    from eme_cosim.fmu import native_sim
-
     start = time.perf_counter()
     try:
         simulator = native_sim.simulator_for(model)
@@ -140,7 +138,7 @@ def _native_unavailable(model, inputs):
     how = "compiled" if simulator.compiled else "loaded from the cache"
     print(f"compiled backend for alpha = {','.join(model.alpha)}: {how} in "
           f"{time.perf_counter() - start:.2f} s ({simulator.path})")
-    model.simulate(inputs, backend="native")   # first call outside the timing
+    native_sim.simulate(model, inputs, backend="native")   # first call outside the timing
     return None
 
 if __name__ == "__main__":

@@ -85,6 +85,7 @@ def time_c_driver(driver, result, model_path, folder, repeats=20):
     """
     from eme_cosim.data.paths import standard_path
     from eme_cosim.eme.model import EMEModel
+    from eme_cosim.fmu import native_sim
 
     model = EMEModel.load(model_path)
     table = standard_path("path12", STEP_S)
@@ -96,7 +97,7 @@ def time_c_driver(driver, result, model_path, folder, repeats=20):
         u = {n: paper.to_norm(n, v) for n, v in u.items()}
     in_names = [n if model.scaling is not None else f"{n}_norm" for n in model.inputs]
     ref_table = {"time": time_s, **{n: u[n] for n in model.inputs}}
-    ref = model.simulate(ref_table, dt_max_s=STEP_S)
+    ref = native_sim.simulate(model, ref_table, dt_max_s=STEP_S)   # auto: compiled if possible
     ref_n = np.column_stack([model.to_norm(o, ref[o]) for o in MAIN_OUTPUTS])
     work = folder / f"driver_{result.model_identifier}"
     work.mkdir()

@@ -72,7 +72,7 @@ class FMUBuildError(EmeCosimError, RuntimeError):
 class NativeBackendError(FMUBuildError):
     """The compiled EME simulation backend cannot be built or loaded.
 
-    Raised by ``EMEModel.simulate(..., backend="native")`` (no C compiler, a compiler error,
+    Raised by ``fmu.native_sim.simulate(..., backend="native")`` (no C compiler, a compiler error,
     an unwritable cache folder, a library that does not fit the model); with
     ``backend="auto"`` the simulation falls back to the Python backend instead.
     """

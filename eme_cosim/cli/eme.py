@@ -1,6 +1,7 @@
 """CLI commands of the EME models: identify, simulate, linearize, metrics, show."""
 
 from ..eme.derivatives import DEFAULT_DEGREE, DEFAULT_WINDOW
+from ..fmu.native_sim import BACKENDS
 from .arguments import (DERIVATIVE_DEGREE, DERIVATIVE_WINDOW, DYNAMIC_DEGREE, EM_ORDER,
                         EME_STEP_S, bounded, check_outputs)
 
@@ -80,7 +81,7 @@ def register(subparsers):
     bounded(p, "--dt-max", float, *EME_STEP_S, None,
             "largest RK4 step [s] (default 0.01 s as the FMUs, less for a model with "
             "eigenvalues faster than 100 1/s)", "s")
-    p.add_argument("--backend", choices=("auto", "python", "native"), default="auto",
+    p.add_argument("--backend", choices=BACKENDS, default="auto",
                    help="integration loop: compiled C when a C compiler is available, else "
                    "Python (auto, default); python; native (an error without a compiler)")
     add_allow_unstable(p)
@@ -228,12 +229,13 @@ def run_simulate(args):
     """Simulate the model on the input CSV and write the response CSV."""
     from ..data.table import read_table, write_table
     from ..eme.model import EMEModel
+    from ..fmu import native_sim
 
     check_outputs([("--out", args.out)], [("--model", args.model), ("--input", args.input)])
     model = EMEModel.load(args.model)
     table = read_table(args.input, required=["time"] + list(model.inputs), time_column="time")
-    result = model.simulate(table, dt_max_s=args.dt_max, backend=args.backend,
-                            allow_unstable=args.allow_unstable)
+    result = native_sim.simulate(model, table, backend=args.backend, dt_max_s=args.dt_max,
+                                 allow_unstable=args.allow_unstable)
     write_table(args.out, result)
 
 

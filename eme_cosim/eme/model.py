@@ -23,8 +23,9 @@ on its domain, and, unless explicitly allowed, one that is unstable there or who
 is far outside its data's range.
 
 Runtime module: numpy, the standard library, ``..errors`` and ``..data`` only (vendored into
-FMUs). The optional compiled backend of :meth:`EMEModel.simulate` (``..fmu.native_sim``) is
-imported only when a simulation asks for it, and its absence means the Python backend.
+FMUs). :meth:`EMEModel.simulate` integrates with :func:`python_integrator` unless the caller
+passes another integrator; the choice of a compiled backend lives above this package
+(:func:`eme_cosim.fmu.native_sim.simulate`), so nothing here compiles or imports ``fmu``.
 """
 
 import logging
@@ -34,7 +35,7 @@ import numbers
 import numpy as np
 
 from ..data.table import Table
-from ..errors import InputDataError, ModelFileError, NativeBackendError, OutOfDomainError
+from ..errors import InputDataError, ModelFileError, OutOfDomainError
 from . import completion, domain, integrate, polynomial, stability
 from .domain import DOMAIN_MARGIN
 from .structure import Structure
@@ -44,9 +45,6 @@ LOG = logging.getLogger(__name__)
 
 #: Newton tolerance of :meth:`EMEModel.steady_state` on the manifold residual (normalised).
 STEADY_TOL = 1e-12
-
-#: Integration backends of :meth:`EMEModel.simulate`.
-BACKENDS = ("auto", "python", "native")
 
 #: Default largest RK4 step of :meth:`EMEModel.simulate` [s]: the FMUs' default ``dt_max``
 #: and ``ncl simulate``'s step, so the same input path gives the same numbers everywhere;
@@ -675,7 +673,7 @@ class EMEModel:
         return np.asarray(value_n, dtype=float) if self.scaling is None else \
             self.scaling.to_phys(name, value_n)
 
-    def simulate(self, table, dt_max_s=None, backend="auto", allow_unstable=False):
+    def simulate(self, table, dt_max_s=None, allow_unstable=False, integrator=None):
         """Simulate from an input table (physical units in and out).
 
         Starts on the manifold at the first input row (:meth:`steady_state`); each row's
@@ -695,16 +693,16 @@ class EMEModel:
         dt_max_s : float, optional
             Largest RK4 step [s]; default :meth:`default_dt_max` (0.01 s, the FMUs'
             default, or less for a model with eigenvalues faster than 100 1/s).
-        backend : {"auto", "python", "native"}
-            Where the integration loop runs. ``"python"``: :mod:`.integrate`. ``"native"``:
-            compiled C (:mod:`eme_cosim.fmu.native_sim`: the native FMU's generated model,
-            compiled once per model structure and cached). ``"auto"`` (default): native when
-            it can be built (a C compiler is available), else Python, with the reason logged
-            at debug level. Both give the same result to rounding (~1e-14, tested) and the
-            same checks, warnings and errors.
         allow_unstable : bool
             Simulate an unstable model (or one whose manifold is far outside its data's
             range) with a loud warning instead of refusing it; divergence is still an error.
+        integrator : callable, optional
+            Where the integration loop runs: ``integrator(model, x0, u, dt, n_sub)`` returns
+            ``(states, outputs)``, normalised, ``(N, n)`` and ``(N, r)`` or ``None`` (then
+            :meth:`outputs_along` computes them), as :func:`python_integrator` (the default,
+            :mod:`.integrate`). The compiled backend and the ``"auto"`` choice are
+            :func:`eme_cosim.fmu.native_sim.simulate`; every integrator gets the same checks,
+            warnings and errors, which stay here.
 
         Returns
         -------
@@ -714,7 +712,7 @@ class EMEModel:
         Raises
         ------
         InputDataError
-            On a missing column, a non-finite value, a bad *dt_max_s* or *backend*, or more
+            On a missing column, a non-finite value, a bad *dt_max_s*, or more
             than :data:`MAX_SUBSTEPS` RK4 steps.
         ModelFileError
             If the model is not usable (:meth:`check_usable`).
@@ -722,12 +720,9 @@ class EMEModel:
             If an input row lies outside its allowed range, the scheduling variables leave
             the domain by more than :data:`DOMAIN_MARGIN`, or the states diverge (naming the
             row, its time and the RK4 step).
-        NativeBackendError
-            With ``backend="native"``, if the compiled backend cannot be built or loaded.
         """
-        if backend not in BACKENDS:
-            raise InputDataError(f"simulate: backend is {backend!r}; expected one of "
-                                 f"{', '.join(map(repr, BACKENDS))}")
+        if integrator is None:
+            integrator = python_integrator
         missing = [c for c in ("time",) + self.inputs if c not in table]
         if missing:
             raise InputDataError(f"simulate: input table lacks column(s) {', '.join(missing)}; "
@@ -761,13 +756,8 @@ class EMEModel:
                 f"interval {dt[k]:.6g} s, rows {k + 1}-{k + 2}); expected at most "
                 f"{MAX_SUBSTEPS} (use a larger dt_max or split the path)")
         n_sub = counts.astype(np.int64)
-        states = y = None
         with np.errstate(over="ignore", invalid="ignore"):   # divergence is checked below
-            if backend != "python":
-                states, y = self._simulate_native(x0, u, dt, n_sub,
-                                                  required=backend == "native")
-            if states is None:
-                states = self._simulate_python(x0, u, dt, n_sub)
+            states, y = integrator(self, x0, u, dt, n_sub)
             if y is None:
                 y = self.outputs_along(states, u)
         self._check_divergence(time_s, dt, n_sub, states, y)
@@ -825,35 +815,31 @@ class EMEModel:
             f"{unit} (its reference range widened by {stability.DIVERGENCE_SPANS:g} span); "
             f"check the model's stability or use a smaller dt_max")
 
-    def _simulate_python(self, x0, u, dt, n_sub):
-        """States at every row by the Python RK4 of :mod:`.integrate` (fastest variant)."""
-        if self._kernel.linear:
-            return integrate.linear_rk4_path(self, x0, u, dt, n_sub)
-        if self._kernel.one_state:
-            return integrate.one_state_rk4_path(self, x0, u, dt, n_sub)
-        return integrate.rk4_path(self._kernel, x0, u, dt, n_sub)
 
-    def _simulate_native(self, x0, u, dt, n_sub, required):
-        """States and outputs at every row from the compiled backend, or ``(None, None)``
-        when it is unavailable and not *required*.
+def python_integrator(model, x0, u, dt, n_sub):
+    """States at every row by the Python RK4 of :mod:`.integrate` (its fastest variant for
+    *model*): the default integrator of :meth:`EMEModel.simulate`.
 
-        The backend is imported here, not at module level: this runtime module is vendored
-        into FMUs without the ``fmu`` package and must work without a compiler.
-        """
-        try:
-            from ..fmu import native_sim
-        except ImportError as exc:
-            if required:
-                raise NativeBackendError(f"simulate: the compiled backend is not available "
-                                         f"in this installation ({exc})") from None
-            LOG.debug("simulate: compiled backend not importable (%s); using the Python "
-                      "backend", exc)
-            return None, None
-        try:
-            return native_sim.simulate_path(self, x0, u, dt, n_sub)
-        except NativeBackendError as exc:
-            if required:
-                raise
-            LOG.debug("simulate: compiled backend unavailable (%s); using the Python backend",
-                      exc)
-            return None, None
+    Parameters
+    ----------
+    model : EMEModel
+    x0 : numpy.ndarray
+        ``(n,)`` states at the first row (normalised).
+    u : numpy.ndarray
+        ``(N, m)`` inputs (normalised).
+    dt : numpy.ndarray
+        ``(N - 1,)`` row intervals [s].
+    n_sub : numpy.ndarray
+        ``(N - 1,)`` RK4 sub-steps per interval (>= 1).
+
+    Returns
+    -------
+    tuple
+        ``(states, None)``: ``(N, n)`` normalised states; the outputs are left to
+        :meth:`EMEModel.outputs_along`.
+    """
+    if model._kernel.linear:
+        return integrate.linear_rk4_path(model, x0, u, dt, n_sub), None
+    if model._kernel.one_state:
+        return integrate.one_state_rk4_path(model, x0, u, dt, n_sub), None
+    return integrate.rk4_path(model._kernel, x0, u, dt, n_sub), None

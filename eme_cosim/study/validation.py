@@ -5,6 +5,7 @@ import time
 
 from ..data.table import write_table
 from ..eme.metrics import compare_responses
+from ..fmu import native_sim
 from ..report.plots import plot_response
 from .context import TABLE3_CASES
 from .identification import case_label
@@ -35,7 +36,7 @@ def validate_models(run, engine, data, models):
             if scored_on == "path3" and path_name != "path12":
                 continue
             start = time.perf_counter()
-            sim = model.simulate(data["inputs"][scored_on])
+            sim = native_sim.simulate(model, data["inputs"][scored_on])
             duration_s = sim["time"][-1] - sim["time"][0]
             rtf[f"{case_label(path_name, alpha)}@{scored_on}"] = \
                 duration_s / (time.perf_counter() - start)

@@ -16,6 +16,7 @@ Tolerances:
 """
 
 import logging
+import os
 
 import numpy as np
 import pytest
@@ -365,3 +366,27 @@ def test_one_scheduling_variable_survey_grid():
     points = np.linspace(0.2, 0.8, 7)[:, None]
     grid = stability.survey_grid({"W_f": (0.2, 0.8)}, ("W_f",), points, points=5)
     np.testing.assert_allclose(grid[:, 0], [0.2, 0.35, 0.5, 0.65, 0.8])
+
+
+def test_identify_compiles_nothing(tmp_path, monkeypatch):
+    """identify's validation simulates with the Python integrator: with a compiler on PATH
+    (a fake one that records its calls), nothing is compiled and no cache is written."""
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    calls = tmp_path / "calls.log"
+    for name in ("cc", "gcc"):
+        fake = bin_dir / name
+        fake.write_text(f"#!/bin/sh\necho \"$@\" >> '{calls}'\nexit 1\n")
+        fake.chmod(0o755)
+    monkeypatch.setenv("CC", str(bin_dir / "cc"))
+    monkeypatch.setenv("PATH", f"{bin_dir}:{os.environ['PATH']}")
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("EME_COSIM_CACHE", str(cache))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    plant = load_preset("paper_nhc_an")
+    model = identify(steady_of(plant), [dynamic_of(plant, "path12")], alpha=plant.alpha,
+                     em_order=plant.em_order, scaling="none", validate=True)
+    validation = model.fit["validation"]
+    assert validation and "error" not in validation[0]
+    assert not calls.exists(), calls.read_text()
+    assert not cache.exists() and not (tmp_path / "xdg").exists()

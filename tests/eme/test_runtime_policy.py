@@ -16,8 +16,9 @@ from eme_cosim.eme import domain, integrate, stability
 from eme_cosim.eme.model import DEFAULT_DT_MAX_S, EMEModel
 from eme_cosim.eme.model_file import model_from_dict, model_to_dict
 from eme_cosim.errors import InputDataError, ModelFileError, OutOfDomainError
+from eme_cosim.fmu import native_sim
 from tests.eme.conftest import load_preset, nlc_an_model
-from tests.eme.test_compiled_backend import needs_cc
+from tests.fmu.test_native_sim import needs_cc
 
 IDENTIFIED = pathlib.Path(__file__).resolve().parents[2] / "models" / "identified"
 MODELS = ("ncl_nhc_an", "ncl_wf_an")
@@ -61,8 +62,8 @@ def test_sparse_path_equals_the_same_path_held_densely(name, backend):
     model = identified(name)
     sparse = standard_path("path12", dt_s=10.0)
     dense = held_densely(sparse)
-    got = model.simulate(sparse, backend=backend)
-    ref = model.simulate(dense, backend=backend)
+    got = native_sim.simulate(model, sparse, backend=backend)
+    ref = native_sim.simulate(model, dense, backend=backend)
     at = np.searchsorted(dense["time"], got["time"])
     np.testing.assert_array_equal(dense["time"][at], got["time"])
     diff = np.max(np.abs(normalised(model, got) - normalised(model, ref)[at]))
@@ -76,7 +77,7 @@ def test_dense_path_results_are_unchanged(name):
     bit for bit the old loop (rk4_path, one sub-step per row, outputs_along)."""
     model = identified(name)
     table = standard_path("path12")
-    got = model.simulate(table, backend="python")
+    got = model.simulate(table)
     u = np.column_stack([model.to_norm(n, table[n]) for n in model.inputs])
     dt = np.diff(table["time"])
     states = integrate.rk4_path(model._kernel, model.steady_state(u[0]), u, dt,
@@ -109,19 +110,19 @@ def test_fast_model_gets_a_smaller_default_step():
     assert fastest > 100 * base.survey().fastest() * 0.99
     assert fast.default_dt_max() == pytest.approx(1.0 / fastest, rel=1e-12)
     sparse = standard_path("path1", dt_s=5.0)
-    got = fast.simulate(sparse, backend="python")
-    ref = fast.simulate(held_densely(sparse, 0.001), dt_max_s=0.001, backend="python")
+    got = fast.simulate(sparse)
+    ref = fast.simulate(held_densely(sparse, 0.001), dt_max_s=0.001)
     at = np.searchsorted(ref["time"], got["time"])
     assert np.max(np.abs(normalised(fast, got) - normalised(fast, ref)[at])) < 1e-6
     with pytest.raises(OutOfDomainError, match="diverged"):   # what the old default did
-        fast.simulate(held_densely(sparse), dt_max_s=0.01, backend="python")
+        fast.simulate(held_densely(sparse), dt_max_s=0.01)
 
 
 def test_a_huge_time_gap_is_refused_not_run():
     model = identified("ncl_wf_an")
     table = Table(time=np.array([0.0, 1.0, 1e9]), W_f=np.full(3, 2.0), A_n=np.full(3, 0.3))
     with pytest.raises(InputDataError, match=r"1e\+11 RK4 steps.*rows 2-3.*at most 10000000"):
-        model.simulate(table, backend="python")
+        model.simulate(table)
     with pytest.raises(InputDataError, match="time is not increasing at row 3"):
         model.simulate(Table(time=np.array([0.0, 1.0, 1.0]), W_f=np.full(3, 2.0),
                              A_n=np.full(3, 0.3)))
@@ -143,7 +144,7 @@ def test_an_input_beyond_its_allowed_range_is_refused(backend):
     table = Table(time=np.arange(4.0), W_f=np.array([2.0, 12.0, 2.0, 2.0]),
                   A_n=np.full(4, 0.3))
     with pytest.raises(OutOfDomainError) as info:
-        model.simulate(table, backend=backend)
+        native_sim.simulate(model, table, backend=backend)
     assert str(info.value) == ("simulate: row 2 (t=1 s): input W_f = 12.0 kg/s is outside "
                                "the allowed range [1.50906, 2.48754] kg/s")
 
@@ -165,7 +166,7 @@ def test_negative_and_slightly_outside_inputs():
     handler.emit = records.append
     logger.addHandler(handler)
     try:
-        result = model.simulate(slightly, backend="python")
+        result = model.simulate(slightly)
     finally:
         logger.removeHandler(handler)
     texts = [r.getMessage() for r in records]
@@ -244,7 +245,7 @@ def test_an_unstable_model_is_refused_then_allowed_with_a_warning(caplog):
     with caplog.at_level(logging.WARNING):
         with pytest.raises(OutOfDomainError, match=r"diverged at row \d+ \(t=\S+ s\).*"
                            r"n_HC = .* rpm, expected a finite value in"):
-            model.simulate(table, allow_unstable=True, backend="python")
+            model.simulate(table, allow_unstable=True)
     assert "UNSAFE EME MODEL" in caplog.text and "unstable on its domain" in caplog.text
 
 

@@ -17,6 +17,7 @@ from eme_cosim.data.paths import standard_path
 from eme_cosim.data.table import Table
 from eme_cosim.eme.model import EMEModel
 from eme_cosim.eme.structure import Structure
+from eme_cosim.fmu import native_sim
 from synthetic import synthetic_model_dict
 
 #: Every runtime against EMEModel.simulate (Python backend), normalised outputs.
@@ -108,8 +109,8 @@ def test_every_runtime_gives_the_same_response(degree3):
     from eme_cosim.fmu.pythonfmu_build import build_eme_fmu
     model, path, folder = degree3
     table = _inputs()
-    reference = _norm(model, model.simulate(table, backend="python"))
-    compiled = _norm(model, model.simulate(table, backend="native"))
+    reference = _norm(model, model.simulate(table))
+    compiled = _norm(model, native_sim.simulate(model, table, backend="native"))
     assert np.max(np.abs(compiled - reference)) <= TOL
     native = build_native_fmu(path, folder / "native.fmu")
     assert np.max(np.abs(_fmu_rows(native.path, model, table) - reference)) <= TOL
@@ -119,4 +120,4 @@ def test_every_runtime_gives_the_same_response(degree3):
     affine = synthetic_model_dict(alpha=model.alpha)
     from eme_cosim.eme.model_file import model_from_dict
     base = model_from_dict(affine)
-    assert np.max(np.abs(_norm(base, base.simulate(table, backend="python")) - reference)) > 1e-3
+    assert np.max(np.abs(_norm(base, base.simulate(table)) - reference)) > 1e-3

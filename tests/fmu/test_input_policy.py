@@ -13,7 +13,7 @@ def _simulate_message(model, name, value):
     inputs = {"W_f": np.full(3, 2.0), "A_n": np.full(3, 0.28)}
     inputs[name] = np.array([2.0 if name == "W_f" else 0.28, value, inputs[name][0]])
     try:
-        model.simulate(Table(time=np.arange(3.0), **inputs), backend="python")
+        model.simulate(Table(time=np.arange(3.0), **inputs))
     except OutOfDomainError as exc:
         return str(exc)
     raise AssertionError(f"simulate accepted {name} = {value}")

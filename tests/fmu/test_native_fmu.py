@@ -119,7 +119,7 @@ def reference(model, name):
     time_s, inputs = path_inputs(model, name)
     table = Table(time=time_s, **{n: inputs[n if model.scaling is not None else n + "_norm"]
                                   for n in model.inputs})
-    out = model.simulate(table, dt_max_s=STEP_S, backend="python")
+    out = model.simulate(table, dt_max_s=STEP_S)
     return np.column_stack([model.to_norm(o, out[o]) for o in model.outputs])
 
 
@@ -420,7 +420,7 @@ def test_large_communication_step_is_sub_stepped(native_presets):
     time_s, wf, an = normalised_path("path1", dt_s=0.1)
     got = run_fmu(native_presets["paper_nhc_an"].path, time_s,
                   {"W_f_norm": wf, "A_n_norm": an}, norm_outputs(model))
-    ref = model.simulate(Table(time=time_s, W_f=wf, A_n=an), dt_max_s=0.01, backend="python")
+    ref = model.simulate(Table(time=time_s, W_f=wf, A_n=an), dt_max_s=0.01)
     want = np.column_stack([ref[o] for o in model.outputs])
     assert np.max(np.abs(got - want)) <= EQUAL_TOL
 

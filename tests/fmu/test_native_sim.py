@@ -1,4 +1,4 @@
-"""The compiled simulation backend (``EMEModel.simulate(backend=...)``, fmu/native_sim.py).
+"""The compiled simulation backend (``native_sim.simulate(model, table, backend=...)``).
 
 The reference is the Python backend (:mod:`eme_cosim.eme.integrate`: step-by-step RK4 on
 floats, the one-state Horner variant and the closed-form linear variant), an independent
@@ -96,8 +96,8 @@ def normalised(model, result):
 def test_native_equals_python(name, path):
     model = MODELS[name]()
     table = path_table(model, path)
-    python = model.simulate(table, backend="python")
-    native = model.simulate(table, backend="native")
+    python = model.simulate(table)
+    native = native_sim.simulate(model, table, backend="native")
     assert list(native) == list(python)
     assert np.array_equal(native["time"], python["time"])
     for u in model.inputs:
@@ -112,9 +112,9 @@ def test_native_equals_python_with_sub_steps(name):
     """Rows of 0.05 s with dt_max 0.0125 s: four RK4 sub-steps per row."""
     model = MODELS[name]()
     table = path_table(model, "path12", dt_s=0.05)
-    python = model.simulate(table, dt_max_s=0.0125, backend="python")
-    native = model.simulate(table, dt_max_s=0.0125, backend="native")
-    one_step = model.simulate(table, dt_max_s=0.05, backend="native")
+    python = model.simulate(table, dt_max_s=0.0125)
+    native = native_sim.simulate(model, table, dt_max_s=0.0125, backend="native")
+    one_step = native_sim.simulate(model, table, dt_max_s=0.05, backend="native")
     diff = np.max(np.abs(normalised(model, native) - normalised(model, python)))
     assert diff <= EQUAL_TOL
     # the sub-steps are really taken: one RK4 step per row gives another answer
@@ -126,10 +126,10 @@ def test_auto_uses_the_compiled_backend(caplog):
     model = MODELS["paper_nhc_an"]()
     table = path_table(model, "path1")
     with caplog.at_level(logging.DEBUG, logger="eme_cosim"):
-        auto = model.simulate(table)
+        auto = native_sim.simulate(model, table)
     assert not [r for r in caplog.records if "using the Python backend" in r.getMessage()]
     assert len(native_sim._LOADED) == 1
-    native = model.simulate(table, backend="native")
+    native = native_sim.simulate(model, table, backend="native")
     for o in model.outputs:
         assert np.array_equal(auto[o], native[o])
 
@@ -171,7 +171,7 @@ def test_divergence_is_the_same_error(make, exact):
     messages = []
     for backend in ("python", "native"):
         with pytest.raises(OutOfDomainError, match="the model diverged") as info:
-            model.simulate(table, backend=backend, allow_unstable=True)
+            native_sim.simulate(model, table, backend=backend, allow_unstable=True)
         messages.append(str(info.value))
     if exact:
         assert messages[0] == messages[1]
@@ -193,10 +193,10 @@ def test_domain_policy_is_the_same(caplog):
         model = MODELS["paper_wf_an"]()  # fresh: the warning is given once per model
         caplog.clear()
         with caplog.at_level(logging.WARNING, logger="eme_cosim.eme.model"):
-            model.simulate(slightly, backend=backend)
+            native_sim.simulate(model, slightly, backend=backend)
         warnings.append([r.getMessage() for r in caplog.records])
         with pytest.raises(OutOfDomainError) as info:
-            model.simulate(far, backend=backend)
+            native_sim.simulate(model, far, backend=backend)
         errors.append(str(info.value))
     assert len(warnings[0]) == 1 and "outside the identified domain" in warnings[0][0]
     assert warnings[0] == warnings[1]
@@ -206,7 +206,7 @@ def test_domain_policy_is_the_same(caplog):
 def test_bad_backend_name():
     model = MODELS["paper_wf_an"]()
     with pytest.raises(InputDataError, match=r"backend is 'C'; expected one of 'auto'"):
-        model.simulate(path_table(model, "path1"), backend="C")
+        native_sim.simulate(model, path_table(model, "path1"), backend="C")
 
 
 # ------------------------------------------------------------------------------ fallback
@@ -215,15 +215,15 @@ def test_without_a_compiler_auto_falls_back_and_native_fails(tmp_path, monkeypat
     monkeypatch.setenv("PATH", str(tmp_path))        # no cc, no gcc
     model = MODELS["paper_nhc_an"]()
     table = path_table(model, "path1")
-    with caplog.at_level(logging.DEBUG, logger="eme_cosim.eme.model"):
-        auto = model.simulate(table)
+    with caplog.at_level(logging.DEBUG, logger="eme_cosim.fmu.native_sim"):
+        auto = native_sim.simulate(model, table)
     why = [r.getMessage() for r in caplog.records if r.levelno == logging.DEBUG]
     assert any("no C compiler found" in m and "using the Python backend" in m for m in why)
-    python = model.simulate(table, backend="python")
+    python = model.simulate(table)
     for o in model.outputs:
         assert np.array_equal(auto[o], python[o])
     with pytest.raises(NativeBackendError, match="no C compiler found"):
-        model.simulate(table, backend="native")
+        native_sim.simulate(model, table, backend="native")
     assert issubclass(NativeBackendError, native_build.FMUBuildError)
 
 
@@ -236,14 +236,14 @@ def test_compiler_failure_names_the_compiler_output(tmp_path, monkeypatch, caplo
     model = MODELS["paper_wf_an"]()
     table = path_table(model, "path1")
     with pytest.raises(NativeBackendError, match="exit status 3") as info:
-        model.simulate(table, backend="native")
+        native_sim.simulate(model, table, backend="native")
     assert "broken-cc: internal error 42" in str(info.value)
     assert not list((tmp_path / "cache").rglob("*.so"))      # nothing half-written left
     assert not list((tmp_path / "cache").rglob("*.part"))
-    with caplog.at_level(logging.DEBUG, logger="eme_cosim.eme.model"):
-        auto = model.simulate(table)                          # falls back
+    with caplog.at_level(logging.DEBUG, logger="eme_cosim.fmu.native_sim"):
+        auto = native_sim.simulate(model, table)                          # falls back
     assert any("internal error 42" in r.getMessage() for r in caplog.records)
-    python = model.simulate(table, backend="python")
+    python = model.simulate(table)
     for o in model.outputs:
         assert np.array_equal(auto[o], python[o])
 
@@ -272,9 +272,9 @@ def test_cache_is_reused_across_processes_and_models(tmp_path, monkeypatch):
     identified = MODELS["ncl_nhc_an"]()
     assert native_sim.simulator_for(identified) is again
     table = path_table(identified, "path12")
-    diff = np.max(np.abs(normalised(identified, identified.simulate(table, backend="native"))
-                         - normalised(identified, identified.simulate(table,
-                                                                      backend="python"))))
+    native = native_sim.simulate(identified, table, backend="native")
+    diff = np.max(np.abs(normalised(identified, native)
+                         - normalised(identified, identified.simulate(table))))
     assert diff <= EQUAL_TOL
     # a different structure needs its own library: with the compiler gone, that fails
     with pytest.raises(AssertionError, match="compiled again"):
@@ -300,9 +300,10 @@ def test_concurrent_processes_share_one_cache(tmp_path):
         from eme_cosim.data.paths import normalised_path
         from eme_cosim.data.table import Table
         from eme_cosim.eme.model import EMEModel
+        from eme_cosim.fmu import native_sim
         model = EMEModel.load({str(PRESETS / "paper_nhc_an.json")!r})
         t, wf, an = normalised_path("path12")
-        out = model.simulate(Table(time=t, W_f=wf, A_n=an), backend="native")
+        out = native_sim.simulate(model, Table(time=t, W_f=wf, A_n=an), backend="native")
         np.save(sys.argv[1], np.column_stack([out[o] for o in model.outputs]))
     """)
     env = dict(os.environ, **{native_sim.CACHE_ENV: str(cache)})
