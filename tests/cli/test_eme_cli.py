@@ -10,6 +10,7 @@ from eme_cosim.cli import main
 from eme_cosim.data.paths import normalised_path
 from eme_cosim.data.table import Table, read_table, write_table
 from eme_cosim.eme.model import EMEModel
+from eme_cosim.fmu import native_sim
 
 PRESETS = pathlib.Path(__file__).resolve().parents[2] / "models" / "presets"
 NHC = str(PRESETS / "paper_nhc_an.json")
@@ -83,7 +84,7 @@ def test_simulate_writes_the_contract_columns(tmp_path, capsys):
     result = read_table(out)
     assert list(result) == ["time", "W_f", "A_n", "n_HC", "n_LC", "EPR"]
     assert result.n_rows == read_table(inp).n_rows
-    direct = EMEModel.load(NHC).simulate(read_table(inp))
+    direct = native_sim.simulate(EMEModel.load(NHC), read_table(inp))   # the CLI default: auto
     np.testing.assert_array_equal(result["EPR"], direct["EPR"])
 
 
