@@ -434,7 +434,7 @@ def test_tuned_coefficient_changes_the_model(native_presets):
     got = run_fmu(native_presets["paper_nhc_an"].path, time_s, inputs, norm_outputs(tuned),
                   start_values={"k_a43": -3.0, **{n: v[0] for n, v in inputs.items()}})
     ref = tuned.simulate(Table(time=time_s, W_f=inputs["W_f_norm"], A_n=inputs["A_n_norm"]),
-                         dt_max_s=STEP_S, backend="python")
+                         dt_max_s=STEP_S)
     want = np.column_stack([ref[o] for o in tuned.outputs])
     assert np.max(np.abs(got - want)) <= EQUAL_TOL
     untuned = run_fmu(native_presets["paper_nhc_an"].path, time_s, inputs, norm_outputs(tuned))
