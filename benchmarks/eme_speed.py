@@ -7,9 +7,8 @@
 - the wall time of simulating path12 (0.01-s rows) with the EME model, once with the Python
   backend and once with the compiled backend (``native_sim.simulate(model, table,
   backend=...)``; its one-off compilation, or loading from the cache, is timed separately),
-  the time per RK4 step, the
-  largest difference between the two backends, and the ratio of each to the NCL engine's
-  wall time (target: EME >= 100x faster).
+  the time per RK4 step, the largest difference between the two backends, and the ratio of
+  each to the NCL engine's wall time (target: EME >= 100x faster).
 
 Without the NCL engine the standard data come from the paper presets (synthetic plant) and the
 NCL timing is reported as skipped.
