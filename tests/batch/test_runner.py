@@ -158,3 +158,27 @@ def test_a_case_equals_the_harness_run_and_a_mid_run_rejection_is_its_status(wri
     assert " of ref.fmu at t=" in row["status"] and "outside the allowed range" in row["status"]
     t = float(row["status"].split(" at t=")[1].split(" s")[0])
     assert abs(t - 30.0) < 0.015
+
+
+def _record_then_lose_interrupt(shared, key, args):
+    """A task during which Ctrl-C arrives inside a ctypes callback: the handler records it
+    but the KeyboardInterrupt is swallowed (as ctypes does), so the task returns normally."""
+    from eme_cosim.batch import runner
+    if key == "b":
+        runner.INTERRUPTED.set()
+    return key
+
+
+def test_an_interrupt_swallowed_inside_a_case_still_stops_the_serial_run():
+    import pytest
+
+    from eme_cosim.batch import runner
+    seen = []
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            runner.run_tasks(_record_then_lose_interrupt, None,
+                             [("a", 0), ("b", 0), ("c", 0), ("d", 0)],
+                             lambda key, result, error: seen.append(result), "serial", 1)
+    finally:
+        runner.INTERRUPTED.clear()
+    assert seen == ["a", "b"]          # the case in progress is kept, no further case starts
