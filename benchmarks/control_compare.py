@@ -86,9 +86,9 @@ def c_driver_ns(folder, ctrl_fmu, result):
 
 
 def _overlay(path, curves, ylabel):
-    from eme_cosim.report.plots import _pyplot, save_time_plot
+    from eme_cosim.report.plots import pyplot, save_time_plot
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 3.4))
     for label, (t, y, style) in curves.items():
         ax.plot(t, y, style, linewidth=1.2, label=label)

@@ -15,17 +15,11 @@ import numpy as np
 
 from ..data.atomic import write_text
 from ..report.html import escape, image, number, page, table
+from ..report.plots import pyplot
 
 MAX_HISTOGRAMS = 12
 MAX_LISTED = 50
 WORST = 10
-
-
-def _pyplot():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
 
 
 def metric_columns(table):
@@ -100,7 +94,7 @@ def _cell(value):
 
 
 def _distributions(cases, metrics, tmp):
-    plt = _pyplot()
+    plt = pyplot()
     stats, images = [], []
     for k, name in enumerate(metrics):
         v = _values(cases, name)
@@ -146,7 +140,7 @@ def _map_axes(study, axes):
 
 
 def _map(study, cases, axes, metric, tmp):
-    plt = _pyplot()
+    plt = pyplot()
     x, y = _map_axes(study, axes)
     v = _values(cases, metric)
 

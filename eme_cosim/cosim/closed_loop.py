@@ -350,9 +350,9 @@ def scenario_metrics(result, scenario, controller):
 
 
 def _plot(table, columns, ylabel, path, limit=None):
-    from ..report.plots import _pyplot, save_time_plot
+    from ..report.plots import pyplot, save_time_plot
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 3.2))
     for name, style in columns:
         ax.plot(table["time"], table[name], style, linewidth=1.2, label=name)

@@ -34,7 +34,7 @@ def save_time_plot(plt, fig, ax, ylabel, path):
     Parameters
     ----------
     plt : module
-        ``matplotlib.pyplot`` (from :func:`_pyplot`).
+        ``matplotlib.pyplot`` (from :func:`pyplot`).
     fig : matplotlib.figure.Figure
         The figure of *ax*.
     ax : matplotlib.axes.Axes
@@ -54,7 +54,8 @@ def save_time_plot(plt, fig, ax, ylabel, path):
     ax.legend(loc="best", fontsize=8)
     return _save(plt, fig, path)
 
-def _pyplot():
+def pyplot():
+    """``matplotlib.pyplot`` on the non-interactive Agg backend (files only, no display)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -83,7 +84,7 @@ def plot_response(time_s, output, reference_name, reference, candidates, path):
     -------
     pathlib.Path
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.0, 5.0), sharex=True,
                                       gridspec_kw={"height_ratios": [2, 1]})
     label = LABELS.get(output, output)
@@ -121,7 +122,7 @@ def plot_inputs(time_s, inputs, path, units=None):
     -------
     pathlib.Path
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(len(inputs), 1, figsize=(7.0, 1.2 + 1.2 * len(inputs)),
                              sharex=True)
     units = units or {"W_f": "kg/s", "A_n": "m$^2$"}
@@ -191,7 +192,7 @@ def plot_band(time_s, output, reference_name, reference, lower, upper, candidate
     -------
     pathlib.Path
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 3.8))
     time_s = np.asarray(time_s)
     ax.fill_between(time_s, lower, upper, color="0.85", label="tolerance band", step=None)
