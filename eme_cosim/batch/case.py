@@ -25,9 +25,10 @@ import time
 import numpy as np
 
 from ..cosim.compare import compare
-from ..cosim.sidebyside import SideBySide, _Driven, communication_grid
+from ..cosim.direct import run_grid
+from ..cosim.runner import FmuRunner
+from ..cosim.sidebyside import DrivenFmu, SideBySide, communication_grid
 from ..data.paths import INPUT_NAMES
-from ..cosim.runner import FmuRunner, StepRejected
 from ..errors import EmeCosimError
 from .scenarios import case_inputs
 
@@ -178,79 +179,6 @@ def _close_all():
         shutil.rmtree(_TEMP["dir"], ignore_errors=True)
 
 
-class _Cached(_Driven):
-    """The harness's lockstep driver (:class:`eme_cosim.cosim.sidebyside._Driven`: input
-    mapping, unit conversion, normalised inputs, timing, result) on a cached, reset instance
-    instead of a new one, with a faster :meth:`advance`: the same FMI calls with the same
-    values (so the same results bit for bit) through preallocated ctypes arrays, without
-    fmpy's per-call array building; fmpy's own wrappers are used where its raw function
-    table is unavailable."""
-
-    def __init__(self, runner, reference=None):
-        self.path = pathlib.Path(runner.fmu_path)
-        self.runner = runner
-        self._setup(INPUT_NAMES, reference, {}, record_linear=False)
-        self._raw = None
-
-    def bind(self, inputs):
-        """Precompute this FMU's input columns for the grid *inputs* and the raw calls."""
-        from fmpy.fmi2 import fmi2Real, fmi2ValueReference
-
-        functions = getattr(self.runner.fmu, "_functions", None)
-        if not functions or not all(f in functions for f in ("fmi2SetReal", "fmi2GetReal",
-                                                              "fmi2DoStep")):
-            return
-        names = list(self.input_map)
-        columns = []
-        for name in names:
-            column, rng, convert = self.input_map[name]
-            v = np.asarray(inputs[column], dtype=float)
-            # elementwise IEEE operations: the values of _Driven.values, point by point
-            if convert is not None:
-                v = convert[0] * v + convert[1]
-            columns.append((v if rng is None else (v - rng[0]) / (rng[1] - rng[0])).tolist())
-        vr = self.runner.vr
-        self._raw = {
-            "set": functions["fmi2SetReal"], "get": functions["fmi2GetReal"],
-            "step": functions["fmi2DoStep"], "c": self.runner.fmu.component,
-            "columns": columns, "n_in": len(names),
-            "in_vr": (fmi2ValueReference * len(names))(*[vr[n] for n in names]),
-            "in_val": (fmi2Real * len(names))(),
-            "n_out": len(self.output_vars),
-            "out_vr": (fmi2ValueReference * len(self.output_vars))(
-                *[vr[n] for n in self.output_vars]),
-            "out_val": (fmi2Real * len(self.output_vars))(),
-        }
-
-    def advance(self, inputs, k, time_s, step_s):
-        """Set the inputs of point *k*, record every output, then step (timed)."""
-        raw = self._raw
-        if raw is None:
-            return super().advance(inputs, k, time_s, step_s)
-        t0 = time.perf_counter()
-        messages = self.runner.messages
-        before = len(messages)
-        in_val = raw["in_val"]
-        for j, column in enumerate(raw["columns"]):
-            in_val[j] = column[k]
-        c = raw["c"]
-        status = raw["set"](c, raw["in_vr"], raw["n_in"], in_val)
-        if status <= 1:
-            function = "fmi2GetReal"
-            status = raw["get"](c, raw["out_vr"], raw["n_out"], raw["out_val"])
-            if status <= 1:
-                self.records.append(raw["out_val"][:])
-                if step_s is not None:
-                    function = "fmi2DoStep"
-                    status = raw["step"](c, time_s, step_s, 1)
-        else:
-            function = "fmi2SetReal"
-        if status > 1:
-            raise StepRejected(f"{function} of {self.path.name} at t={float(time_s)!r} s",
-                               status, messages[before:])
-        self.wall_s += time.perf_counter() - t0
-
-
 # --------------------------------------------------------------------------- one case
 def case_table(job, values):
     """The input table of the case with axis *values* (scenario, noise, seed, scaling)."""
@@ -301,24 +229,24 @@ def simulate_case(job, values):
     table = case_table(job, values)
     grid, inputs = communication_grid(table, job.step_s)
     params = _parameters(job, values)
+    deadline = start + job.timeout_s
+
+    def check(k):
+        if time.perf_counter() > deadline:
+            raise CaseTimeout(f"case ran longer than the timeout of {job.timeout_s:g} s "
+                              f"(stopped at t={float(grid[k]):.6g} s of "
+                              f"{float(grid[-1]):.6g} s)")
+
     driven = []
     try:
         for source in job.fmus:
             runner = _runner(source)
-            d = _Cached(runner, driven[0] if driven else None)
+            d = DrivenFmu(runner.fmu_path, INPUT_NAMES, driven[0] if driven else None,
+                          record_linear=False, runner=runner)
             driven.append(d)
             runner.set(params.get(source.name, {}))
             d.initialize(inputs, grid[0], grid[-1])
-            d.bind(inputs)
-        deadline = start + job.timeout_s
-        for k in range(len(grid)):
-            step = job.step_s if k + 1 < len(grid) else None
-            for d in driven:
-                d.advance(inputs, k, grid[k], step)
-            if time.perf_counter() > deadline:
-                raise CaseTimeout(f"case ran longer than the timeout of {job.timeout_s:g} s "
-                                  f"(stopped at t={float(grid[k]):.6g} s of "
-                                  f"{float(grid[-1]):.6g} s)")
+        run_grid(driven, inputs, grid, job.step_s, check)
     except BaseException:
         for source in job.fmus:
             _discard(source)

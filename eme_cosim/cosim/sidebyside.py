@@ -244,16 +244,50 @@ def _map_text(name_map):
     return ",".join(f"{shown(k)}={shown(v)}" for k, v in name_map.items()) or "(none)"
 
 
-class _Driven:
-    """One FMU in the lockstep loop, with its name map, input mapping and timing."""
+class DrivenFmu:
+    """One FMU in the lockstep loop, with its name map, input mapping and timing.
 
-    def __init__(self, path, names, reference=None, name_map=None, record_linear=True):
+    Parameters
+    ----------
+    path : path-like
+        The FMU file.
+    names : sequence of str
+        The input table's columns (:func:`input_names`).
+    reference : DrivenFmu, optional
+        The reference FMU (its units and ranges convert and normalise this FMU's inputs).
+    name_map : mapping, optional
+        ``{FMU variable: common name}``.
+    record_linear : bool
+        Also record the local-linear-model outputs (``A_1_1`` ...).
+    runner : eme_cosim.cosim.runner.FmuRunner, optional
+        An instance of *path* to drive (a cached one, reset by the caller); it is not closed
+        here. Without it a new instance is made (with FMI debug logging), closed by the
+        caller through ``self.runner``.
+
+    Attributes
+    ----------
+    input_map : dict
+        ``FMU input -> (table column, None or (low, high), None or (a, b))``.
+    output_vars : list of str
+        The FMU outputs recorded at every point, in column order.
+    records : list or numpy.ndarray
+        The recorded outputs, one row per point (:meth:`advance` appends;
+        :func:`eme_cosim.cosim.direct.run_grid` sets an array).
+    wall_s : float
+        Time spent in this FMU's calls [s].
+    """
+
+    def __init__(self, path, names, reference=None, name_map=None, record_linear=True,
+                 runner=None):
         self.path = pathlib.Path(path)
-        self.runner = FmuRunner(path, instance_name=self.path.stem, logging_on=True)
+        owned = runner is None
+        self.runner = runner if not owned else FmuRunner(path, instance_name=self.path.stem,
+                                                        logging_on=True)
         try:
             self._setup(names, reference, name_map, record_linear)
         except BaseException:
-            self.runner.close()
+            if owned:
+                self.runner.close()
             raise
 
     def _setup(self, names, reference, name_map, record_linear):
@@ -318,6 +352,19 @@ class _Driven:
                 v = convert[0] * v + convert[1]
             out[name] = v if rng is None else (v - rng[0]) / (rng[1] - rng[0])
         return out
+
+    def input_array(self, inputs):
+        """This FMU's input values at every grid point, ``(points, inputs)`` in
+        :attr:`input_map` order: the values of :meth:`values` (the same IEEE operations,
+        elementwise)."""
+        columns = []
+        for column, rng, convert in self.input_map.values():
+            v = np.asarray(inputs[column], dtype=float)
+            if convert is not None:
+                v = convert[0] * v + convert[1]
+            columns.append(v if rng is None else (v - rng[0]) / (rng[1] - rng[0]))
+        n = len(next(iter(inputs.values()))) if inputs else 0
+        return np.column_stack(columns) if columns else np.empty((n, 0))
 
     def initialize(self, inputs, start_s, stop_s):
         """Set up and initialise on the first grid point's inputs (timed)."""
@@ -451,10 +498,10 @@ def run_side_by_side(reference, candidates, table, step_s=0.01, progress=None,
     grid, inputs = communication_grid(table, step_s)
     driven = []
     try:
-        ref = _Driven(reference, names, None, _map_for(reference, maps), record_linear)
+        ref = DrivenFmu(reference, names, None, _map_for(reference, maps), record_linear)
         driven.append(ref)
         for path in candidates:
-            driven.append(_Driven(path, names, ref, _map_for(path, maps), record_linear))
+            driven.append(DrivenFmu(path, names, ref, _map_for(path, maps), record_linear))
         if before_run is not None:
             before_run(ref.placeholder(), [d.placeholder() for d in driven[1:]])
         for d in driven:
