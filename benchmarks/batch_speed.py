@@ -1,26 +1,33 @@
 """Benchmark: batch studies on Dask (issue 12 targets).
 
-``python benchmarks/batch_speed.py [--quick]`` measures, on this machine:
+``python benchmarks/batch_speed.py [--quick]`` measures, on this machine (``--quick``: fewer
+cases, about 2 minutes on an idle 2-core machine):
 
 1. **Identity**: a small NCL + native EME study run with ``--scheduler serial``, ``threads``,
    ``processes`` and ``local``; the case tables (every column but ``wall_s``) must be equal
    bit for bit.
-2. **Scaling on NCL cases**: the same NCL study serially and on a ``LocalCluster`` of 2
-   workers; throughput ratio (target >= 1.8x).
-3. **Dask overhead per case**: no-op tasks through the ``local`` scheduler (the same
+2. **Cost per communication step** of a native EME FMU on path12: the C model alone (the C
+   driver of ``benchmarks/native_speed.py``: the floor), the batch driver's direct fmi2 calls
+   (:mod:`eme_cosim.cosim.direct`), and fmpy's wrappers (the harness's calls), in CPU time.
+3. **Scaling on NCL cases**: the same NCL study serially and on a 2-worker ``LocalCluster``,
+   both started by the study (including the cluster's start-up) and already running with the
+   FMU loaded (excluding it); throughput ratios (target >= 1.8x) and CPU time.
+4. **Dask overhead per case**: no-op tasks through a ``LocalCluster`` (the same
    :func:`eme_cosim.batch.runner.run_tasks` path as the cases), per task, against the wall
-   time of one NCL path12 case (target < 5 %).
-4. **1000 native EME FMU cases on path12** on a 2-worker ``LocalCluster`` (target < 60 s), at
-   the communication step given by ``--eme-step`` (default 0.1 s; the FMU's internal step
-   ``dt_max`` stays 0.01 s).
-5. **Extrapolation to a 100-node cluster** from the measured per-case costs and the
+   time of one NCL path12 case (target < 5 %; ``--quick`` estimates the case from the
+   per-step cost of section 3).
+5. **1000 native EME FMU cases on path12** on a 2-worker ``LocalCluster`` (target < 60 s), at
+   the communication step given by ``--eme-step`` (default 0.01 s, the FMU's own step).
+6. **Extrapolation to a 100-node cluster** from the measured per-case costs and the
    scheduler's measured task rate (printed with its assumptions).
 
 The machine may be shared: the numbers printed are what was measured, with the load
-average beside them.
+average beside them, and CPU times (``time.process_time``, summed over the workers) where
+wall time is distorted by other jobs.
 """
 
 import argparse
+import contextlib
 import os
 import pathlib
 import sys
@@ -61,12 +68,13 @@ kind = "path"
 
 
 def _run(study_path, out, scheduler, workers=2):
+    """``(wall s, client CPU s, case table)`` of one study run."""
     study = load_study(study_path)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     run_study(study, out, scheduler=scheduler, workers=workers, quiet=True)
-    elapsed = time.perf_counter() - start
+    elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
     table = pq.read_table(pathlib.Path(out) / "cases.parquet")
-    return elapsed, table
+    return elapsed, cpu, table
 
 
 def _prebuilt(folder):
@@ -76,8 +84,25 @@ def _prebuilt(folder):
     ncl = pathlib.Path(folder) / "ncl.fmu"
     eme = pathlib.Path(folder) / "eme.fmu"
     build_ncl_fmu(ncl)
-    build_native_fmu(MODEL, eme, linear_outputs=False)
-    return ncl, eme
+    built = build_native_fmu(MODEL, eme, linear_outputs=False)
+    return ncl, built
+
+
+@contextlib.contextmanager
+def _cluster(workers=2):
+    """A running LocalCluster as ``run_study`` starts one (processes, one thread each)."""
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                      dashboard_address=":0", silence_logs=logging.CRITICAL) as cluster, \
+            Client(cluster) as client:
+        yield cluster.scheduler_address, client
+
+
+def _worker_cpu(client):
+    return sum(client.run(time.process_time).values())
 
 
 def identity(folder, ncl, eme):
@@ -90,7 +115,7 @@ def identity(folder, ncl, eme):
     path = _write(folder, "identity.toml", text)
     tables = {}
     for scheduler in ("serial", "threads", "processes", "local"):
-        elapsed, table = _run(path, pathlib.Path(folder) / f"id_{scheduler}", scheduler)
+        elapsed, _, table = _run(path, pathlib.Path(folder) / f"id_{scheduler}", scheduler)
         tables[scheduler] = table.drop(["wall_s"])
         print(f"  {scheduler:9s} {table.num_rows} cases in {elapsed:6.2f} s")
     for scheduler, table in tables.items():
@@ -98,48 +123,115 @@ def identity(folder, ncl, eme):
         print(f"  {scheduler:9s} equal to serial bit for bit: {same}")
 
 
+def step_cost(folder, built):
+    """CPU time per path12 communication step (0.01 s) of the native EME FMU: C driver,
+    direct fmi2 calls, fmpy wrappers; returns the direct driver's [s]."""
+    import numpy as np
+
+    import native_speed
+    from eme_cosim.cosim.direct import run_grid
+    from eme_cosim.cosim.runner import FmuRunner
+    from eme_cosim.cosim.sidebyside import DrivenFmu, communication_grid
+    from eme_cosim.data.paths import INPUT_NAMES, standard_path
+
+    driver = native_speed.build_driver(pathlib.Path(folder))
+    work = pathlib.Path(folder) / "c_driver"
+    work.mkdir()
+    c_ns = (native_speed.time_c_driver(driver, built, MODEL, work, repeats=20)
+            if driver else None)
+    grid, inputs = communication_grid(standard_path("path12", dt_s=0.01), 0.01)
+    costs = {}
+    for label in ("direct", "fmpy", "harness"):
+        # the harness logs FMI debug messages; the batch runs with logging off
+        runner = None if label == "harness" else FmuRunner(built.path, logging_on=False)
+        d = DrivenFmu(built.path, INPUT_NAMES, record_linear=False, runner=runner)
+        try:
+            d.initialize(inputs, grid[0], grid[-1])
+            cpu = time.process_time()
+            if label == "direct":
+                run_grid([d], inputs, grid, 0.01)
+            else:
+                for k in range(len(grid)):
+                    d.advance(inputs, k, grid[k], 0.01 if k + 1 < len(grid) else None)
+            costs[label] = (time.process_time() - cpu) / len(grid)
+            outputs = np.asarray(d.records, dtype=float)
+            costs[label + "_out"] = outputs
+        finally:
+            d.runner.close()
+    same = (costs["direct_out"].tolist() == costs["fmpy_out"].tolist()
+            == costs["harness_out"].tolist())
+    n_out = costs["direct_out"].shape[1]
+    print(f"  path12, {len(grid)} points: set 2 inputs, get {n_out} outputs, fmi2DoStep")
+    print("  C model alone (C driver, 3 outputs): "
+          + (f"{c_ns / 1e3:.2f} us per step (the floor)" if c_ns else "no C compiler"))
+    print(f"  direct fmi2 calls (batch driver):   {costs['direct'] * 1e6:.2f} us CPU per step "
+          f"({costs['direct'] * len(grid) * 1e3:.1f} ms per case)")
+    print(f"  fmpy wrappers, logging off:          {costs['fmpy'] * 1e6:.2f} us CPU per step "
+          f"({costs['fmpy'] * len(grid) * 1e3:.1f} ms per case)")
+    print(f"  the harness (fmpy, debug logging):   {costs['harness'] * 1e6:.2f} us CPU per step "
+          f"({costs['harness'] * len(grid) * 1e3:.1f} ms per case); outputs of all three "
+          f"equal bit for bit: {same}")
+    return costs["direct"]
+
+
 def scaling(folder, ncl, n_cases):
+    """Serial against 2 workers, with and without the cluster start-up; returns the NCL
+    cost per communication point [s] (serial)."""
     text = _study_text(f'[fmus.ncl]\nfmu = "{ncl}"', 'path = "path3"\nstop = 20.0',
                        f'[axes.scale]\ntarget = "input.scale.W_f"\n'
                        f'range = {{start = 0.98, stop = 1.0, num = {n_cases}}}',
                        'final = ["n_HC"]\npeak = ["T_t4"]')
     path = _write(folder, "scaling.toml", text)
-    serial, table = _run(path, pathlib.Path(folder) / "sc_serial", "serial")
-    local, table2 = _run(path, pathlib.Path(folder) / "sc_local", "local", 2)
-    # the cluster's start-up (~2-4 s) is part of a study's cost but not of its throughput
+    warm = _write(folder, "warm.toml", text.replace("stop = 20.0", "stop = 1.0")
+                  .replace(f"num = {n_cases}", "num = 4"))
+    serial, serial_cpu, table = _run(path, pathlib.Path(folder) / "sc_serial", "serial")
+    cold, _, _ = _run(path, pathlib.Path(folder) / "sc_local", "local", 2)
+    with _cluster(2) as (address, client):
+        _run(warm, pathlib.Path(folder) / "sc_warmup", address, 2)   # loads the FMU per worker
+        before = _worker_cpu(client)
+        running, client_cpu, table2 = _run(path, pathlib.Path(folder) / "sc_running", address, 2)
+        workers_cpu = _worker_cpu(client) - before
     busy = sum(table2.column("wall_s").to_pylist()) / 2
+    rate = 3600 * n_cases
     print(f"  serial: {n_cases} NCL cases (path3, 20 s) in {serial:.2f} s "
-          f"({n_cases / serial * 3600:.0f} cases/h)")
-    print(f"  local, 2 workers: {local:.2f} s including the cluster start-up "
-          f"({n_cases / local * 3600:.0f} cases/h); throughput ratio {serial / local:.2f}x "
-          f"(target >= 1.8x); ratio on the cases' own wall time {serial / busy:.2f}x")
-    return serial / n_cases
+          f"({rate / serial:.0f} cases/h), CPU {serial_cpu:.2f} s")
+    print(f"  2 workers, cluster started by the study: {cold:.2f} s ({rate / cold:.0f} cases/h); "
+          f"{serial / cold:.2f}x serial")
+    print(f"  2 workers, cluster already running: {running:.2f} s ({rate / running:.0f} "
+          f"cases/h); {serial / running:.2f}x serial (target >= 1.8x); CPU {workers_cpu:.2f} s "
+          f"in the workers + {client_cpu:.2f} s in the client; {serial / busy:.2f}x on the "
+          f"cases' own wall time")
+    points = 2001
+    return serial / n_cases / points
 
 
-def overhead(folder, ncl, n_tasks):
-    start = time.perf_counter()
-    done = []
-    run_tasks(_noop, None, [(f"t{k}", None) for k in range(n_tasks)],
-              lambda key, result, error: done.append(key), scheduler="local", workers=2)
-    elapsed = time.perf_counter() - start
-    # one NCL path12 case, serial (instance already warm: the batch steady state)
-    text = _study_text(f'[fmus.ncl]\nfmu = "{ncl}"', 'path = "path12"',
-                       '[axes.scale]\ntarget = "input.scale.W_f"\nvalues = [1.0, 0.999]',
-                       'final = ["n_HC"]')
-    path = _write(folder, "p12.toml", text)
-    _, table = _run(path, pathlib.Path(folder) / "p12", "serial")
-    case_s = table.column("wall_s").to_pylist()[-1]
-    # a rough split: cluster start-up is the elapsed time of a 1-task run
-    start = time.perf_counter()
-    run_tasks(_noop, None, [("t", None)], lambda *a: None, scheduler="local", workers=2)
-    startup = time.perf_counter() - start
-    per_task = max(elapsed - startup, 0.0) / n_tasks * 2   # worker-seconds per task
-    print(f"  {n_tasks} no-op tasks on a 2-worker LocalCluster: {elapsed:.2f} s, of which "
-          f"start-up and shut-down {startup:.2f} s; {per_task * 1e3:.2f} ms of worker time "
-          f"per task ({elapsed and n_tasks / max(elapsed - startup, 1e-9):.0f} tasks/s)")
-    print(f"  one NCL path12 case: {case_s:.2f} s; Dask overhead per case "
+def overhead(folder, ncl, n_tasks, ncl_point_s, quick):
+    with _cluster(2) as (address, _):
+        run_tasks(_noop, None, [("w", None)], lambda *a: None, scheduler=address)
+        start = time.perf_counter()
+        run_tasks(_noop, None, [(f"t{k}", None) for k in range(n_tasks)],
+                  lambda key, result, error: None, scheduler=address)
+        elapsed = time.perf_counter() - start
+        start = time.perf_counter()
+        run_tasks(_noop, None, [("t", None)], lambda *a: None, scheduler=address)
+        fixed = time.perf_counter() - start      # one round trip (the job's scatter ...)
+    per_task = max(elapsed - fixed, 0.0) / n_tasks * 2   # worker-seconds per task
+    if quick:
+        case_s, how = ncl_point_s * 18001, "estimated from section 3's cost per point"
+    else:
+        # one NCL path12 case, serial (instance already warm: the batch steady state)
+        text = _study_text(f'[fmus.ncl]\nfmu = "{ncl}"', 'path = "path12"',
+                           '[axes.scale]\ntarget = "input.scale.W_f"\nvalues = [1.0, 0.999]',
+                           'final = ["n_HC"]')
+        path = _write(folder, "p12.toml", text)
+        _, _, table = _run(path, pathlib.Path(folder) / "p12", "serial")
+        case_s, how = table.column("wall_s").to_pylist()[-1], "measured"
+    print(f"  {n_tasks} no-op tasks on a running 2-worker LocalCluster: {elapsed:.2f} s "
+          f"(a one-task round trip {fixed:.2f} s); {per_task * 1e3:.2f} ms of worker time per "
+          f"task ({n_tasks / max(elapsed - fixed, 1e-9):.0f} tasks/s)")
+    print(f"  one NCL path12 case ({how}): {case_s:.2f} s; Dask overhead per case "
           f"{100 * per_task / case_s:.3f} % (target < 5 %)")
-    return per_task, n_tasks / max(elapsed - startup, 1e-9), case_s
+    return per_task, n_tasks / max(elapsed - fixed, 1e-9), case_s
 
 
 def eme_thousand(folder, eme, n_cases, step):
@@ -148,12 +240,13 @@ def eme_thousand(folder, eme, n_cases, step):
                        f'range = {{start = 0.98, stop = 1.01, num = {n_cases}}}',
                        'final = ["n_HC", "EPR"]\npeak = ["n_HC"]', step=step)
     path = _write(folder, "eme.toml", text)
-    elapsed, table = _run(path, pathlib.Path(folder) / "eme1000", "local", 2)
+    elapsed, client_cpu, table = _run(path, pathlib.Path(folder) / "eme1000", "local", 2)
     ok = table.column("status").to_pylist().count("ok")
     per = sum(table.column("wall_s").to_pylist()) / table.num_rows
     print(f"  {n_cases} native EME FMU cases (path12, 180 s, communication step {step} s): "
-          f"{elapsed:.1f} s on 2 workers ({ok} ok), {per * 1e3:.1f} ms per case "
-          f"(target: 1000 cases < 60 s)")
+          f"{elapsed:.1f} s on 2 workers including the cluster start-up ({ok} ok), "
+          f"{per * 1e3:.1f} ms wall per case in the workers, {client_cpu:.1f} s CPU in the "
+          f"client (target: 1000 cases < 60 s)")
     return per
 
 
@@ -184,24 +277,31 @@ def extrapolate(ncl_case_s, eme_case_s, per_task_s, tasks_per_s):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="fewer cases (a smoke run)")
-    parser.add_argument("--eme-step", type=float, default=0.1,
+    parser.add_argument("--quick", action="store_true", help="fewer cases (about 2 min)")
+    parser.add_argument("--eme-step", type=float, default=0.01,
                         help="communication step of the 1000-case EME study [s]")
     args = parser.parse_args()
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; python "
           f"{sys.version.split()[0]}")
+    start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="batch-speed-") as folder:
-        ncl, eme = _prebuilt(folder)
+        ncl, built = _prebuilt(folder)
         print("1. identity between schedulers (NCL + native EME, 4 cases)")
-        identity(folder, ncl, eme)
-        print("2. scaling on NCL cases")
-        scaling(folder, ncl, 4 if args.quick else 8)
-        print("3. Dask overhead per case")
-        per_task, rate, ncl_case = overhead(folder, ncl, 200 if args.quick else 2000)
-        print("4. native EME FMU study on path12")
-        eme_case = eme_thousand(folder, eme, 100 if args.quick else 1000, args.eme_step)
-        print("5. extrapolation to a 100-node cluster")
+        identity(folder, ncl, built.path)
+        print("2. cost per communication step, native EME FMU")
+        step_cost(folder, built)
+        print("3. scaling on NCL cases")
+        ncl_point = scaling(folder, ncl, 4 if args.quick else 8)
+        print("4. Dask overhead per case")
+        per_task, rate, ncl_case = overhead(folder, ncl, 200 if args.quick else 2000,
+                                            ncl_point, args.quick)
+        print("5. native EME FMU study on path12")
+        eme_case = eme_thousand(folder, built.path, 200 if args.quick else 1000,
+                                args.eme_step)
+        print("6. extrapolation to a 100-node cluster")
         extrapolate(ncl_case, eme_case, per_task, rate)
+    print(f"load average {os.getloadavg()[0]:.1f}; benchmark took "
+          f"{time.perf_counter() - start:.0f} s")
 
 
 if __name__ == "__main__":

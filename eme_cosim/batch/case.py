@@ -27,8 +27,7 @@ import numpy as np
 from ..cosim.compare import compare
 from ..cosim.direct import run_grid
 from ..cosim.runner import FmuRunner
-from ..cosim.sidebyside import DrivenFmu, SideBySide, communication_grid
-from ..data.paths import INPUT_NAMES
+from ..cosim.sidebyside import DrivenFmu, SideBySide, communication_grid, input_names
 from ..errors import EmeCosimError
 from .scenarios import case_inputs
 
@@ -237,11 +236,12 @@ def simulate_case(job, values):
                               f"(stopped at t={float(grid[k]):.6g} s of "
                               f"{float(grid[-1]):.6g} s)")
 
+    names = input_names(table)
     driven = []
     try:
         for source in job.fmus:
             runner = _runner(source)
-            d = DrivenFmu(runner.fmu_path, INPUT_NAMES, driven[0] if driven else None,
+            d = DrivenFmu(runner.fmu_path, names, driven[0] if driven else None,
                           record_linear=False, runner=runner)
             driven.append(d)
             runner.set(params.get(source.name, {}))
@@ -256,7 +256,7 @@ def simulate_case(job, values):
     for run, source in zip(runs, job.fmus):
         run.name = source.name
     return SideBySide(grid, inputs, job.step_s, runs[0], runs[1:],
-                      {n: driven[0].units.get(n, "") for n in INPUT_NAMES})
+                      {n: driven[0].units.get(n, "") for n in names})
 
 
 def case_metrics(job, result):
@@ -281,12 +281,103 @@ def case_metrics(job, result):
 
 def case_series(job, result):
     """The kept time series of one case: ``column -> array`` (``time``, inputs, outputs)."""
-    out = {"time": result.time_s, **{n: result.inputs[n] for n in INPUT_NAMES}}
+    out = {"time": result.time_s, **result.inputs}
     for run in [result.reference, *result.candidates]:
         for output, values in run.outputs.items():
             if "*" in job.series or output in job.series:
                 out[f"{run.name}.{output}"] = values
     return out
+
+
+def closed_loop_case(job, values):
+    """Run the closed-loop scenario of *values* with each FMU of *job* as the plant.
+
+    Parameters
+    ----------
+    job : Job
+        The study's job.
+    values : dict
+        ``axis name -> value`` (``scenario`` names a ``closed-loop`` scenario).
+
+    Returns
+    -------
+    tuple of dict
+        ``(metrics, series or None)``: the numeric fields of each run's ``metrics.json``
+        (``PLANT.outputs.n_LC.rise_time_s`` ...), ``final``/``peak`` of the table's columns,
+        and the kept columns (``time``, ``PLANT.COLUMN``).
+
+    Raises
+    ------
+    CaseTimeout
+        When the case runs longer than ``job.timeout_s``.
+    eme_cosim.errors.EmeCosimError
+        On an FMU, controller or initialisation error.
+    """
+    import json
+
+    from ..control.controller_file import Controller
+    from ..control.scenarios import Scenario
+    from ..cosim.closed_loop import (FmuController, FmuPlant, LawController, run_closed_loop,
+                                     scenario_metrics)
+
+    start = time.perf_counter()
+    spec = dict(job.scenarios[values["scenario"]].params)
+    scenario = Scenario(spec["scenario"])
+    params = _parameters(job, values)
+
+    def check(_fraction):
+        if time.perf_counter() > start + job.timeout_s:
+            raise CaseTimeout(f"case ran longer than the timeout of {job.timeout_s:g} s "
+                              f"(closed-loop scenario {scenario.name}, "
+                              f"{100 * _fraction:.0f} % done)")
+
+    metrics, series = {}, ({"time": None} if job.series else None)
+    for source in job.fmus:
+        if spec["controller_fmu"]:
+            driver = FmuController(_fmu_file(FmuSource(
+                "controller", spec["controller_digest"], spec["controller_name"],
+                spec["controller_data"])))
+            controller = driver.controller
+        else:
+            controller = Controller(json.loads(spec["controller_data"]),
+                                    source=f"controller file {spec['controller_name']}")
+            driver = LawController(controller, job.step_s)
+        try:
+            plant = FmuPlant(_fmu_file(source))
+            try:
+                plant.runner.set(params.get(source.name, {}))
+                result = run_closed_loop(plant, driver, scenario, step_s=job.step_s,
+                                         progress=check)
+            finally:
+                plant.close()
+        finally:
+            driver.close()
+        found = scenario_metrics(result, scenario, controller)
+        for key in ("outputs", "limits", "saturation_s"):
+            _numbers(f"{source.name}.{key}", found[key], metrics)
+        table = result["table"]
+        for output in job.final:
+            if output in table:
+                metrics[f"{source.name}.{output}.final"] = float(table[output][-1])
+        for output in job.peak:
+            if output in table:
+                metrics[f"{source.name}.{output}.peak"] = float(np.max(table[output]))
+        if series is not None:
+            series["time"] = table["time"]
+            for column, v in table.items():
+                if column != "time" and ("*" in job.series or column in job.series):
+                    series[f"{source.name}.{column}"] = v
+    return metrics, series
+
+
+def _numbers(prefix, value, out):
+    """The numeric leaves of *value* (nested dicts) into *out* as ``prefix.key...``; a
+    ``None`` (an undefined metric) is kept as ``None``."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            _numbers(f"{prefix}.{key}", item, out)
+    elif value is None or (isinstance(value, (int, float)) and not isinstance(value, bool)):
+        out[prefix] = None if value is None else float(value)
 
 
 def run_case(job, case_id, values):
@@ -311,10 +402,13 @@ def run_case(job, case_id, values):
     start = time.perf_counter()
     series = None
     try:
-        result = simulate_case(job, values)
-        metrics = case_metrics(job, result)
-        if job.series:
-            series = case_series(job, result)
+        if job.scenarios[values["scenario"]].drives == "closed-loop":
+            metrics, series = closed_loop_case(job, values)
+        else:
+            result = simulate_case(job, values)
+            metrics = case_metrics(job, result)
+            if job.series:
+                series = case_series(job, result)
         status = OK
     except Exception as exc:  # noqa: BLE001 - every failure of a case is its recorded status
         metrics = {}

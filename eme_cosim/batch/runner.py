@@ -311,6 +311,7 @@ def make_job(study, fmu_paths):
     from fmpy import read_model_description
 
     problems, sources, outputs = [], {}, set()
+    needs = _scenario_needs(study)
     for name, path in fmu_paths.items():
         try:
             md = read_model_description(str(path))
@@ -319,8 +320,17 @@ def make_job(study, fmu_paths):
             continue
         params = tuple(v.name for v in md.modelVariables
                        if v.causality == "parameter" and v.type == "Real")
+        have = {v.name: v.causality for v in md.modelVariables}
         outputs |= {v.name for v in md.modelVariables if v.causality == "output"}
+        for variable, (causality, why) in needs.items():
+            if have.get(variable) != causality:
+                problems.append(f"[fmus.{name}]: no {causality} {variable!r}, which {why} "
+                                f"needs")
         sources[name] = FmuSource(name, _digest(path), str(path), None, params)
+    if any(spec.drives == "closed-loop" for spec in study.scenarios.values()):
+        # the closed-loop table's own columns (the master's and the controller's)
+        from ..cosim.closed_loop import LEADING, FmuController
+        outputs |= (set(LEADING) | set(FmuController.OUTPUTS) | {"EPR_offset"}) - {"time"}
     targets = {}
     for axis in study.axes:
         targets[axis.name] = axis.target
@@ -350,6 +360,25 @@ def make_job(study, fmu_paths):
                compare=tuple(m["compare"]) if study.reference is not None else (),
                outputs=None if m["outputs"] is None else tuple(m["outputs"]),
                final=tuple(m["final"]), peak=tuple(m["peak"]), series=tuple(study.series))
+
+
+def _scenario_needs(study):
+    """``variable -> (causality, which scenario needs it)`` beyond the W_f, A_n inputs every
+    input-driven scenario needs (those the harness checks when a case starts)."""
+    from ..cosim.closed_loop import PLANT_INPUTS, PLANT_OUTPUTS
+    from .scenarios import FLIGHT_COLUMNS
+
+    needs = {}
+    for name, spec in study.scenarios.items():
+        if spec.kind == "flight-profile":
+            needs.update({v: ("input", f"flight-profile scenario {name}")
+                          for v in FLIGHT_COLUMNS})
+        elif spec.drives == "closed-loop":
+            needs.update({v: ("input", f"closed-loop scenario {name} (the plant)")
+                          for v in PLANT_INPUTS})
+            needs.update({v: ("output", f"closed-loop scenario {name} (the plant)")
+                          for v in PLANT_OUTPUTS})
+    return needs
 
 
 def axis_types(study):

@@ -1,25 +1,33 @@
-"""Scenario kinds of a batch study: a registry, so new kinds (closed-loop scenarios, flight
-profiles) are added by registering one class.
+"""Scenario kinds of a batch study: a registry, so a new kind is added by registering one
+class in :data:`SCENARIO_KINDS`.
 
 A scenario kind validates its table entry (``problems``), turns it into a picklable
 :class:`ScenarioSpec` on the client (reading any file there, since workers share no file
-system), and builds the base input table on a worker (``table``). The per-case input
-modifications (seeded noise, input scaling) are applied by :func:`case_inputs`, the same for
-every kind.
+system), and says how its cases run (``drives``): ``"inputs"`` kinds build the base input
+table on a worker (``table``), and the study's FMUs are driven side by side on it; the
+per-case input modifications (seeded noise, input scaling) are applied by
+:func:`case_inputs`, the same for every such kind. The ``"closed-loop"`` kind runs each FMU
+of the study as the plant of a controller (:mod:`eme_cosim.cosim.closed_loop`).
+
+Kinds: ``path`` (a standard path), ``csv`` (an input file), ``flight-profile`` (a path or
+file plus ``H``, ``Ma``, ``dT_ISA`` time series, for an NCL FMU exported with
+``--flight-inputs``), ``closed-loop`` (a named control scenario and a controller file or
+controller FMU).
 """
 
 import dataclasses
+import hashlib
+import json
 import math
 import pathlib
+import zipfile
 
 import numpy as np
 
-from ..data.paths import PATH_NAMES, read_input_path, standard_path
+from ..data.paths import INPUT_NAMES, PATH_NAMES, read_input_path, standard_path
 from ..data.scaling import PAPER_INPUT_RANGES, Normalisation
 from ..data.table import Table
-from ..errors import InputDataError
-
-INPUT_NAMES = ("W_f", "A_n")
+from ..errors import EmeCosimError, InputDataError
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,8 +48,13 @@ class ScenarioSpec:
     kind: str
     params: tuple
 
+    @property
+    def drives(self):
+        """How the cases of this scenario run: ``"inputs"`` or ``"closed-loop"``."""
+        return SCENARIO_KINDS[self.kind].drives
+
     def table(self):
-        """The base input table ``time, W_f, A_n`` (physical units)."""
+        """The base input table ``time, W_f, A_n`` (and any flight columns; physical units)."""
         return SCENARIO_KINDS[self.kind].table(dict(self.params))
 
 
@@ -53,6 +66,7 @@ class PathScenario:
     """
 
     keys = {"kind", "path", "dt", "stop"}
+    drives = "inputs"
 
     @staticmethod
     def problems(where, entry, base_dir):
@@ -89,6 +103,7 @@ class CsvScenario:
     """
 
     keys = {"kind", "file", "stop"}
+    drives = "inputs"
 
     @staticmethod
     def problems(where, entry, base_dir):
@@ -124,9 +139,162 @@ class CsvScenario:
         return _cut(table, params.get("stop"))
 
 
-#: Scenario kinds by their ``kind`` key. Closed-loop scenarios (issue 10) and flight
-#: profiles (issue 11) register here.
-SCENARIO_KINDS = {"path": PathScenario, "csv": CsvScenario}
+#: The flight variables of an NCL FMU exported with ``--flight-inputs`` and their value when
+#: a flight profile leaves one out (sea-level static, ISA day).
+FLIGHT_COLUMNS = {"H": 0.0, "Ma": 0.0, "dT_ISA": 0.0}
+
+
+class FlightProfileScenario:
+    """``kind = "flight-profile"``: the W_f, A_n inputs of a standard path (``path``, ``dt``)
+    or of an input CSV (``file``), plus the flight condition as time series, for an NCL FMU
+    exported with ``--flight-inputs`` (every FMU of the study needs inputs H, Ma, dT_ISA).
+
+    Keys: ``path`` or ``file`` (as in kinds ``path`` and ``csv``), ``dt``, ``stop``, and
+    ``H`` [m], ``Ma`` [1], ``dT_ISA`` [K]: each a number (constant) or a list of
+    ``[time s, value]`` breakpoints with increasing times (linear in between, held before the
+    first and after the last); a variable left out is 0. The FMU checks the condition against
+    the envelope at every step (a case outside it fails with the FMU's message).
+    """
+
+    keys = {"kind", "path", "file", "dt", "stop"} | set(FLIGHT_COLUMNS)
+    drives = "inputs"
+
+    @staticmethod
+    def problems(where, entry, base_dir):
+        """Every problem of *entry* (a list of messages)."""
+        sources = [k for k in ("path", "file") if k in entry]
+        if len(sources) != 1:
+            return [f"{where}: expected exactly one of path, file; found "
+                    f"{', '.join(sources) or 'none'}"]
+        base = PathScenario if sources[0] == "path" else CsvScenario
+        if base is CsvScenario and "dt" in entry:
+            return [f"{where}.dt applies to a standard path, not to an input file"]
+        out = base.problems(where, {k: v for k, v in entry.items() if k in base.keys},
+                            base_dir)
+        for name in FLIGHT_COLUMNS:
+            if name in entry:
+                out.extend(_series_problems(f"{where}.{name}", entry[name]))
+        return out
+
+    @staticmethod
+    def spec_params(entry, base_dir):
+        """The picklable settings of *entry* (breakpoints as tuples)."""
+        base = PathScenario if "path" in entry else CsvScenario
+        params = base.spec_params({k: v for k, v in entry.items() if k in base.keys},
+                                  base_dir)
+        params["base"] = "path" if base is PathScenario else "csv"
+        for name, default in FLIGHT_COLUMNS.items():
+            value = entry.get(name, default)
+            params[name] = (tuple((float(t), float(v)) for t, v in value)
+                            if isinstance(value, list) else float(value))
+        return params
+
+    @staticmethod
+    def table(params):
+        """The base input table of *params*: time, W_f, A_n, H, Ma, dT_ISA."""
+        base = PathScenario if params["base"] == "path" else CsvScenario
+        table = base.table(params)
+        t = np.asarray(table["time"], dtype=float)
+        for name in FLIGHT_COLUMNS:
+            value = params[name]
+            if isinstance(value, tuple):
+                times, values = zip(*value)
+                table[name] = np.interp(t, times, values)
+            else:
+                table[name] = np.full(t.shape, value)
+        return table
+
+
+def _series_problems(where, value):
+    """Problems of a flight variable: a finite number or ``[[time, value], ...]``."""
+    if _is_number(value):
+        return []
+    if (isinstance(value, list) and value
+            and all(isinstance(p, list) and len(p) == 2 and all(map(_is_number, p))
+                    for p in value)):
+        times = [p[0] for p in value]
+        if all(b > a for a, b in zip(times, times[1:])):
+            return []
+        return [f"{where} breakpoint times {times[:10]} are not increasing"]
+    return [f"{where} is {value!r:.80}; expected a number or a list of [time s, value] "
+            f"pairs"]
+
+
+class ClosedLoopScenario:
+    """``kind = "closed-loop"``: a named control scenario (``eme-cosim control scenarios``)
+    run in closed loop with a controller, each FMU of the study being the plant
+    (:func:`eme_cosim.cosim.closed_loop.run_closed_loop`, at the study's step; the plant needs
+    inputs W_f, A_n and outputs n_HC, n_LC, EPR, T_t4). The row's metrics are the numeric
+    fields of the run's ``metrics.json`` (``outputs``, ``limits``, ``saturation_s``), as
+    ``PLANT.outputs.n_LC.rise_time_s`` ...; ``[metrics] final`` and ``peak`` apply to the
+    closed-loop table's columns.
+
+    Keys: ``scenario`` (a name), ``controller`` (a controller file ``.json`` of ``eme-cosim
+    control design``, or a controller FMU ``.fmu`` of ``eme-cosim control export``, relative
+    to the study file; read on the client and shipped to the workers).
+    """
+
+    keys = {"kind", "scenario", "controller"}
+    drives = "closed-loop"
+
+    @staticmethod
+    def problems(where, entry, base_dir):
+        """Every problem of *entry* (a list of messages)."""
+        from ..control.scenarios import SCENARIOS
+
+        out = []
+        if entry.get("scenario") not in SCENARIOS:
+            out.append(f"{where}.scenario is {entry.get('scenario')!r}; expected one of "
+                       f"{', '.join(SCENARIOS)}")
+        file = entry.get("controller")
+        if not isinstance(file, str):
+            out.append(f"{where}.controller is {file!r}; expected a controller file (.json) "
+                       f"or controller FMU (.fmu)")
+        elif not (base_dir / file).is_file():
+            out.append(f"{where}.controller {file!r} does not exist")
+        else:
+            try:
+                _controller(base_dir / file)
+            except EmeCosimError as exc:
+                out.append(f"{where}.controller: {exc}")
+        return out
+
+    @staticmethod
+    def spec_params(entry, base_dir):
+        """The picklable settings of *entry* (the controller file's bytes inside)."""
+        path = base_dir / entry["controller"]
+        data = path.read_bytes()
+        return {"scenario": entry["scenario"], "controller_name": path.name,
+                "controller_fmu": path.suffix.lower() == ".fmu", "controller_data": data,
+                "controller_digest": hashlib.sha256(data).hexdigest()}
+
+    @staticmethod
+    def table(params):
+        """Not an input-driven kind."""
+        raise TypeError("a closed-loop scenario has no input table")
+
+
+def _controller(path):
+    """The :class:`~eme_cosim.control.controller_file.Controller` of a controller file or
+    controller FMU at *path* (validated)."""
+    from ..control.controller_file import Controller
+
+    path = pathlib.Path(path)
+    if path.suffix.lower() != ".fmu":
+        return Controller.load(path)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = archive.read("resources/controller.json")
+        return Controller(json.loads(data), source=f"controller FMU {path.name}")
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
+        raise InputDataError(f"controller FMU {path.name}: no readable "
+                             f"resources/controller.json ({exc}); expected an FMU of "
+                             f"eme-cosim control export") from None
+
+
+#: Scenario kinds by their ``kind`` key.
+SCENARIO_KINDS = {"path": PathScenario, "csv": CsvScenario,
+                  "flight-profile": FlightProfileScenario, "closed-loop": ClosedLoopScenario}
 
 
 def _is_number(value):
@@ -163,7 +331,7 @@ def case_inputs(table, noise=0.0, seed=0, scale=None):
     Parameters
     ----------
     table : Table
-        ``time, W_f, A_n`` (physical units).
+        ``time, W_f, A_n`` (physical units) and any other input columns (kept as they are).
     noise : float
         Noise standard deviation (normalised units), >= 0; 0 adds none.
     seed : int
@@ -177,8 +345,8 @@ def case_inputs(table, noise=0.0, seed=0, scale=None):
     """
     if not (_is_number(noise) and noise >= 0):
         raise InputDataError(f"input noise is {noise!r}; expected a finite value >= 0")
-    out = Table(time=np.asarray(table["time"], dtype=float),
-                **{n: np.asarray(table[n], dtype=float) for n in INPUT_NAMES})
+    # every column is kept (a flight profile's H, Ma, dT_ISA pass through unchanged)
+    out = Table((n, np.asarray(v, dtype=float)) for n, v in table.items())
     if noise > 0:
         scaling = Normalisation(PAPER_INPUT_RANGES)
         rng = np.random.default_rng(int(seed))

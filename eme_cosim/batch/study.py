@@ -199,9 +199,19 @@ def load_study(path):
         problems.append(f"[study].reference is {shown(reference)}; expected one of the FMUs "
                         f"({', '.join(fmus) or 'none defined'})")
 
-    scenarios = _scenarios(_table(doc, "scenarios", problems), base, problems)
+    raw_scenarios = _table(doc, "scenarios", problems)
+    scenarios = _scenarios(raw_scenarios, base, problems)
     axes = _axes(_table(doc, "axes", problems), fmus, problems)
     metrics = _metrics(_table(doc, "metrics", problems), axes, reference, problems)
+    # by the entries' kind, so a closed-loop entry with other problems still counts
+    closed = [n for n, e in raw_scenarios.items()
+              if isinstance(e, dict) and e.get("kind") == "closed-loop"]
+    for axis in axes:
+        if closed and axis.target.startswith("input."):
+            problems.append(f"[axes.{axis.name}].target {axis.target!r} acts on input tables; "
+                            f"the closed-loop scenario(s) {', '.join(closed)} have none (their "
+                            f"controller sets the inputs); expected FMU.PARAMETER targets "
+                            f"only, or the closed-loop scenarios in a study of their own")
     outputs = _table(doc, "outputs", problems)
     _unknown("[outputs]", outputs, OUTPUTS_KEYS, problems)
     series = outputs.get("series", [])

@@ -30,6 +30,10 @@ from ..errors import ConvergenceError, InputDataError
 #: Initial equilibrium: relative tolerance (of the normalisation range) and iterations.
 INIT_TOL = 1e-10
 INIT_ITERATIONS = 30
+#: The variables a plant FMU must have (checked by :class:`FmuPlant`, and by batch studies
+#: before any case runs).
+PLANT_INPUTS = ("W_f", "A_n")
+PLANT_OUTPUTS = ("n_HC", "n_LC", "EPR", "T_t4")
 
 
 class FmuPlant:
@@ -45,9 +49,9 @@ class FmuPlant:
         from .runner import FmuRunner
 
         self.runner = FmuRunner(path)
-        self.inputs = ["W_f", "A_n"]
+        self.inputs = list(PLANT_INPUTS)
         missing = [n for n in self.inputs if n not in self.runner.inputs]
-        missing += [n for n in ("n_HC", "n_LC", "EPR", "T_t4") if n not in self.runner.outputs]
+        missing += [n for n in PLANT_OUTPUTS if n not in self.runner.outputs]
         if missing:
             self.runner.close()
             raise InputDataError(f"plant FMU {path}: variable(s) {', '.join(missing)} missing; "
