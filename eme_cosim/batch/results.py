@@ -193,3 +193,30 @@ def write_series(out_dir, case_id, series):
     pa, _ = _pa()
     table = pa.table({name: pa.array(values, pa.float64()) for name, values in series.items()})
     write_parquet(pathlib.Path(out_dir) / SERIES / f"{case_id}.parquet", table)
+
+
+def drop_failed(out_dir):
+    """Consolidate *out_dir* and remove the failed cases' rows (``--retry-failed``).
+
+    ``cases.parquet`` is rewritten atomically without them, so a run stopped afterwards
+    simply finds them missing and runs them again; a failed case has no time series file.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        The study's output folder.
+
+    Returns
+    -------
+    pyarrow.Table or None
+        The kept (ok) rows.
+    """
+    import pyarrow.compute as pc
+
+    table = consolidate(out_dir)
+    if table is None:
+        return None
+    kept = table.filter(pc.equal(table.column("status"), "ok"))
+    if kept.num_rows != table.num_rows:
+        write_parquet(pathlib.Path(out_dir) / CASES, kept)
+    return kept

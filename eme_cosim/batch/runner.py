@@ -494,7 +494,8 @@ class _Sink:
         self.last = time.perf_counter()
 
 
-def run_study(study, out_dir, scheduler="local", workers=2, resume=False, quiet=False):
+def run_study(study, out_dir, scheduler="local", workers=2, resume=False, quiet=False,
+              retry_failed=False):
     """Run every case of *study* (those not yet in *out_dir* with *resume*).
 
     Parameters
@@ -511,6 +512,9 @@ def run_study(study, out_dir, scheduler="local", workers=2, resume=False, quiet=
         Continue the run in *out_dir*, skipping finished cases.
     quiet : bool
         No progress bar.
+    retry_failed : bool
+        With *resume*: also run again the cases that failed (their rows are replaced);
+        without it a failed case counts as done, like an ok one.
 
     Returns
     -------
@@ -536,6 +540,8 @@ def run_study(study, out_dir, scheduler="local", workers=2, resume=False, quiet=
                      for n, p in paths.items()}
             job = make_job(study, paths)
     done = results.finished(out_dir) if existing else None
+    if done is not None and retry_failed:
+        done = results.drop_failed(out_dir)
     done_ids = set(done.column("case").to_pylist()) if done is not None else set()
     cases = [(cid, values) for cid, values in study.cases() if cid not in done_ids]
     # serial: one case per task (no scheduler cost to amortise; Ctrl-C loses no finished case)

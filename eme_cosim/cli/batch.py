@@ -57,6 +57,9 @@ def register(subparsers):
     add_scheduler_arguments(p)
     p.add_argument("--resume", action="store_true",
                    help="skip the cases already in --out (finished or failed)")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="with --resume: run the failed cases again (their rows are "
+                   "replaced); without it a failed case counts as done")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary line")
     p.add_argument("--example", metavar="FILE",
                    help="write a documented example study (24 cases) to FILE and exit")
@@ -83,6 +86,9 @@ def run(args):
         return 0
     if not args.study or not args.out:
         raise InputDataError("batch needs STUDY and --out DIR (or --example FILE)")
+    if args.retry_failed and not args.resume:
+        raise InputDataError("--retry-failed applies to --resume (a new run runs every "
+                             "case); expected --resume --retry-failed")
     from ..batch.runner import Interrupted, run_study
     from ..batch.study import load_study
     from ..data.atomic import check_distinct
@@ -95,7 +101,8 @@ def run(args):
                              f"expected it outside the output folder")
     try:
         result = run_study(study, args.out, scheduler=args.scheduler, workers=args.workers,
-                           resume=args.resume, quiet=args.quiet)
+                           resume=args.resume, quiet=args.quiet,
+                           retry_failed=args.retry_failed)
     except Interrupted as exc:
         import sys
         print(f"eme-cosim: {exc}", file=sys.stderr)
@@ -109,4 +116,7 @@ def run(args):
               f"({result.failed} failed) in {result.wall_s:.1f} s; results: "
               f"{pathlib.Path(args.out) / 'cases.parquet'}, summary: "
               f"{pathlib.Path(args.out) / 'index.html'}")
+        if result.failed:
+            print(f"{result.failed} case(s) failed (their status is the message); "
+                  f"--resume --retry-failed runs them again")
     return 0

@@ -182,3 +182,27 @@ def test_an_interrupt_swallowed_inside_a_case_still_stops_the_serial_run():
     finally:
         runner.INTERRUPTED.clear()
     assert seen == ["a", "b"]          # the case in progress is kept, no further case starts
+
+
+def test_cli_against_a_running_scheduler_equals_serial(serial_run, tmp_path):
+    """``eme-cosim batch --scheduler tcp://127.0.0.1:PORT`` (a separate process) against a
+    scheduler and a worker started here, on a local port."""
+    import socket
+    import subprocess
+    import sys
+
+    from distributed import LocalCluster
+
+    study, _, serial = serial_run
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, protocol="tcp",
+                      host="127.0.0.1", scheduler_port=port, dashboard_address=None):
+        proc = subprocess.run([sys.executable, "-m", "eme_cosim", "batch", str(study.path),
+                               "--out", str(tmp_path / "remote"), "--scheduler",
+                               f"tcp://127.0.0.1:{port}"], capture_output=True, text=True,
+                              timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "24 cases: 0 already done, 24 run (4 failed)" in proc.stdout
+    assert _without_wall(_cases(tmp_path / "remote")).equals(_without_wall(serial))
