@@ -235,19 +235,28 @@ def overhead(folder, ncl, n_tasks, ncl_point_s, quick):
 
 
 def eme_thousand(folder, eme, n_cases, step):
+    """The EME study on a 2-worker LocalCluster: returns the workers' CPU per case [s]."""
     text = _study_text(f'[fmus.eme]\nfmu = "{eme}"', 'path = "path12"',
                        f'[axes.scale]\ntarget = "input.scale.W_f"\n'
                        f'range = {{start = 0.98, stop = 1.01, num = {n_cases}}}',
                        'final = ["n_HC", "EPR"]\npeak = ["n_HC"]', step=step)
     path = _write(folder, "eme.toml", text)
-    elapsed, client_cpu, table = _run(path, pathlib.Path(folder) / "eme1000", "local", 2)
+    start = time.perf_counter()
+    with _cluster(2) as (address, client):
+        startup = time.perf_counter() - start
+        before = _worker_cpu(client)
+        elapsed, client_cpu, table = _run(path, pathlib.Path(folder) / "eme1000", address, 2)
+        workers_cpu = _worker_cpu(client) - before
     ok = table.column("status").to_pylist().count("ok")
     per = sum(table.column("wall_s").to_pylist()) / table.num_rows
-    print(f"  {n_cases} native EME FMU cases (path12, 180 s, communication step {step} s): "
-          f"{elapsed:.1f} s on 2 workers including the cluster start-up ({ok} ok), "
-          f"{per * 1e3:.1f} ms wall per case in the workers, {client_cpu:.1f} s CPU in the "
-          f"client (target: 1000 cases < 60 s)")
-    return per
+    print(f"  {n_cases} native EME FMU cases (path12, 180 s, communication step {step} s, "
+          f"{ok} ok): {elapsed:.1f} s on a 2-worker LocalCluster + {startup:.1f} s its "
+          f"start-up = {elapsed + startup:.1f} s (target: 1000 cases < 60 s)")
+    print(f"  CPU: {workers_cpu:.1f} s in the workers ({workers_cpu / n_cases * 1e3:.1f} ms per "
+          f"case), {client_cpu:.1f} s in the client; wall per case in a worker "
+          f"{per * 1e3:.1f} ms; CPU-bound estimate on 2 idle cores: "
+          f"{max(workers_cpu / 2, client_cpu) + startup:.1f} s")
+    return workers_cpu / n_cases
 
 
 def extrapolate(ncl_case_s, eme_case_s, per_task_s, tasks_per_s):
@@ -280,26 +289,36 @@ def main():
     parser.add_argument("--quick", action="store_true", help="fewer cases (about 2 min)")
     parser.add_argument("--eme-step", type=float, default=0.01,
                         help="communication step of the 1000-case EME study [s]")
+    parser.add_argument("--only", default="1,2,3,4,5,6",
+                        help="comma-separated sections to run (default all; 4 needs 3)")
     args = parser.parse_args()
+    only = {int(k) for k in args.only.split(",")}
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; python "
           f"{sys.version.split()[0]}")
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="batch-speed-") as folder:
         ncl, built = _prebuilt(folder)
-        print("1. identity between schedulers (NCL + native EME, 4 cases)")
-        identity(folder, ncl, built.path)
-        print("2. cost per communication step, native EME FMU")
-        step_cost(folder, built)
-        print("3. scaling on NCL cases")
-        ncl_point = scaling(folder, ncl, 4 if args.quick else 8)
-        print("4. Dask overhead per case")
-        per_task, rate, ncl_case = overhead(folder, ncl, 200 if args.quick else 2000,
-                                            ncl_point, args.quick)
-        print("5. native EME FMU study on path12")
-        eme_case = eme_thousand(folder, built.path, 200 if args.quick else 1000,
-                                args.eme_step)
-        print("6. extrapolation to a 100-node cluster")
-        extrapolate(ncl_case, eme_case, per_task, rate)
+        ncl_point, per_task, rate, ncl_case, eme_case = None, None, None, None, None
+        if 1 in only:
+            print("1. identity between schedulers (NCL + native EME, 4 cases)")
+            identity(folder, ncl, built.path)
+        if 2 in only:
+            print("2. cost per communication step, native EME FMU")
+            step_cost(folder, built)
+        if 3 in only:
+            print("3. scaling on NCL cases")
+            ncl_point = scaling(folder, ncl, 4 if args.quick else 8)
+        if 4 in only and (ncl_point is not None or not args.quick):
+            print("4. Dask overhead per case")
+            per_task, rate, ncl_case = overhead(folder, ncl, 200 if args.quick else 2000,
+                                                ncl_point, args.quick)
+        if 5 in only:
+            print("5. native EME FMU study on path12")
+            eme_case = eme_thousand(folder, built.path, 200 if args.quick else 1000,
+                                    args.eme_step)
+        if 6 in only and None not in (per_task, eme_case):
+            print("6. extrapolation to a 100-node cluster")
+            extrapolate(ncl_case, eme_case, per_task, rate)
     print(f"load average {os.getloadavg()[0]:.1f}; benchmark took "
           f"{time.perf_counter() - start:.0f} s")
 

@@ -1,4 +1,4 @@
-"""``eme-cosim ncl steady --scheduler ...``: the steady grid on the batch machinery.
+"""``eme-cosim ncl steady|envelope --scheduler ...``: steady grids on the batch machinery.
 
 One task per W_f level computes that level's A_n points in order (warm-started from its
 neighbour, as :func:`eme_cosim.engine.grid.steady_grid`), on a copy of a pristine engine
@@ -6,6 +6,11 @@ loaded once per worker process: every task starts from the same solver state, so
 result does not depend on the scheduler or the number of workers (``--scheduler serial``
 and ``local`` agree bit for bit). It differs from the run without ``--scheduler`` (one
 warm start across the whole grid) within the solver's tolerance only.
+
+The envelope map (:func:`envelope_map_on`) is one task per flight condition, each
+:func:`eme_cosim.engine.envelope.envelope_map` of that condition alone on a pristine engine
+(same rule: scheduler-independent results, within the solver's tolerance of the sequential
+map, whose warm start runs across the conditions).
 """
 
 import copy
@@ -96,3 +101,56 @@ def steady_grid_on(scheduler, workers, wf_levels=10, an_levels=10, models_dir=No
         for c in GRID_COLUMNS:
             rows[c].extend(done[key][c])
     return Table((c, np.array(v)) for c, v in rows.items())
+
+
+def _condition(models_dir, key, args):
+    """The envelope map of one flight condition (a task): ``(table, summary entry)``."""
+    from ..engine.envelope import envelope_map
+
+    condition, wf_levels, an_levels = args
+    table, summary = envelope_map(_pristine(models_dir), [condition], wf_levels, an_levels)
+    return {c: table[c] for c in table}, summary[0]
+
+
+def envelope_map_on(scheduler, workers, conditions, wf_levels=10, an_levels=10,
+                    models_dir=None, progress=None):
+    """:func:`eme_cosim.engine.envelope.envelope_map`, one task per flight condition.
+
+    Parameters
+    ----------
+    scheduler : str
+        As ``eme-cosim batch --scheduler``.
+    workers : int
+        Workers (processes or threads).
+    conditions : sequence of eme_cosim.engine.ambient.FlightCondition
+        The flight conditions.
+    wf_levels, an_levels : int
+        Input levels per condition (>= 2).
+    models_dir : path-like, optional
+        The models folder (default: built-in).
+    progress : object, optional
+        Progress bar with ``update(n)`` (one per condition).
+
+    Returns
+    -------
+    tuple
+        ``(table, summary)`` as :func:`~eme_cosim.engine.envelope.envelope_map`, the
+        conditions in the given order.
+    """
+    models_dir = None if models_dir is None else str(models_dir)
+    items = [(f"fc{k:04d}", (fc, wf_levels, an_levels)) for k, fc in enumerate(conditions)]
+    done, errors = {}, []
+
+    def on_result(key, result, error):
+        if error is not None:
+            errors.append(error)
+        done[key] = result
+        if progress is not None:
+            progress.update(1)
+
+    run_tasks(_condition, models_dir, items, on_result, scheduler, workers)
+    if errors:
+        raise errors[0]
+    columns = list(done[items[0][0]][0]) if items else []
+    table = Table((c, np.concatenate([done[k][0][c] for k, _ in items])) for c in columns)
+    return table, [done[k][1] for k, _ in items]

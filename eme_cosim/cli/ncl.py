@@ -85,6 +85,7 @@ def register(subparsers):
     bounded(e, "--dt-isa", float, *DT_ISA_K, 0.0,
             "ambient temperature offset from ISA dT_ISA [K] (default 0)", "K")
     e.add_argument("--models-dir", default=None, help="models folder (default: built-in)")
+    add_scheduler_arguments(e, default=None)
     e.add_argument("--quiet", action="store_true", help="no progress bar")
     e.set_defaults(handler=run_envelope)
 
@@ -189,8 +190,16 @@ def run_envelope(args):
     check_output_dir(args.out)
     engine = load_turbofan(args.models_dir)
     with Progress(args.h_levels * args.ma_levels, "envelope", quiet=args.quiet) as bar:
+        mapper = None
+        if args.scheduler is not None:     # one task per flight condition (batch machinery)
+            from ..batch.steady import envelope_map_on
+
+            def mapper(_engine, conditions, wf_levels, an_levels, progress):
+                return envelope_map_on(args.scheduler, args.workers, conditions, wf_levels,
+                                       an_levels, args.models_dir, progress)
         doc = write_envelope_report(engine, args.out, args.h_levels, args.ma_levels,
-                                    args.wf_levels, args.an_levels, args.dt_isa, progress=bar)
+                                    args.wf_levels, args.an_levels, args.dt_isa, progress=bar,
+                                    mapper=mapper)
     if not args.quiet:
         print(f"{doc['converged']} of {doc['points']} steady points converged over "
               f"{len(doc['conditions'])} flight conditions in {doc['seconds']:.1f} s; "

@@ -77,7 +77,7 @@ def plot_envelope(table, summary, path, excluded=()):
 
 
 def write_envelope_report(engine, out_dir, h_levels=5, ma_levels=5, wf_levels=10, an_levels=10,
-                          dt_isa=0.0, progress=None):
+                          dt_isa=0.0, progress=None, mapper=None):
     """Compute the envelope map and write the report folder *out_dir*.
 
     Parameters
@@ -93,6 +93,9 @@ def write_envelope_report(engine, out_dir, h_levels=5, ma_levels=5, wf_levels=10
         ISA temperature offset [K].
     progress : object, optional
         Progress bar (one update per condition).
+    mapper : callable, optional
+        Computes the map in place of :func:`eme_cosim.engine.envelope.envelope_map`, with its
+        arguments and results (``ncl envelope --scheduler``: the batch machinery).
 
     Returns
     -------
@@ -101,7 +104,8 @@ def write_envelope_report(engine, out_dir, h_levels=5, ma_levels=5, wf_levels=10
     """
     conditions, excluded = flight_grid(h_levels, ma_levels, dt_isa)
     t0 = time.perf_counter()
-    table, summary = envelope_map(engine, conditions, wf_levels, an_levels, progress)
+    table, summary = (mapper or envelope_map)(engine, conditions, wf_levels, an_levels,
+                                              progress)
     seconds = time.perf_counter() - t0
     ok = table["converged"] == 1.0
     failed = [{c: float(table[c][i]) for c in ("H", "Ma", "dT_ISA", "W_f", "A_n")}
