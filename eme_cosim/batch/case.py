@@ -91,6 +91,9 @@ class Job:
         Outputs whose final and peak (maximum) values are kept, per FMU that has them.
     series : tuple of str
         Outputs kept as time series (``("*",)``: every output).
+    hard_timeout : bool
+        Run each case in a case host process killed when the case overruns its timeout
+        (:mod:`eme_cosim.batch.host`).
     """
 
     fmus: tuple
@@ -104,6 +107,7 @@ class Job:
     final: tuple
     peak: tuple
     series: tuple
+    hard_timeout: bool = False
 
     def shipped(self):
         """This job with every FMU's bytes inside (for workers without the client's files)."""
@@ -434,9 +438,13 @@ def run_cases(job, key, cases):
     list of dict
         One row per case, in order.
     """
+    if job.hard_timeout:
+        from .host import run_case_hosted as run
+    else:
+        run = run_case
     rows = []
     for case_id, values in cases:
         if STOP.is_set():
             break
-        rows.append(run_case(job, case_id, values))
+        rows.append(run(job, case_id, values))
     return rows

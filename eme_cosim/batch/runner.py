@@ -356,7 +356,7 @@ def make_job(study, fmu_paths):
         order.insert(0, study.reference)
     return Job(fmus=tuple(sources[n] for n in order), reference=study.reference,
                scenarios=dict(study.scenarios), targets=targets, step_s=study.step_s,
-               timeout_s=study.timeout_s,
+               timeout_s=study.timeout_s, hard_timeout=study.hard_timeout,
                compare=tuple(m["compare"]) if study.reference is not None else (),
                outputs=None if m["outputs"] is None else tuple(m["outputs"]),
                final=tuple(m["final"]), peak=tuple(m["peak"]), series=tuple(study.series))

@@ -29,7 +29,7 @@ from ..errors import ValidationError
 from .scenarios import SCENARIO_KINDS, ScenarioSpec, base_dir_of
 
 TOP_KEYS = {"study", "fmus", "scenarios", "axes", "metrics", "outputs"}
-STUDY_KEYS = {"name", "step", "timeout", "reference"}
+STUDY_KEYS = {"name", "step", "timeout", "reference", "hard_timeout"}
 FMU_KEYS = {"fmu", "model", "native", "dt", "builtin", "linear_outputs"}
 AXIS_KEYS = {"target", "values", "range", "random"}
 RANGE_KEYS = {"start", "stop", "num", "step"}
@@ -81,7 +81,7 @@ class Study:
         The study file.
     text : str
         Its content (its digest identifies the study for ``--resume``).
-    name, step_s, timeout_s, reference
+    name, step_s, timeout_s, hard_timeout, reference
         ``[study]`` settings (``reference`` is an FMU name or ``None``).
     fmus : dict
         ``name -> FmuEntry`` in file order.
@@ -101,6 +101,7 @@ class Study:
     name: str
     step_s: float
     timeout_s: float
+    hard_timeout: bool
     reference: str
     fmus: dict
     scenarios: dict
@@ -193,6 +194,9 @@ def load_study(path):
         problems.append(f"[study].timeout is {shown(timeout)}; expected a per-case limit in "
                         f"{TIMEOUT_S[0]:g}..{TIMEOUT_S[1]:g} s")
 
+    hard_timeout = settings.get("hard_timeout", False)
+    if not isinstance(hard_timeout, bool):
+        problems.append(f"[study].hard_timeout is {shown(hard_timeout)}; expected true or false")
     fmus = _fmus(_table(doc, "fmus", problems), base, problems)
     reference = settings.get("reference")
     if reference is not None and reference not in fmus:
@@ -231,7 +235,8 @@ def load_study(path):
     if problems:
         raise ValidationError(_headed(path, problems))
     return Study(path=path, text=text, name=name, step_s=float(step),
-                 timeout_s=float(timeout), reference=reference, fmus=fmus,
+                 timeout_s=float(timeout), hard_timeout=hard_timeout, reference=reference,
+                 fmus=fmus,
                  scenarios=scenarios, axes=axes, metrics=metrics, series=series)
 
 

@@ -184,6 +184,7 @@ def test_an_interrupt_swallowed_inside_a_case_still_stops_the_serial_run():
     assert seen == ["a", "b"]          # the case in progress is kept, no further case starts
 
 
+@pytest.mark.slow   # a CLI process; test_existing_scheduler_gets_the_fmus_as_bytes is fast
 def test_cli_against_a_running_scheduler_equals_serial(serial_run, tmp_path):
     """``eme-cosim batch --scheduler tcp://127.0.0.1:PORT`` (a separate process) against a
     scheduler and a worker started here, on a local port."""
