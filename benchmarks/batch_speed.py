@@ -259,7 +259,29 @@ def eme_thousand(folder, eme, n_cases, step):
     return workers_cpu / n_cases
 
 
-def extrapolate(ncl_case_s, eme_case_s, per_task_s, tasks_per_s):
+def client_rows(folder, n_rows=20000):
+    """Rows per second the client turns into part files and merges (the one-client limit)."""
+    from eme_cosim.batch import results
+
+    out = pathlib.Path(folder) / "rows"
+    out.mkdir()
+    rows = [{"case": f"c{k:07d}", "status": "ok", "wall_s": 0.05, "series": None,
+             "values": {"scenario": "s", "scale": 1.0 + k * 1e-6},
+             "metrics": {"eme.n_HC.final": 1.0, "eme.EPR.final": 2.0, "eme.n_HC.peak": 3.0}}
+            for k in range(n_rows)]
+    start = time.process_time()
+    for k in range(0, n_rows, 500):       # the runner's flush size
+        results.write_part(out, results.rows_table(rows[k:k + 500],
+                                                   [("scenario", "string"),
+                                                    ("scale", "float64")]))
+    results.consolidate(out)
+    rate = n_rows / (time.process_time() - start)
+    print(f"  client: {rate:,.0f} rows/s of CPU into part files and cases.parquet "
+          f"({n_rows} EME-shaped rows)")
+    return rate
+
+
+def extrapolate(ncl_case_s, eme_case_s, per_task_s, tasks_per_s, rows_per_s):
     from eme_cosim.batch.runner import MAX_CHUNK
 
     nodes, cores = 100, 32
@@ -267,16 +289,19 @@ def extrapolate(ncl_case_s, eme_case_s, per_task_s, tasks_per_s):
     # the scheduler's rate: measured here (a shared, loaded 2-core machine) and Dask's
     # documented ~1 ms of scheduler time per task (a dedicated scheduler core)
     rates = {"measured here": tasks_per_s, "Dask's ~1 ms/task": 1000.0}
+    client = rows_per_s * 3600
     print(f"  assumptions: {nodes} nodes x {cores} cores, one single-threaded worker per "
           f"core ({workers} workers), per-case costs as measured here, up to {MAX_CHUNK} "
-          f"cases per task")
+          f"cases per task; one client writing {client:,.0f} rows/h")
     for label, case_s in (("NCL path12", ncl_case_s), ("native EME path12", eme_case_s)):
         compute = workers / (case_s + per_task_s / MAX_CHUNK) * 3600
         for name, rate in rates.items():
             sched = rate * MAX_CHUNK * 3600
-            limit = "the workers (compute)" if compute <= sched else "the scheduler"
+            limits = {"the workers (compute)": compute, "the scheduler": sched,
+                      "the client": client}
+            limit = min(limits, key=limits.get)
             print(f"  {label}: workers {compute:,.0f} cases/h; scheduler ({name}, "
-                  f"{rate:.0f} tasks/s) {sched:,.0f} cases/h -> {min(compute, sched):,.0f} "
+                  f"{rate:.0f} tasks/s) {sched:,.0f} cases/h -> {limits[limit]:,.0f} "
                   f"cases/h, limited by {limit}")
     study = 20 * 6 * 100
     print(f"  envelope x scenario x Monte Carlo: 20 flight conditions x 6 scenarios x 100 "
@@ -318,7 +343,7 @@ def main():
                                     args.eme_step)
         if 6 in only and None not in (per_task, eme_case):
             print("6. extrapolation to a 100-node cluster")
-            extrapolate(ncl_case, eme_case, per_task, rate)
+            extrapolate(ncl_case, eme_case, per_task, rate, client_rows(folder))
     print(f"load average {os.getloadavg()[0]:.1f}; benchmark took "
           f"{time.perf_counter() - start:.0f} s")
 
