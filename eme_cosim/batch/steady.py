@@ -50,6 +50,23 @@ def _level(models_dir, key, args):
     return rows
 
 
+def _results(func, models_dir, items, scheduler, workers, progress, per_task):
+    """``key -> result`` of every task; the first task error (a killed worker) is raised."""
+    done, errors = {}, []
+
+    def on_result(key, result, error):
+        if error is not None:
+            errors.append(error)
+        done[key] = result
+        if progress is not None:
+            progress.update(per_task)
+
+    run_tasks(func, models_dir, items, on_result, scheduler, workers)
+    if errors:
+        raise errors[0]
+    return done
+
+
 def steady_grid_on(scheduler, workers, wf_levels=10, an_levels=10, models_dir=None,
                    progress=None, flight=None):
     """The steady grid of :func:`eme_cosim.engine.grid.steady_grid`, one task per W_f level.
@@ -84,18 +101,7 @@ def steady_grid_on(scheduler, workers, wf_levels=10, an_levels=10, models_dir=No
     a_n_range = tuple(float(v) for v in ranges["A_n"])
     items = [(f"wf{k:04d}", (float(w), a_n_range, an_levels, flight))
              for k, w in enumerate(wf)]
-    done, errors = {}, []
-
-    def on_result(key, result, error):
-        if error is not None:
-            errors.append(error)
-        done[key] = result
-        if progress is not None:
-            progress.update(an_levels)
-
-    run_tasks(_level, models_dir, items, on_result, scheduler, workers)
-    if errors:
-        raise errors[0]
+    done = _results(_level, models_dir, items, scheduler, workers, progress, an_levels)
     rows = {c: [] for c in GRID_COLUMNS}
     for key, _ in items:
         for c in GRID_COLUMNS:
@@ -139,18 +145,7 @@ def envelope_map_on(scheduler, workers, conditions, wf_levels=10, an_levels=10,
     """
     models_dir = None if models_dir is None else str(models_dir)
     items = [(f"fc{k:04d}", (fc, wf_levels, an_levels)) for k, fc in enumerate(conditions)]
-    done, errors = {}, []
-
-    def on_result(key, result, error):
-        if error is not None:
-            errors.append(error)
-        done[key] = result
-        if progress is not None:
-            progress.update(1)
-
-    run_tasks(_condition, models_dir, items, on_result, scheduler, workers)
-    if errors:
-        raise errors[0]
+    done = _results(_condition, models_dir, items, scheduler, workers, progress, 1)
     columns = list(done[items[0][0]][0]) if items else []
     table = Table((c, np.concatenate([done[k][0][c] for k, _ in items])) for c in columns)
     return table, [done[k][1] for k, _ in items]
