@@ -35,8 +35,7 @@ from ..data.scaling import Normalisation
 from ..errors import EmeCosimError, IdentificationError
 from . import derivatives, dynamic_fit, local_fit, manifold_fit, metrics, stability
 from .model import EMEModel
-from .model_file import size_problems
-from .structure import Structure
+from .structure import Structure, size_problems
 
 LOG = logging.getLogger(__name__)
 

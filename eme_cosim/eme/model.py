@@ -38,7 +38,7 @@ from ..data.table import Table
 from ..errors import InputDataError, ModelFileError, OutOfDomainError
 from . import completion, domain, integrate, polynomial, stability
 from .domain import DOMAIN_MARGIN
-from .structure import Structure
+from .structure import Structure, size_problems
 
 LOG = logging.getLogger(__name__)
 
@@ -137,6 +137,9 @@ class EMEModel:
         problems = s.problems()
         if not (isinstance(em_order, int) and not isinstance(em_order, bool) and em_order >= 0):
             problems.append(f"em_order is {em_order!r}; expected an integer >= 0")
+        else:   # bounded here too, not only in files: the exponent table grows as C(d+m, m)
+            problems.extend(size_problems(len(s.states), len(s.inputs), len(s.outputs),
+                                          em_order))
         if problems:
             raise model_file_error(problems)
         self.states, self.inputs, self.outputs, self.alpha = s.states, s.inputs, s.outputs, s.alpha

@@ -40,23 +40,15 @@ from ..data.scaling import Normalisation
 from ..errors import ModelFileError
 from .model import DOMAIN_MARGIN, EMEModel, model_file_error
 from .polynomial import MAX_DYNAMIC_DEGREE
-from .structure import Structure
+from .structure import (MAX_EM_ORDER, MAX_EM_TERMS, MAX_ROLE_NAMES,  # noqa: F401 (re-exported)
+                        Structure, size_problems)
 
 FORMAT = "eme-cosim-model"
 FORMAT_VERSION = 2
 #: Versions :func:`model_from_dict` reads (1: affine dynamics only, no ``dynamic_degree``).
 READABLE_VERSIONS = (1, 2)
 
-#: Highest manifold polynomial degree accepted (the paper uses 4, ``--cv-order`` tries 1..7).
-#: An unbounded order would let a model file allocate memory for hours (em_order 1e5).
-MAX_EM_ORDER = 10
 
-#: Most manifold coefficients per variable, ``C(em_order + m, m)`` with m inputs (1001 is
-#: order 10 with 4 inputs); bounds the exponent table for many inputs as well.
-MAX_EM_TERMS = 1001
-
-#: Most names per role (states, inputs, outputs); the dynamic coefficients grow as n² m.
-MAX_ROLE_NAMES = 32
 
 #: Largest model file read [bytes]; a paper model is ~10 kB, order 10 with 32 outputs < 2 MB.
 MAX_FILE_BYTES = 16 * 2 ** 20
@@ -147,34 +139,6 @@ def load_model(path):
         raise ModelFileError(f"{path}: not a usable JSON document "
                              f"({shown(str(exc), 80)})") from None
     return model_from_dict(data, source=path)
-
-
-def size_problems(n_states, n_inputs, n_outputs, em_order):
-    """Problems with the size of a model (roles and manifold order), before anything is built.
-
-    Parameters
-    ----------
-    n_states, n_inputs, n_outputs : int
-        Number of names of each role.
-    em_order : int
-        Manifold polynomial degree (already known to be an integer >= 0).
-
-    Returns
-    -------
-    list of str
-        Empty when every size is within :data:`MAX_ROLE_NAMES`, :data:`MAX_EM_ORDER` and
-        :data:`MAX_EM_TERMS`.
-    """
-    found = [f"{field} has {count} names; expected at most {MAX_ROLE_NAMES}"
-             for field, count in (("states", n_states), ("inputs", n_inputs),
-                                  ("outputs", n_outputs)) if count > MAX_ROLE_NAMES]
-    if em_order > MAX_EM_ORDER:
-        found.append(f"em_order is {em_order}; expected at most {MAX_EM_ORDER}")
-    elif n_inputs <= MAX_ROLE_NAMES and math.comb(em_order + n_inputs, n_inputs) > MAX_EM_TERMS:
-        found.append(f"em_order {em_order} with {n_inputs} inputs needs "
-                     f"{math.comb(em_order + n_inputs, n_inputs)} manifold coefficients per "
-                     f"variable; expected at most {MAX_EM_TERMS}")
-    return found
 
 
 def model_from_dict(data, source="model"):

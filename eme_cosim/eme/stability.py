@@ -35,8 +35,39 @@ LOG = logging.getLogger(__name__)
 DENSE_POINTS = 41
 
 
+#: Most points of a survey grid: the 41 x 41 grid of two scheduling variables. More variables
+#: get fewer points per axis (11 for three, 6 for four, ...), since ``points^m`` would need
+#: terabytes for the 32 inputs a model file may have.
+MAX_SURVEY_POINTS = DENSE_POINTS ** 2
+
+#: Fewest points per axis of a regular survey grid; below it the survey draws
+#: :data:`MAX_SURVEY_POINTS` seeded uniform points over the box instead (plus its centre).
+MIN_AXIS_POINTS = 3
+
+
 def dense_grid(domain, alpha_names, points=DENSE_POINTS):
-    """Regular grid over the domain, ``(points^m, m)``."""
+    """Grid over the domain: regular, ``(points^m, m)``, up to :data:`MAX_SURVEY_POINTS`.
+
+    Parameters
+    ----------
+    domain : dict
+        ``name -> (low, high)`` of every scheduling variable.
+    alpha_names : sequence of str
+        The scheduling variables (m of them), in the order of the columns.
+    points : int
+        Points per axis asked for; lowered to ``floor(MAX_SURVEY_POINTS^(1/m))`` when
+        ``points^m`` would exceed :data:`MAX_SURVEY_POINTS`. Where even
+        :data:`MIN_AXIS_POINTS` per axis would, the grid is :data:`MAX_SURVEY_POINTS`
+        uniform points drawn with a fixed seed (the same on every call) and the box centre.
+    """
+    m = len(alpha_names)
+    if points ** m > MAX_SURVEY_POINTS:
+        points = int(MAX_SURVEY_POINTS ** (1.0 / m) + 1e-9)
+    if points < MIN_AXIS_POINTS:
+        low = np.array([domain[a][0] for a in alpha_names], dtype=float)
+        high = np.array([domain[a][1] for a in alpha_names], dtype=float)
+        unit = np.random.default_rng(0).random((MAX_SURVEY_POINTS - 1, m))
+        return np.vstack([(low + high) / 2, low + unit * (high - low)])
     axes = [np.linspace(*domain[a], points) for a in alpha_names]
     mesh = np.meshgrid(*axes, indexing="ij")
     return np.column_stack([g.ravel() for g in mesh])
@@ -61,6 +92,8 @@ def survey_grid(domain, alpha_names, steady_alpha=None, points=DENSE_POINTS):
     if len(alpha_names) == 2:
         inside = inside_hull_2d(steady_alpha / spans, grid / spans, tol=HULL_TOL)
         return grid if inside is None else grid[inside]
+    if len(alpha_names) > MAX_DELAUNAY_DIM:
+        return grid[_inside_hull_lp(steady_alpha / spans, grid / spans)]
     from scipy.spatial import Delaunay, QhullError
     try:
         hull = Delaunay(steady_alpha / spans)
@@ -72,6 +105,34 @@ def survey_grid(domain, alpha_names, steady_alpha=None, points=DENSE_POINTS):
 
 #: Distance within which a grid point counts as inside the steady hull (normalised).
 HULL_TOL = 1e-9
+
+#: Most scheduling variables triangulated with qhull; a Delaunay triangulation grows
+#: exponentially with the dimension, so more variables test hull membership by linear
+#: programming, one small LP per grid point.
+MAX_DELAUNAY_DIM = 5
+
+
+def _inside_hull_lp(points, queries):
+    """Whether each query is a convex combination of *points* (within :data:`HULL_TOL`).
+
+    Parameters
+    ----------
+    points : numpy.ndarray
+        ``(k, m)`` hull points (normalised).
+    queries : numpy.ndarray
+        ``(q, m)`` points to test (normalised).
+    """
+    from scipy.optimize import linprog
+    k = len(points)
+    a_eq = np.vstack([points.T, np.ones((1, k))])
+    inside = np.zeros(len(queries), dtype=bool)
+    for i, q in enumerate(queries):
+        # feasibility of lambda >= 0, sum lambda = 1, points^T lambda = q, with slack HULL_TOL
+        res = linprog(np.zeros(k), A_ub=np.vstack([a_eq[:-1], -a_eq[:-1]]),
+                      b_ub=np.concatenate([q + HULL_TOL, -(q - HULL_TOL)]),
+                      A_eq=a_eq[-1:], b_eq=[1.0], bounds=(0, None), method="highs")
+        inside[i] = res.status == 0
+    return inside
 
 
 def inside_hull_2d(points, queries, tol=HULL_TOL):

@@ -23,10 +23,52 @@ would be separated by ``_``). ``_x`` cannot occur in a paper-style name, so no t
 Runtime module: standard library and numpy only (vendored into FMUs).
 """
 
+import math
+
 import numpy as np
 
 from ..data.names import name_problem
 from . import polynomial
+
+
+#: Highest manifold polynomial degree accepted (the paper uses 4, ``--cv-order`` tries 1..7).
+#: An unbounded order would let a model file allocate memory for hours (em_order 1e5).
+MAX_EM_ORDER = 10
+
+#: Most manifold coefficients per variable, ``C(em_order + m, m)`` with m inputs (1001 is
+#: order 10 with 4 inputs); bounds the exponent table for many inputs as well.
+MAX_EM_TERMS = 1001
+
+#: Most names per role (states, inputs, outputs); the dynamic coefficients grow as n² m.
+MAX_ROLE_NAMES = 32
+
+
+def size_problems(n_states, n_inputs, n_outputs, em_order):
+    """Problems with the size of a model (roles and manifold order), before anything is built.
+
+    Parameters
+    ----------
+    n_states, n_inputs, n_outputs : int
+        Number of names of each role.
+    em_order : int
+        Manifold polynomial degree (already known to be an integer >= 0).
+
+    Returns
+    -------
+    list of str
+        Empty when every size is within :data:`MAX_ROLE_NAMES`, :data:`MAX_EM_ORDER` and
+        :data:`MAX_EM_TERMS`.
+    """
+    found = [f"{field} has {count} names; expected at most {MAX_ROLE_NAMES}"
+             for field, count in (("states", n_states), ("inputs", n_inputs),
+                                  ("outputs", n_outputs)) if count > MAX_ROLE_NAMES]
+    if em_order > MAX_EM_ORDER:
+        found.append(f"em_order is {em_order}; expected at most {MAX_EM_ORDER}")
+    elif n_inputs <= MAX_ROLE_NAMES and math.comb(em_order + n_inputs, n_inputs) > MAX_EM_TERMS:
+        found.append(f"em_order {em_order} with {n_inputs} inputs needs "
+                     f"{math.comb(em_order + n_inputs, n_inputs)} manifold coefficients per "
+                     f"variable; expected at most {MAX_EM_TERMS}")
+    return found
 
 
 class Structure:

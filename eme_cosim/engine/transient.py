@@ -493,6 +493,11 @@ class TransientSimulator:
         self._outputs = None
 
 
+#: Most internal steps one :func:`simulate` call takes (about 20 min of CPU at ~0.13 ms a
+#: step): a CSV whose time column spans 1e7 s would otherwise run for days without a word.
+MAX_TRANSIENT_STEPS = 10_000_000
+
+
 def simulate(engine, time_s, W_f, A_n, dt_max_s=0.01, interp="zoh", progress=None,
              method="ab2"):
     """Transient response to sampled input histories.
@@ -534,6 +539,14 @@ def simulate(engine, time_s, W_f, A_n, dt_max_s=0.01, interp="zoh", progress=Non
                              f"expected strictly increasing time")
     sim = TransientSimulator(engine, float(wf[0]), float(an[0]), dt_max_s=dt_max_s,
                              method=method)
+    with np.errstate(over="ignore"):    # an infinite count is refused just below
+        total = float(np.sum(np.maximum(1.0, np.ceil(steps / sim.dt_max_s - 1e-9))))
+    if not total <= MAX_TRANSIENT_STEPS:
+        k = int(np.argmax(steps))
+        raise InputDataError(
+            f"time_s: {total:.3g} internal steps of at most {sim.dt_max_s:.3g} s needed (span "
+            f"{t[-1] - t[0]:.6g} s, largest interval {steps[k]:.6g} s at rows {k + 1}-{k + 2}); "
+            f"expected at most {MAX_TRANSIENT_STEPS} (use a larger dt_max or split the path)")
     out = {name: np.empty(t.size) for name in OUTPUTS}
     row = sim.outputs
     for name in OUTPUTS:

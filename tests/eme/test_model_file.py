@@ -234,13 +234,13 @@ def test_many_inputs_are_bounded():
     with pytest.raises(ModelFileError, match="em_order 2 with 8 inputs needs 45 manifold"):
         data["em_order"] = 2
         data["inputs"] = [f"u{i}" for i in range(8)]
-        from eme_cosim.eme import model_file
-        old = model_file.MAX_EM_TERMS
-        model_file.MAX_EM_TERMS = 44
+        from eme_cosim.eme import structure
+        old = structure.MAX_EM_TERMS
+        structure.MAX_EM_TERMS = 44
         try:
             model_from_dict(data)
         finally:
-            model_file.MAX_EM_TERMS = old
+            structure.MAX_EM_TERMS = old
 
 
 @pytest.mark.parametrize("points,fragment", [
@@ -338,3 +338,15 @@ def test_units_of_other_variables_are_refused_and_hostile_keys_named():
     data["units"]["T t4*/"] = "K"
     with pytest.raises(ModelFileError, match=r"units key \d+ is 'T t4\*/'"):
         model_from_dict(data)
+
+
+@pytest.mark.parametrize("order", [11, 10 ** 6])
+def test_em_order_is_bounded_when_built_in_python(order):
+    """EMEModel(...) built directly (not from a file) used to accept em_order 1e6 and build
+    its exponent table for minutes; the same size rule as the file loader refuses it at once."""
+    from eme_cosim.eme.structure import MAX_EM_ORDER
+    with pytest.raises(ModelFileError) as info:
+        EMEModel(states=["n_HC", "n_LC"], inputs=["W_f", "A_n"], outputs=["n_HC", "n_LC"],
+                 alpha=["n_LC", "A_n"], em_order=order, em_coefficients={},
+                 dynamic_coefficients={}, domain={"n_LC": [0.0, 1.0], "A_n": [0.0, 1.0]})
+    assert info.value.problems == [f"em_order is {order}; expected at most {MAX_EM_ORDER}"]

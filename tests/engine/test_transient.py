@@ -276,6 +276,30 @@ def test_simulate_rejects_unsorted_time(engine):
         engine.simulate([0.0, 0.02, 0.01], [2.0] * 3, [0.29] * 3)
 
 
+@pytest.mark.parametrize("span_s", [9.9e6, 1e300])
+def test_a_huge_time_span_is_refused_before_stepping(engine, span_s):
+    """A CSV spanning 9.9e6 s passed the reader and `ncl simulate` then took ~1e9 steps
+    (days); the step count is now bounded up front, and the message names the span."""
+    from eme_cosim.engine.transient import MAX_TRANSIENT_STEPS
+    with pytest.raises(InputDataError, match=f"expected at most {MAX_TRANSIENT_STEPS}") as info:
+        engine.simulate([0.0, 1.0, span_s], [2.0] * 3, [0.29] * 3)
+    assert f"{span_s:.6g} s" in str(info.value)
+
+
+def test_the_step_bound_admits_its_limit(engine):
+    """Exactly MAX_TRANSIENT_STEPS steps are allowed: checked on the count, not run."""
+    from eme_cosim.engine import transient
+    old = transient.MAX_TRANSIENT_STEPS
+    transient.MAX_TRANSIENT_STEPS = 3
+    try:
+        table = engine.simulate([0.0, 0.01, 0.02, 0.03], [2.0] * 4, [0.29] * 4)
+        assert len(table["time"]) == 4
+        with pytest.raises(InputDataError, match="4 internal steps"):
+            engine.simulate([0.0, 0.01, 0.02, 0.03, 0.04], [2.0] * 5, [0.29] * 5)
+    finally:
+        transient.MAX_TRANSIENT_STEPS = old
+
+
 @pytest.mark.parametrize("w_f_end", [0.5, 1.0])
 def test_transient_leaving_the_maps_is_a_clear_error(engine, w_f_end):
     """A deceleration far below the rectangle would need the maps beyond their grids."""
