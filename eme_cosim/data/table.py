@@ -6,6 +6,7 @@ naming the file, column, row (1-based data row, header excluded) and value:
 
 - the file is UTF-8 text (a UTF-8 byte-order mark is accepted and dropped); UTF-16, Latin-1
   or binary files (an FMU given as a CSV) are refused;
+- the file is at most :data:`MAX_CSV_BYTES` long (checked before it is read);
 - the CSV syntax is strict: an unterminated quote or a cell over :data:`MAX_CELL_CHARS`
   characters is an error naming the line, every row has as many cells as the header;
 - header names are distinct variable names (:mod:`.names`; the ``<fmu>.<output>`` columns of
@@ -33,6 +34,11 @@ from .names import NAME_RULE, name_problem, shown
 #: Longest cell accepted [characters] (the csv module's default field limit, stated here so
 #: the message can name it).
 MAX_CELL_CHARS = 131072
+
+#: Largest CSV file read [bytes] (1 GiB: ~15 million rows of five columns). Reading keeps
+#: the text and every cell in memory (about 5 times the file size at peak), so a larger or
+#: endless file (a device, a mistaken log) would exhaust memory instead of being refused.
+MAX_CSV_BYTES = 1 << 30
 
 #: Largest time magnitude accepted [s] (about 116 days). Engine records last hours; a larger
 #: value is a unit or format mistake (milliseconds, epoch timestamps) and would make a
@@ -144,7 +150,10 @@ def read_table(path, required=(), nonnegative=(), time_column=None, min_rows=1):
 def _csv_rows(path):
     """``(line number, cells)`` of every non-blank row of the UTF-8 CSV file *path*."""
     with open(path, "rb") as handle:
-        raw = handle.read()
+        raw = handle.read(MAX_CSV_BYTES + 1)   # bounded even where the size is unknown (a FIFO)
+    if len(raw) > MAX_CSV_BYTES:
+        raise InputDataError(f"{path}: larger than {MAX_CSV_BYTES} bytes; expected a CSV file of "
+                             f"at most {MAX_CSV_BYTES} bytes (split the record)")
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:

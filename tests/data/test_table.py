@@ -158,3 +158,45 @@ def test_fast_column_path_agrees_with_the_number_grammar(tmp_path, cell):
     else:
         with pytest.raises(InputDataError, match="is not a number"):
             read_table(path, required=["x"])
+
+
+def test_a_file_over_the_size_limit_is_refused_before_parsing(tmp_path, monkeypatch):
+    """No limit existed: a multi-gigabyte (or endless) file was read whole into memory."""
+    from eme_cosim.data import table
+    path = tmp_path / "big.csv"
+    path.write_text("time,W_f\n" + "".join(f"{i},2.0\n" for i in range(100)))
+    size = path.stat().st_size
+    monkeypatch.setattr(table, "MAX_CSV_BYTES", size)
+    assert read_table(path).n_rows == 100                    # exactly at the limit: read
+    monkeypatch.setattr(table, "MAX_CSV_BYTES", size - 1)
+    with pytest.raises(InputDataError, match=f"larger than {size - 1} bytes"):
+        read_table(path)
+
+
+def test_an_endless_stream_is_refused_not_read_forever(tmp_path, monkeypatch):
+    """A FIFO has no size: reading stops one byte past the limit."""
+    import os
+    import threading
+    from eme_cosim.data import table
+    monkeypatch.setattr(table, "MAX_CSV_BYTES", 1000)
+    fifo = tmp_path / "stream.csv"
+    os.mkfifo(fifo)
+    stop = threading.Event()
+
+    def feed():
+        try:
+            with open(fifo, "w") as handle:
+                handle.write("time,W_f\n")
+                while not stop.is_set():
+                    handle.write("1,2\n" * 64)
+        except BrokenPipeError:
+            pass
+
+    writer = threading.Thread(target=feed, daemon=True)
+    writer.start()
+    try:
+        with pytest.raises(InputDataError, match="larger than 1000 bytes"):
+            read_table(fifo)
+    finally:
+        stop.set()
+    writer.join(5)
