@@ -67,7 +67,7 @@ class NclSlave(Fmi2Slave):
         package = config["package"]
         self._rt = importlib.import_module(package + ".fmu_runtime")
         type(self)._runtime = self._rt
-        self._rt.require_packages(("numpy", "scipy"))
+        self._rt.require_packages(("numpy",))
         engine_pkg = importlib.import_module(package + ".engine")
         self._turbofan_module = importlib.import_module(package + ".engine.turbofan")
         self._ambient = importlib.import_module(package + ".engine.ambient")

@@ -1,6 +1,6 @@
 """Reference nonlinear component-level (NCL) engine models: thermo, maps, components, solver.
 
-Self-contained for vendoring into FMU resources: relative imports only; numpy, scipy and the
+Self-contained for vendoring into FMU resources: relative imports only; numpy and the
 standard library besides ``..errors`` and ``..data``.
 
 - :func:`load_turbofan` / :class:`Turbofan`: the two-spool mixed-exhaust reference engine

@@ -26,7 +26,6 @@ import bisect
 import pathlib
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 from ..data.json_file import (axis_problem, data_file_error, number_problem, read_json,
                               table_problem)
@@ -42,11 +41,65 @@ _H = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
                [-3.0, 3.0, -2.0, -1.0], [2.0, -2.0, 1.0, 1.0]])
 
 
+def _pchip_node_slopes(x, f, axis):
+    """Node derivatives of the monotone PCHIP interpolant of *f* along *axis* (numpy only).
+
+    Fritsch-Carlson slopes with the weighted harmonic mean inside and the three-point
+    one-sided formula at the ends, as SciPy's ``PchipInterpolator`` (identical bits:
+    ``PchipInterpolator(x, f, axis).derivative()(x)``, tested). Written out so the engine,
+    vendored into the NCL FMU, needs no SciPy in the importer's Python: SciPy's clean-up
+    during ``Py_Finalize`` crashed C hosts at exit (docs/pythonfmu_defects.md, item 7).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Strictly increasing node coordinates along *axis*.
+    f : numpy.ndarray
+        Node values.
+    axis : int
+        Axis of *f* that *x* runs along.
+    """
+    f = np.moveaxis(np.asarray(f, dtype=float), axis, 0)
+    x = np.asarray(x, dtype=float)
+    shape = (-1,) + (1,) * (f.ndim - 1)
+    h = np.diff(x).reshape(shape)
+    m = np.diff(f, axis=0) / h
+    if len(x) == 2:
+        d = np.empty_like(f); d[0] = m[0]; d[1] = m[0]
+    else:
+        w1 = 2 * h[1:] + h[:-1]
+        w2 = h[1:] + 2 * h[:-1]
+        sm = np.sign(m)
+        flat = (sm[1:] != sm[:-1]) | (m[1:] == 0) | (m[:-1] == 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            whmean = (w1 / m[:-1] + w2 / m[1:]) / (w1 + w2)
+        d = np.zeros_like(f)
+        d[1:-1] = np.where(flat, 0.0, 1.0 / np.where(flat, 1.0, whmean))
+        d[0] = _edge(h[0], h[1], m[0], m[1])
+        d[-1] = _edge(h[-1], h[-2], m[-1], m[-2])
+    # the last node's slope as the derivative of the last cubic at its right end (how
+    # scipy's PPoly evaluates a breakpoint of the last interval)
+    hl = h[-1]
+    t = (d[-2] + d[-1] - 2 * m[-1]) / hl
+    c0 = t / hl
+    c1 = (m[-1] - d[-2]) / hl - t
+    last = d[-2] + (2 * c1) * hl + (3 * c0) * (hl * hl)
+    d = d.copy(); d[-1] = last
+    return np.moveaxis(d, 0, axis)
+
+def _edge(h0, h1, m0, m1):
+    """End-node PCHIP slope from the two end intervals (widths h, secant slopes m)."""
+    d = ((2 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+    d = np.where(np.sign(d) != np.sign(m0), 0.0, d)
+    big = (np.sign(m0) != np.sign(m1)) & (np.abs(d) > 3.0 * np.abs(m0))
+    return np.where((np.sign(d) == np.sign(m0)) & big, 3.0 * m0, d)
+
+
 def _node_derivatives(x, y, f):
     f = np.asarray(f, dtype=float)
-    fx = PchipInterpolator(x, f, axis=0).derivative()(x)
-    fy = PchipInterpolator(y, f, axis=1).derivative()(y)
-    fxy = PchipInterpolator(y, fx, axis=1).derivative()(y)
+    fx = _pchip_node_slopes(x, f, 0)
+    fy = _pchip_node_slopes(y, f, 1)
+    fxy = _pchip_node_slopes(y, fx, 1)
     return f, fx, fy, fxy
 
 

@@ -155,7 +155,7 @@ def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None, flight_inputs=False):
                               f"NCL_turbofan_{tag}", input_limits=INPUT_LIMITS,
                               flight_limits=flight_limits, flight_inputs=flight_inputs)
     return _build(script, f"ncl_slave_{tag}", f"emecosim_ncl_{tag}", files, dict(data),
-                  interface, content, out_path, {"models_dir": "models"}, needs_scipy=True)
+                  interface, content, out_path, {"models_dir": "models"}, needs_scipy=False)
 
 
 def _build(script, module_name, package_name, package_entries, data_entries, interface,

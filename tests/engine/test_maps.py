@@ -107,3 +107,53 @@ def test_surge_margin_zero_on_surge_line():
     comp.size(st, 3.8, 0.86, 10000.0)
     _, _, sm, _ = comp.run(st, 9500.0, comp.map.rline_stall)
     assert sm == pytest.approx(0.0, abs=1e-10)
+
+
+def _pchip_cases():
+    rng = np.random.default_rng(7)
+    for trial in range(300):
+        nx, ny = (int(v) for v in rng.integers(2, 12, 2))
+        x = np.cumsum(rng.random(nx) + 0.05)
+        y = np.cumsum(rng.random(ny) + 0.05)
+        f = rng.standard_normal((nx, ny))
+        if trial % 3 == 0:                      # monotone along x
+            f = np.cumsum(np.abs(f), axis=0)
+        if trial % 5 == 0:                      # flat stretches (zero secants)
+            f[rng.random(f.shape) < 0.3] = 0.0
+        yield x, y, f
+
+
+def test_pchip_node_slopes_equal_scipy_bit_for_bit():
+    """The numpy PCHIP slopes replace scipy's PchipInterpolator (so the vendored engine needs
+    no scipy); every node derivative is the same double, on random, monotone and flat data
+    and on every committed map."""
+    from scipy.interpolate import PchipInterpolator
+
+    from eme_cosim.engine.maps import _pchip_node_slopes
+    cases = list(_pchip_cases())
+    maps = sorted((pathlib.Path(__file__).parents[2] / "models" / "maps").glob("*.json"))
+    for path in maps:
+        data = json.loads(path.read_text())
+        axes = [k for k, v in data.items() if isinstance(v, list) and np.ndim(v) == 1]
+        for table in (np.asarray(v, dtype=float) for v in data.values()
+                      if isinstance(v, list) and np.ndim(v) == 2):
+            cases.append((np.asarray(data[axes[0]], dtype=float),
+                          np.asarray(data[axes[1]], dtype=float), table))
+    assert len(maps) == 7 and len(cases) > 300 + 7 * 2
+    for x, y, f in cases:
+        for axis, nodes in ((0, x), (1, y)):
+            expected = PchipInterpolator(nodes, f, axis=axis).derivative()(nodes)
+            assert np.array_equal(_pchip_node_slopes(nodes, f, axis), expected)
+
+
+def test_the_engine_runs_without_scipy():
+    """The NCL FMU vendors engine/: loading it and solving must not import scipy (whose
+    clean-up in Py_Finalize crashed C hosts at exit)."""
+    import subprocess
+    import sys
+    code = ("import sys; from eme_cosim.engine import load_turbofan; e = load_turbofan(); "
+            "e.steady_state(2.0, 0.29); sim = e.transient(2.0, 0.29); sim.step(2.1, 0.29, 0.05); "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=120)
+    assert out.stdout.strip() == "[]", out.stdout

@@ -292,13 +292,13 @@ def python_host(tmp_path_factory):
     return out, libpython
 
 
-@pytest.mark.parametrize("kind", ["python_eme"])
+@pytest.mark.parametrize("kind", ["python_eme", "ncl"])
 def test_c_host_with_libpython_exits_cleanly(python_host, kind, request, tmp_path):
     """A C host that returns from main after fmi2FreeInstance exits with status 0, every
     time (the guard layer releases pythonfmu's interpreter holder before its exit-time
-    destructor would read freed memory). Not the NCL FMU: there Py_Finalize of the
-    interpreter pythonfmu started crashes now and then in scipy's clean-up
-    (docs/pythonfmu_defects.md, item 7)."""
+    destructor would read freed memory). The NCL FMU crashed in about 6 of 10 runs, in
+    scipy's clean-up during Py_Finalize (docs/pythonfmu_defects.md, item 7); its engine
+    now needs no scipy (numpy PCHIP slopes), and exits cleanly too."""
     import os
     import zipfile
 
