@@ -340,24 +340,58 @@ def atomic_dir(path, kind, label="--out"):
         raise
 
 
+#: ``renameat2`` flag swapping two paths atomically (Linux >= 3.15, glibc >= 2.28).
+_RENAME_EXCHANGE = 2
+
+
+def _exchange(a, b):
+    """Swap the folders *a* and *b* in one step; False where the system cannot."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):     # not Linux/glibc: the two-rename fallback
+        return False
+    renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                          ctypes.c_uint]
+    at_fdcwd = -100
+    done = renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), _RENAME_EXCHANGE)
+    return done == 0      # EINVAL (file system without exchange), ENOENT (b vanished): fall back
+
+
 def _install_dir(fresh, path, label):
-    """Rename *fresh* to *path*, first moving aside an existing folder that carries our marker."""
+    """Put *fresh* at *path*; an existing folder carrying our marker is swapped out whole.
+
+    Where the system can (Linux ``renameat2(RENAME_EXCHANGE)``) the old and the new folder
+    trade places in one step, so a reader sees the old or the new report, never neither;
+    elsewhere the old folder is first renamed aside (a brief moment without *path*).
+    """
     import shutil
 
-    for _ in range(100):
-        try:
-            os.rename(fresh, path)  # succeeds onto a missing or empty folder
-            return
-        except OSError:
-            if not path.exists():
-                continue
-        check_output_dir(path, label)
-        old = pathlib.Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old",
-                                            dir=path.parent))
-        try:
-            os.rename(path, old / "previous")
-        except FileNotFoundError:  # another process moved it first
-            pass
-        shutil.rmtree(old, ignore_errors=True)
+    aside = []      # previous reports moved out of the way, deleted once the new one is in
+    try:
+        for _ in range(100):
+            try:
+                os.rename(fresh, path)  # succeeds onto a missing or empty folder
+                return
+            except OSError:
+                if not path.exists():
+                    continue
+            check_output_dir(path, label)
+            if _exchange(fresh, path):
+                aside.append(fresh)     # now holds the previous report
+                return
+            old = pathlib.Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old",
+                                                dir=path.parent))
+            aside.append(old)
+            try:
+                os.rename(path, old / "previous")
+            except FileNotFoundError:  # another process moved it first
+                pass
+    finally:
+        for folder in aside:
+            shutil.rmtree(folder, ignore_errors=True)
     raise OSError(f"{label} {str(path)!r}: could not install the new folder (another process "
                   f"keeps replacing it)")

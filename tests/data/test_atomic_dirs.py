@@ -49,7 +49,12 @@ def test_check_output_dir_accepts_new_empty_and_marked_folders_only(tmp_path):
         link.unlink()
 
 
-def test_concurrent_report_folders_each_install_whole(tmp_path):
+@pytest.mark.parametrize("exchange", [True, False], ids=["renameat2", "two-renames"])
+def test_concurrent_report_folders_each_install_whole(tmp_path, monkeypatch, exchange):
+    """Also with the fallback for systems without renameat2 (old folder renamed aside)."""
+    if not exchange:
+        from eme_cosim.data import atomic
+        monkeypatch.setattr(atomic, "_exchange", lambda a, b: False)
     out = tmp_path / "report"
     errors = []
     start = threading.Barrier(4)
@@ -72,6 +77,45 @@ def test_concurrent_report_folders_each_install_whole(tmp_path):
     contents = {(out / f"file{j}.txt").read_text() for j in range(20)}
     assert len(contents) == 1                        # one writer's folder, never a mix
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+
+
+def test_a_replaced_report_folder_never_disappears(tmp_path):
+    """The old folder was renamed aside before the new one took its place, so a reader could
+    briefly find no report at all; now the two trade places in one renameat2 exchange."""
+    from eme_cosim.data import atomic
+    out = tmp_path / "report"
+    with atomic_dir(out, "test") as work:
+        (work / "index.html").write_text("0")
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    (tmp_path / "a" / "in_a").write_text("")
+    if not atomic._exchange(tmp_path / "a", tmp_path / "b"):
+        pytest.skip("this system cannot exchange two paths (renameat2)")
+    assert (tmp_path / "b" / "in_a").exists() and not (tmp_path / "a" / "in_a").exists()
+    (tmp_path / "b" / "in_a").unlink()
+    (tmp_path / "a").rmdir()
+    (tmp_path / "b").rmdir()
+    stop = threading.Event()
+    seen = {"missing": 0, "reads": 0}
+
+    def reader():
+        while not stop.is_set():
+            seen["reads"] += 1
+            if not (out / "index.html").exists():
+                seen["missing"] += 1
+
+    watcher = threading.Thread(target=reader)
+    watcher.start()
+    try:
+        for k in range(1, 60):
+            with atomic_dir(out, "test") as work:
+                (work / "index.html").write_text(str(k))
+    finally:
+        stop.set()
+        watcher.join()
+    assert (out / "index.html").read_text() == "59"
+    assert seen["reads"] > 100 and seen["missing"] == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]   # old folders removed
 
 
 def test_first_non_finite_names_the_field():
