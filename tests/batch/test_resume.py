@@ -71,7 +71,7 @@ def test_output_folder_of_another_kind_is_refused(write_study, tmp_path, capsys)
 
 
 def test_failed_cases_count_as_done_unless_retried(write_study, tmp_path, capsys):
-    study = write_study(scales="[1.0, 1.5]")   # x1.5: path3 leaves the models' range
+    study = write_study(scales="[1.0, 1.5]", stop=2.0)   # x1.5: path3 leaves the range
     out = tmp_path / "out"
     assert main(["batch", str(study), "--out", str(out), "--scheduler", "serial"]) == 0
     assert "16 cases: 0 already done, 16 run (4 failed)" in capsys.readouterr().out
