@@ -6,6 +6,10 @@ extracts and instantiates each FMU once per thread (a ``threading.local`` cache:
 instance is never shared between threads) and calls ``fmi2Reset`` between cases, so the
 cost of loading an FMU (0.8 s for the NCL FMU) is paid once per worker, not per case.
 A case on a reset instance gives bit-identical results to one on a fresh instance (tests).
+The FMUs are driven by :func:`eme_cosim.cosim.direct.run_grid` (the harness's input mapping,
+direct fmi2 calls on preallocated arrays: the harness's results bit for bit, at about a
+tenth of fmpy's per-call cost); ``closed-loop`` scenarios run
+:func:`eme_cosim.cosim.closed_loop.run_closed_loop` with each FMU as the plant.
 
 FMUs travel as bytes when the job says so (a scheduler on another machine: no shared file
 system); each worker process writes them once to its own temporary folder. A case that
