@@ -8,7 +8,7 @@ unique module name (pythonfmu issue 228) and puts beside it, in ``resources/``:
 - ``model.json``: the EME model file,
 - the vendored package (``errors``, ``data``, ``eme``, ``fmu_runtime``) under a unique name.
 
-Behaviour (README "FMUs and the validation harness"):
+Behaviour (docs/fmu.md):
 
 - initialisation: at exit_initialization_mode the state settles on the model's steady state
   for the inputs held then, so constant inputs give constant outputs;
@@ -22,7 +22,7 @@ Behaviour (README "FMUs and the validation harness"):
   variables leaving the domain by more than ``DOMAIN_MARGIN``, a step needing more than
   ``fmu_runtime.MAX_SUBSTEPS`` internal steps and bad parameter values are logged as errors
   (never raised); the guard layer (``native/pythonfmu_shim.c``) turns such a call into
-  fmi2Error (README "FMU error policy"); the state is kept unchanged. Inside the margin the
+  fmi2Error (docs/fmu.md, "FMU error policy"); the state is kept unchanged. Inside the margin the
   model extrapolates with a warning (the EME domain policy);
 - fmi2GetFMUstate/SetFMUstate save and restore the whole state (states, inputs,
   coefficients, warnings already given) as plain JSON-able data, so pythonfmu's

@@ -16,7 +16,7 @@ numpy and relative imports. It holds what both slaves do the same way:
 
 A value or step the slave refuses is logged as an error and never raised: the FMU's guard
 layer (``native/pythonfmu_shim.c``) turns a call during which an error was logged into
-fmi2Error, as the native FMU returns (README "FMU error policy").
+fmi2Error, as the native FMU returns (docs/fmu.md, "FMU error policy").
 """
 
 import json

@@ -8,7 +8,7 @@ unique module name (pythonfmu issue 228) and puts beside it, in ``resources/``:
 - ``models/engine`` and ``models/maps``: the engine definition and component maps,
 - the vendored package (``errors``, ``data``, ``engine``, ``fmu_runtime``) under a unique name.
 
-Behaviour (README "FMUs and the validation harness"):
+Behaviour (docs/fmu.md):
 
 - initialisation: at exit_initialization_mode the engine settles on the steady state of the
   inputs held then (``engine.transient``, which polishes it to an equilibrium of the
@@ -30,7 +30,7 @@ Behaviour (README "FMUs and the validation harness"):
 - bad inputs (not finite, negative, outside the engine's hard input limits), a step needing
   more than ``fmu_runtime.MAX_SUBSTEPS`` internal steps, bad parameter values and solver
   failures are logged as errors (never raised); the guard layer (``native/pythonfmu_shim.c``)
-  turns such a call into fmi2Error (README "FMU error policy"); the state is restored to the
+  turns such a call into fmi2Error (docs/fmu.md, "FMU error policy"); the state is restored to the
   start of the step, so fmi2SetFMUstate or fmi2Reset can continue;
 - flight condition ``H`` [m], ``Ma``, ``dT_ISA`` [K]: fixed parameters (default 0, SLS) set
   before initialisation, or, in an FMU exported with ``--flight-inputs``, inputs read at the

@@ -10,8 +10,8 @@ from ..data.locations import models_dir
 
 EXAMPLE = '''\
 # eme-cosim batch study (TOML). Run:  eme-cosim batch {name} --out results/
-# Relative paths start at this file's folder. Every key is documented in README.md
-# ("Batch studies"); an unknown key, a missing file or an empty axis is refused with the
+# Relative paths start at this file's folder. Every key is documented in eme-cosim's
+# docs/batch.md ("The study file"); an unknown key, a missing file or an empty axis is refused with the
 # full list of problems before anything runs.
 
 [study]

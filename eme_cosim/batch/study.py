@@ -6,7 +6,7 @@ the fly, or ``builtin = "ncl"``), its scenarios (``[scenarios.NAME]``, kinds in
 ``values``, a ``range`` or seeded ``random`` draws, applied to a ``target``), the metrics
 per case (``[metrics]``) and the outputs to keep (``[outputs]``). The cases are the
 Cartesian product of the scenarios and every axis, in file order; case ``c000000`` is the
-first. README "Batch studies" documents every key; ``eme-cosim batch --example FILE``
+first. docs/batch.md ("The study file") documents every key; ``eme-cosim batch --example FILE``
 writes a commented example.
 
 :func:`load_study` reads and validates a file and raises one

@@ -47,7 +47,7 @@ def register(subparsers):
     p = subparsers.add_parser(
         "batch", help="run a study of many co-simulation cases (Dask)",
         description="Run every case of a study file (FMUs, scenarios, parameter axes, "
-        "metrics; README 'Batch studies') on Dask and write DIR/cases.parquet (one row per "
+        "metrics; docs/batch.md) on Dask and write DIR/cases.parquet (one row per "
         "case: case, axis values, status, wall_s, metrics), the kept time series "
         "(DIR/series/) and DIR/index.html. Finished cases are written as they come; Ctrl-C "
         "stops cleanly keeping them and --resume completes the study.")

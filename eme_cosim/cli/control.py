@@ -7,7 +7,7 @@ def register(subparsers):
     """Add the ``control`` command family and ``closed-loop``."""
     p = subparsers.add_parser(
         "control", help="design a gain-scheduled controller on an EME; list the scenarios",
-        description="Closed-loop control designed on the EME (issue 10): see README 'Control'.")
+        description="Closed-loop control designed on the EME (issue 10): see docs/control.md.")
     sub = p.add_subparsers(dest="control_command", metavar="SUBCOMMAND")
     sub.required = True
     d = sub.add_parser(

@@ -9,7 +9,7 @@ def register(subparsers):
     p = subparsers.add_parser(
         "paths", help="write a standard input path (time, W_f, A_n) to CSV",
         description="Write a standard input path as CSV with columns time [s], W_f [kg/s], "
-        "A_n [m^2]. See README for each path's definition.")
+        "A_n [m^2]. docs/cli.md (\"Standard input paths\") defines each path.")
     p.add_argument("name", choices=PATH_NAMES + ("local-steps",), help="path name")
     p.add_argument("--out", required=True, help="output CSV file")
     bounded(p, "--dt", float, *PATH_DT_S, 0.01, "sample interval [s] (default 0.01)", "s")

@@ -117,7 +117,7 @@ class FmuRunner:
         FMI instance name (default the file stem).
     logging_on : bool
         FMI debug logging. Every eme-cosim FMU delivers errors and warnings either way
-        (README "FMU error policy"); it adds the debug messages.
+        (docs/fmu.md, "FMU error policy"); it adds the debug messages.
 
     Attributes
     ----------

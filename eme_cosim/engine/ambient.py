@@ -13,7 +13,7 @@ dependency there would make the FMU fail to load wherever ``ambiance`` is not in
 216.65 K to 20 km), so the formulae below are short; ``tests/engine/test_ambient.py`` checks
 them against ``ambiance`` (a test dependency) and against the published table values.
 
-The operating envelope (:data:`ENVELOPE`, documented in README "Flight envelope") is an
+The operating envelope (:data:`ENVELOPE`, documented in docs/envelope.md) is an
 AGTF30-like box, H 0-12 km, Ma 0-0.8, dT_ISA -30..+30 K, cut by two lines:
 
 - ceiling line (minimum Mach): ``Ma >= 0.4 (H - 3 km) / 9 km`` above 3 km (a transport

@@ -6,8 +6,8 @@ runtime package (:mod:`.vendor`), ``interface.json`` (:mod:`.interface`), ``slav
 the model or engine data files; pythonfmu packs them; :func:`.model_description.replace_in_fmu`
 writes the full modelDescription (units, InitialUnknowns, content-derived GUID);
 :func:`add_guard_layer` puts the compiled guard layer ``fmu_src/native/pythonfmu_shim.c`` in
-front of pythonfmu's library (the FMI error policy pythonfmu 0.7 lacks, README "FMU error
-policy"); and fmpy's validator must find no problem, else :class:`FMUBuildError`. The FMU is
+front of pythonfmu's library (the FMI error policy pythonfmu 0.7 lacks, docs/fmu.md
+"FMU error policy"); and fmpy's validator must find no problem, else :class:`FMUBuildError`. The FMU is
 built and validated under a temporary name beside the output and renamed to it only then
 (:func:`eme_cosim.data.atomic.atomic_path`): a failed build leaves an existing FMU as it was
 and no partial file; an output path that is a directory is refused.
@@ -165,7 +165,7 @@ def _build(script, module_name, package_name, package_entries, data_entries, int
     interface = dataclasses.replace(interface, description=interface.description + (
         f". Runs in the importer's process on its Python 3 (pythonfmu), which needs numpy"
         f"{' and scipy' if needs_scipy else ''} installed; Linux binary guarded "
-        f"(README \"FMU error policy\")"))
+        f"(eme-cosim docs/fmu.md \"FMU error policy\")"))
     with atomic_path(out_path) as partial, \
             tempfile.TemporaryDirectory(prefix="emecosim_fmu_") as tmp:
         tmp = pathlib.Path(tmp)
@@ -251,7 +251,7 @@ SERIALIZED_HEADER_BYTES = 32
 SERIALIZED_STATE_MAGIC = (0x454D5053).to_bytes(4, "little")
 
 #: The platform whose pythonfmu library gets the guard layer (the one this builder compiles
-#: for); pythonfmu's Windows binary stays as it is (README "FMU error policy").
+#: for); pythonfmu's Windows binary stays as it is (docs/fmu.md "FMU error policy").
 GUARDED_PLATFORM = "linux64"
 
 _SHIM_KINDS = {("input", None): "SHIM_INPUT", ("parameter", "tunable"): "SHIM_TUNABLE",

@@ -9,7 +9,7 @@
  * resource location it cannot read, can return only fmi2OK or fmi2Discard from a step,
  * answers fmi2Terminated = true after a Discard (fmpy then ends a run quietly) and forwards
  * log messages only with debug logging on. This layer gives these FMUs the native FMU's
- * error policy (fmu_src/native/fmi2_cosim.c, README "FMU error policy"):
+ * error policy (fmu_src/native/fmi2_cosim.c, docs/fmu.md "FMU error policy"):
  *
  * - a call that cannot be carried out logs a message naming the function and the problem
  *   (always, whatever the debug-logging setting) and returns fmi2Error; the instance then

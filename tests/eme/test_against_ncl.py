@@ -1,6 +1,6 @@
 """EME identification against the NCL engine (ground truth the paper did not have).
 
-Findings these tests pin down (numbers in the README/closing note):
+Findings these tests pin down (numbers in docs/identification.md and the closing note):
 - the derivative estimator and the dynamic regression reproduce the NCL's finite-difference
   Jacobian when the data are local (small steps around one point): ``LOCAL_TOL``;
 - the models identified as the paper does (steady grid + path12) fit the responses very well

@@ -43,7 +43,7 @@ def test_n_hc_rises_with_fuel(grid):
 
 
 def test_n_hc_sensitivity_to_nozzle_grows_with_fuel(grid):
-    """Paper: A_n hardly moves n_HC at the lowest W_f, clearly at the highest (see README)."""
+    """Paper: A_n hardly moves n_HC at the lowest W_f, clearly at the highest (see docs/engine.md)."""
     span = grid["n_HC"][:, -1] - grid["n_HC"][:, 0]
     assert abs(span[0]) < 0.1 * abs(span[-1])
     assert span[-1] > 0

@@ -459,7 +459,7 @@ def main(fmu_path, case, out_path):
 
 if __name__ == "__main__":
     main(*sys.argv[1:4])
-    # pythonfmu 0.7's exit-time destructor (README): skip the C exit handlers, also after
+    # pythonfmu 0.7's exit-time destructor (docs/fmu.md): skip the C exit handlers, also after
     # the raw instantiations FmuRunner did not see
     sys.stdout.flush()
     sys.stderr.flush()

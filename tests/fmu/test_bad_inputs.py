@@ -23,7 +23,7 @@ def _check_rejections(results, rejected, variable_of):
     by_case = {c["case"]: c for c in results["cases"]}
     for name in rejected:
         case = by_case[name]
-        assert case["status"] == "Error", case  # README "FMU error policy"
+        assert case["status"] == "Error", case  # docs/fmu.md "FMU error policy"
         text = " ".join(case["messages"])
         assert variable_of[name] in text, case
         assert "expected" in text or "allowed" in text, case

@@ -1,4 +1,4 @@
-"""The FMU conformance table (issue 14; README "FMU error policy"), for every FMU kind.
+"""The FMU conformance table (issue 14; docs/fmu.md "FMU error policy"), for every FMU kind.
 
 The same importer mistakes and edge cases run against the Python EME FMU, the native C EME
 FMU (both of the same synthetic model) and the NCL FMU, each case in its own process

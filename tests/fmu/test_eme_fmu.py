@@ -230,7 +230,7 @@ def test_state_of_another_fmu_is_refused(synthetic_fmu, preset_fmus):
         before = runner.get(["n_HC", "EPR"])
         with pytest.raises(StepRejected) as info:
             runner.set_state(runner.fmu.deSerializeFMUstate(foreign))
-        assert info.value.status == 3                    # fmi2Error (README "FMU error policy")
+        assert info.value.status == 3                    # fmi2Error (docs/fmu.md "FMU error policy")
         assert runner.get(["n_HC", "EPR"]) == before
         assert any("not a state of this FMU" in m for _, m in runner.messages)
         runner.set_state(own)                            # the FMI 2.0 way on after fmi2Error

@@ -259,7 +259,7 @@ def test_ncl_fmu_flight_inputs_follow_a_climb(ncl_flight_fmu):
             got.append(runner.get(["F_n"])[0])
         assert np.array_equal(got, expected)
         assert got[-1] < got[0]                       # thinner air, less thrust
-        # leaving the envelope mid-run: fmi2Error (README "FMU error policy"), the state
+        # leaving the envelope mid-run: fmi2Error (docs/fmu.md "FMU error policy"), the state
         # restored to the start of the step, so fmi2SetFMUstate continues exactly
         saved = runner.get_state()
         runner.set({"Ma": 0.9})
