@@ -131,6 +131,15 @@ AIR_LOW, AIR_HIGH, AIR_R = _combine(_air_species_mol_kg())
 class Mixture:
     """Coefficients of one air/combustion-product mixture, per kg of mixture.
 
+    Parameters
+    ----------
+    far : float
+        Fuel-air ratio [kg/kg].
+    low, high : tuple of float
+        NASA-9 coefficients times R_specific for 200-1000 K and 1000-6000 K.
+    gas_const : float
+        Specific gas constant [J/(kg K)], stored as ``R``.
+
     Attributes
     ----------
     far : float
@@ -197,14 +206,30 @@ def mixture(far, fuel=JET_A):
 
 
 def cp(t_k, mix):
-    """Specific heat at constant pressure [J/(kg K)] at *t_k* [K]."""
+    """Specific heat at constant pressure [J/(kg K)] at *t_k* [K].
+
+    Parameters
+    ----------
+    t_k : float
+        Static or total temperature [K].
+    mix : Mixture
+        The gas (fuel-air ratio and NASA-9 coefficients).
+    """
     a = mix.low if t_k < T_SWITCH_K else mix.high
     ti = 1.0 / t_k
     return (a[0] * ti + a[1]) * ti + a[2] + t_k * (a[3] + t_k * (a[4] + t_k * (a[5] + t_k * a[6])))
 
 
 def enthalpy(t_k, mix):
-    """Absolute specific enthalpy [J/kg] at *t_k* [K] (formation enthalpy included)."""
+    """Absolute specific enthalpy [J/kg] at *t_k* [K] (formation enthalpy included).
+
+    Parameters
+    ----------
+    t_k : float
+        Static or total temperature [K].
+    mix : Mixture
+        The gas (fuel-air ratio and NASA-9 coefficients).
+    """
     a = mix.low if t_k < T_SWITCH_K else mix.high
     ti = 1.0 / t_k
     return (-a[0] * ti + a[1] * math.log(t_k) + a[7]
@@ -213,7 +238,15 @@ def enthalpy(t_k, mix):
 
 
 def entropy0(t_k, mix):
-    """Standard-state specific entropy s°(T) [J/(kg K)] at 1 bar (pressure term excluded)."""
+    """Standard-state specific entropy s°(T) [J/(kg K)] at 1 bar (pressure term excluded).
+
+    Parameters
+    ----------
+    t_k : float
+        Static or total temperature [K].
+    mix : Mixture
+        The gas (fuel-air ratio and NASA-9 coefficients).
+    """
     a = mix.low if t_k < T_SWITCH_K else mix.high
     ti = 1.0 / t_k
     return (-0.5 * a[0] * ti * ti - a[1] * ti + a[2] * math.log(t_k) + a[8]
@@ -221,7 +254,15 @@ def entropy0(t_k, mix):
 
 
 def h_cp(t_k, mix):
-    """``(enthalpy [J/kg], cp [J/(kg K)])`` at *t_k* [K], sharing the work."""
+    """``(enthalpy [J/kg], cp [J/(kg K)])`` at *t_k* [K], sharing the work.
+
+    Parameters
+    ----------
+    t_k : float
+        Static or total temperature [K].
+    mix : Mixture
+        The gas (fuel-air ratio and NASA-9 coefficients).
+    """
     a = mix.low if t_k < T_SWITCH_K else mix.high
     ti = 1.0 / t_k
     h = (-a[0] * ti + a[1] * math.log(t_k) + a[7]
@@ -232,7 +273,15 @@ def h_cp(t_k, mix):
 
 
 def gamma(t_k, mix):
-    """Ratio of specific heats at *t_k* [K]."""
+    """Ratio of specific heats at *t_k* [K].
+
+    Parameters
+    ----------
+    t_k : float
+        Static or total temperature [K].
+    mix : Mixture
+        The gas (fuel-air ratio and NASA-9 coefficients).
+    """
     c = cp(t_k, mix)
     return c / (c - mix.R)
 
@@ -245,6 +294,15 @@ def _check_t(t_k, what):
 
 def t_from_h(h_j_kg, mix, t_guess_k=1000.0):
     """Temperature [K] with ``enthalpy(T) == h_j_kg`` (Newton, to < 1e-10 K).
+
+    Parameters
+    ----------
+    h_j_kg : float
+        Absolute specific enthalpy [J/kg].
+    mix : Mixture
+        The gas (fuel-air ratio and NASA-9 coefficients).
+    t_guess_k : float, optional
+        Start of the Newton iteration [K].
 
     Raises
     ------
@@ -264,7 +322,15 @@ def t_from_h(h_j_kg, mix, t_guess_k=1000.0):
 
 
 def s_cp(t_k, mix):
-    """``(s°(T) [J/(kg K)], cp [J/(kg K)])`` at *t_k* [K], sharing the work."""
+    """``(s°(T) [J/(kg K)], cp [J/(kg K)])`` at *t_k* [K], sharing the work.
+
+    Parameters
+    ----------
+    t_k : float
+        Static or total temperature [K].
+    mix : Mixture
+        The gas (fuel-air ratio and NASA-9 coefficients).
+    """
     a = mix.low if t_k < T_SWITCH_K else mix.high
     ti = 1.0 / t_k
     s = (-0.5 * a[0] * ti * ti - a[1] * ti + a[2] * math.log(t_k) + a[8]
@@ -278,6 +344,17 @@ def t_isentropic(t1_k, pressure_ratio, mix, t_guess_k=None):
 
     Solves ``s°(T2) = s°(T1) + R ln(p2/p1)`` by Newton (ds/dT = cp/T). Newton converges
     quadratically, so stopping once a correction is below 1e-6 K leaves an error < 1e-11 K.
+
+    Parameters
+    ----------
+    t1_k : float
+        Temperature before the change [K].
+    pressure_ratio : float
+        p2/p1 (above 1 for a compression).
+    mix : Mixture
+        The gas (fuel-air ratio and NASA-9 coefficients).
+    t_guess_k : float, optional
+        Start of the Newton iteration [K]; by default the perfect-gas value with gamma at *t1_k*.
     """
     s1, c1 = s_cp(t1_k, mix)
     target = s1 + mix.R * math.log(pressure_ratio)
