@@ -72,7 +72,15 @@ def _finite(value):
 
 
 def sse(y_ref, y):
-    """Sum of squared errors ``sum (y - y_ref)^2``; ``None`` beyond the float64 range."""
+    """Sum of squared errors ``sum (y - y_ref)^2``; ``None`` beyond the float64 range.
+
+    Parameters
+    ----------
+    y_ref : array_like
+        Reference values (e.g. the NCL response), normalised units.
+    y : array_like
+        Candidate values at the same samples.
+    """
     y_ref, y = _pair(y_ref, y)
     _, err, s = _scaled(y_ref, y)
     with np.errstate(over="ignore"):
@@ -80,14 +88,30 @@ def sse(y_ref, y):
 
 
 def rmse(y_ref, y):
-    """Root-mean-square error ``sqrt(SSE / N)``; ``None`` beyond the float64 range."""
+    """Root-mean-square error ``sqrt(SSE / N)``; ``None`` beyond the float64 range.
+
+    Parameters
+    ----------
+    y_ref : array_like
+        Reference values (e.g. the NCL response), normalised units.
+    y : array_like
+        Candidate values at the same samples.
+    """
     y_ref, y = _pair(y_ref, y)
     _, err, s = _scaled(y_ref, y)
     return _finite(math.sqrt(float(np.mean(err ** 2))) * s)
 
 
 def r2(y_ref, y):
-    """Coefficient of determination ``1 - SSE / SST``; ``None`` for a constant reference."""
+    """Coefficient of determination ``1 - SSE / SST``; ``None`` for a constant reference.
+
+    Parameters
+    ----------
+    y_ref : array_like
+        Reference values (e.g. the NCL response), normalised units.
+    y : array_like
+        Candidate values at the same samples.
+    """
     y_ref, y = _pair(y_ref, y)
     if _constant(y_ref):
         return None
@@ -97,14 +121,30 @@ def r2(y_ref, y):
 
 
 def max_abs(y_ref, y):
-    """Largest absolute error ``max |y - y_ref|``; ``None`` beyond the float64 range."""
+    """Largest absolute error ``max |y - y_ref|``; ``None`` beyond the float64 range.
+
+    Parameters
+    ----------
+    y_ref : array_like
+        Reference values (e.g. the NCL response), normalised units.
+    y : array_like
+        Candidate values at the same samples.
+    """
     y_ref, y = _pair(y_ref, y)
     _, err, s = _scaled(y_ref, y)
     return _finite(float(np.max(np.abs(err))) * s)
 
 
 def fit_percent(y_ref, y):
-    """Normalised fit ``100 (1 - NRMSE)`` in percent; ``None`` for a constant reference."""
+    """Normalised fit ``100 (1 - NRMSE)`` in percent; ``None`` for a constant reference.
+
+    Parameters
+    ----------
+    y_ref : array_like
+        Reference values (e.g. the NCL response), normalised units.
+    y : array_like
+        Candidate values at the same samples.
+    """
     y_ref, y = _pair(y_ref, y)
     if _constant(y_ref):
         return None

@@ -9,7 +9,15 @@ import math
 
 
 def flow_function(mach, g):
-    """Corrected flow per area ``W sqrt(R Tt) / (Pt A sqrt(g))`` at Mach *mach*, gamma *g*."""
+    """Corrected flow per area ``W sqrt(R Tt) / (Pt A sqrt(g))`` at Mach *mach*, gamma *g*.
+
+    Parameters
+    ----------
+    mach : float
+        Mach number.
+    g : float
+        Ratio of specific heats.
+    """
     return mach * (1.0 + 0.5 * (g - 1.0) * mach * mach) ** (-0.5 * (g + 1.0) / (g - 1.0))
 
 
@@ -19,6 +27,13 @@ def mach_from_flow(q, g):
     Returns ``(mach, supercritical)``. When *q* exceeds the choked value the stream cannot
     pass the area subsonically; the result is then M = 1 and ``supercritical=True`` so the
     caller can extend its residual continuously instead of failing mid-iteration.
+
+    Parameters
+    ----------
+    q : float
+        Corrected flow per area, as :func:`flow_function` returns it.
+    g : float
+        Ratio of specific heats.
     """
     q_max = flow_function(1.0, g)
     if q >= q_max:
@@ -41,6 +56,13 @@ def mach_from_impulse(phi, g):
     *phi* is the impulse function ``(ps A + W V) / (W sqrt(R Tt) / sqrt(g))`` of a stream.
     Returns ``(mach, supercritical)``: below the sonic value the result is M = 1 with
     ``supercritical=True``.
+
+    Parameters
+    ----------
+    phi : float
+        Impulse function of the stream.
+    g : float
+        Ratio of specific heats.
     """
     phi_1 = math.sqrt(2.0 * (g + 1.0))
     if phi <= phi_1:
@@ -86,12 +108,32 @@ def subsonic_newton(residual_and_slope, mach, iterations):
 
 
 def static_pressure(pt_pa, mach, g):
-    """Static pressure [Pa] from total pressure and Mach number."""
+    """Static pressure [Pa] from total pressure and Mach number.
+
+    Parameters
+    ----------
+    pt_pa : float
+        Total pressure [Pa].
+    mach : float
+        Mach number.
+    g : float
+        Ratio of specific heats.
+    """
     return pt_pa * (1.0 + 0.5 * (g - 1.0) * mach * mach) ** (-g / (g - 1.0))
 
 
 def static_temperature(tt_k, mach, g):
-    """Static temperature [K] from total temperature and Mach number."""
+    """Static temperature [K] from total temperature and Mach number.
+
+    Parameters
+    ----------
+    tt_k : float
+        Total temperature [K].
+    mach : float
+        Mach number.
+    g : float
+        Ratio of specific heats.
+    """
     return tt_k / (1.0 + 0.5 * (g - 1.0) * mach * mach)
 
 
@@ -101,5 +143,13 @@ def critical_pressure_ratio(g):
 
 
 def mach_from_pressure_ratio(pt_over_ps, g):
-    """Mach number of an isentropic expansion from total to static pressure ratio."""
+    """Mach number of an isentropic expansion from total to static pressure ratio.
+
+    Parameters
+    ----------
+    pt_over_ps : float
+        Total over static pressure (at least 1).
+    g : float
+        Ratio of specific heats.
+    """
     return math.sqrt(max(0.0, 2.0 / (g - 1.0) * (pt_over_ps ** ((g - 1.0) / g) - 1.0)))
