@@ -57,7 +57,15 @@ MAX_SUBSTEPS = 10_000_000
 
 
 def model_file_error(problems, source=None):
-    """A :class:`ModelFileError` listing every problem (attribute ``problems``)."""
+    """A :class:`ModelFileError` listing every problem (attribute ``problems``).
+
+    Parameters
+    ----------
+    problems : list of str
+        Every problem found, each naming its field.
+    source : str, optional
+        The file (or other origin) the message starts with.
+    """
     head = f"{source}: " if source else ""
     err = ModelFileError(head + "; ".join(problems))
     err.problems = list(problems)
@@ -66,6 +74,15 @@ def model_file_error(problems, source=None):
 
 class LinearModel:
     """Completed local linear model at one alpha (normalised units).
+
+    Parameters
+    ----------
+    alpha : array_like
+        Scheduling point (m,).
+    A, B, C, D : numpy.ndarray
+        The completed matrices (see Attributes).
+    states, inputs, outputs : sequence of str
+        Names of the rows and columns.
 
     Attributes
     ----------
@@ -284,7 +301,15 @@ class EMEModel:
         return s.z_names + s.output_only
 
     def scheduling(self, x_n, u_n):
-        """``alpha = h(x, u)``: the scheduling components of ``[x, u]``."""
+        """``alpha = h(x, u)``: the scheduling components of ``[x, u]``.
+
+        Parameters
+        ----------
+        x_n : array_like
+            States ``(n,)``, normalised.
+        u_n : array_like
+            Inputs ``(m,)``, normalised.
+        """
         z = np.concatenate([np.asarray(x_n, dtype=float), np.asarray(u_n, dtype=float)])
         return z[self._alpha_pos]
 
@@ -355,7 +380,15 @@ class EMEModel:
 
     def output(self, x_n, u_n):
         """Outputs in :attr:`outputs` order (normalised): states as they are, others
-        ``y_e(alpha) + C dx + D du``."""
+        ``y_e(alpha) + C dx + D du``.
+
+        Parameters
+        ----------
+        x_n : array_like
+            States ``(n,)``, normalised.
+        u_n : array_like
+            Inputs ``(m,)``, normalised.
+        """
         x_n = np.asarray(x_n, dtype=float)
         _, em, dz, phi = self._parts(x_n, u_n)
         y_only = em[len(self._free_pos):] + (self._Kh @ phi) @ dz
@@ -365,7 +398,15 @@ class EMEModel:
 
     def outputs_along(self, states, inputs):
         """:meth:`output` for every row of *states* ``(N, n)`` and *inputs* ``(N, m)``,
-        vectorised; returns ``(N, r)``."""
+        vectorised; returns ``(N, r)``.
+
+        Parameters
+        ----------
+        states : numpy.ndarray
+            States ``(N, n)``, normalised.
+        inputs : numpy.ndarray
+            Inputs ``(N, m)``, normalised.
+        """
         z = np.column_stack([states, inputs])
         alpha = z[:, self._alpha_pos]
         em = polynomial.monomials(alpha, self._exps) @ self._P.T
@@ -431,6 +472,13 @@ class EMEModel:
         """:meth:`output` on plain floats (lists in, list in :attr:`outputs` order out).
 
         Equal to :meth:`output` to rounding (the float kernel sums in another order).
+
+        Parameters
+        ----------
+        x_n : list of float
+            States, normalised.
+        u_n : list of float
+            Inputs, normalised.
         """
         return self._kernel.output(x_n, u_n)
 
@@ -457,6 +505,13 @@ class EMEModel:
 
     def check_domain(self, alpha_n, context="alpha"):
         """Apply the domain policy at *alpha_n* (see the module docstring).
+
+        Parameters
+        ----------
+        alpha_n : array_like
+            Scheduling point ``(m,)``, normalised.
+        context : str, optional
+            What is being evaluated, the start of the warning or error message (e.g. ``"row 3"``).
 
         Returns
         -------
@@ -518,7 +573,16 @@ class EMEModel:
         return np.array([eq[x] for x in self.states])
 
     def steady_alpha_for_inputs(self, u_n, guess=None):
-        """Scheduling point of the equilibrium for inputs *u_n* (see :meth:`steady_state`)."""
+        """Scheduling point of the equilibrium for inputs *u_n* (see :meth:`steady_state`).
+
+        Parameters
+        ----------
+        u_n : array_like
+            Inputs ``(m,)``, normalised.
+        guess : array_like, optional
+            States ``(n,)`` near the wanted equilibrium: among several roots, the one whose
+            scheduling point is nearest (by default the one nearest the domain centre).
+        """
         u_n = np.asarray(u_n, dtype=float)
         s = self.structure
         n = s.n
@@ -667,12 +731,28 @@ class EMEModel:
 
     # ------------------------------------------------------------------ simulation
     def to_norm(self, name, value):
-        """Physical value(s) of *name* to the model's normalised units."""
+        """Physical value(s) of *name* to the model's normalised units.
+
+        Parameters
+        ----------
+        name : str
+            A variable of the model.
+        value : float or array_like
+            Physical value(s).
+        """
         return np.asarray(value, dtype=float) if self.scaling is None else \
             self.scaling.to_norm(name, value)
 
     def to_phys(self, name, value_n):
-        """Normalised value(s) of *name* to physical units."""
+        """Normalised value(s) of *name* to physical units.
+
+        Parameters
+        ----------
+        name : str
+            A variable of the model.
+        value_n : float or array_like
+            Normalised value(s).
+        """
         return np.asarray(value_n, dtype=float) if self.scaling is None else \
             self.scaling.to_phys(name, value_n)
 

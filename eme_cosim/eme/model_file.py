@@ -83,6 +83,13 @@ def model_to_dict(model):
 def save_model(model, path):
     """Write *model* to *path* as JSON.
 
+    Parameters
+    ----------
+    model : EMEModel
+        The model to write.
+    path : path-like
+        The JSON file (written atomically).
+
     Raises
     ------
     ModelFileError
@@ -142,7 +149,15 @@ def load_model(path):
 
 
 def model_from_dict(data, source="model"):
-    """Validate a parsed model file and build the :class:`EMEModel` (see :func:`load_model`)."""
+    """Validate a parsed model file and build the :class:`EMEModel` (see :func:`load_model`).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed JSON of a model file.
+    source : str, optional
+        Name of the file, used in the error messages.
+    """
     if not isinstance(data, dict):
         raise model_file_error([f"top level is {type(data).__name__}; expected an object"],
                                source)
