@@ -119,7 +119,17 @@ class CycleState:
 
 class MatchEvaluation(NamedTuple):
     """Result of :meth:`Turbofan.evaluate`: the four normalised match residuals, the net HP
-    and LP shaft powers [W] and the full info dict (``None`` unless asked for)."""
+    and LP shaft powers [W] and the full info dict (``None`` unless asked for).
+
+    Attributes
+    ----------
+    residuals : list of float
+        The four normalised match residuals.
+    net_power_hp_W, net_power_lp_W : float
+        Net power into the HP and LP rotors [W].
+    info : dict or None
+        Stations, powers, surge margins and flags of the evaluation (``full=True`` only).
+    """
 
     residuals: list
     net_power_hp_W: float
@@ -511,13 +521,31 @@ class Turbofan:
         }
 
     def match_residuals(self, w_f, a_n, n_hc, n_lc):
-        """The 4-residual function of the match at fixed speeds (for the solver)."""
+        """The 4-residual function of the match at fixed speeds (for the solver).
+
+        Parameters
+        ----------
+        w_f : float
+            Fuel flow [kg/s].
+        a_n : float
+            Nozzle throat area [m²].
+        n_hc, n_lc : float
+            HP and LP spool speeds [rpm].
+        """
         def fun(x):
             return self.evaluate(x, w_f, a_n, n_hc, n_lc)[0]
         return fun
 
     def steady_residuals(self, w_f, a_n):
-        """The 6-residual function of the steady state (speeds unknown)."""
+        """The 6-residual function of the steady state (speeds unknown).
+
+        Parameters
+        ----------
+        w_f : float
+            Fuel flow [kg/s].
+        a_n : float
+            Nozzle throat area [m²].
+        """
         n_hc_des, n_lc_des = self.hp_shaft.n_design, self.lp_shaft.n_design
 
         def fun(x):
@@ -529,13 +557,30 @@ class Turbofan:
         return fun
 
     def derivatives(self, n_hc, n_lc, info_powers):
-        """(dn_HC/dt, dn_LC/dt) [rpm/s] from the component powers of a matched point."""
+        """(dn_HC/dt, dn_LC/dt) [rpm/s] from the component powers of a matched point.
+
+        Parameters
+        ----------
+        n_hc, n_lc : float
+            HP and LP spool speeds [rpm].
+        info_powers : dict
+            Component powers [W] of the matched point (``info["powers_W"]``: ``HPT``, ``HPC``,
+            ``LPT``, ``fan``).
+        """
         p = info_powers
         return (self.hp_shaft.speed_derivative(n_hc, p["HPT"], p["HPC"]),
                 self.lp_shaft.speed_derivative(n_lc, p["LPT"], p["fan"]))
 
     def output_values(self, info, n_hc, n_lc):
-        """Output name -> value (physical units) from the *info* of a full evaluation."""
+        """Output name -> value (physical units) from the *info* of a full evaluation.
+
+        Parameters
+        ----------
+        info : dict
+            The info dict of a full evaluation (``evaluate(..., full=True)``).
+        n_hc, n_lc : float
+            HP and LP spool speeds [rpm].
+        """
         st = info["stations"]
         return {"n_HC": n_hc, "n_LC": n_lc, "EPR": st["7"].Pt / st["2"].Pt,
                 "PR_C": st["3"].Pt / st["2"].Pt, "T_t4": st["4"].Tt,
@@ -543,7 +588,26 @@ class Turbofan:
                 "SM_HPC": info["SM_HPC"]}
 
     def operating_point(self, x4, w_f, a_n, n_hc, n_lc, residuals, iterations, steady):
-        """Build the :class:`OperatingPoint` of a converged match (refuses off-map points)."""
+        """Build the :class:`OperatingPoint` of a converged match (refuses off-map points).
+
+        Parameters
+        ----------
+        x4 : sequence of float
+            The converged match unknowns (fan and HPC R-lines, HPT and LPT pressure ratios,
+            normalised).
+        w_f : float
+            Fuel flow [kg/s].
+        a_n : float
+            Nozzle throat area [m²].
+        n_hc, n_lc : float
+            HP and LP spool speeds [rpm].
+        residuals : list of float
+            Final normalised residuals of the solve.
+        iterations : int
+            Iterations the solve took.
+        steady : bool
+            Whether the point is a steady state (speeds solved) or a match at given speeds.
+        """
         res, net_hp, net_lp, info = self.evaluate(x4, w_f, a_n, n_hc, n_lc, full=True)
         off = [k for k, v in info["off_map"].items() if v]
         if off:

@@ -87,7 +87,15 @@ class Combustor:
                                iterations=FUEL_MAX_ITER, unknowns=[w_f])
 
     def run(self, st_in, w_fuel_kg_s):
-        """Outlet station for fuel flow *w_fuel_kg_s* [kg/s] (inlet must be unburnt air)."""
+        """Outlet station for fuel flow *w_fuel_kg_s* [kg/s] (inlet must be unburnt air).
+
+        Parameters
+        ----------
+        st_in : Station
+            Inlet station (compressor exit, unburnt air).
+        w_fuel_kg_s : float
+            Fuel flow [kg/s].
+        """
         if st_in.mix.far != 0.0:
             raise OutOfDomainError(f"combustor inlet fuel-air ratio is {st_in.mix.far!r}; "
                                    f"expected 0 (air)")

@@ -24,7 +24,19 @@ _new = tuple.__new__
 
 class CompressorResult(NamedTuple):
     """One compressor evaluation: outlet station (its ``W`` is the flow the map passes),
-    absorbed power [W], surge margin [%] (``None`` when not computed) and the off-map flag."""
+    absorbed power [W], surge margin [%] (``None`` when not computed) and the off-map flag.
+
+    Attributes
+    ----------
+    station : Station
+        Outlet station; its ``W`` is the flow the map passes.
+    power_W : float
+        Absorbed power [W].
+    surge_margin_pct : float or None
+        Surge margin [%], ``None`` when not computed.
+    off_map : bool
+        Whether a map lookup left the tabulated grid.
+    """
 
     station: Station
     power_W: float
@@ -54,6 +66,19 @@ class Compressor:
 
         The design point sits at the map's design speed and at *rline_design* (default the
         map's own design R-line); the map values there are scaled to the design values.
+
+        Parameters
+        ----------
+        st_in : Station
+            Inlet station at the design point (its flow is the design flow).
+        pr_design : float
+            Design total-pressure ratio.
+        eff_design : float
+            Design isentropic efficiency.
+        n_design_rpm : float
+            Design mechanical speed [rpm].
+        rline_design : float, optional
+            R-line of the design point on the map (default the map's own design R-line).
         """
         m = self.map
         self.rline_design = m.rline_design if rline_design is None else float(rline_design)
@@ -71,12 +96,31 @@ class Compressor:
                        "N_rpm": n_design_rpm, "Rline": self.rline_design}
 
     def map_point(self, nc_map, rline):
-        """Scaled (Wc [kg/s], PR, eff) and off-map flag at map speed and R-line."""
+        """Scaled (Wc [kg/s], PR, eff) and off-map flag at map speed and R-line.
+
+        Parameters
+        ----------
+        nc_map : float
+            Corrected speed in map units.
+        rline : float
+            R-line.
+        """
         (wc, eff, pr), off = self.map.grid(nc_map, rline)
         return wc * self.s_wc, 1.0 + self.s_pr * (pr - 1.0), eff * self.s_eff, off
 
     def run(self, st_in, n_rpm, rline, surge_margin=True):
         """Evaluate the compressor at mechanical speed *n_rpm* and *rline*.
+
+        Parameters
+        ----------
+        st_in : Station
+            Inlet station.
+        n_rpm : float
+            Mechanical speed [rpm].
+        rline : float
+            Operating R-line (a match unknown).
+        surge_margin : bool, optional
+            Compute the surge margin (one more map lookup).
 
         Returns
         -------
@@ -104,7 +148,17 @@ class Compressor:
         return CompressorResult(out, w * (ht_out - st_in.ht), sm, off or off_s)
 
     def surge_margin(self, st_in, n_rpm, st_out):
-        """Surge margin [%] (see module docstring) and off-map flag of an evaluated point."""
+        """Surge margin [%] (see module docstring) and off-map flag of an evaluated point.
+
+        Parameters
+        ----------
+        st_in : Station
+            Inlet station.
+        n_rpm : float
+            Mechanical speed [rpm].
+        st_out : Station
+            Outlet station of the evaluated point.
+        """
         theta = st_in.Tt / T_REF_K
         sq = math.sqrt(theta)
         nc_map = n_rpm / sq / self.s_nc

@@ -37,7 +37,17 @@ def ram_recovery(mach):
 
 
 class InletResult(NamedTuple):
-    """Engine-face station, ram drag [N] and flight speed [m/s] of one inlet evaluation."""
+    """Engine-face station, ram drag [N] and flight speed [m/s] of one inlet evaluation.
+
+    Attributes
+    ----------
+    station : Station
+        Engine-face station 2.
+    ram_drag_N : float
+        Ram drag W2 V0 [N].
+    v0_m_s : float
+        Flight speed [m/s].
+    """
 
     station: Station
     ram_drag_N: float
@@ -59,6 +69,17 @@ class Inlet:
     def run(self, w_kg_s, t_amb_k, p_amb_pa, mach):
         """Engine-face station and ram drag [N] for free-stream static state and Mach.
 
+        Parameters
+        ----------
+        w_kg_s : float
+            Engine air flow [kg/s].
+        t_amb_k : float
+            Free-stream static temperature [K].
+        p_amb_pa : float
+            Free-stream static pressure [Pa].
+        mach : float
+            Flight Mach number.
+
         Returns
         -------
         InletResult
@@ -74,5 +95,13 @@ class Inlet:
 
 
 def thermo_pressure_ratio(t1_k, t2_k, mix):
-    """Isentropic pressure ratio p2/p1 between temperatures *t1_k* and *t2_k*."""
+    """Isentropic pressure ratio p2/p1 between temperatures *t1_k* and *t2_k*.
+
+    Parameters
+    ----------
+    t1_k, t2_k : float
+        Temperatures [K] before and after the isentropic change.
+    mix : Mixture
+        The gas.
+    """
     return math.exp((thermo.entropy0(t2_k, mix) - thermo.entropy0(t1_k, mix)) / mix.R)

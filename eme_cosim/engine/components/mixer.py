@@ -24,7 +24,19 @@ _new = tuple.__new__
 class MixerResult(NamedTuple):
     """One mixer evaluation: mixed station 6, the static pressures of the core (5) and bypass
     (16) streams at the mixer entry [Pa], the three Mach numbers and whether any stream is
-    supercritical (choked: the static pressure is then continued, not physical)."""
+    supercritical (choked: the static pressure is then continued, not physical).
+
+    Attributes
+    ----------
+    station : Station
+        Mixed station 6.
+    ps_core_Pa, ps_bypass_Pa : float
+        Static pressures of the core (5) and bypass (16) streams at the mixer entry [Pa].
+    mach_core, mach_bypass, mach_mixed : float
+        Mach numbers of the core, bypass and mixed streams.
+    supercritical : bool
+        Whether any stream is choked (its static pressure is then continued, not physical).
+    """
 
     station: Station
     ps_core_Pa: float
@@ -67,6 +79,13 @@ class Mixer:
     def size(self, core, bypass, mach_core):
         """Fix both inlet areas: core at Mach *mach_core*, bypass at the core's static pressure.
 
+        Parameters
+        ----------
+        core, bypass : Station
+            Core (5) and bypass (16) streams at the design point.
+        mach_core : float
+            Design Mach number of the core stream at the mixer entry.
+
         Raises
         ------
         ValueError
@@ -89,6 +108,11 @@ class Mixer:
 
     def run(self, core, bypass):
         """Mix the streams.
+
+        Parameters
+        ----------
+        core, bypass : Station
+            Core (5) and bypass (16) streams.
 
         Returns
         -------

@@ -19,7 +19,23 @@ from .. import flow, thermo
 class NozzleExit(NamedTuple):
     """Gross thrust [N] and the exit (station 8 for a convergent, 9 for a CD nozzle) static
     state: velocity [m/s], static pressure [Pa] and temperature [K], Mach number, and whether
-    the throat is choked (a choked convergent exit sits above the ambient static pressure)."""
+    the throat is choked (a choked convergent exit sits above the ambient static pressure).
+
+    Attributes
+    ----------
+    F_g : float
+        Gross thrust [N].
+    v_exit : float
+        Exit velocity [m/s].
+    p_exit : float
+        Exit static pressure [Pa].
+    choked : bool
+        Whether the throat is choked.
+    T_exit : float
+        Exit static temperature [K].
+    mach_exit : float
+        Exit Mach number.
+    """
 
     F_g: float
     v_exit: float
@@ -49,7 +65,17 @@ class Nozzle:
         self.cd = float(cd)
 
     def capacity(self, st, area_m2, p_amb_pa):
-        """Flow [kg/s] the throat of area *area_m2* passes for inlet *st* and back pressure."""
+        """Flow [kg/s] the throat of area *area_m2* passes for inlet *st* and back pressure.
+
+        Parameters
+        ----------
+        st : Station
+            Nozzle inlet station (7).
+        area_m2 : float
+            Throat area [m²].
+        p_amb_pa : float
+            Back (ambient static) pressure [Pa].
+        """
         mix = st.mix
         g = thermo.gamma(st.Tt, mix)
         ratio = st.Pt / p_amb_pa
@@ -60,6 +86,15 @@ class Nozzle:
     def thrust(self, st, area_m2, p_amb_pa):
         """Gross thrust and exit static state (:class:`NozzleExit`) against back pressure
         *p_amb_pa*: choked when Pt/p_amb reaches the critical ratio, else expanded to ambient.
+
+        Parameters
+        ----------
+        st : Station
+            Nozzle inlet station (7).
+        area_m2 : float
+            Throat area [m²].
+        p_amb_pa : float
+            Back (ambient static) pressure [Pa].
         """
         mix = st.mix
         g = thermo.gamma(st.Tt, mix)

@@ -30,14 +30,40 @@ class Shaft:
         self.n_design = float(n_design_rpm)
 
     def net_power(self, p_turbine_w, p_compressor_w):
-        """Net power into the rotor [W]."""
+        """Net power into the rotor [W].
+
+        Parameters
+        ----------
+        p_turbine_w : float
+            Power the turbine delivers [W] (before the mechanical efficiency).
+        p_compressor_w : float
+            Power the compressor absorbs [W].
+        """
         return p_turbine_w * self.eta_mech - p_compressor_w
 
     def speed_derivative(self, n_rpm, p_turbine_w, p_compressor_w):
-        """dn/dt [rpm/s] from the power imbalance at speed *n_rpm*."""
+        """dn/dt [rpm/s] from the power imbalance at speed *n_rpm*.
+
+        Parameters
+        ----------
+        n_rpm : float
+            Spool speed [rpm].
+        p_turbine_w : float
+            Power the turbine delivers [W] (before the mechanical efficiency).
+        p_compressor_w : float
+            Power the compressor absorbs [W].
+        """
         omega = n_rpm * _RPM_TO_RAD_S
         return self.net_power(p_turbine_w, p_compressor_w) / (self.inertia * omega) / _RPM_TO_RAD_S
 
     def speed_derivative_net(self, n_rpm, net_power_w):
-        """dn/dt [rpm/s] from the net power [W] (turbine x eta_mech - compressor)."""
+        """dn/dt [rpm/s] from the net power [W] (turbine x eta_mech - compressor).
+
+        Parameters
+        ----------
+        n_rpm : float
+            Spool speed [rpm].
+        net_power_w : float
+            Net power into the rotor [W].
+        """
         return net_power_w / (self.inertia * n_rpm * _RPM_TO_RAD_S) / _RPM_TO_RAD_S

@@ -20,7 +20,19 @@ _new = tuple.__new__
 
 class TurbineResult(NamedTuple):
     """One turbine evaluation: outlet station (carrying the arriving flow), delivered power
-    [W], the flow the map passes at this pressure ratio [kg/s] and the off-map flag."""
+    [W], the flow the map passes at this pressure ratio [kg/s] and the off-map flag.
+
+    Attributes
+    ----------
+    station : Station
+        Outlet station, carrying the arriving flow.
+    power_W : float
+        Delivered power [W].
+    w_map_kg_s : float
+        Flow the map passes at this pressure ratio [kg/s].
+    off_map : bool
+        Whether a map lookup left the tabulated grid.
+    """
 
     station: Station
     power_W: float
@@ -49,6 +61,19 @@ class Turbine:
         The design point sits at the map's design PR and at map speed *np_map_design*
         (default the map's own design speed); a lower design map speed leaves room on the
         map for the high corrected speeds of decelerations (cold turbine, fast spool).
+
+        Parameters
+        ----------
+        st_in : Station
+            Inlet station at the design point.
+        pr_design : float
+            Design total-pressure ratio Pt_in/Pt_out.
+        eff_design : float
+            Design isentropic efficiency.
+        n_design_rpm : float
+            Design mechanical speed [rpm].
+        np_map_design : float, optional
+            Map speed of the design point (default the map's own design speed).
         """
         m = self.map
         self.np_map_design = m.np_design if np_map_design is None else float(np_map_design)
@@ -64,13 +89,30 @@ class Turbine:
         self.design = {"PR": pr_design, "eff": eff_design, "Wp": wp, "N_rpm": n_design_rpm}
 
     def map_point(self, np_map, pr):
-        """Scaled (Wp, eff) and off-map flag at map speed and (scaled) pressure ratio."""
+        """Scaled (Wp, eff) and off-map flag at map speed and (scaled) pressure ratio.
+
+        Parameters
+        ----------
+        np_map : float
+            Corrected speed in map units.
+        pr : float
+            Scaled total-pressure ratio.
+        """
         pr_map = 1.0 + (pr - 1.0) / self.s_pr
         (wp, eff), off = self.map.grid(np_map, pr_map)
         return wp * self.s_wp, eff * self.s_eff, off
 
     def run(self, st_in, n_rpm, pr):
         """Expand *st_in* by total-pressure ratio *pr* at mechanical speed *n_rpm*.
+
+        Parameters
+        ----------
+        st_in : Station
+            Inlet station.
+        n_rpm : float
+            Mechanical speed [rpm].
+        pr : float
+            Total-pressure ratio Pt_in/Pt_out (a match unknown).
 
         Returns
         -------
@@ -95,6 +137,15 @@ def pr_for_work(st_in, dh_j_kg, eff):
     """Pressure ratio Pt_in/Pt_out that extracts *dh_j_kg* [J/kg] at efficiency *eff*.
 
     Used at the design point, where the turbine work follows from the shaft power balance.
+
+    Parameters
+    ----------
+    st_in : Station
+        Inlet station.
+    dh_j_kg : float
+        Specific work to extract [J/kg].
+    eff : float
+        Isentropic efficiency.
     """
     mix = st_in.mix
     h_s = st_in.ht - dh_j_kg / eff
