@@ -68,7 +68,15 @@ def scaling_from_grid(table):
 
 
 def write_scaling(engine=None, models_dir=None):
-    """Recompute the 10 x 10 grid and write ``engine/turbofan_scaling.json``; returns the path."""
+    """Recompute the 10 x 10 grid and write ``engine/turbofan_scaling.json``; returns the path.
+
+    Parameters
+    ----------
+    engine : Turbofan, optional
+        The engine to run (default: loaded from *models_dir*).
+    models_dir : path-like, optional
+        Models folder to write into (default the built-in one).
+    """
     from .turbofan import load_turbofan
     root = pathlib.Path(models_dir) if models_dir is not None else default_models_dir()
     engine = engine or load_turbofan(root)

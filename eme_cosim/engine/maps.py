@@ -301,6 +301,13 @@ def _design_problems(names, values):
 class CompressorMap:
     """Unscaled compressor map on (Nc, R-line): Wc, efficiency, PR; surge (stall) line.
 
+    Parameters
+    ----------
+    data : dict
+        The parsed map file (validated here; every problem is listed in one error).
+    path : str or path-like, optional
+        Where the data came from, used in error messages.
+
     Attributes
     ----------
     name : str
@@ -333,7 +340,15 @@ class CompressorMap:
 
 
 class TurbineMap:
-    """Unscaled turbine map on (Np, PR): flow parameter Wp and efficiency."""
+    """Unscaled turbine map on (Np, PR): flow parameter Wp and efficiency.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed map file (validated here; every problem is listed in one error).
+    path : str or path-like, optional
+        Where the data came from, used in error messages.
+    """
 
     def __init__(self, data, path="<map>"):
         data = _checked(data, "turbine", path)

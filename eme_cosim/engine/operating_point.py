@@ -6,6 +6,25 @@ class OperatingPoint:
 
     Index it by output name (``op["n_HC"]``); the other facts are attributes.
 
+    Parameters
+    ----------
+    values : dict
+        Output name -> value in physical units.
+    inputs : dict
+        ``{"W_f": kg/s, "A_n": m²}``.
+    info : dict
+        The full evaluation's info (its ``stations`` become :attr:`stations`).
+    residuals : list of float
+        Final normalised residuals.
+    iterations : int
+        Solver iterations of the last solve.
+    derivatives : tuple of float
+        (dn_HC/dt, dn_LC/dt) [rpm/s].
+    steady : bool
+        Whether this is a steady state.
+    net_power_W : tuple of float
+        Net HP and LP shaft powers [W].
+
     Attributes
     ----------
     values : dict

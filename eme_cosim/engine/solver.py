@@ -24,7 +24,17 @@ class InfeasibleIterate(Exception):
 class SolveResult(NamedTuple):
     """A converged solve: the unknowns, the residuals there (all below the tolerance) and the
     number of iterations (0 when the start already converged). A tuple, so
-    ``x, r, it = solver.solve(...)`` also works."""
+    ``x, r, it = solver.solve(...)`` also works.
+
+    Attributes
+    ----------
+    x : list of float
+        The unknowns at convergence.
+    residuals : list of float
+        The residuals there, all below the tolerance.
+    iterations : int
+        Iterations taken (0 when the start already converged).
+    """
 
     x: list
     residuals: list
@@ -112,7 +122,17 @@ class BroydenNewton:
 
     # -- solving ---------------------------------------------------------------------------
     def jacobian(self, fun, x, r):
-        """Forward-difference Jacobian of *fun* at *x* (residuals *r* at *x* given)."""
+        """Forward-difference Jacobian of *fun* at *x* (residuals *r* at *x* given).
+
+        Parameters
+        ----------
+        fun : callable
+            Residual function, list of float -> list of float.
+        x : list of float
+            Point of the Jacobian.
+        r : list of float
+            ``fun(x)``, already evaluated.
+        """
         n = self.n
         cols = []
         for j in range(n):

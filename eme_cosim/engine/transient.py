@@ -376,6 +376,13 @@ class TransientSimulator:
         The match at new inputs is solved lazily, when a step or a read needs it. Inputs that
         differ from those the last sub-step ended with restart the multistep method (an input
         jump); setting them back before the next step undoes the jump.
+
+        Parameters
+        ----------
+        W_f : float
+            Fuel flow [kg/s].
+        A_n : float
+            Nozzle throat area [m²].
         """
         self.u = list(self.engine.check_inputs(W_f, A_n))
 
@@ -411,11 +418,31 @@ class TransientSimulator:
         return fc
 
     def step(self, W_f, A_n, dt_s):
-        """Advance by *dt_s* [s] with the inputs held at (W_f, A_n), in sub-steps <= dt_max_s."""
+        """Advance by *dt_s* [s] with the inputs held at (W_f, A_n), in sub-steps <= dt_max_s.
+
+        Parameters
+        ----------
+        W_f : float
+            Fuel flow [kg/s], held over the step.
+        A_n : float
+            Nozzle throat area [m²], held over the step.
+        dt_s : float
+            Step [s], positive.
+        """
         self.advance(W_f, A_n, W_f, A_n, dt_s)
 
     def advance(self, W_f0, A_n0, W_f1, A_n1, dt_s):
-        """Advance by *dt_s* [s] with inputs ramping linearly from (W_f0, A_n0) to (W_f1, A_n1)."""
+        """Advance by *dt_s* [s] with inputs ramping linearly from (W_f0, A_n0) to (W_f1, A_n1).
+
+        Parameters
+        ----------
+        W_f0, A_n0 : float
+            Inputs at the start of the interval [kg/s, m²].
+        W_f1, A_n1 : float
+            Inputs at its end [kg/s, m²].
+        dt_s : float
+            Interval [s], positive.
+        """
         if not (math.isfinite(dt_s) and dt_s > 0):
             raise InputDataError(f"dt_s is {dt_s!r}; expected a positive time step [s]")
         u0 = list(self.engine.check_inputs(W_f0, A_n0))

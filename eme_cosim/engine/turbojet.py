@@ -41,7 +41,15 @@ P_SLS_PA = 101325.0
 
 
 def tsfc_lbm_lbf_h(w_fuel_kg_s, fn_n):
-    """Thrust-specific fuel consumption in lbm/(lbf h) from SI fuel flow and thrust."""
+    """Thrust-specific fuel consumption in lbm/(lbf h) from SI fuel flow and thrust.
+
+    Parameters
+    ----------
+    w_fuel_kg_s : float
+        Fuel flow [kg/s].
+    fn_n : float
+        Net thrust [N].
+    """
     return (w_fuel_kg_s / LBM_KG * 3600.0) / (fn_n / LBF_N)
 
 
@@ -96,6 +104,19 @@ class Turbojet:
 
         The cycle per unit airflow is independent of the airflow, so one evaluation at unit
         flow gives the airflow that meets the thrust, then the cycle is re-run at that flow.
+
+        Parameters
+        ----------
+        fn_n : float
+            Design net thrust [N] at SLS.
+        t4_k : float
+            Turbine entry temperature [K].
+        pr : float
+            Compressor total-pressure ratio.
+        eff_c, eff_t : float
+            Compressor and turbine isentropic efficiencies.
+        n_rpm : float
+            Design spool speed [rpm].
         """
         self.t_amb_k, self.p_amb_pa, self.mach = T_SLS_K, P_SLS_PA, 1e-6
         unit = self._cycle_per_flow(1.0, pr, eff_c, t4_k, eff_t, n_rpm)
