@@ -70,6 +70,15 @@ def complete(structure, g, h, em_grad):
 def equation6_residual(structure, A, B, C, D, em_grad):
     """Residuals of Eq. 6, ``[A B] Z`` and ``[C D] Z - dy_e/dalpha``, for the tests.
 
+    Parameters
+    ----------
+    structure : Structure
+        Roles of the model.
+    A, B, C, D : numpy.ndarray
+        The completed matrices at one scheduling point.
+    em_grad : numpy.ndarray
+        ``d v_e / d alpha`` for every variable of ``structure.em_vars``, ``(n + r', m)``.
+
     Returns
     -------
     tuple of numpy.ndarray

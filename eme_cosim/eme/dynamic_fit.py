@@ -34,6 +34,15 @@ def regressors(alpha, dz, structure=None):
 
     ``phi`` is *structure*'s dynamic basis (``T`` terms; the paper's ``[alpha, 1]`` when
     *structure* is None or of degree 1).
+
+    Parameters
+    ----------
+    alpha : numpy.ndarray
+        ``(N, m)`` scheduling variables of the rows (normalised).
+    dz : numpy.ndarray
+        ``(N, n_free)`` deviations of the free variables from the manifold.
+    structure : Structure, optional
+        Gives the dynamic basis; ``None`` for the paper's affine ``[alpha, 1]``.
     """
     alpha = np.asarray(alpha, dtype=float)
     phi = (structure.dynamic_basis(alpha) if structure is not None

@@ -62,6 +62,19 @@ def one_state_rk4_path(model, x0, u, dt, n_sub):
     polynomial collapses to a univariate polynomial in the scheduling state (evaluated by
     Horner's rule) and each affine entry to ``slope * a + offset``; these row constants are
     computed for all rows at once with numpy, leaving a short float loop per RK4 stage.
+
+    Parameters
+    ----------
+    model : EMEModel
+        The model (its structure must fit this special case).
+    x0 : array_like
+        States at the first row (normalised).
+    u : numpy.ndarray
+        ``(N, m)`` inputs (normalised), row k held on ``[t_k, t_k+1)``.
+    dt : numpy.ndarray
+        ``(N - 1,)`` row intervals [s].
+    n_sub : numpy.ndarray
+        ``(N - 1,)`` RK4 sub-steps per interval.
     """
     s = model.structure
     k_s = next(k for k, p in enumerate(s.alpha_pos) if p < s.n)     # alpha index of the state
@@ -117,7 +130,21 @@ def one_state_rk4_path(model, x0, u, dt, n_sub):
 
 
 def linear_rk4_path(model, x0, u, dt, n_sub):
-    """:func:`rk4_path` for models scheduled on inputs only, vectorised (same result)."""
+    """:func:`rk4_path` for models scheduled on inputs only, vectorised (same result).
+
+    Parameters
+    ----------
+    model : EMEModel
+        The model (its structure must fit this special case).
+    x0 : array_like
+        States at the first row (normalised).
+    u : numpy.ndarray
+        ``(N, m)`` inputs (normalised), row k held on ``[t_k, t_k+1)``.
+    dt : numpy.ndarray
+        ``(N - 1,)`` row intervals [s].
+    n_sub : numpy.ndarray
+        ``(N - 1,)`` RK4 sub-steps per interval.
+    """
     s = model.structure
     n = s.n
     alpha = u[:, [p - n for p in s.alpha_pos]]
@@ -238,7 +265,15 @@ class Kernel:
         return out
 
     def output(self, x, u):
-        """Outputs in model order as a list, from lists *x* and *u* (normalised)."""
+        """Outputs in model order as a list, from lists *x* and *u* (normalised).
+
+        Parameters
+        ----------
+        x : list of float
+            States (normalised).
+        u : list of float
+            Inputs (normalised).
+        """
         alpha, mono, dz = self._alpha_mono_dz(x + u)
         lin = self._affine_times(self.kh, alpha, dz)
         y_only = [sum(map(mul, coefs, mono)) + v
@@ -246,12 +281,30 @@ class Kernel:
         return [x[i] if kind == "x" else y_only[i] for kind, i in self.out_src]
 
     def derivative(self, x, u):
-        """``x'`` as a list, from lists *x* and *u* (normalised)."""
+        """``x'`` as a list, from lists *x* and *u* (normalised).
+
+        Parameters
+        ----------
+        x : list of float
+            States (normalised).
+        u : list of float
+            Inputs (normalised).
+        """
         alpha, _, dz = self._alpha_mono_dz(x + u)
         return self._affine_times(self.kg, alpha, dz)
 
     def rk4(self, x, u, h):
-        """One classical RK4 step of length *h* [s] with *u* held (lists in, list out)."""
+        """One classical RK4 step of length *h* [s] with *u* held (lists in, list out).
+
+        Parameters
+        ----------
+        x : list of float
+            States (normalised).
+        u : list of float
+            Inputs (normalised).
+        h : float
+            Step [s].
+        """
         f = self.derivative
         k1 = f(x, u)
         k2 = f([xi + 0.5 * h * ki for xi, ki in zip(x, k1)], u)

@@ -23,7 +23,15 @@ COND_WARN = 1e8
 
 
 def design(alpha, order):
-    """Monomial design matrix ``(N, K)`` of *alpha* ``(N, m)``."""
+    """Monomial design matrix ``(N, K)`` of *alpha* ``(N, m)``.
+
+    Parameters
+    ----------
+    alpha : array_like
+        ``(N, m)`` scheduling variables of the steady points (normalised).
+    order : int
+        Total degree of the polynomial.
+    """
     alpha = np.asarray(alpha, dtype=float)
     return polynomial.monomials(alpha, polynomial.exponents(alpha.shape[1], order))
 
@@ -97,7 +105,19 @@ def fit_manifold(alpha, values, order, alpha_names):
 
 
 def loo_rmse(alpha, values, order, alpha_names):
-    """Leave-one-out RMSE of every variable at one order (``{variable: rmse}``)."""
+    """Leave-one-out RMSE of every variable at one order (``{variable: rmse}``).
+
+    Parameters
+    ----------
+    alpha : array_like
+        ``(N, m)`` scheduling variables of the steady points (normalised).
+    values : mapping of str to array_like
+        ``variable -> (N,)`` steady values (normalised).
+    order : int
+        Total degree of the polynomials.
+    alpha_names : sequence of str
+        Names of the scheduling variables (for messages).
+    """
     x, _ = _checked_design(alpha, order, alpha_names)
     q, _ = np.linalg.qr(x / np.linalg.norm(x, axis=0))
     leverage = np.sum(q ** 2, axis=1)
@@ -121,6 +141,17 @@ def select_order(alpha, values, alpha_names, orders=range(1, 8)):
     """Lowest order whose total leave-one-out RMSE is within :data:`CV_TOLERANCE` of the best.
 
     Orders that the steady data cannot support (too few points, rank deficiency) are skipped.
+
+    Parameters
+    ----------
+    alpha : array_like
+        ``(N, m)`` scheduling variables of the steady points (normalised).
+    values : mapping of str to array_like
+        ``variable -> (N,)`` steady values (normalised).
+    alpha_names : sequence of str
+        Names of the scheduling variables (for messages).
+    orders : iterable of int, optional
+        Orders to try, ascending.
 
     Returns
     -------

@@ -82,7 +82,15 @@ def dynamic_exponents(n_vars, degree):
 
 
 def n_terms(n_vars, order):
-    """Number of coefficients of a total-degree polynomial (``C(order + m, m)``)."""
+    """Number of coefficients of a total-degree polynomial (``C(order + m, m)``).
+
+    Parameters
+    ----------
+    n_vars : int
+        Number of variables m.
+    order : int
+        Total degree.
+    """
     return len(exponents(n_vars, order))
 
 
@@ -94,6 +102,15 @@ def coefficient_prefix(variable):
 
 def coefficient_names(variable, n_vars, order):
     """Names of *variable*'s manifold coefficients, in :func:`exponents` order.
+
+    Parameters
+    ----------
+    variable : str
+        The variable the polynomial belongs to (its letter: ``n_LC -> l``).
+    n_vars : int
+        Number of scheduling variables m.
+    order : int
+        Total degree.
 
     Examples
     --------

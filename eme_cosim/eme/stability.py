@@ -80,6 +80,18 @@ def survey_grid(domain, alpha_names, steady_alpha=None, points=DENSE_POINTS):
     (numpy: no scipy import on the path of every simulate), more use scipy's Delaunay
     triangulation; both count a point within 1e-9 (span-normalised) of the hull as inside.
     A degenerate steady set (fewer than m + 2 points, collinear) keeps the box.
+
+    Parameters
+    ----------
+    domain : dict
+        ``name -> (low, high)`` of every scheduling variable.
+    alpha_names : sequence of str
+        The scheduling variables (m of them), in the order of the columns.
+    steady_alpha : array_like, optional
+        ``(K, m)`` scheduling points of the steady data; the grid keeps the points inside
+        their convex hull.
+    points : int, optional
+        Points per axis (see :func:`dense_grid`).
     """
     grid = dense_grid(domain, alpha_names, points)
     steady_alpha = None if steady_alpha is None else np.asarray(steady_alpha, dtype=float)
@@ -199,7 +211,15 @@ DIVERGENCE_SPANS = 1.0
 
 def max_real_parts(model, alphas):
     """Largest real part of the eigenvalues of A at each point ``(N,)`` [1/s]
-    (``inf`` where A is not finite)."""
+    (``inf`` where A is not finite).
+
+    Parameters
+    ----------
+    model : EMEModel
+        The model.
+    alphas : array_like
+        ``(N, m)`` scheduling points (normalised).
+    """
     return _eigen(model.linearize_many(np.atleast_2d(alphas))[0])[1]
 
 

@@ -195,7 +195,15 @@ class Structure:
 
     # ----------------------------------------------------------------------------- names
     def em_coefficient_names(self, variable, order):
-        """Manifold coefficient names of *variable* (one of :attr:`em_vars`)."""
+        """Manifold coefficient names of *variable* (one of :attr:`em_vars`).
+
+        Parameters
+        ----------
+        variable : str
+            One of :attr:`em_vars`.
+        order : int
+            Total degree of the manifold polynomial.
+        """
         return polynomial.coefficient_names(variable, self.m, order)
 
     def entry_of_free(self, row_kind, row, j):
