@@ -57,7 +57,15 @@ class FmuPlant:
                         and not n.startswith("alpha_")]
 
     def enter_initialization(self, start_time_s, stop_time_s):
-        """setupExperiment + enterInitializationMode."""
+        """setupExperiment + enterInitializationMode.
+
+        Parameters
+        ----------
+        start_time_s : float
+            Start time of the run [s].
+        stop_time_s : float or None
+            Stop time of the run [s], if known.
+        """
         fmu = self.runner.fmu
         self.runner._call("fmi2SetupExperiment", lambda: fmu.setupExperiment(
             startTime=start_time_s, stopTime=stop_time_s))
@@ -76,7 +84,15 @@ class FmuPlant:
         return self.runner.get(names)
 
     def step(self, time_s, step_s):
-        """One doStep."""
+        """One doStep.
+
+        Parameters
+        ----------
+        time_s : float
+            Communication point at the start of the step [s].
+        step_s : float
+            Communication step [s].
+        """
         self.runner.step(time_s, step_s)
 
     def close(self):
@@ -100,11 +116,29 @@ class LawController:
         self.references = controller
 
     def initialise(self, inputs, W_f, A_n):
-        """Bumpless start (see :meth:`ControlLaw.initialise`)."""
+        """Bumpless start (see :meth:`ControlLaw.initialise`).
+
+        Parameters
+        ----------
+        inputs : mapping
+            The controller's inputs (PLA, EPR_offset and the measurements, physical) at the start.
+        W_f, A_n : float
+            The plant's inputs at the start [kg/s, m²].
+        """
         self.law.initialise(inputs, W_f, A_n)
 
     def step(self, inputs, time_s, step_s):
-        """One sample with *inputs* held."""
+        """One sample with *inputs* held.
+
+        Parameters
+        ----------
+        inputs : mapping
+            The controller's inputs (physical), held over the sample.
+        time_s : float
+            Communication point at the start of the step [s].
+        step_s : float
+            Communication step [s].
+        """
         self.law.step(inputs)
 
     def outputs(self):
@@ -152,13 +186,31 @@ class FmuController:
         return ControlLaw(self.controller, step_s)
 
     def initialise(self, inputs, W_f, A_n):
-        """Set the start inputs and W_f_start, A_n_start in initialization mode; exit it."""
+        """Set the start inputs and W_f_start, A_n_start in initialization mode; exit it.
+
+        Parameters
+        ----------
+        inputs : mapping
+            The controller's inputs (PLA, EPR_offset and the measurements, physical) at the start.
+        W_f, A_n : float
+            The plant's inputs at the start [kg/s, m²].
+        """
         values = dict(inputs)
         values.update({"W_f_start": W_f, "A_n_start": A_n})
         self.runner.initialize(values)
 
     def step(self, inputs, time_s, step_s):
-        """Set the inputs; one doStep."""
+        """Set the inputs; one doStep.
+
+        Parameters
+        ----------
+        inputs : mapping
+            The controller FMU's inputs by name, held over the step.
+        time_s : float
+            Communication point at the start of the step [s].
+        step_s : float
+            Communication step [s].
+        """
         self.runner.set(inputs)
         self.runner.step(time_s, step_s)
 

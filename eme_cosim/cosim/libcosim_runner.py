@@ -28,6 +28,13 @@ class LibcosimError(EmeCosimError, RuntimeError):
 def libcosim_time_points(step_s, n_steps):
     """The communication points [s] libcosim uses for *n_steps* steps of *step_s* seconds.
 
+    Parameters
+    ----------
+    step_s : float
+        Communication step [s].
+    n_steps : int
+        Number of steps.
+
     Returns
     -------
     numpy.ndarray

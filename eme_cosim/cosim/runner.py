@@ -71,6 +71,15 @@ def _shared_logger():
 class StepRejected(EmeCosimError, RuntimeError):
     """An FMU call returned fmi2Discard, fmi2Error or fmi2Fatal.
 
+    Parameters
+    ----------
+    function : str
+        The FMI function that failed.
+    status : int
+        Its FMI status.
+    messages : list of (int, str)
+        The log messages the FMU wrote during the call.
+
     Attributes
     ----------
     function : str
@@ -200,7 +209,17 @@ class FmuRunner:
             raise StepRejected(function, int(exc.status), self.messages[before:]) from None
 
     def initialize(self, start_values, start_time_s=0.0, stop_time_s=None):
-        """Set up, set *start_values* (name -> value) in initialization mode, and exit it."""
+        """Set up, set *start_values* (name -> value) in initialization mode, and exit it.
+
+        Parameters
+        ----------
+        start_values : mapping
+            ``variable name -> value`` set in initialization mode.
+        start_time_s : float, optional
+            Start time [s].
+        stop_time_s : float, optional
+            Stop time [s] passed to fmi2SetupExperiment, if known.
+        """
         self._call("fmi2SetupExperiment",
                    lambda: self.fmu.setupExperiment(startTime=start_time_s, stopTime=stop_time_s))
         self._call("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
@@ -220,7 +239,15 @@ class FmuRunner:
         return self._call("fmi2GetReal", lambda: self.fmu.getReal(refs))
 
     def step(self, time_s, step_s):
-        """One fmi2DoStep from *time_s* over *step_s* seconds; :class:`StepRejected` if not OK."""
+        """One fmi2DoStep from *time_s* over *step_s* seconds; :class:`StepRejected` if not OK.
+
+        Parameters
+        ----------
+        time_s : float
+            Current communication point [s].
+        step_s : float
+            Communication step [s].
+        """
         self._call("fmi2DoStep", lambda: self.fmu.doStep(currentCommunicationPoint=time_s,
                                                          communicationStepSize=step_s))
 

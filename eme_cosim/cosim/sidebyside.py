@@ -88,7 +88,23 @@ class FmuRun:
 class SideBySide:
     """Result of :func:`run_side_by_side`: the input grid and every FMU's run.
 
-    ``input_units`` holds the reference FMU's unit of every input (the table's units)."""
+    ``input_units`` holds the reference FMU's unit of every input (the table's units).
+
+    Attributes
+    ----------
+    time_s : numpy.ndarray
+        The communication points [s].
+    inputs : dict
+        ``input name -> values`` at the communication points (reference units).
+    step_s : float
+        Communication step [s].
+    reference : FmuRun
+        The reference FMU's run.
+    candidates : list of FmuRun
+        The candidates' runs, in the order given.
+    input_units : dict
+        The reference FMU's unit of every input (the table's units).
+    """
 
     time_s: np.ndarray
     inputs: dict

@@ -52,7 +52,15 @@ PATH_NAMES = ("path1", "path2", "path12", "pathnew", "path3", "path12-noise")
 
 
 def halton(index, base):
-    """Element *index* (1-based) of the van der Corput sequence in *base*."""
+    """Element *index* (1-based) of the van der Corput sequence in *base*.
+
+    Parameters
+    ----------
+    index : int
+        Position in the sequence, 1-based.
+    base : int
+        Base of the sequence (a prime: 2, 3, ...).
+    """
     result, fraction = 0.0, 1.0
     while index > 0:
         fraction /= base
@@ -252,6 +260,15 @@ def plateau_end_indices(time_s, *inputs, min_plateau_s=1.0):
 
     A plateau is a maximal run of identical input rows lasting at least ``min_plateau_s``.
     Used for the steady-state error at the end of every plateau of a staircase path.
+
+    Parameters
+    ----------
+    time_s : array_like
+        Sample times [s], strictly increasing.
+    *inputs : array_like
+        Input columns sampled at *time_s*.
+    min_plateau_s : float, optional
+        Shortest run of identical input rows that counts as a plateau [s].
     """
     time_s = np.asarray(time_s, dtype=float)
     stacked = np.column_stack([np.asarray(u, dtype=float) for u in inputs])

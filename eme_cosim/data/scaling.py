@@ -51,12 +51,28 @@ class Normalisation:
         return high - low
 
     def to_norm(self, name, value):
-        """Physical value(s) of *name* to normalised units."""
+        """Physical value(s) of *name* to normalised units.
+
+        Parameters
+        ----------
+        name : str
+            A variable with a range.
+        value : float or array_like
+            Physical value(s).
+        """
         low, high = self.ranges[name]
         return (np.asarray(value, dtype=float) - low) / (high - low)
 
     def to_phys(self, name, value_norm):
-        """Normalised value(s) of *name* to physical units."""
+        """Normalised value(s) of *name* to physical units.
+
+        Parameters
+        ----------
+        name : str
+            A variable with a range.
+        value_norm : float or array_like
+            Normalised value(s).
+        """
         low, high = self.ranges[name]
         return low + np.asarray(value_norm, dtype=float) * (high - low)
 

@@ -63,7 +63,15 @@ class Table(OrderedDict):
         return len(next(iter(self.values()))) if self else 0
 
     def require(self, names, source="table"):
-        """Raise :class:`InputDataError` unless every column in *names* is present."""
+        """Raise :class:`InputDataError` unless every column in *names* is present.
+
+        Parameters
+        ----------
+        names : iterable of str
+            The columns needed.
+        source : str, optional
+            Name of the file or table, used in the error message.
+        """
         missing = [n for n in names if n not in self]
         if missing:
             raise InputDataError(
@@ -239,7 +247,17 @@ def check_time(time_s, column="time", source="table"):
 
 
 def check_increasing(time_s, column="time", source="table"):
-    """Raise :class:`InputDataError` unless *time_s* is strictly increasing."""
+    """Raise :class:`InputDataError` unless *time_s* is strictly increasing.
+
+    Parameters
+    ----------
+    time_s : array_like
+        The column's values.
+    column : str, optional
+        Its name, used in the error message.
+    source : str, optional
+        Name of the file or table, used in the error message.
+    """
     time_s = np.asarray(time_s, dtype=float)
     steps = np.diff(time_s)
     bad = np.flatnonzero(~(steps > 0))
