@@ -253,7 +253,15 @@ class _Cached(_Driven):
 
 # --------------------------------------------------------------------------- one case
 def case_table(job, values):
-    """The input table of the case with axis *values* (scenario, noise, seed, scaling)."""
+    """The input table of the case with axis *values* (scenario, noise, seed, scaling).
+
+    Parameters
+    ----------
+    job : Job
+        What the workers need besides the case's axis values.
+    values : dict
+        ``axis name -> value`` of the case (``scenario`` among them).
+    """
     noise, seed, scale = 0.0, 0, {}
     for axis, target in job.targets.items():
         if target == "input.noise":
@@ -332,7 +340,15 @@ def simulate_case(job, values):
 
 
 def case_metrics(job, result):
-    """The metric columns of one case (``FMU.OUTPUT.METRIC -> float or None``)."""
+    """The metric columns of one case (``FMU.OUTPUT.METRIC -> float or None``).
+
+    Parameters
+    ----------
+    job : Job
+        What the workers need besides the case's axis values.
+    result : SideBySide
+        The case's run (:func:`simulate_case`).
+    """
     row = {}
     if job.reference is not None and job.compare:
         metrics = compare(result)
@@ -352,7 +368,15 @@ def case_metrics(job, result):
 
 
 def case_series(job, result):
-    """The kept time series of one case: ``column -> array`` (``time``, inputs, outputs)."""
+    """The kept time series of one case: ``column -> array`` (``time``, inputs, outputs).
+
+    Parameters
+    ----------
+    job : Job
+        What the workers need besides the case's axis values.
+    result : SideBySide
+        The case's run (:func:`simulate_case`).
+    """
     out = {"time": result.time_s, **{n: result.inputs[n] for n in INPUT_NAMES}}
     for run in [result.reference, *result.candidates]:
         for output, values in run.outputs.items():

@@ -55,6 +55,13 @@ MAX_CHUNK = 32
 class Interrupted(Exception):
     """The study was stopped (Ctrl-C); finished cases are kept.
 
+    Parameters
+    ----------
+    done : int
+        Cases finished (in the output folder).
+    total : int
+        Cases of the study.
+
     Attributes
     ----------
     done, total : int
@@ -426,7 +433,23 @@ def _install(study, out_dir, built):
 # --------------------------------------------------------------------------- the study loop
 @dataclasses.dataclass
 class StudyResult:
-    """What :func:`run_study` did."""
+    """What :func:`run_study` did.
+
+    Attributes
+    ----------
+    out_dir : pathlib.Path
+        The study's output folder.
+    total : int
+        Cases of the study.
+    skipped : int
+        Cases already in the folder (``--resume``), not run again.
+    ran : int
+        Cases run by this call.
+    failed : int
+        Of those, the cases that failed (their status is the error message).
+    wall_s : float
+        Wall time of the call [s].
+    """
 
     out_dir: pathlib.Path
     total: int

@@ -51,7 +51,25 @@ MAX_AXIS_VALUES = 100_000
 
 @dataclasses.dataclass(frozen=True)
 class FmuEntry:
-    """One ``[fmus.NAME]`` entry: where the FMU comes from."""
+    """One ``[fmus.NAME]`` entry: where the FMU comes from.
+
+    Attributes
+    ----------
+    name : str
+        The FMU's name (``[fmus.NAME]``).
+    fmu : pathlib.Path or None
+        A ready FMU file.
+    model : pathlib.Path or None
+        An EME model file, exported on the fly.
+    native : bool
+        Export *model* as the native C FMU (else pythonfmu).
+    dt : float
+        The exported FMU's default ``dt_max`` [s].
+    builtin : str or None
+        ``"ncl"``: the NCL FMU, built on the fly.
+    linear_outputs : bool
+        Whether the exported EME FMU has the local linear model outputs.
+    """
 
     name: str
     fmu: pathlib.Path = None
@@ -64,7 +82,18 @@ class FmuEntry:
 
 @dataclasses.dataclass(frozen=True)
 class Axis:
-    """One parameter axis: its name, target and values (Python numbers, in order)."""
+    """One parameter axis: its name, target and values (Python numbers, in order).
+
+    Attributes
+    ----------
+    name : str
+        The axis name (``[axes.NAME]``).
+    target : str
+        What it sets: ``input.noise``, ``input.seed``, ``input.scale.W_f``/``A_n`` or
+        ``FMU.PARAMETER``.
+    values : tuple
+        The values, Python numbers, in order.
+    """
 
     name: str
     target: str

@@ -30,7 +30,15 @@ def metric_columns(table):
 
 def chosen_metric(study, table):
     """The metric of the worst-case list and the map: ``[metrics].map.metric``, else the
-    first RMSE column, else the first metric column (``None`` without metrics)."""
+    first RMSE column, else the first metric column (``None`` without metrics).
+
+    Parameters
+    ----------
+    study : Study
+        The study (its ``[metrics]`` table).
+    table : pyarrow.Table
+        The case table.
+    """
     metrics = metric_columns(table)
     wanted = (study.metrics.get("map") or {}).get("metric")
     if wanted in metrics:

@@ -78,15 +78,43 @@ class DemoRun:
             (self.out / name).mkdir()
 
     def path(self, subdir, name):
-        """``out/subdir/name`` as a Path."""
+        """``out/subdir/name`` as a Path.
+
+        Parameters
+        ----------
+        subdir : str
+            Sub-folder of the output folder (created if missing).
+        name : str
+            File name.
+        """
         return self.out / subdir / name
 
     def progress(self, total, label):
-        """A progress bar honouring ``--quiet``."""
+        """A progress bar honouring ``--quiet``.
+
+        Parameters
+        ----------
+        total : int
+            Number of items.
+        label : str
+            Shown before the bar.
+        """
         return Progress(total, label=label, quiet=self.settings.quiet)
 
     def run_stage(self, number, title, function, *args):
-        """Run one stage, print its heading, record its wall time; return its result."""
+        """Run one stage, print its heading, record its wall time; return its result.
+
+        Parameters
+        ----------
+        number : int
+            Stage number (in the heading and the timing table).
+        title : str
+            Stage title.
+        function : callable
+            The stage; called as ``function(*args)``.
+        *args
+            Its arguments.
+        """
         stage(f"[{number}/7] {title}", quiet=self.settings.quiet)
         start = time.perf_counter()
         result = function(self, *args)
@@ -94,7 +122,15 @@ class DemoRun:
         return result
 
     def write_json(self, name, data):
-        """Write ``out/name`` as indented standard JSON (atomically, finite numbers only)."""
+        """Write ``out/name`` as indented standard JSON (atomically, finite numbers only).
+
+        Parameters
+        ----------
+        name : str
+            File name inside the output folder.
+        data : object
+            JSON-compatible data (numpy values are converted).
+        """
         path = self.out / name
         write_json(path, json_safe(data), indent=2)
         return path

@@ -50,7 +50,19 @@ def plot_steady_grid(wf_norm, an_norm, value_norm, name, path):
 
 
 def plot_input_path(time_s, wf_norm, an_norm, title, path):
-    """Paper Figures 8 and 15: a path in the input plane and against time."""
+    """Paper Figures 8 and 15: a path in the input plane and against time.
+
+    Parameters
+    ----------
+    time_s : array_like
+        Sample times [s].
+    wf_norm, an_norm : array_like
+        Normalised fuel flow and nozzle area at those times.
+    title : str
+        Figure title.
+    path : path-like
+        PNG file to write.
+    """
     fig, (ax_plane, ax_time) = plt.subplots(1, 2, figsize=(9.0, 3.6))
     ax_plane.plot(wf_norm, an_norm, "-", lw=0.8)
     ax_plane.set_xlabel("W_f (normalised)")

@@ -28,6 +28,15 @@ def _native_builder():
 def export_and_cosimulate(run, data, models):
     """Build every FMU, validate it, and run the harness.
 
+    Parameters
+    ----------
+    run : DemoRun
+        The demo run (output folder, settings, progress, timings).
+    data : dict
+        The NCL data of :func:`~eme_cosim.study.ncl_data.generate_ncl_data`.
+    models : dict
+        {(path, alpha): EMEModel} of :func:`~eme_cosim.study.identification.identify_models`.
+
     Returns
     -------
     dict

@@ -12,7 +12,15 @@ from .figures import plot_em_fit
 
 
 def case_label(path_name, alpha):
-    """File-name friendly label of a Table 3 case, e.g. ``path12_nHC-An``."""
+    """File-name friendly label of a Table 3 case, e.g. ``path12_nHC-An``.
+
+    Parameters
+    ----------
+    path_name : str
+        The identification path (``path12`` ...).
+    alpha : sequence of str
+        The scheduling variables.
+    """
     return f"{path_name}_{alpha.replace('_', '').replace(',', '-')}"
 
 
@@ -22,6 +30,15 @@ def _sha256(path):
 
 def identify_models(run, engine, data):
     """Identify every Table 3 case; models in ``models/``, EM figures in ``figures/``.
+
+    Parameters
+    ----------
+    run : DemoRun
+        The demo run (output folder, settings, progress, timings).
+    engine : Turbofan
+        The NCL engine.
+    data : dict
+        The NCL data of :func:`~eme_cosim.study.ncl_data.generate_ncl_data`.
 
     Returns
     -------
@@ -60,6 +77,13 @@ def _manifold_summary(model):
 
 def steady_manifold_errors(model, steady):
     """EM fit of every non-alpha variable at the steady points (normalised units).
+
+    Parameters
+    ----------
+    model : EMEModel
+        An identified model.
+    steady : Table
+        The steady points (physical units).
 
     Returns
     -------

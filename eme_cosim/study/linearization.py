@@ -16,6 +16,17 @@ COMPARED_OUTPUT = "EPR"
 def linearization_study(run, engine, data, models):
     """Eigenvalue surveys of the path12 models and the EME-vs-NCL Jacobian table.
 
+    Parameters
+    ----------
+    run : DemoRun
+        The demo run (output folder, settings, progress, timings).
+    engine : Turbofan
+        The NCL engine.
+    data : dict
+        The NCL data of :func:`~eme_cosim.study.ncl_data.generate_ncl_data`.
+    models : dict
+        {(path, alpha): EMEModel} of :func:`~eme_cosim.study.identification.identify_models`.
+
     Returns
     -------
     dict

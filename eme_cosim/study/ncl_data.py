@@ -17,6 +17,13 @@ GRID_FIGURE_OUTPUTS = ("n_HC", "n_LC", "EPR")
 def generate_ncl_data(run, engine):
     """Steady grid and path responses of *engine*; CSVs in ``data/``, figures in ``figures/``.
 
+    Parameters
+    ----------
+    run : DemoRun
+        The demo run (output folder, settings, progress, timings).
+    engine : Turbofan
+        The NCL engine.
+
     Returns
     -------
     dict

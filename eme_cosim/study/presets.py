@@ -17,6 +17,15 @@ def compare_presets(run, engine, data):
     ranges, our output ranges), the paper's normalisation being the same construction on its
     engine; the scheduling variables of our points are fed to the paper's polynomials.
 
+    Parameters
+    ----------
+    run : DemoRun
+        The demo run (output folder, settings, progress, timings).
+    engine : Turbofan
+        The NCL engine.
+    data : dict
+        The NCL data of :func:`~eme_cosim.study.ncl_data.generate_ncl_data`.
+
     Returns
     -------
     dict

@@ -149,7 +149,15 @@ def _settings_section(run):
 
 
 def write_report(run, models):
-    """Write ``index.html`` into the run's output folder; returns its path."""
+    """Write ``index.html`` into the run's output folder; returns its path.
+
+    Parameters
+    ----------
+    run : DemoRun
+        The demo run (output folder, settings, progress, timings).
+    models : dict
+        {(path, alpha): EMEModel} of :func:`~eme_cosim.study.identification.identify_models`.
+    """
     sections = [
         ("1. NCL engine: steady grid and paths", _ncl_section(run)),
         ("2. Equilibrium manifolds (Step 1)", _em_section(run, models)),

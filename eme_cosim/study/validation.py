@@ -23,6 +23,17 @@ def evaluation_path(identification_path):
 def validate_models(run, engine, data, models):
     """Table 3 rows (ours beside the paper's), path3 rows, and the response figures.
 
+    Parameters
+    ----------
+    run : DemoRun
+        The demo run (output folder, settings, progress, timings).
+    engine : Turbofan
+        The NCL engine.
+    data : dict
+        The NCL data of :func:`~eme_cosim.study.ncl_data.generate_ncl_data`.
+    models : dict
+        {(path, alpha): EMEModel} of :func:`~eme_cosim.study.identification.identify_models`.
+
     Returns
     -------
     dict
