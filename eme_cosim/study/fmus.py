@@ -35,7 +35,7 @@ def export_and_cosimulate(run, data, models):
     data : dict
         The NCL data of :func:`~eme_cosim.study.ncl_data.generate_ncl_data`.
     models : dict
-        {(path, alpha): EMEModel} of :func:`~eme_cosim.study.identification.identify_models`.
+        ``{(path, alpha): EMEModel}`` of :func:`~eme_cosim.study.identification.identify_models`.
 
     Returns
     -------

@@ -25,7 +25,7 @@ def linearization_study(run, engine, data, models):
     data : dict
         The NCL data of :func:`~eme_cosim.study.ncl_data.generate_ncl_data`.
     models : dict
-        {(path, alpha): EMEModel} of :func:`~eme_cosim.study.identification.identify_models`.
+        ``{(path, alpha): EMEModel}`` of :func:`~eme_cosim.study.identification.identify_models`.
 
     Returns
     -------

@@ -156,7 +156,7 @@ def write_report(run, models):
     run : DemoRun
         The demo run (output folder, settings, progress, timings).
     models : dict
-        {(path, alpha): EMEModel} of :func:`~eme_cosim.study.identification.identify_models`.
+        ``{(path, alpha): EMEModel}`` of :func:`~eme_cosim.study.identification.identify_models`.
     """
     sections = [
         ("1. NCL engine: steady grid and paths", _ncl_section(run)),
