@@ -65,6 +65,16 @@ class Progress:
 
 
 def stage(message, quiet=False, stream=None):
-    """Print a one-line stage heading (for multi-stage jobs such as the demo)."""
+    """Print a one-line stage heading (for multi-stage jobs such as the demo).
+
+    Parameters
+    ----------
+    message : str
+        The heading.
+    quiet : bool, optional
+        Print nothing.
+    stream : file-like, optional
+        Where to print (default stderr).
+    """
     if not quiet:
         print(message, file=stream if stream is not None else sys.stderr, flush=True)

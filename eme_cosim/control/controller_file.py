@@ -98,7 +98,15 @@ def closed_loop_eigenvalues(model, K, tau_s):
 
 
 class Controller:
-    """A validated controller file's content (attributes = the fields of the layout)."""
+    """A validated controller file's content (attributes = the fields of the layout).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed controller file (validated here; every problem is listed in one error).
+    source : str, optional
+        Name of the file, used in the error messages.
+    """
 
     def __init__(self, data, source="controller"):
         problems = _problems(data)

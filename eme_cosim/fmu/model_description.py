@@ -96,7 +96,15 @@ def model_description_xml(interface, capabilities=None, source_files=(), content
 
 
 def guid_for(xml_text, content_digest=""):
-    """Deterministic GUID ``{...}`` of a modelDescription text and a resources digest."""
+    """Deterministic GUID ``{...}`` of a modelDescription text and a resources digest.
+
+    Parameters
+    ----------
+    xml_text : str
+        The modelDescription text (its GUID placeholder is ignored).
+    content_digest : str, optional
+        Digest of the FMU's other content (resources, sources).
+    """
     material = xml_text.replace(_GUID_PLACEHOLDER, "") + "\n" + content_digest
     return "{" + str(uuid.uuid5(_GUID_NAMESPACE, material)) + "}"
 

@@ -195,7 +195,21 @@ class CompiledSimulator:
         return np.ascontiguousarray(flat[self._permutation], dtype=np.float64)
 
     def run(self, model, x0, u, dt, n_sub):
-        """States and outputs at every row (see :func:`simulate_path`)."""
+        """States and outputs at every row (see :func:`simulate_path`).
+
+        Parameters
+        ----------
+        model : EMEModel
+            The model (its structure must be the one this library was built for).
+        x0 : array_like
+            ``(n,)`` states at the first row (normalised).
+        u : numpy.ndarray
+            ``(N, m)`` inputs (normalised), row k held on ``[t_k, t_k+1)``.
+        dt : numpy.ndarray
+            ``(N - 1,)`` row intervals [s].
+        n_sub : numpy.ndarray
+            ``(N - 1,)`` RK4 sub-steps per interval (>= 1).
+        """
         n_x, n_u, n_y = self.sizes
         u = np.ascontiguousarray(u, dtype=np.float64).reshape(-1, n_u)
         n_rows = len(u)

@@ -60,7 +60,15 @@ def package_files(runtime_part):
 
 
 def data_files(folder, patterns=("*.json", "*.csv")):
-    """``(relative path, absolute path)`` of the data files under *folder*, sorted."""
+    """``(relative path, absolute path)`` of the data files under *folder*, sorted.
+
+    Parameters
+    ----------
+    folder : path-like
+        Folder to search (recursively; ``__pycache__`` skipped).
+    patterns : sequence of str, optional
+        Glob patterns of the files to take.
+    """
     folder = pathlib.Path(folder)
     found = []
     for pattern in patterns:
@@ -88,7 +96,15 @@ def digest(entries, extra=""):
 
 
 def copy_entries(entries, dest):
-    """Copy ``(relative path, absolute path)`` entries below *dest*."""
+    """Copy ``(relative path, absolute path)`` entries below *dest*.
+
+    Parameters
+    ----------
+    entries : iterable of (str, path-like)
+        ``(relative path, absolute path)`` pairs, e.g. of :func:`data_files`.
+    dest : path-like
+        Destination folder (sub-folders are created).
+    """
     dest = pathlib.Path(dest)
     for rel, path in entries:
         target = dest / rel
@@ -97,6 +113,14 @@ def copy_entries(entries, dest):
 
 
 def c_identifier(text, max_len=40):
-    """*text* reduced to a C identifier (letters, digits, ``_``; no leading digit)."""
+    """*text* reduced to a C identifier (letters, digits, ``_``; no leading digit).
+
+    Parameters
+    ----------
+    text : str
+        Any text.
+    max_len : int, optional
+        Longest result.
+    """
     ident = re.sub(r"[^A-Za-z0-9_]", "_", text)[:max_len].strip("_") or "model"
     return ident if not ident[0].isdigit() else "m_" + ident

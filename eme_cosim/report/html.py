@@ -31,7 +31,15 @@ UNDEFINED = "undefined"
 
 def number(value, digits=4):
     """A number for a table cell: ``g`` format, non-finite values spelt out, ``None``
-    (an undefined metric) as :data:`UNDEFINED`."""
+    (an undefined metric) as :data:`UNDEFINED`.
+
+    Parameters
+    ----------
+    value : float or None
+        The number.
+    digits : int, optional
+        Significant digits.
+    """
     if value is None:
         return UNDEFINED
     try:
@@ -50,7 +58,17 @@ def r2_number(value):
 
 
 def table(headers, rows, name_columns=1):
-    """An HTML table; the first *name_columns* cells of each row are left-aligned text."""
+    """An HTML table; the first *name_columns* cells of each row are left-aligned text.
+
+    Parameters
+    ----------
+    headers : sequence of str
+        Column headings.
+    rows : iterable of sequence
+        Cells of each row (numbers are formatted with :func:`number`).
+    name_columns : int, optional
+        Leading columns of text (left-aligned).
+    """
     head = "".join(f"<th>{escape(h)}</th>" for h in headers)
     body = []
     for row in rows:
@@ -65,7 +83,15 @@ def table(headers, rows, name_columns=1):
 
 
 def image(path, caption):
-    """A figure with the PNG at *path* embedded as a data URI."""
+    """A figure with the PNG at *path* embedded as a data URI.
+
+    Parameters
+    ----------
+    path : path-like
+        PNG file.
+    caption : str
+        Figure caption.
+    """
     data = base64.b64encode(pathlib.Path(path).read_bytes()).decode("ascii")
     return (f'<figure><img alt="{escape(caption)}" src="data:image/png;base64,{data}">'
             f"<figcaption>{escape(caption)}</figcaption></figure>")
