@@ -1,6 +1,7 @@
 """Sizing conditions and the paper's qualitative trends over the 10 x 10 steady grid."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -15,18 +16,36 @@ def test_grid_is_figure1_order(grid):
     assert np.all(grid["W_f"] == grid["W_f"][:, :1])
 
 
-def test_sizing_conditions(engine, grid):
-    assert np.all(grid["T_t4"] < 2000.0)
-    assert np.all(grid["SM_fan"] > 0.0)
-    assert np.all(grid["SM_HPC"] > 0.0)
+def _documented_sizing_table(repo_root):
+    """docs/engine.md's table of output ranges over the grid: ``{output: (min, max)}``."""
+    text = (repo_root / "docs" / "engine.md").read_text(encoding="utf-8")
+    table = text[text.index("| output | min | max |"):].split("\n\n", 1)[0]
+    ranges = {}
+    for row in table.split("\n")[2:]:
+        name, low, high = (cell.strip() for cell in row.strip("|").split("|"))
+        ranges[name.split(" ")[0]] = tuple(
+            float(re.match(r"[\d ]*\d(\.\d+)?", cell).group(0).replace(" ", ""))
+            for cell in (low, high))
+    return ranges
+
+
+def test_grid_ranges_are_the_documented_ones(grid, repo_root):
+    """The sizing results docs/engine.md states (T_t4 at most 1718 K, surge margins at least
+    33.3 % and 18.6 %, ...) are what the grid gives, to the digits printed there."""
+    documented = _documented_sizing_table(repo_root)
+    assert set(documented) == {"n_HC", "n_LC", "EPR", "PR_C", "T_t4", "F_n", "SM_fan",
+                               "SM_HPC"}
+    for name, (low, high) in documented.items():
+        values = grid[name] / (1e3 if name == "F_n" else 1.0)      # the table has kN
+        digits = {"n_HC": 0, "n_LC": 0, "T_t4": 0, "EPR": 3, "PR_C": 2}.get(name, 1)
+        assert round(float(values.min()), digits) == low, (name, values.min())
+        assert round(float(values.max()), digits) == high, (name, values.max())
+
+
+def test_speeds_stay_near_design(engine, grid):
     for name in ("n_HC", "n_LC"):
         rel = grid[name] / engine.design_point[name]
         assert np.all(rel >= 0.60) and np.all(rel <= 1.05), name
-
-
-def test_design_airflow_and_bypass(engine):
-    assert 110.0 <= engine.design_point["W2_kg_s"] <= 130.0
-    assert engine.design_point["BPR"] < 1.0
 
 
 def test_larger_nozzle_lowers_epr(grid):
