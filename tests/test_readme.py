@@ -8,12 +8,10 @@ optional arguments, placeholder files, a run of minutes). Here:
 - every ``eme-cosim`` command shown anywhere in the documentation (shell blocks and inline
   code) names an existing command and only options that command has;
 - every relative link between the pages resolves, anchors included;
-- README's other shell blocks (the five-minute tour) run in order, from a folder laid out like
-  the clone's top folder, with the venv's ``eme-cosim`` and ``fmpy`` first on PATH, exit 0 and
-  write every file they name with ``--out``/``--output-file`` (slow).
-
-docs/*.md have no runnable shell block: each one there is a synopsis or a run of minutes
-(marked), so only the first three checks apply to them.
+- every other shell block (README's five-minute tour; docs/*.md have none today) runs: a
+  page's blocks in order, from a fresh folder laid out like the clone's top folder, with the
+  venv's ``eme-cosim`` and ``fmpy`` first on PATH; each exits 0 and writes every file it names
+  with ``--out``/``--output-file``/``--example`` (slow).
 """
 
 import argparse
@@ -257,24 +255,31 @@ def _written_files(code):
     return names
 
 
+RUNNABLE = [page for page in PAGES
+            if any(reason is None for _, _, reason in shell_blocks(page))]
+
+
 @pytest.mark.slow
-def test_readme_tour_runs_as_written(tmp_path):
+@pytest.mark.parametrize("page", RUNNABLE, ids=[p.name for p in RUNNABLE])
+def test_shell_blocks_run_as_written(page, tmp_path):
+    """Each page's runnable blocks, in order, in a fresh clone-like folder (README: the tour)."""
     work = _clone_like_folder(tmp_path)
     env = dict(os.environ)
     env["PATH"] = f"{pathlib.Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
     env["EME_COSIM_CACHE"] = str(tmp_path / "cache")     # the compiled backend's library cache
     env.pop("EME_COSIM_MODELS", None)
-    ran = 0
-    for line, code, reason in shell_blocks(ROOT / "README.md"):
+    for line, code, reason in shell_blocks(page):
         if reason is not None:
             continue
         result = subprocess.run(["bash", "-euo", "pipefail", "-c", code], cwd=work, env=env,
                                 capture_output=True, text=True, timeout=600)
         assert result.returncode == 0, (
-            f"README.md:{line}: exit {result.returncode}\n{code}\n{result.stderr[-3000:]}")
+            f"{page.name}:{line}: exit {result.returncode}\n{code}\n{result.stderr[-3000:]}")
         for name in _written_files(code):
             written = work / name
             assert written.exists() and not written.is_symlink(), (
-                f"README.md:{line}: {name} was not written")
-        ran += 1
-    assert ran >= 5
+                f"{page.name}:{line}: {name} was not written")
+
+
+def test_readme_has_a_runnable_tour():
+    assert ROOT / "README.md" in RUNNABLE
