@@ -283,3 +283,47 @@ def test_shell_blocks_run_as_written(page, tmp_path):
 
 def test_readme_has_a_runnable_tour():
     assert ROOT / "README.md" in RUNNABLE
+
+
+def python_blocks(path):
+    """The ``python`` blocks of a Markdown file: ``(line, code)`` pairs.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The Markdown file.
+
+    Returns
+    -------
+    list of tuple
+    """
+    lines = path.read_text(encoding="utf-8").split("\n")
+    blocks, start = [], None
+    for number, line in enumerate(lines):
+        if start is None and re.match(r"^```python\s*$", line):
+            start = number
+        elif start is not None and line.startswith("```"):
+            blocks.append((start + 1, "\n".join(lines[start + 1:number])))
+            start = None
+    return blocks
+
+
+def test_python_examples_parse_and_import_what_exists():
+    """The Python examples are not run (they stand for a user's session: ``t``, ``W_f`` are
+    the user's arrays), but they are valid Python and every name they import exists."""
+    import ast
+    import importlib
+
+    checked = 0
+    # CONTRACTS.md writes signatures in a pseudo-Python notation (``f(x) -> type``)
+    for page in [p for p in PAGES if p.name != "CONTRACTS.md"]:
+        for line, code in python_blocks(page):
+            tree = ast.parse(code, filename=f"{page.name}:{line}")
+            for node in ast.walk(tree):
+                if isinstance(node, ast.ImportFrom) and node.module.startswith("eme_cosim"):
+                    module = importlib.import_module(node.module)
+                    for alias in node.names:
+                        assert hasattr(module, alias.name), (
+                            f"{page.name}:{line}: {node.module} has no {alias.name}")
+                        checked += 1
+    assert checked >= 3
