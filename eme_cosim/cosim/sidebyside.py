@@ -360,7 +360,15 @@ class DrivenFmu:
         return mapping
 
     def values(self, inputs, k):
-        """This FMU's input values at grid point *k* (converted or normalised where needed)."""
+        """This FMU's input values at grid point *k* (converted or normalised where needed).
+
+        Parameters
+        ----------
+        inputs : dict
+            ``column -> array`` on the communication grid.
+        k : int
+            The grid point.
+        """
         out = {}
         for name, (column, rng, convert) in self.input_map.items():
             v = float(inputs[column][k])
@@ -383,13 +391,33 @@ class DrivenFmu:
         return np.column_stack(columns) if columns else np.empty((n, 0))
 
     def initialize(self, inputs, start_s, stop_s):
-        """Set up and initialise on the first grid point's inputs (timed)."""
+        """Set up and initialise on the first grid point's inputs (timed).
+
+        Parameters
+        ----------
+        inputs : dict
+            ``column -> array`` on the communication grid.
+        start_s, stop_s : float
+            Start and stop time of the experiment [s].
+        """
         t0 = _time.perf_counter()
         self.runner.initialize(self.values(inputs, 0), start_time_s=start_s, stop_time_s=stop_s)
         self.wall_s += _time.perf_counter() - t0
 
     def advance(self, inputs, k, time_s, step_s):
-        """Set the inputs of point *k*, record every output, then step (timed)."""
+        """Set the inputs of point *k*, record every output, then step (timed).
+
+        Parameters
+        ----------
+        inputs : dict
+            ``column -> array`` on the communication grid.
+        k : int
+            The grid point.
+        time_s : float
+            Its time [s].
+        step_s : float or None
+            Communication step [s]; ``None`` at the last point (no step).
+        """
         t0 = _time.perf_counter()
         try:
             self.runner.set(self.values(inputs, k))
