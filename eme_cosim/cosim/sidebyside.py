@@ -260,6 +260,14 @@ def _map_text(name_map):
     return ",".join(f"{shown(k)}={shown(v)}" for k, v in name_map.items()) or "(none)"
 
 
+def _fmu_value(v, rng, convert):
+    """A table value (float or array) in an FMU's unit (``a v + b``) and, for a normalised
+    input, normalised with ``rng``: one rule for the point-wise and the whole-grid path."""
+    if convert is not None:
+        v = convert[0] * v + convert[1]
+    return v if rng is None else (v - rng[0]) / (rng[1] - rng[0])
+
+
 class DrivenFmu:
     """One FMU in the lockstep loop, with its name map, input mapping and timing.
 
@@ -369,24 +377,15 @@ class DrivenFmu:
         k : int
             The grid point.
         """
-        out = {}
-        for name, (column, rng, convert) in self.input_map.items():
-            v = float(inputs[column][k])
-            if convert is not None:
-                v = convert[0] * v + convert[1]
-            out[name] = v if rng is None else (v - rng[0]) / (rng[1] - rng[0])
-        return out
+        return {name: _fmu_value(float(inputs[column][k]), rng, convert)
+                for name, (column, rng, convert) in self.input_map.items()}
 
     def input_array(self, inputs):
         """This FMU's input values at every grid point, ``(points, inputs)`` in
         :attr:`input_map` order: the values of :meth:`values` (the same IEEE operations,
         elementwise)."""
-        columns = []
-        for column, rng, convert in self.input_map.values():
-            v = np.asarray(inputs[column], dtype=float)
-            if convert is not None:
-                v = convert[0] * v + convert[1]
-            columns.append(v if rng is None else (v - rng[0]) / (rng[1] - rng[0]))
+        columns = [_fmu_value(np.asarray(inputs[column], dtype=float), rng, convert)
+                   for column, rng, convert in self.input_map.values()]
         n = len(next(iter(inputs.values()))) if inputs else 0
         return np.column_stack(columns) if columns else np.empty((n, 0))
 
