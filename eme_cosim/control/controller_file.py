@@ -1,9 +1,9 @@
 """Controller files (JSON): layout, validation on load (every problem listed), writing.
 
-Layout (``format_version`` 1); numbers normalised by ``scaling`` unless a unit is given::
+Layout (``format_version`` 2); numbers normalised by ``scaling`` unless a unit is given::
 
     {
-      "format": "eme-cosim-controller", "format_version": 1, "name": "...",
+      "format": "eme-cosim-controller", "format_version": 2, "name": "...",
       "method": "lqi" | "pi", "schedule": "eme" | "fixed" | "oracle",
       "scaling": {"W_f": [low, high], "A_n": ..., "n_HC": ..., "n_LC": ..., "EPR": ...,
                   "T_t4": ...},                     # physical ranges (the EME model's)
@@ -20,6 +20,11 @@ Layout (``format_version`` 1); numbers normalised by ``scaling`` unless a unit i
       "actuators": {"W_f": {"tau_s": 0.05, "rate_per_s": kg/s per s},
                     "A_n": {"tau_s": 0.15, "rate_per_s": m2 per s}},
       "anti_windup_tau_s": 0.1, "reference_tau_s": 0.2,
+      "limit_bands": {"T_t4": 0.05, "n_HC": 0.05},  # a limit regulator competes in the min
+                                                    # selector only this close (normalised)
+                                                    # to its limit, > 0
+      "sensor_tau_s": {"n_HC": 0, "n_LC": 0, "EPR": 0, "T_t4": 0},  # first-order sensor
+                                                    # lags [s], >= 0 (0: none)
       "report": {...}, "provenance": {...}          # free-form (finite numbers or null)
     }
 
@@ -28,6 +33,9 @@ Loading checks the layout, finiteness, monotone schedules, limits inside the mod
 their range widened by :data:`..eme.domain.DOMAIN_MARGIN`), the set-point schedule inside the
 limits, and that the gains stabilise every stored local model (with the actuator lags); it
 raises one :class:`~eme_cosim.errors.ControllerFileError` listing every problem.
+
+Version 2 added ``limit_bands`` and ``sensor_tau_s``; a version-1 file (whose limit loops
+competed at any distance from their limits) is refused with the advice to design it again.
 """
 
 import json
@@ -39,10 +47,10 @@ from ..data.atomic import write_json
 from ..data.names import shown, text_problem
 from ..eme.domain import DOMAIN_MARGIN
 from ..errors import ControllerFileError
-from .law import GAIN_STATES, SETPOINT_COLUMNS
+from .law import GAIN_STATES, LIMITED, MEASURED, SETPOINT_COLUMNS
 
 FORMAT = "eme-cosim-controller"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 METHODS = ("lqi", "pi")
 SCHEDULES = ("eme", "fixed", "oracle")
 SCALED = ("W_f", "A_n", "n_HC", "n_LC", "EPR", "T_t4")
@@ -116,6 +124,8 @@ class Controller:
         self.actuators = data["actuators"]
         self.anti_windup_tau_s = float(data["anti_windup_tau_s"])
         self.reference_tau_s = float(data["reference_tau_s"])
+        self.limit_bands = {n: float(data["limit_bands"][n]) for n in LIMITED}
+        self.sensor_tau_s = {n: float(data["sensor_tau_s"][n]) for n in MEASURED}
         self.report = data.get("report", {})
         self.provenance = data.get("provenance", {})
 
@@ -126,7 +136,8 @@ class Controller:
                 "units": self.units, "setpoints": self.setpoints, "gains": self.gains,
                 "design_models": self.design_models, "limits": self.limits,
                 "actuators": self.actuators, "anti_windup_tau_s": self.anti_windup_tau_s,
-                "reference_tau_s": self.reference_tau_s,
+                "reference_tau_s": self.reference_tau_s, "limit_bands": self.limit_bands,
+                "sensor_tau_s": self.sensor_tau_s,
                 "report": self.report, "provenance": self.provenance}
 
     def norm(self, name, value):
@@ -226,9 +237,12 @@ def _problems(data):
     if not isinstance(data, dict):
         return [f"the file holds {shown(data)}; expected a JSON object"]
     problems = []
+    if data.get("format") == FORMAT and data.get("format_version") == 1:
+        return [f"format_version is 1 (limit loops without bands, no sensor lags); expected "
+                f"{FORMAT_VERSION}: design it again (eme-cosim control design)"]
     required = ("format", "format_version", "name", "method", "schedule", "scaling",
                 "setpoints", "gains", "design_models", "limits", "actuators",
-                "anti_windup_tau_s", "reference_tau_s")
+                "anti_windup_tau_s", "reference_tau_s", "limit_bands", "sensor_tau_s")
     missing = [k for k in required if k not in data]
     if missing:
         return [f"missing field(s) {', '.join(missing)}"]
@@ -266,6 +280,10 @@ def _problems(data):
             problems.append(f"{key} is {shown(data[key])}; expected a positive number of "
                             f"seconds")
     _limit_problems(data["limits"], scaling, data["setpoints"], problems)
+    _named_numbers(data["limit_bands"], "limit_bands", LIMITED, problems, "a positive "
+                   "number (normalised)", lambda x: x > 0)
+    _named_numbers(data["sensor_tau_s"], "sensor_tau_s", MEASURED, problems, "a number of "
+                   "seconds >= 0 (0: no lag)", lambda x: x >= 0)
     models = data["design_models"]
     if not isinstance(models, list) or (n_points is not None and len(models) != n_points):
         problems.append(f"design_models has {len(models) if isinstance(models, list) else shown(models)} "
@@ -285,6 +303,22 @@ def _problems(data):
                                 f"destabilise their local model: closed-loop eigenvalue "
                                 f"{complex(worst):.4g}; expected every real part < 0")
     return problems
+
+
+def _named_numbers(value, field, names, problems, expected, ok):
+    """Check an object ``{name: number}`` with exactly *names*, each passing *ok*."""
+    if not isinstance(value, dict):
+        problems.append(f"{field} is {shown(value)}; expected an object with "
+                        f"{', '.join(names)}")
+        return
+    extra = sorted(set(value) - set(names), key=str)
+    if extra:
+        problems.append(f"{field} has unknown name(s) {', '.join(map(str, extra))}; expected "
+                        f"{', '.join(names)}")
+    for name in names:
+        x = value.get(name)
+        if not _finite(x) or not ok(x):
+            problems.append(f"{field}.{name} is {shown(x)}; expected {expected}")
 
 
 def _setpoint_problems(sp, problems):

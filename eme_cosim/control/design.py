@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from ..errors import ControllerFileError, InputDataError
-from .controller_file import SCALED, Controller, augmented
+from .controller_file import FORMAT_VERSION, SCALED, Controller, augmented
 from .law import GAIN_STATES
 
 #: Design points along PLA (gain schedule) and set-point schedule resolution.
@@ -54,6 +54,15 @@ TAU_LIMIT = {"T_t4": 0.1, "n_HC": 0.3}
 #: Limits in normalised units of the model's ranges: T_t4 max and n_HC max above the highest
 #: point of the operating line; W_f and A_n ranges: the paper's rectangle.
 LIMITS_N = {"T_t4_max": 0.80, "n_HC_max": 0.82, "W_f": (0.0, 1.0), "A_n": (0.0, 1.0)}
+#: How close (normalised) to its limit a limit regulator competes in the min selector: half
+#: the margin between the top of the operating line (PLA 1: T_t4 0.70, n_HC 0.725) and the
+#: limits, so the loops stay out of a burst to PLA 0.9 and take over in the ``limit``
+#: scenario (T_t4 5 % = 13.7 K, n_HC 5 % = 36 rpm of the NCL's ranges).
+LIMIT_BANDS_N = {"T_t4": 0.05, "n_HC": 0.05}
+#: Sensor time constants [s] by default: none (0). Typical values, for ``--sensor-tau``:
+#: speed pick-ups 0.01-0.02 s, EPR (pressure transducers) 0.02 s, a shielded T_t4
+#: thermocouple 0.1-0.5 s (slower than the T_t4 limit loop's 0.1 s design).
+SENSOR_TAU_S = {"n_HC": 0.0, "n_LC": 0.0, "EPR": 0.0, "T_t4": 0.0}
 
 
 def line_inputs(pla):
@@ -211,7 +220,8 @@ def _sha256(path):
         return hashlib.sha256(handle.read()).hexdigest()
 
 
-def design(model, method="lqi", schedule="eme", model_path=None, engine=None):
+def design(model, method="lqi", schedule="eme", model_path=None, engine=None,
+           sensor_tau_s=None):
     """Design a controller on *model* (see the module docstring).
 
     Parameters
@@ -224,6 +234,9 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None):
         Recorded (with its SHA-256) in the provenance.
     engine : Turbofan, optional
         The NCL for ``oracle`` (loaded when not given).
+    sensor_tau_s : mapping, optional
+        Sensor time constants [s] by measurement (n_HC, n_LC, EPR, T_t4; missing: 0, none),
+        stored in the controller file; the gains are designed without them.
 
     Returns
     -------
@@ -300,7 +313,13 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None):
     if model_path is not None:
         provenance["model_file"] = str(model_path)
         provenance["model_sha256"] = _sha256(model_path)
-    data = {"format": "eme-cosim-controller", "format_version": 1,
+    sensors = dict(SENSOR_TAU_S)
+    unknown = sorted(set(sensor_tau_s or {}) - set(sensors))
+    if unknown:
+        raise InputDataError(f"sensor time constant(s) for {', '.join(unknown)}; expected "
+                             f"names among {', '.join(sensors)}")
+    sensors.update({k: float(v) for k, v in (sensor_tau_s or {}).items()})
+    data = {"format": "eme-cosim-controller", "format_version": FORMAT_VERSION,
             "name": f"{model.name}_{method}_{schedule}", "method": method,
             "schedule": schedule,
             "scaling": {n: [float(v) for v in model.scaling.ranges[n]] for n in SCALED},
@@ -310,7 +329,8 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None):
                       "g_n_HC": g_nhc, "states": list(GAIN_STATES)},
             "design_models": [{k: lin[k].tolist() for k in "ABCD"} for lin in lins],
             "limits": limits, "actuators": ACTUATORS, "anti_windup_tau_s": ANTI_WINDUP_TAU_S,
-            "reference_tau_s": REFERENCE_TAU_S,
+            "reference_tau_s": REFERENCE_TAU_S, "limit_bands": dict(LIMIT_BANDS_N),
+            "sensor_tau_s": sensors,
             "report": report, "provenance": provenance}
     try:
         return Controller(data, source=f"designed controller {data['name']}")

@@ -4,6 +4,9 @@ Everything inside is normalised by the controller's scaling (``x_n = (x - low)/(
 the EME model's); inputs and outputs are physical. One call of :meth:`ControlLaw.step`
 advances the controller by one sample period ``h`` with its inputs held (sample and hold):
 
+0. sensors: each measurement passes a first-order lag (time constant ``sensor_tau_s[name]``,
+   exact discretisation ``1 - exp(-h / tau)``, :func:`exp_libc`; 0 s: none), started at the measured values;
+   everything below uses the lagged measurements ``y``;
 1. set points from the power lever: ``PLA`` (clamped to [0, 1]) interpolated in the set-point
    schedule gives the feed-forward inputs ``u_ff = (W_f, A_n)``, the state ``n_HC_ref`` and the
    references ``r = (n_LC_ref, EPR_ref + EPR_offset)``;
@@ -13,13 +16,20 @@ advances the controller by one sample period ``h`` with its inputs held (sample 
    regulator gains ``g_T_t4``, ``g_n_HC``;
 3. main commands ``u_main = u_ff + v - K[:, :4] dev`` (``v`` the integrators, integrated
    *after* the gain so that changing gains does not bump the command);
-4. limit protection on W_f: incremental integral limit regulators ``c_k = c_prev + h g_k
-   (limit_k - y_k)`` (T_t4 max, n_HC max), a min selector ``min(u_main_W_f, c_T_t4, c_n_HC)``
-   and the W_f / A_n range clamps; the selected loop is reported (0 main, 1 T_t4, 2 n_HC);
+4. limit protection on W_f: incremental integral limit regulators ``c_k = b + h g_k
+   (limit_k - y_k)`` (T_t4 max, n_HC max), integrating from ``b = min(c_prev, a_W_f)`` (the
+   last command or, when the command ran ahead of the rate-limited actuator, the fuel flow
+   delivered), a min selector ``min(u_main_W_f, c_T_t4, c_n_HC)`` and the W_f / A_n range
+   clamps; the selected loop is reported (0 main, 1 T_t4, 2 n_HC). A limit regulator is a
+   candidate of the selector only while its output is within ``limit_bands[name]``
+   (normalised) of its limit: an incremental integral regulator caps the *rate* of the W_f
+   rise at ``g_k (limit_k - y_k)``, so without the band it took over during any fast enough
+   fuel rise however far from its limit (a 5 % PLA step at mid power was capped by the n_HC
+   loop with n_HC 300 rpm below its maximum, which doubled the settling time);
 5. integrators ``v += h (-K[:, 4:] e + (c - u_main) / tau_aw)`` with ``e = r_m - y``, the
    error from a reference model ``r_m`` (first-order lag of ``r``, time constant
-   ``reference_tau_s``: a two-degree-of-freedom design, the feed-forward takes the raw
-   set points, the integrators the lagged ones, so they do not wind up on a ramp);: back-calculation anti-windup,
+   ``reference_tau_s``: a two-degree-of-freedom design, the feed-forward takes the raw set
+   points, the integrators the lagged ones, so they do not wind up on a ramp), and
    back-calculation anti-windup, which also makes the transfer between the main loop and a
    limit loop bumpless;
 6. actuators: first-order lags (time constant ``tau``, exact discretisation ``1 - exp(-h /
@@ -29,7 +39,6 @@ advances the controller by one sample period ``h`` with its inputs held (sample 
 Runtime module: standard library only (plain floats, the order of operations the C follows).
 """
 
-import math
 
 #: Columns of the gain matrix K (the LQI state, in this order).
 GAIN_STATES = ("n_HC", "n_LC", "act_W_f", "act_A_n", "int_n_LC", "int_EPR")
@@ -41,6 +50,8 @@ LAW_INPUTS = ("PLA", "EPR_offset", "n_HC", "n_LC", "EPR", "T_t4")
 LAW_OUTPUTS = ("W_f", "A_n", "W_f_loop", "n_LC_ref", "EPR_ref")
 #: Measured plant outputs the law reads.
 MEASURED = ("n_HC", "n_LC", "EPR", "T_t4")
+#: The limit regulators (limited output, the order of the W_f_loop codes 1, 2).
+LIMITED = ("T_t4", "n_HC")
 
 
 def _interp(xs, ys, x):
@@ -55,6 +66,40 @@ def _interp(xs, ys, x):
         k += 1
     w = (x - xs[k]) / (xs[k + 1] - xs[k])
     return ys[k] + w * (ys[k + 1] - ys[k])
+
+
+#: exp() without libm (the controller FMU's library depends on libc only: a host that does
+#: not link libm cannot load a library with an unresolved ``exp``, which is what ``fmpy
+#: compile``'s CMake build gives). fdlibm's split of ln 2 and a degree-18 Taylor series on
+#: ``|r| <= ln(2)/2`` (truncation < 1e-22): within 2 ulp of ``math.exp``; the C repeats it
+#: operation by operation, so the law and the FMU stay bit-identical.
+LN2_HI = 6.93147180369123816490e-01
+LN2_LO = 1.90821492927058770002e-10
+INV_LN2 = 1.44269504088896338700e+00
+EXP_TERMS = 18
+
+
+def exp_libc(x):
+    """``exp(x)`` for ``x <= 0`` as the controller FMU computes it (see :data:`EXP_TERMS`).
+
+    Parameters
+    ----------
+    x : float
+        <= 0 (the lags' ``-h / tau``); below -745 the result is 0.
+    """
+    if x < -745.0:
+        return 0.0
+    k = int(x * INV_LN2 - 0.5)
+    r = (x - k * LN2_HI) - k * LN2_LO
+    p = 1.0
+    n = EXP_TERMS
+    while n > 0:
+        p = 1.0 + r * p / n
+        n -= 1
+    while k < 0:
+        p = p * 0.5
+        k += 1
+    return p
 
 
 def _clamp(x, low, high):
@@ -90,17 +135,21 @@ class ControlLaw:
         self.range = [(self._norm("W_f", lim["W_f"][0]), self._norm("W_f", lim["W_f"][1])),
                       (self._norm("A_n", lim["A_n"][0]), self._norm("A_n", lim["A_n"][1]))]
         act = c.actuators
-        self.lag = [1.0 - math.exp(-self.h / float(act[n]["tau_s"])) for n in ("W_f", "A_n")]
+        self.lag = [1.0 - exp_libc(-self.h / float(act[n]["tau_s"])) for n in ("W_f", "A_n")]
         self.rate = [float(act[n]["rate_per_s"]) / self._span(n) * self.h
                      for n in ("W_f", "A_n")]
+        self.band = [float(c.limit_bands[n]) for n in LIMITED]
+        self.sensor_lag = [1.0 - exp_libc(-self.h / tau) if tau > 0.0 else 1.0
+                           for tau in (float(c.sensor_tau_s[n]) for n in MEASURED)]
         self.tau_aw = float(c.anti_windup_tau_s)
-        self.ref_lag = 1.0 - math.exp(-self.h / float(c.reference_tau_s))
+        self.ref_lag = 1.0 - exp_libc(-self.h / float(c.reference_tau_s))
         self.a = [0.0, 0.0]       # actuator positions (normalised)
         self.c = [0.0, 0.0]       # last commands (after selector and clamps)
         self.v = [0.0, 0.0]       # integrators (in command units)
         self.loop = 0
         self.refs = (0.0, 0.0)    # (n_LC_ref, EPR_ref) normalised, of the last inputs
         self.rm = [0.0, 0.0]      # reference model (the integrators' references)
+        self.ys = [0.0, 0.0, 0.0, 0.0]  # lagged measurements (normalised, MEASURED order)
 
     def _span(self, name):
         low, high = self.scaling[name]
@@ -135,6 +184,15 @@ class ControlLaw:
     def _measured(self, inputs):
         return [self._norm(n, inputs[n]) for n in MEASURED]
 
+    def _sensed(self, inputs):
+        """The sensors' lagged measurements after one sample of *inputs* (updates them)."""
+        raw = self._measured(inputs)
+        # tau 0 (lag coefficient 1): the raw value itself, not ys + (raw - ys) (rounding)
+        self.ys = [raw[i] if self.sensor_lag[i] == 1.0
+                   else self.ys[i] + self.sensor_lag[i] * (raw[i] - self.ys[i])
+                   for i in range(4)]
+        return list(self.ys)
+
     def initialise(self, inputs, W_f, A_n):
         """Start in equilibrium with the commands (*W_f*, *A_n*) (bumpless start).
 
@@ -151,6 +209,7 @@ class ControlLaw:
         self.c = list(u0)
         self.v = [0.0, 0.0]
         y = self._measured(inputs)
+        self.ys = list(y)
         s = self._setpoints(float(inputs["PLA"]), float(inputs["EPR_offset"]))
         K, _, _ = self._gains(y[1])
         main = self._main(s, y, K)
@@ -180,7 +239,7 @@ class ControlLaw:
             :meth:`outputs` after the step.
         """
         h = self.h
-        y = self._measured(inputs)
+        y = self._sensed(inputs)
         s = self._setpoints(float(inputs["PLA"]), float(inputs["EPR_offset"]))
         K, g_t4, g_nhc = self._gains(y[1])
         # integral action on the error from the reference model (a first-order lag of the
@@ -189,13 +248,20 @@ class ControlLaw:
                    self.rm[1] + self.ref_lag * (s["EPR"] - self.rm[1])]
         e = (self.rm[0] - y[1], self.rm[1] - y[2])
         main = self._main(s, y, K)
-        c_t4 = self.c[0] + h * g_t4 * (self.t4_max - y[3])
-        c_nhc = self.c[0] + h * g_nhc * (self.nhc_max - y[0])
+        e_t4 = self.t4_max - y[3]
+        e_nhc = self.nhc_max - y[0]
         sel, loop = main[0], 0
-        if c_t4 < sel:
-            sel, loop = c_t4, 1
-        if c_nhc < sel:
-            sel, loop = c_nhc, 2
+        # a limit loop competes only near its limit (the band), and integrates from the
+        # fuel flow already delivered when the command ran ahead of the actuator
+        base = self.c[0] if self.c[0] < self.a[0] else self.a[0]
+        if e_t4 < self.band[0]:
+            c_t4 = base + h * g_t4 * e_t4
+            if c_t4 < sel:
+                sel, loop = c_t4, 1
+        if e_nhc < self.band[1]:
+            c_nhc = base + h * g_nhc * e_nhc
+            if c_nhc < sel:
+                sel, loop = c_nhc, 2
         cmd = [_clamp(sel, *self.range[0]), _clamp(main[1], *self.range[1])]
         for i in range(2):
             self.v[i] += h * (-(K[i][4] * e[0] + K[i][5] * e[1])
@@ -210,7 +276,7 @@ class ControlLaw:
     def get_state(self):
         """The complete state (a list of floats) for :meth:`set_state`."""
         return (list(self.a) + list(self.c) + list(self.v) + list(self.rm)
-                + [float(self.loop)])
+                + [float(self.loop)] + list(self.ys))
 
     def set_state(self, state):
         """Restore a state from :meth:`get_state`.
@@ -222,3 +288,4 @@ class ControlLaw:
         state = [float(x) for x in state]
         self.a, self.c, self.v, self.rm = state[0:2], state[2:4], state[4:6], state[6:8]
         self.loop = int(state[8])
+        self.ys = state[9:13]

@@ -20,7 +20,8 @@ import json
 import pathlib
 
 from ..control.controller_file import SCALED, Controller
-from ..control.law import LAW_INPUTS, SETPOINT_COLUMNS
+from ..control.law import EXP_TERMS, LAW_INPUTS, LIMITED, MEASURED, SETPOINT_COLUMNS
+from ..eme.domain import DOMAIN_MARGIN
 from ..errors import FMUBuildError
 from . import native_codegen
 from .interface import FmuInterface, _Builder
@@ -30,7 +31,7 @@ from .native_build import (NATIVE_CAPABILITIES, NATIVE_LOG_CATEGORIES, c_identif
 
 TEMPLATE_NAME = "controller.c.in"
 SOURCE_FILES = ("controller.c", "fmi2_cosim.c")
-BUILD_LAYOUT = "controller-1"
+BUILD_LAYOUT = "controller-2"
 UNITS = {"W_f": "kg/s", "A_n": "m2", "n_HC": "rpm", "n_LC": "rpm", "EPR": "1", "T_t4": "K",
          "PLA": "1", "EPR_offset": "1"}
 DESCRIPTIONS = {"PLA": "power lever angle, 0..1 (clamped)",
@@ -101,6 +102,15 @@ def parameters(controller):
     block("P_TAU_REF")
     params.append(("tau_reference", controller.reference_tau_s, "s",
                    "reference model time constant of the integrators"))
+    block("P_BAND")
+    for name in LIMITED:                  # the C reads them in this order
+        params.append((f"band_{name}", controller.limit_bands[name], "1",
+                       f"{name} limit loop competes within this distance of its limit "
+                       f"(normalised)"))
+    block("P_SENSOR")
+    for name in MEASURED:                 # the C reads them in this order
+        params.append((f"tau_sensor_{name}", controller.sensor_tau_s[name], "s",
+                       f"{name} sensor time constant (0: no lag)"))
     block("P_START")
     sp0 = {n: controller.phys(n, sp[n][0]) for n in ("W_f", "A_n")}
     params += [("W_f_start", sp0["W_f"], "kg/s", "plant fuel flow at the start (bumpless "
@@ -108,6 +118,28 @@ def parameters(controller):
                ("A_n_start", sp0["A_n"], "m2", "plant nozzle area at the start (bumpless "
                 "start); set in initialization mode")]
     return params, offsets
+
+
+def input_limits(controller):
+    """Declared ``(min, max)`` of the controller FMU's inputs (the modelDescription).
+
+    ``PLA``: [0, 1] (the law clamps it); the measurements: the controller's normalisation
+    range widened by :data:`..eme.domain.DOMAIN_MARGIN` of its span on each side (the domain
+    its limits are checked against, where the scheduled gains are valid); ``EPR_offset``:
+    +- the EPR range.
+
+    Parameters
+    ----------
+    controller : Controller
+    """
+    out = {"PLA": (0.0, 1.0)}
+    for name in MEASURED:
+        low, high = controller.scaling[name]
+        pad = DOMAIN_MARGIN * (high - low)
+        out[name] = (low - pad, high + pad)
+    span = controller.scaling["EPR"][1] - controller.scaling["EPR"][0]
+    out["EPR_offset"] = (-span, span)
+    return out
 
 
 def controller_interface(controller, identifier):
@@ -125,8 +157,10 @@ def controller_interface(controller, identifier):
               "n_LC": controller.phys("n_LC", sp["n_LC"][0]),
               "EPR": controller.phys("EPR", sp["EPR"][0]),
               "T_t4": controller.scaling["T_t4"][0]}
+    limits = input_limits(controller)
     for name in LAW_INPUTS:
-        b.add_input(name, UNITS[name], DESCRIPTIONS[name], starts[name], name)
+        b.add_input(name, UNITS[name], DESCRIPTIONS[name], starts[name], name,
+                    limits=limits[name])
     b.add_output("W_f", "kg/s", "fuel flow: fuel metering actuator position", "output", "W_f")
     b.add_output("A_n", "m2", "nozzle throat area: nozzle actuator position", "output", "A_n")
     b.add_output("W_f_loop", "1", "selected W_f loop: 0 main, 1 T_t4 limit, 2 n_HC limit",
@@ -178,6 +212,7 @@ def generate_controller_source(controller, interface, guid):
         "PARAM_NAMES": ",\n".join(f"    {native_codegen.c_string(n)}" for n, _, _, _ in params),
         "PLA_START": native_codegen.c_double(0.0),
         "TEMPERATURE_START": native_codegen.c_double(controller.scaling["T_t4"][0]),
+        "EXP_TERMS": str(EXP_TERMS),
     }
     used = set(native_codegen._PLACEHOLDER.findall(template))
     unknown = sorted(used - set(fill))
@@ -221,11 +256,11 @@ def build_controller_fmu(controller_path, out_path, cc=None, validate=True):
     guid = guid_of(xml)
     c_source = generate_controller_source(controller, interface, guid)
     platform, suffix = platform_dir()
-    # the actuator and reference-model lags call exp(): libm after the sources
+    # exp() is the law's own (exp_libc): the library needs libc only, as fmpy compile links it
     package_native_fmu(
         out_path, xml, "controller.c", c_source,
         {"controller.json": data, "interface.json": interface.to_json()},
-        lambda sources, binary: run_compiler([*(sources / n for n in SOURCE_FILES), "-lm"],
+        lambda sources, binary: run_compiler([*(sources / n for n in SOURCE_FILES)],
                                              binary, include_dirs=[sources], cc=cc,
                                              label="controller FMU"),
         binary_name=identifier + suffix, platform=platform, validate=validate,

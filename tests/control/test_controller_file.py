@@ -84,3 +84,26 @@ def test_setpoints_outside_the_limits_refused(tmp_path, controller_dict):
     controller_dict["limits"]["A_n"] = [lo + 0.5 * (hi - lo), hi]
     with pytest.raises(ControllerFileError, match="setpoints.A_n has .* outside limits.A_n"):
         _load(tmp_path, controller_dict)
+
+
+def test_version_1_file_refused_with_the_advice(tmp_path, controller_dict):
+    controller_dict["format_version"] = 1
+    with pytest.raises(ControllerFileError, match="format_version is 1 .*design it again"):
+        _load(tmp_path, controller_dict)
+
+
+def test_bad_limit_bands_and_sensor_lags_listed(tmp_path, controller_dict):
+    controller_dict["limit_bands"]["T_t4"] = 0.0
+    del controller_dict["limit_bands"]["n_HC"]
+    controller_dict["sensor_tau_s"]["T_t4"] = -0.1
+    controller_dict["sensor_tau_s"]["N_xx"] = 0.1
+    with pytest.raises(ControllerFileError) as info:
+        _load(tmp_path, controller_dict)
+    problems = info.value.problems
+    assert len(problems) == 4, problems
+    assert any("limit_bands.T_t4 is 0.0; expected a positive number" in p for p in problems)
+    assert any("limit_bands.n_HC is missing" in p or "limit_bands.n_HC is None" in p
+               for p in problems), problems
+    assert any("sensor_tau_s.T_t4 is -0.1; expected a number of seconds >= 0" in p
+               for p in problems)
+    assert any("sensor_tau_s has unknown name(s) N_xx" in p for p in problems)

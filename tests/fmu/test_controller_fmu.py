@@ -3,6 +3,8 @@
 import json
 import math
 import shutil
+import subprocess
+import sys
 import zipfile
 
 import numpy as np
@@ -30,6 +32,21 @@ def built(tmp_path_factory):
     build_controller_fmu(folder / "C.json", folder / "CTRL.fmu")
     build_native_fmu(MODEL, folder / "EME.fmu", linear_outputs=False)
     return folder, controller
+
+
+@pytest.fixture(scope="module")
+def built_with_sensors(built):
+    """The same design with first-order sensor lags (typical values, design.SENSOR_TAU_S)."""
+    from eme_cosim.control.controller_file import Controller
+    from eme_cosim.fmu.controller_build import build_controller_fmu
+
+    folder, controller = built
+    data = controller.to_dict()
+    data["sensor_tau_s"] = {"n_HC": 0.02, "n_LC": 0.02, "EPR": 0.02, "T_t4": 0.2}
+    with_lags = Controller(data)
+    with_lags.save(folder / "C_sensors.json")
+    build_controller_fmu(folder / "C_sensors.json", folder / "CTRL_sensors.fmu")
+    return folder, with_lags
 
 
 def test_fmu_is_valid_and_carries_its_sources(built):
@@ -64,6 +81,102 @@ def test_fmu_equals_the_reference_law_in_closed_loop(built, scenario):
     np.testing.assert_array_equal(got["W_f_loop"], ref["W_f_loop"])
     if scenario == "limit":     # a limit regulator takes over W_f in this scenario
         assert np.any(ref["W_f_loop"] > 0)
+
+
+def test_fmu_with_sensor_lags_equals_the_reference_law(built_with_sensors):
+    from eme_cosim.control.scenarios import Scenario
+    from eme_cosim.cosim.closed_loop import (FmuController, FmuPlant, LawController,
+                                             run_closed_loop)
+
+    folder, controller = built_with_sensors
+    sc = Scenario("burst")
+    plant = FmuPlant(folder / "EME.fmu")
+    ref = run_closed_loop(plant, LawController(controller, 0.01), sc)["table"]
+    plant.close()
+    plant, fmu = FmuPlant(folder / "EME.fmu"), FmuController(folder / "CTRL_sensors.fmu")
+    got = run_closed_loop(plant, fmu, sc)["table"]
+    plant.close()
+    fmu.close()
+    for name in ("W_f", "A_n", "n_LC", "EPR", "T_t4"):
+        scale = np.max(np.abs(ref[name]))
+        assert np.max(np.abs(got[name] - ref[name])) <= 1e-12 * scale, name
+
+
+def test_inputs_declare_the_range_the_law_accepts(built):
+    from fmpy import read_model_description
+
+    from eme_cosim.eme.domain import DOMAIN_MARGIN
+
+    folder, controller = built
+    md = read_model_description(str(folder / "CTRL.fmu"))
+    var = {v.name: v for v in md.modelVariables if v.causality == "input"}
+    assert (float(var["PLA"].min), float(var["PLA"].max)) == (0.0, 1.0)
+    for name in ("n_HC", "n_LC", "EPR", "T_t4"):
+        low, high = controller.scaling[name]
+        pad = DOMAIN_MARGIN * (high - low)
+        assert float(var[name].min) == pytest.approx(low - pad, rel=1e-15)
+        assert float(var[name].max) == pytest.approx(high + pad, rel=1e-15)
+        assert float(var[name].min) <= float(var[name].start) <= float(var[name].max)
+    span = controller.scaling["EPR"][1] - controller.scaling["EPR"][0]
+    assert float(var["EPR_offset"].min) == pytest.approx(-span, rel=1e-15)
+
+
+def _host_without_libm(tmp_path):
+    """A C host that links neither libm nor anything but libdl: dlopen(RTLD_NOW) of a path."""
+    source = tmp_path / "host.c"
+    source.write_text('#include <dlfcn.h>\n#include <stdio.h>\nint main(int c, char **v) {'
+                      ' void *h = dlopen(v[1], RTLD_NOW); if (!h) { printf("%s\\n", '
+                      'dlerror()); return 1; } return 0; }\n')
+    cc = shutil.which("cc") or shutil.which("gcc")
+    subprocess.run([cc, str(source), "-o", str(tmp_path / "host"), "-ldl"], check=True)
+    return tmp_path / "host"
+
+
+def _library(fmu, folder):
+    with zipfile.ZipFile(fmu) as zf:
+        zf.extractall(folder)
+    return next((folder / "binaries" / "linux64").glob("*.so"))
+
+
+def test_library_loads_in_a_host_without_libm(built, tmp_path):
+    """The defect: the library called libm's exp(); fmpy compile (CMake, no -lm) then gave a
+    library with an unresolved exp that such a host cannot load."""
+    folder, _ = built
+    host = _host_without_libm(tmp_path)
+    lib = _library(folder / "CTRL.fmu", tmp_path / "x")
+    proc = subprocess.run([str(host), str(lib)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout
+
+
+@pytest.mark.slow
+def test_fmpy_compile_rebuilds_a_loadable_equal_controller(built, tmp_path):
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake is not installed: fmpy compile cannot run")
+    from eme_cosim.control.scenarios import Scenario
+    from eme_cosim.cosim.closed_loop import FmuController, FmuPlant, run_closed_loop
+
+    folder, _ = built
+    stripped = tmp_path / "sources_only.fmu"
+    with zipfile.ZipFile(folder / "CTRL.fmu") as src, zipfile.ZipFile(stripped, "w") as out:
+        for info in src.infolist():
+            if not info.filename.startswith("binaries/"):
+                out.writestr(info, src.read(info))
+    proc = subprocess.run([sys.executable, "-m", "fmpy.cli", "compile", "--all-warnings",
+                           "--warning-as-error", str(stripped)], capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    host = _host_without_libm(tmp_path)
+    lib = _library(stripped, tmp_path / "rebuilt")
+    check = subprocess.run([str(host), str(lib)], capture_output=True, text=True)
+    assert check.returncode == 0, check.stdout
+    tables = []
+    for fmu in (folder / "CTRL.fmu", stripped):
+        plant, ctrl = FmuPlant(folder / "EME.fmu"), FmuController(fmu)
+        tables.append(run_closed_loop(plant, ctrl, Scenario("limit"))["table"])
+        plant.close()
+        ctrl.close()
+    for name in ("W_f", "A_n", "W_f_loop"):
+        np.testing.assert_array_equal(tables[0][name], tables[1][name])
 
 
 def _drive(runner, steps, start):
