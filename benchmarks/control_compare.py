@@ -1,20 +1,24 @@
 """Closed-loop control benchmark (issue 10): the targets, measured (not in timed tests).
 
-``python benchmarks/control_compare.py [--out results.json]`` from the repository root:
+``python benchmarks/control_compare.py [--out results.json] [--report DIR]`` from the root:
 
-1. designs three controllers on ``models/control/ncl_wf_an_t4.json`` (the paper-method EME
-   with T_t4): the EME schedule, fixed mid-point gains and the NCL "oracle" schedule;
-2. builds the NCL FMU, the native EME FMU (plant) and the controller FMUs;
-3. runs every scenario on the NCL plant with each controller (the reference law) and the
-   EME-designed controller on the EME plant, and prints the metrics and the targets;
+1. designs on ``models/control/ncl_local_wf_an_t4.json`` (the local-method EME with T_t4,
+   Jacobians within ~1-2 % of the engine's) the EME schedule, fixed mid-point gains and the
+   decoupled PI; on ``models/control/ncl_wf_an_t4.json`` (the paper's method) the EME
+   schedule and fixed gains; and the NCL "oracle" schedule (same operating line);
+2. builds the NCL FMU, the native EME FMU (plant, the local model) and the controller FMU;
+3. runs every scenario on the NCL plant with each controller (the reference law), and the
+   local EME-designed controller on the EME plant, and prints the metrics and the targets,
+   with the ratio of each metric to the oracle's;
 4. the limit scenario once more with the limit regulators disabled (what they prevent);
 5. the normalised RMSE between the EME-plant and the NCL-plant closed-loop responses;
-6. the controller FMU in the C driver of tests/fmu/c_driver (ns per step) and the time split
+6. how much the NCL's local linear models change along the operating line (why the schedule
+   gains little over fixed gains there);
+7. the controller FMU in the C driver of tests/fmu/c_driver (ns per step) and the time split
    of a closed-loop NCL run (plant / controller / master).
 """
 
 import argparse
-import json
 import pathlib
 import subprocess
 import sys
@@ -28,7 +32,17 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 MODEL = ROOT / "models" / "control" / "ncl_wf_an_t4.json"
-SCENARIOS = ("burst", "chop", "steps", "epr-step", "limit")
+LOCAL_MODEL = ROOT / "models" / "control" / "ncl_local_wf_an_t4.json"
+SCENARIOS = ("burst", "chop", "steps", "epr-step", "step-low", "step-high", "limit")
+#: The designs compared: label -> (model, method, schedule).
+DESIGNS = {"local-eme": (LOCAL_MODEL, "lqi", "eme"), "local-fixed": (LOCAL_MODEL, "lqi", "fixed"),
+           "paper-eme": (MODEL, "lqi", "eme"), "paper-fixed": (MODEL, "lqi", "fixed"),
+           "oracle": (LOCAL_MODEL, "lqi", "oracle"), "local-pi": (LOCAL_MODEL, "pi", "eme")}
+#: The metrics of the "within 10 % of the oracle" target.
+TARGET_METRICS = (("n_LC", "t95_s"), ("n_LC", "overshoot_percent"),
+                  ("n_LC", "settling_time_s"), ("n_LC", "steady_error_percent"),
+                  ("n_LC", "coupling_percent"), ("EPR", "t95_s"),
+                  ("EPR", "settling_time_s"), ("EPR", "steady_error_percent"))
 
 
 def run(plant_path, controller, scenario, fmu=None, disable_limits=False):
@@ -95,6 +109,48 @@ def _overlay(path, curves, ylabel):
     return save_time_plot(plt, fig, ax, ylabel, path)
 
 
+def ratios(metrics, oracle, floor=0.05):
+    """Ratio of each target metric to the oracle's (None when both are below *floor*).
+
+    Parameters
+    ----------
+    metrics, oracle : dict
+        ``metrics.json`` contents of the same scenario.
+    floor : float
+        Below this on both sides (s or %) a metric counts as equal (ratio 1): a ratio of two
+        numbers near zero (overshoot 0.006 vs 0.005 %) says nothing.
+    """
+    out = {}
+    for output, key in TARGET_METRICS:
+        a, b = metrics["outputs"][output][key], oracle["outputs"][output][key]
+        if a is None or b is None:
+            continue
+        out[f"{output}.{key}"] = 1.0 if max(abs(a), abs(b)) < floor else abs(a) / max(abs(b),
+                                                                                   floor)
+    return out
+
+
+def plant_variation(oracle):
+    """Eigenvalues and DC gains of the NCL's linear models at the oracle's design points.
+
+    Parameters
+    ----------
+    oracle : Controller
+        Its ``design_models`` are the NCL's finite-difference models (n_LC, EPR rows).
+    """
+    rows = []
+    for point, lin in zip(oracle.report["points"], oracle.design_models):
+        A, B, C, D = (np.asarray(lin[k]) for k in "ABCD")
+        eig = np.sort(np.linalg.eigvals(A).real)
+        g0 = C @ np.linalg.solve(-A, B) + D
+        rows.append({"PLA": point["PLA"], "eig": eig.tolist(), "dc_gain": g0.tolist()})
+    fast = [r["eig"][0] for r in rows]
+    slow = [r["eig"][1] for r in rows]
+    g11 = [r["dc_gain"][0][0] for r in rows]
+    return {"fast_eig_range": [min(fast), max(fast)], "slow_eig_range": [min(slow), max(slow)],
+            "dc_n_LC_per_W_f_range": [min(g11), max(g11)], "points": rows}
+
+
 def write_report(folder, results, runs, eme_runs):
     """index.html comparing the schedules on the NCL and the EME plant with the NCL plant."""
     from eme_cosim.data.atomic import atomic_dir, write_json, write_text
@@ -104,7 +160,7 @@ def write_report(folder, results, runs, eme_runs):
         write_json(tmp / "results.json", results)
         rows = []
         for name in SCENARIOS:
-            for sched in ("eme", "fixed", "oracle"):
+            for sched in DESIGNS:
                 m = results["ncl"][name][sched]
                 o = m["outputs"]
                 rows.append([name, sched, o["n_LC"]["t95_s"], o["n_LC"]["overshoot_percent"],
@@ -118,18 +174,20 @@ def write_report(folder, results, runs, eme_runs):
         for name, output, label in (("burst", "n_LC", "n_LC [rpm]"),
                                     ("burst", "T_t4", "T_t4 [K]"),
                                     ("epr-step", "EPR", "EPR"), ("epr-step", "n_LC", "n_LC [rpm]")):
-            curves = {f"NCL, {s} schedule": (runs[(name, s)]["table"]["time"],
-                                             runs[(name, s)]["table"][output], st)
-                      for s, st in (("eme", "b-"), ("fixed", "g--"), ("oracle", "r:"))}
-            curves["EME plant, eme schedule"] = (eme_runs[name]["table"]["time"],
+            curves = {f"NCL, {s}": (runs[(name, s)]["table"]["time"],
+                                    runs[(name, s)]["table"][output], st)
+                      for s, st in (("local-eme", "b-"), ("paper-eme", "m-"),
+                                    ("local-fixed", "g--"), ("oracle", "r:"))}
+            curves["EME plant, local-eme"] = (eme_runs[name]["table"]["time"],
                                                  eme_runs[name]["table"][output], "k-.")
             png = _overlay(tmp / f"{name}_{output}.png", curves, label)
             images.append((f"{name}: {output}", png))
         sections = [
-            ("", "<p>Controllers designed on models/control/ncl_wf_an_t4.json (paper-method "
-                 "EME with T_t4): the EME gain schedule, fixed mid-point gains, and the NCL "
-                 "oracle schedule, each on the NCL FMU; the EME schedule also on the EME FMU. "
-                 "Percentages of the commanded change (coupling: of the range).</p>"),
+            ("", "<p>Controllers designed on models/control/ncl_local_wf_an_t4.json (local "
+                 "method, local-*) and ncl_wf_an_t4.json (paper method, paper-*): the EME gain "
+                 "schedule, fixed mid-point gains, the decoupled PI, and the NCL oracle "
+                 "schedule, each on the NCL FMU; local-eme also on the EME FMU. Percentages "
+                 "of the commanded change (coupling: of the range).</p>"),
             ("NCL plant", html.table(["scenario", "schedule", "n_LC t95 [s]", "n_LC overshoot %",
                                       "n_LC settling [s]", "EPR t95 [s]", "EPR overshoot %",
                                       "n_LC coupling %", "T_t4 over [s]", "n_HC over [s]"],
@@ -155,54 +213,62 @@ def main():
     from eme_cosim.fmu.native_build import build_native_fmu
     from eme_cosim.fmu.pythonfmu_build import build_ncl_fmu
 
-    model = EMEModel.load(MODEL)
-    results = {"design": {}, "ncl": {}, "eme_plant": {}, "rmse_eme_vs_ncl": {}}
+    results = {"design": {}, "ncl": {}, "eme_plant": {}, "rmse_eme_vs_ncl": {},
+               "ratio_to_oracle": {}}
+    models = {path: EMEModel.load(path) for path in (MODEL, LOCAL_MODEL)}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = pathlib.Path(tmp)
         ncl = build_ncl_fmu(tmp / "NCL.fmu").path
-        eme = build_native_fmu(MODEL, tmp / "EME.fmu", linear_outputs=False).path
+        eme = build_native_fmu(LOCAL_MODEL, tmp / "EME.fmu", linear_outputs=False).path
         ctrls = {}
-        for sched in ("eme", "fixed", "oracle"):
-            ctrls[sched] = design(model, schedule=sched, model_path=MODEL)
-            rep = ctrls[sched].report
-            results["design"][sched] = {"min_damping": rep["min_damping"],
+        for label, (path, method, sched) in DESIGNS.items():
+            ctrls[label] = design(models[path], method=method, schedule=sched,
+                                  model_path=path)
+            rep = ctrls[label].report
+            results["design"][label] = {"min_damping": rep["min_damping"],
                                         "min_phase_margin_deg": rep["min_phase_margin_deg"],
                                         "all_stable_on_eme": rep["all_stable_on_eme"]}
-            print(f"design {sched}: min damping {rep['min_damping']:.3f}, min phase margin "
+            print(f"design {label}: min damping {rep['min_damping']:.3f}, min phase margin "
                   f"{rep['min_phase_margin_deg']:.1f} deg, all stable {rep['all_stable_on_eme']}")
+        results["plant_variation"] = plant_variation(ctrls["oracle"])
         runs = {}
         for name in SCENARIOS:
             sc = Scenario(name)
-            for sched, c in ctrls.items():
+            for label, c in ctrls.items():
                 res, met = run(ncl, c, sc)
-                results["ncl"].setdefault(name, {})[sched] = met
-                runs[(name, sched)] = res
-            res, met = run(eme, ctrls["eme"], sc)
+                met["limit_loop_s"] = float(np.sum(np.diff(res["table"]["time"])
+                                                   [res["table"]["W_f_loop"][:-1] > 0]))
+                results["ncl"].setdefault(name, {})[label] = met
+                runs[(name, label)] = res
+            res, met = run(eme, ctrls["local-eme"], sc)
             results["eme_plant"][name] = met
-            ref = runs[(name, "eme")]["table"]
+            ref = runs[(name, "local-eme")]["table"]
             results["rmse_eme_vs_ncl"][name] = {
                 o: float(np.sqrt(np.mean(((res["table"][o] - ref[o])
-                                          / np.ptp(ctrls["eme"].scaling[o])) ** 2)))
+                                          / np.ptp(ctrls["local-eme"].scaling[o])) ** 2)))
                 for o in ("n_HC", "n_LC", "EPR", "T_t4")}
-        res, met = run(ncl, ctrls["eme"], Scenario("limit"), disable_limits=True)
+            results["ratio_to_oracle"][name] = {
+                label: ratios(results["ncl"][name][label], results["ncl"][name]["oracle"])
+                for label in DESIGNS if label != "oracle"}
+        res, met = run(ncl, ctrls["local-eme"], Scenario("limit"), disable_limits=True)
         results["limit_without_limit_loops"] = met["limits"]
-        ctrls["eme"].save(tmp / "C.json")
+        ctrls["local-eme"].save(tmp / "C.json")
         build_controller_fmu(tmp / "C.json", tmp / "CTRL.fmu")
-        fmu_res, fmu_met = run(ncl, ctrls["eme"], Scenario("burst"), fmu=tmp / "CTRL.fmu")
+        fmu_res, fmu_met = run(ncl, ctrls["local-eme"], Scenario("burst"), fmu=tmp / "CTRL.fmu")
         results["ncl_with_controller_fmu_timing_s"] = fmu_met["timing_s"]
         results["c_driver"] = c_driver_ns(tmp, tmp / "CTRL.fmu", fmu_res)
         if args.report:
-            eme_runs = {name: run(eme, ctrls["eme"], Scenario(name))[0]
+            eme_runs = {name: run(eme, ctrls["local-eme"], Scenario(name))[0]
                         for name in ("burst", "epr-step")}
             write_report(args.report, results, runs, eme_runs)
     f = lambda v: "undef" if v is None else f"{v:.3f}"  # noqa: E731
     print("\nNCL plant (per scenario, per schedule): n_LC t95/overshoot/settling/steady, "
           "EPR t95/overshoot, coupling, T_t4 & n_HC seconds over")
     for name in SCENARIOS:
-        for sched in ("eme", "fixed", "oracle"):
+        for sched in DESIGNS:
             m = results["ncl"][name][sched]
             o = m["outputs"]
-            print(f"  {name:8s} {sched:6s} n_LC t95 {f(o['n_LC']['t95_s'])} os "
+            print(f"  {name:9s} {sched:11s} n_LC t95 {f(o['n_LC']['t95_s'])} os "
                   f"{f(o['n_LC']['overshoot_percent'])} ts {f(o['n_LC']['settling_time_s'])} "
                   f"ss {f(o['n_LC']['steady_error_percent'])} | EPR t95 "
                   f"{f(o['EPR']['t95_s'])} os {f(o['EPR']['overshoot_percent'])} ts "
@@ -210,8 +276,20 @@ def main():
                   f" | coupling n_LC {f(o['n_LC']['coupling_percent'])} EPR "
                   f"{f(o['EPR']['coupling_percent'])} | over T_t4 "
                   f"{m['limits']['T_t4']['seconds_over']:.2f} s n_HC "
-                  f"{m['limits']['n_HC']['seconds_over']:.2f} s")
-    print("\nEME plant, EME schedule:")
+                  f"{m['limits']['n_HC']['seconds_over']:.2f} s | limit loop "
+                  f"{m['limit_loop_s']:.2f} s")
+    print("\nWorst ratio to the oracle over the target metrics (1.10 = 10 % worse; metrics "
+          "below 0.05 s / 0.05 % on both sides count as equal):")
+    for label in DESIGNS:
+        if label == "oracle":
+            continue
+        worst = max(((r, name, key) for name in SCENARIOS
+                     for key, r in results["ratio_to_oracle"][name][label].items()
+                     if r is not None), default=None)
+        print(f"  {label:11s} worst {worst[0]:.3f} ({worst[1]}, {worst[2]})" if worst else
+              f"  {label:11s} none")
+    print(f"\nNCL linear models along the line: {results['plant_variation']}")
+    print("\nEME plant, local-eme:")
     for name in SCENARIOS:
         o = results["eme_plant"][name]["outputs"]
         print(f"  {name:8s} n_LC t95 {f(o['n_LC']['t95_s'])} os "

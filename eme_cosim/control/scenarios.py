@@ -31,6 +31,12 @@ SCENARIOS = {
     "epr-step": ("EPR set point +0.05 at t = 2 s at constant PLA 0.5 (the decoupling test)",
                  10.0, 2.0, "EPR", lambda t: 0.5 + 0.0 * t,
                  lambda t: np.where(t < 2.0, 0.0, 0.05)),
+    "step-low": ("PLA 0.0 -> 0.05 as a step at t = 2 s: a small step at the bottom of the "
+                 "operating line (idle)", 6.0, 2.0, "n_LC",
+                 lambda t: _ramp(t, 2.0, 0.0, 0.0, 0.05), lambda t: 0.0 * t),
+    "step-high": ("PLA 0.95 -> 1.0 as a step at t = 2 s: a small step at the top of the "
+                  "operating line", 6.0, 2.0, "n_LC",
+                  lambda t: _ramp(t, 2.0, 0.0, 0.95, 1.0), lambda t: 0.0 * t),
     "limit": ("PLA 0.2 -> 1.0 as a step at t = 2 s: would overshoot T_t4 without its limit "
               "loop", 10.0, 2.0, "n_LC", lambda t: _ramp(t, 2.0, 0.0, 0.2, 1.0),
               lambda t: 0.0 * t),

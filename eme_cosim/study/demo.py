@@ -1,7 +1,8 @@
 """The main job: the paper's whole study on our engine (``eme-cosim demo``, ``make demo``).
 
 Stages: (1) NCL data, (2) identification, (3) validation / Table 3, (4) linearization and
-stability, (5) FMUs and the fmpy harness, (6) the paper's presets on our engine, (7) the HTML
+stability, (5) FMUs and the fmpy harness, (5b) the EME-designed controller in closed loop on
+the NCL FMU, (6) the paper's presets on our engine, (7) the HTML
 report. Every run recomputes everything into a fresh temporary folder beside the output
 directory, renamed to it only when the whole run succeeded: nothing stale is reused, and
 nothing the demo did not write is deleted (an existing output folder is replaced only if it
@@ -10,6 +11,7 @@ carries the marker of a previous run, :func:`eme_cosim.data.atomic.atomic_dir`).
 
 from ..data.atomic import atomic_dir
 from ..engine import load_turbofan
+from .closed_loop import closed_loop_study
 from .context import DemoRun, DemoSettings
 from .fmus import export_and_cosimulate
 from .identification import identify_models
@@ -57,6 +59,7 @@ def _run_stages(run):
     run.run_stage(3, "validation", validate_models, engine, data, models)
     run.run_stage(4, "linearization", linearization_study, engine, data, models)
     run.run_stage(5, "FMUs and harness", export_and_cosimulate, data, models)
+    run.run_stage("5b", "closed loop", closed_loop_study, engine)
     run.run_stage(6, "paper presets", compare_presets, engine, data)
     run.results["timing"] = _timing(run)
     run.run_stage(7, "report", write_report, models)

@@ -8,6 +8,7 @@ from .. import __version__
 from ..data.atomic import write_text
 from ..eme.show import format_model
 from ..report.html import escape, image, number, page, r2_number, table
+from .closed_loop import closed_loop_section
 from .paper_reference import EM_ERROR_RANGES
 
 PAPER_NOTE = ("Lv et al. 2021, Energies 14, 6277 (CC BY 4.0). The paper's Table 3 labels the "
@@ -156,6 +157,7 @@ def write_report(run, models):
         ("3. Validation: Table 3, ours beside the paper's", _table3_section(run)),
         ("4. Linearization and stability", _linearization_section(run)),
         ("5. FMUs and the fmpy side-by-side harness", _fmu_section(run)),
+        ("5b. Closed loop: the EME-designed controller on the NCL", closed_loop_section(run)),
         ("6. The paper's manifolds on our engine", _presets_section(run)),
         ("7. Timing", _timing_section(run)),
         ("8. Versions and settings", _settings_section(run)),

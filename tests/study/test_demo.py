@@ -129,3 +129,21 @@ def test_report_renders_in_headless_chromium(demo_dir, tmp_path):
     assert result["broken_images"] == []
     assert result["console_errors"] == []
     assert (tmp_path / "report.png").stat().st_size > 10_000
+
+
+def test_report_closed_loop_agrees_with_metrics_json(demo_dir):
+    """Section 5b: burst and epr-step on the NCL with the eme, fixed and oracle schedules."""
+    pytest.importorskip("control")
+    metrics = json.loads((demo_dir / "metrics.json").read_text())["closed_loop"]
+    assert set(metrics["scenarios"]) == {"burst", "epr-step"}
+    assert (demo_dir / "cosim" / "closed_loop_burst.png").is_file()
+    rows = _report_rows(demo_dir)
+    for name, per in metrics["scenarios"].items():
+        assert set(per) == {"eme", "fixed", "oracle"}
+        for sched, m in per.items():
+            row = next(r for r in rows if r[:2] == [name, sched] and len(r) == 10)
+            n_lc = m["outputs"]["n_LC"]
+            assert row[2] == number(n_lc["t95_s"]) and row[4] == number(n_lc["settling_time_s"])
+            assert m["limits"]["T_t4"]["seconds_over"] == 0.0
+    burst = metrics["scenarios"]["burst"]["eme"]["outputs"]["n_LC"]
+    assert burst["t95_s"] <= 2.0 and burst["overshoot_percent"] <= 2.0
