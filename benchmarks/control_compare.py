@@ -13,7 +13,8 @@
 4. the limit scenario once more with the limit regulators disabled (what they prevent);
 5. the normalised RMSE between the EME-plant and the NCL-plant closed-loop responses;
 6. how much the NCL's local linear models change along the operating line (why the schedule
-   gains little over fixed gains there);
+   gains little over fixed gains there), and the three schedules on the ``open-nozzle`` line
+   (design.LINES), where they change most;
 7. the controller FMU in the C driver of tests/fmu/c_driver (ns per step) and the time split
    of a closed-loop NCL run (plant / controller / master).
 """
@@ -38,6 +39,8 @@ SCENARIOS = ("burst", "chop", "steps", "epr-step", "step-low", "step-high", "lim
 DESIGNS = {"local-eme": (LOCAL_MODEL, "lqi", "eme"), "local-fixed": (LOCAL_MODEL, "lqi", "fixed"),
            "paper-eme": (MODEL, "lqi", "eme"), "paper-fixed": (MODEL, "lqi", "fixed"),
            "oracle": (LOCAL_MODEL, "lqi", "oracle"), "local-pi": (LOCAL_MODEL, "pi", "eme")}
+#: The open-nozzle operating line (design.LINES): where the plant's local models change most.
+OPEN_NOZZLE_SCENARIOS = ("burst", "chop", "steps", "step-low")
 #: The metrics of the "within 10 % of the oracle" target.
 TARGET_METRICS = (("n_LC", "t95_s"), ("n_LC", "overshoot_percent"),
                   ("n_LC", "settling_time_s"), ("n_LC", "steady_error_percent"),
@@ -250,6 +253,14 @@ def main():
             results["ratio_to_oracle"][name] = {
                 label: ratios(results["ncl"][name][label], results["ncl"][name]["oracle"])
                 for label in DESIGNS if label != "oracle"}
+        results["open_nozzle"] = {}
+        wide = {s: design(models[LOCAL_MODEL], schedule=s, model_path=LOCAL_MODEL,
+                          line="open-nozzle") for s in ("eme", "fixed", "oracle")}
+        results["open_nozzle_variation"] = plant_variation(wide["oracle"])
+        for name in OPEN_NOZZLE_SCENARIOS:
+            for sched, c in wide.items():
+                results["open_nozzle"].setdefault(name, {})[sched] = run(ncl, c,
+                                                                         Scenario(name))[1]
         res, met = run(ncl, ctrls["local-eme"], Scenario("limit"), disable_limits=True)
         results["limit_without_limit_loops"] = met["limits"]
         ctrls["local-eme"].save(tmp / "C.json")
@@ -288,7 +299,17 @@ def main():
                      if r is not None), default=None)
         print(f"  {label:11s} worst {worst[0]:.3f} ({worst[1]}, {worst[2]})" if worst else
               f"  {label:11s} none")
-    print(f"\nNCL linear models along the line: {results['plant_variation']}")
+    print(f"\nNCL linear models along the default line: "
+          f"{ {k: v for k, v in results['plant_variation'].items() if k != 'points'} }")
+    print(f"\nopen-nozzle line, NCL linear models: "
+          f"{ {k: v for k, v in results['open_nozzle_variation'].items() if k != 'points'} }")
+    for name in OPEN_NOZZLE_SCENARIOS:
+        for sched in ("eme", "fixed", "oracle"):
+            o = results["open_nozzle"][name][sched]["outputs"]
+            print(f"  open-nozzle {name:8s} {sched:6s} n_LC t95 {f(o['n_LC']['t95_s'])} os "
+                  f"{f(o['n_LC']['overshoot_percent'])} ts {f(o['n_LC']['settling_time_s'])} "
+                  f"| EPR t95 {f(o['EPR']['t95_s'])} os {f(o['EPR']['overshoot_percent'])} ts "
+                  f"{f(o['EPR']['settling_time_s'])}")
     print("\nEME plant, local-eme:")
     for name in SCENARIOS:
         o = results["eme_plant"][name]["outputs"]
@@ -299,7 +320,7 @@ def main():
     for name, r in results["rmse_eme_vs_ncl"].items():
         print(f"  {name:8s} " + ", ".join(f"{k} {v:.4f}" for k, v in r.items()))
     print(f"\nlimit scenario without the limit regulators: {results['limit_without_limit_loops']}")
-    print(f"limit scenario with them: {results['ncl']['limit']['eme']['limits']}")
+    print(f"limit scenario with them: {results['ncl']['limit']['local-eme']['limits']}")
     print(f"controller FMU in the C driver: {results['c_driver']}")
     print(f"time split of a burst on the NCL with the controller FMU: "
           f"{results['ncl_with_controller_fmu_timing_s']}")

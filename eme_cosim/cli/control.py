@@ -25,6 +25,13 @@ def register(subparsers):
     d.add_argument("--schedule", choices=("eme", "fixed", "oracle"), default="eme",
                    help="gains from the EME at every point (default), fixed mid-point gains, "
                    "or designed on the NCL's linear models")
+    d.add_argument("--line", choices=("default", "open-nozzle"), default="default",
+                   help="operating line through the input rectangle: default (W_f 0.1 -> 0.9, "
+                   "A_n 0.6 -> 0.4 normalised) or open-nozzle (W_f 0.1 -> 0.75, A_n 0.1 -> "
+                   "0.9, where the engine's linear models change most)")
+    d.add_argument("--sensor-tau", default=None, metavar="NAME=S,...",
+                   help="first-order sensor lags [s], e.g. n_HC=0.02,n_LC=0.02,EPR=0.02,"
+                   "T_t4=0.2 (default: none)")
     d.set_defaults(handler=run_design)
     e = sub.add_parser(
         "export", help="export a controller file as a native C FMI 2.0 Co-Simulation FMU",
@@ -92,7 +99,8 @@ def run_design(args):
     model = EMEModel.load(args.model)
     model.check_usable(context=f"--model {args.model}")
     controller = design(model, method=args.method, schedule=args.schedule,
-                        model_path=args.model)
+                        model_path=args.model, line=args.line,
+                        sensor_tau_s=parse_sensor_tau(args.sensor_tau))
     controller.save(args.out)
     rep = controller.report
     print(f"designed {controller.name}: {len(rep['points'])} points, all stable on the EME: "
@@ -103,6 +111,41 @@ def run_design(args):
         r = point["on_eme"]
         print(f"  PLA {point['PLA']:.2f} (n_LC {point['n_LC']:.3f}): slowest pole "
               f"{r['max_real']:.3f} 1/s, damping {r['min_damping']:.3f}")
+
+
+def parse_sensor_tau(text):
+    """``NAME=S,...`` of ``--sensor-tau`` as ``{name: seconds}`` (None: no lags).
+
+    Parameters
+    ----------
+    text : str or None
+    """
+    import math
+
+    from ..control.law import MEASURED
+    from ..errors import InputDataError
+
+    if text is None:
+        return None
+    out, problems = {}, []
+    for item in text.split(","):
+        name, _, value = item.partition("=")
+        name = name.strip()
+        try:
+            seconds = float(value)
+        except ValueError:
+            seconds = math.nan
+        if name not in MEASURED:
+            problems.append(f"{name!r} is not a measurement (expected {', '.join(MEASURED)})")
+        elif not (math.isfinite(seconds) and 0.0 <= seconds <= 10.0):
+            problems.append(f"{name}={value.strip()!r} (expected seconds in 0..10)")
+        elif name in out:
+            problems.append(f"{name} given twice")
+        else:
+            out[name] = seconds
+    if problems:
+        raise InputDataError(f"--sensor-tau {text!r}: " + "; ".join(problems))
+    return out
 
 
 def run_export(args):

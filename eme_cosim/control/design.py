@@ -38,6 +38,12 @@ N_GAIN_POINTS = 11
 N_SETPOINTS = 21
 #: The operating line in normalised inputs: W_f = W0 + W1 PLA, A_n = A0 + A1 PLA.
 LINE = {"W_f": (0.1, 0.8), "A_n": (0.6, -0.2)}
+#: Named operating lines (``control design --line``): ``default`` (:data:`LINE`) and
+#: ``open-nozzle`` (the nozzle opens with power, W_f 0.1 -> 0.75, A_n 0.1 -> 0.9): it crosses
+#: the rectangle where the engine's local models change most (NCL slow eigenvalue -3.4 1/s
+#: at (0, 0), -1.9 at (1, 1); DC gain n_LC/W_f 0.65 -> 0.93), where along ``default`` they
+#: change by about 10 % (slow -2.98 .. -3.29 1/s, fast -8.9 .. -10.8, DC gain 0.53 .. 0.66).
+LINES = {"default": LINE, "open-nozzle": {"W_f": (0.1, 0.65), "A_n": (0.1, 0.8)}}
 #: LQI weights on (n_HC, n_LC, act_W_f, act_A_n, int_n_LC, int_EPR) and on the commands.
 Q_STATES = (0.0, 10.0, 0.0, 0.0, 30.0, 30.0)
 R_INPUTS = (1.0, 1.0)
@@ -65,16 +71,18 @@ LIMIT_BANDS_N = {"T_t4": 0.05, "n_HC": 0.05}
 SENSOR_TAU_S = {"n_HC": 0.0, "n_LC": 0.0, "EPR": 0.0, "T_t4": 0.0}
 
 
-def line_inputs(pla):
+def line_inputs(pla, line="default"):
     """Normalised (W_f, A_n) of the operating line at *pla*.
 
     Parameters
     ----------
     pla : float or array_like
+    line : str
+        A key of :data:`LINES`.
     """
     pla = np.asarray(pla, dtype=float)
-    return np.stack([LINE["W_f"][0] + LINE["W_f"][1] * pla,
-                     LINE["A_n"][0] + LINE["A_n"][1] * pla], axis=-1)
+    w, a = LINES[line]["W_f"], LINES[line]["A_n"]
+    return np.stack([w[0] + w[1] * pla, a[0] + a[1] * pla], axis=-1)
 
 
 def eme_linear(model, u_n):
@@ -221,7 +229,7 @@ def _sha256(path):
 
 
 def design(model, method="lqi", schedule="eme", model_path=None, engine=None,
-           sensor_tau_s=None):
+           sensor_tau_s=None, line="default"):
     """Design a controller on *model* (see the module docstring).
 
     Parameters
@@ -237,6 +245,8 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None,
     sensor_tau_s : mapping, optional
         Sensor time constants [s] by measurement (n_HC, n_LC, EPR, T_t4; missing: 0, none),
         stored in the controller file; the gains are designed without them.
+    line : str
+        The operating line, a key of :data:`LINES`.
 
     Returns
     -------
@@ -255,14 +265,16 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None,
     if method not in ("lqi", "pi") or schedule not in ("eme", "fixed", "oracle"):
         raise InputDataError(f"method {method!r}, schedule {schedule!r}; expected lqi|pi and "
                              f"eme|fixed|oracle")
+    if line not in LINES:
+        raise InputDataError(f"operating line {line!r}; expected one of {', '.join(LINES)}")
     tau = [ACTUATORS["W_f"]["tau_s"], ACTUATORS["A_n"]["tau_s"]]
     pla_sp = np.linspace(0.0, 1.0, N_SETPOINTS)
     setpoints = {"PLA": [float(p) for p in pla_sp]}
-    eq = [model.equilibrium(model.steady_alpha_for_inputs(u)) for u in line_inputs(pla_sp)]
+    eq = [model.equilibrium(model.steady_alpha_for_inputs(u)) for u in line_inputs(pla_sp, line)]
     for name in ("W_f", "A_n", "n_HC", "n_LC", "EPR"):
         setpoints[name] = [float(e[name]) for e in eq]
     pla_k = np.linspace(0.0, 1.0, N_GAIN_POINTS)
-    points = line_inputs(pla_k)
+    points = line_inputs(pla_k, line)
     eme_lins = [eme_linear(model, u) for u in points]
     if schedule == "oracle":
         if engine is None:
@@ -308,7 +320,8 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None,
               "W_f": [float(lo["W_f"] + x * span["W_f"]) for x in LIMITS_N["W_f"]],
               "A_n": [float(lo["A_n"] + x * span["A_n"]) for x in LIMITS_N["A_n"]]}
     provenance = {"model": model.name, "method": method, "schedule": schedule,
-                  "operating_line": {k: list(v) for k, v in LINE.items()},
+                  "operating_line": {k: list(v) for k, v in LINES[line].items()},
+                  "line": line,
                   "tau_limit_s": dict(TAU_LIMIT)}
     if model_path is not None:
         provenance["model_file"] = str(model_path)

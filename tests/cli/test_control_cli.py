@@ -54,6 +54,30 @@ def test_design_baselines_and_pi(tmp_path, capsys):
     assert fixed["report"]["all_stable_on_eme"]
 
 
+def test_design_line_and_sensor_lags(tmp_path, capsys):
+    out = tmp_path / "c.json"
+    assert main(["control", "design", "--model", str(MODEL), "--out", str(out), "--line",
+                 "open-nozzle", "--sensor-tau", "n_HC=0.02, T_t4=0.2"]) == 0
+    data = json.loads(out.read_text())
+    assert data["provenance"]["line"] == "open-nozzle"
+    assert data["sensor_tau_s"] == {"n_HC": 0.02, "n_LC": 0.0, "EPR": 0.0, "T_t4": 0.2}
+    # the open-nozzle line: A_n 0.1 -> 0.9 normalised from idle to full power
+    a_n = data["setpoints"]["A_n"]
+    assert a_n[0] == pytest.approx(0.1, abs=1e-12) and a_n[-1] == pytest.approx(0.9, abs=1e-12)
+
+
+@pytest.mark.parametrize("bad, words", [("n_XX=0.1", "'n_XX' is not a measurement"),
+                                        ("T_t4=-1", "T_t4='-1' (expected seconds in 0..10)"),
+                                        ("T_t4=x", "T_t4='x'"),
+                                        ("EPR=0.1,EPR=0.2", "EPR given twice")])
+def test_design_bad_sensor_tau_is_one_line(tmp_path, capsys, bad, words):
+    assert main(["control", "design", "--model", str(MODEL), "--out", str(tmp_path / "c.json"),
+                 "--sensor-tau", bad]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+    assert not (tmp_path / "c.json").exists()
+
+
 def test_design_refuses_a_model_without_t4(tmp_path, capsys):
     model = models_dir() / "identified" / "ncl_wf_an.json"
     assert main(["control", "design", "--model", str(model), "--out",

@@ -2,6 +2,9 @@
 
 import json
 import shutil
+import subprocess
+import sys
+import textwrap
 import zipfile
 
 import numpy as np
@@ -15,6 +18,8 @@ if shutil.which("cc") is None and shutil.which("gcc") is None:
     pytest.skip("no C compiler", allow_module_level=True)
 
 MODEL = models_dir() / "control" / "ncl_wf_an_t4.json"
+sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
+from fmu_fixtures import fmu_dir, ncl_fmu  # noqa: E402,F401
 
 
 @pytest.fixture(scope="module")
@@ -98,3 +103,46 @@ def test_libcosim_runs_the_same_ssp_as_fmpy(loop, scenario):
         assert np.max(np.abs(got[name] - ref[name])) / span < 1e-12, name
     np.testing.assert_array_equal(got["W_f_loop"], ref["W_f_loop"])
     assert np.ptp(ref["n_LC"]) > 0.1 * (c.scaling["n_LC"][1] - c.scaling["n_LC"][0])
+
+
+#: The NCL plant in libcosim vs fmpy (same Jacobi order): the NCL's steady initialisation is
+#: solved to its solver tolerance from different call histories (fmpy's initial Newton loop
+#: evaluates many inputs in initialization mode), measured 3e-9 of the ranges on burst.
+NCL_IMPORTER_TOL = 1e-7
+
+
+@pytest.mark.slow
+def test_libcosim_runs_the_ssp_with_the_ncl_plant(loop, ncl_fmu, tmp_path):
+    ncl_path = ncl_fmu.path
+    """In a child process: issue 14 saw the pythonfmu NCL FMU crash some C hosts at exit."""
+    pytest.importorskip("libcosimpy")
+    from eme_cosim.cli import main
+
+    ssp = tmp_path / "ncl_loop.ssp"
+    assert main(["ssp", "--plant", str(ncl_path), "--controller", str(loop / "CTRL.fmu"),
+                 "--out", str(ssp)]) == 0
+    script = textwrap.dedent(f"""
+        import json, numpy as np
+        from eme_cosim.control.controller_file import Controller
+        from eme_cosim.control.scenarios import Scenario
+        from eme_cosim.cosim.closed_loop import (FmuController, FmuPlant, run_closed_loop,
+                                                 run_closed_loop_libcosim)
+        sc = Scenario("burst")
+        plant, ctrl = FmuPlant({str(ncl_path)!r}), FmuController({str(loop / "CTRL.fmu")!r})
+        ref = run_closed_loop(plant, ctrl, sc, order="jacobi")["table"]
+        plant.close(); ctrl.close()
+        start = {{n: ref[n][0] for n in ("W_f", "A_n", "n_HC", "n_LC", "EPR", "T_t4")}}
+        got = run_closed_loop_libcosim({str(ssp)!r}, sc, start)
+        c = Controller.load({str(loop / "C.json")!r})
+        diff = {{n: float(np.max(np.abs(got[n] - ref[n])) / np.ptp(c.scaling[n]))
+                 for n in ("n_HC", "n_LC", "EPR", "T_t4", "W_f", "A_n")}}
+        print(json.dumps({{"diff": diff, "loops_equal": bool(np.array_equal(
+            got["W_f_loop"], ref["W_f_loop"])), "moved": float(np.ptp(ref["n_LC"])
+            / np.ptp(c.scaling["n_LC"]))}}))
+    """)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert max(result["diff"].values()) < NCL_IMPORTER_TOL, result
+    assert result["loops_equal"] and result["moved"] > 0.1
