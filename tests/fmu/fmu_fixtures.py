@@ -45,3 +45,21 @@ def ncl_fmu(fmu_dir):
     """BuildResult of the NCL turbofan FMU."""
     from eme_cosim.fmu.pythonfmu_build import build_ncl_fmu
     return build_ncl_fmu(fmu_dir / "NCL.fmu", dt_s=0.01)
+
+
+def fmpy_compile_sources_only(fmu, stripped):
+    """*fmu* without its binaries written to *stripped*, then ``fmpy compile --all-warnings
+    --warning-as-error`` on it (asserting it succeeds); returns *stripped*."""
+    import subprocess
+    import sys
+    import zipfile
+
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(stripped, "w") as out:
+        for info in src.infolist():
+            if not info.filename.startswith("binaries/"):
+                out.writestr(info, src.read(info))
+    proc = subprocess.run([sys.executable, "-m", "fmpy.cli", "compile", "--all-warnings",
+                           "--warning-as-error", str(stripped)], capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return stripped

@@ -4,13 +4,13 @@ import json
 import math
 import shutil
 import subprocess
-import sys
 import zipfile
 
 import numpy as np
 import pytest
 
 from eme_cosim.data.locations import models_dir
+from fmu_fixtures import fmpy_compile_sources_only  # tests/fmu is on sys.path (conftest)
 
 pytest.importorskip("control")
 if shutil.which("cc") is None and shutil.which("gcc") is None:
@@ -60,18 +60,17 @@ def test_fmu_is_valid_and_carries_its_sources(built):
         assert name in names
 
 
-@pytest.mark.parametrize("scenario", ["burst", "limit", "epr-step"])
-def test_fmu_equals_the_reference_law_in_closed_loop(built, scenario):
+def _law_and_fmu_tables(folder, controller, fmu_name, scenario):
+    """The closed loop on the EME plant with the reference law, then with the FMU."""
     from eme_cosim.control.scenarios import Scenario
     from eme_cosim.cosim.closed_loop import (FmuController, FmuPlant, LawController,
                                              run_closed_loop)
 
-    folder, controller = built
     sc = Scenario(scenario)
     plant = FmuPlant(folder / "EME.fmu")
     ref = run_closed_loop(plant, LawController(controller, 0.01), sc)["table"]
     plant.close()
-    plant, fmu = FmuPlant(folder / "EME.fmu"), FmuController(folder / "CTRL.fmu")
+    plant, fmu = FmuPlant(folder / "EME.fmu"), FmuController(folder / fmu_name)
     got = run_closed_loop(plant, fmu, sc)["table"]
     plant.close()
     fmu.close()
@@ -79,27 +78,18 @@ def test_fmu_equals_the_reference_law_in_closed_loop(built, scenario):
         scale = np.max(np.abs(ref[name]))
         assert np.max(np.abs(got[name] - ref[name])) <= 1e-12 * scale, name
     np.testing.assert_array_equal(got["W_f_loop"], ref["W_f_loop"])
+    return ref
+
+
+@pytest.mark.parametrize("scenario", ["burst", "limit", "epr-step"])
+def test_fmu_equals_the_reference_law_in_closed_loop(built, scenario):
+    ref = _law_and_fmu_tables(*built, "CTRL.fmu", scenario)
     if scenario == "limit":     # a limit regulator takes over W_f in this scenario
         assert np.any(ref["W_f_loop"] > 0)
 
 
 def test_fmu_with_sensor_lags_equals_the_reference_law(built_with_sensors):
-    from eme_cosim.control.scenarios import Scenario
-    from eme_cosim.cosim.closed_loop import (FmuController, FmuPlant, LawController,
-                                             run_closed_loop)
-
-    folder, controller = built_with_sensors
-    sc = Scenario("burst")
-    plant = FmuPlant(folder / "EME.fmu")
-    ref = run_closed_loop(plant, LawController(controller, 0.01), sc)["table"]
-    plant.close()
-    plant, fmu = FmuPlant(folder / "EME.fmu"), FmuController(folder / "CTRL_sensors.fmu")
-    got = run_closed_loop(plant, fmu, sc)["table"]
-    plant.close()
-    fmu.close()
-    for name in ("W_f", "A_n", "n_LC", "EPR", "T_t4"):
-        scale = np.max(np.abs(ref[name]))
-        assert np.max(np.abs(got[name] - ref[name])) <= 1e-12 * scale, name
+    _law_and_fmu_tables(*built_with_sensors, "CTRL_sensors.fmu", "burst")
 
 
 def test_inputs_declare_the_range_the_law_accepts(built):
@@ -156,15 +146,7 @@ def test_fmpy_compile_rebuilds_a_loadable_equal_controller(built, tmp_path):
     from eme_cosim.cosim.closed_loop import FmuController, FmuPlant, run_closed_loop
 
     folder, _ = built
-    stripped = tmp_path / "sources_only.fmu"
-    with zipfile.ZipFile(folder / "CTRL.fmu") as src, zipfile.ZipFile(stripped, "w") as out:
-        for info in src.infolist():
-            if not info.filename.startswith("binaries/"):
-                out.writestr(info, src.read(info))
-    proc = subprocess.run([sys.executable, "-m", "fmpy.cli", "compile", "--all-warnings",
-                           "--warning-as-error", str(stripped)], capture_output=True,
-                          text=True, timeout=300)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    stripped = fmpy_compile_sources_only(folder / "CTRL.fmu", tmp_path / "sources_only.fmu")
     host = _host_without_libm(tmp_path)
     lib = _library(stripped, tmp_path / "rebuilt")
     check = subprocess.run([str(host), str(lib)], capture_output=True, text=True)

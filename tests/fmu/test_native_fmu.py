@@ -852,16 +852,10 @@ def test_c_driver_under_valgrind_has_no_errors_or_leaks(c_driver, native_presets
 def test_fmpy_compile_rebuilds_from_sources(native_presets, tmp_path):
     if shutil.which("cmake") is None:
         pytest.skip("cmake is not installed: fmpy compile cannot run")
+    from fmu_fixtures import fmpy_compile_sources_only
+
     result = native_presets["paper_wf_an"]
-    stripped = tmp_path / "sources_only.fmu"
-    with zipfile.ZipFile(result.path) as src, zipfile.ZipFile(stripped, "w") as out:
-        for info in src.infolist():
-            if not info.filename.startswith("binaries/"):
-                out.writestr(info, src.read(info))
-    proc = subprocess.run([sys.executable, "-m", "fmpy.cli", "compile", "--all-warnings",
-                           "--warning-as-error", str(stripped)], capture_output=True,
-                          text=True, timeout=300)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    stripped = fmpy_compile_sources_only(result.path, tmp_path / "sources_only.fmu")
     with zipfile.ZipFile(stripped) as zf:
         assert f"binaries/linux64/{result.model_identifier}.so" in zf.namelist()
     model = EMEModel.load(PRESETS / "paper_wf_an.json")

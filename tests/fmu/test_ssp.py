@@ -18,8 +18,6 @@ if shutil.which("cc") is None and shutil.which("gcc") is None:
     pytest.skip("no C compiler", allow_module_level=True)
 
 MODEL = models_dir() / "control" / "ncl_wf_an_t4.json"
-sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
-from fmu_fixtures import fmu_dir, ncl_fmu  # noqa: E402,F401
 
 
 @pytest.fixture(scope="module")
