@@ -70,13 +70,16 @@ def _interp(xs, ys, x):
 
 #: exp() without libm (the controller FMU's library depends on libc only: a host that does
 #: not link libm cannot load a library with an unresolved ``exp``, which is what ``fmpy
-#: compile``'s CMake build gives). fdlibm's split of ln 2 and a degree-18 Taylor series on
-#: ``|r| <= ln(2)/2`` (truncation < 1e-22): within 2 ulp of ``math.exp``; the C repeats it
-#: operation by operation, so the law and the FMU stay bit-identical.
+#: compile``'s CMake build gives). fdlibm's split of ln 2 and a degree-14 Taylor series on
+#: ``|r| <= ln(2)/2`` (truncation 4e-18) by multiplications with the reciprocals
+#: :data:`EXP_INVERSES` (no divisions: an importer whose step sizes differ by round-off
+#: makes the FMU recompute its lag coefficients every step): within 1 ulp of ``math.exp``;
+#: the C repeats it operation by operation, so the law and the FMU stay bit-identical.
 LN2_HI = 6.93147180369123816490e-01
 LN2_LO = 1.90821492927058770002e-10
 INV_LN2 = 1.44269504088896338700e+00
-EXP_TERMS = 18
+EXP_TERMS = 14
+EXP_INVERSES = tuple(1.0 / n if n else 0.0 for n in range(EXP_TERMS + 1))
 
 
 def exp_libc(x):
@@ -94,7 +97,7 @@ def exp_libc(x):
     p = 1.0
     n = EXP_TERMS
     while n > 0:
-        p = 1.0 + r * p / n
+        p = 1.0 + r * p * EXP_INVERSES[n]
         n -= 1
     while k < 0:
         p = p * 0.5

@@ -20,7 +20,7 @@ import json
 import pathlib
 
 from ..control.controller_file import SCALED, Controller
-from ..control.law import EXP_TERMS, LAW_INPUTS, LIMITED, MEASURED, SETPOINT_COLUMNS
+from ..control.law import EXP_INVERSES, EXP_TERMS, LAW_INPUTS, LIMITED, MEASURED, SETPOINT_COLUMNS
 from ..eme.domain import DOMAIN_MARGIN
 from ..errors import FMUBuildError
 from . import native_codegen
@@ -213,6 +213,7 @@ def generate_controller_source(controller, interface, guid):
         "PLA_START": native_codegen.c_double(0.0),
         "TEMPERATURE_START": native_codegen.c_double(controller.scaling["T_t4"][0]),
         "EXP_TERMS": str(EXP_TERMS),
+        "EXP_INVERSES": ",\n".join(f"        {native_codegen.c_double(v)}" for v in EXP_INVERSES),
     }
     used = set(native_codegen._PLACEHOLDER.findall(template))
     unknown = sorted(used - set(fill))
