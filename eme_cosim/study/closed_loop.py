@@ -38,7 +38,7 @@ def closed_loop_study(run, engine):
     -------
     dict
         ``{"model", "designs": {schedule: {...}}, "scenarios": {name: {schedule: metrics}},
-        "figures": {name: path}}`` (also ``run.results["closed_loop"]``), or ``{"skipped":
+        "figures": {name: path relative to the report}}`` (also ``run.results["closed_loop"]``), or ``{"skipped":
         reason}`` without python-control (the optional ``control`` extra).
     """
     try:
@@ -67,7 +67,9 @@ def closed_loop_study(run, engine):
             met.pop("timing_s", None)
             out["scenarios"].setdefault(name, {})[sched] = met
             tables[sched] = res["table"]
-        out["figures"][name] = str(_overlay(run, name, sc.output, tables))
+        png = _overlay(run, name, sc.output, tables)
+        # relative to the report folder: the run is built in a temporary sibling
+        out["figures"][name] = f"cosim/{png.name}"
     run.results["closed_loop"] = out
     return out
 
@@ -111,4 +113,4 @@ def closed_loop_section(run):
                      "n_LC settling [s]", "n_LC coupling %", "EPR t95 [s]",
                      "EPR settling [s]", "worst steady error %", "s over limits"],
                     rows, name_columns=2)
-            + "".join(image(p, f"closed loop {n}") for n, p in cl["figures"].items()))
+            + "".join(image(run.out / p, f"closed loop {n}") for n, p in cl["figures"].items()))
