@@ -1,7 +1,7 @@
 """CLI commands of the EME models: identify, simulate, linearize, metrics, show."""
 
 from ..eme.derivatives import DEFAULT_DEGREE, DEFAULT_WINDOW
-from ..fmu.native_sim import BACKENDS
+from ..fmu.backends import BACKENDS
 from .arguments import (DERIVATIVE_DEGREE, DERIVATIVE_WINDOW, DYNAMIC_DEGREE, EM_ORDER,
                         EME_STEP_S, bounded, check_outputs)
 

@@ -49,6 +49,7 @@ import numpy as np
 from ..eme.model import python_integrator
 from ..errors import FMUBuildError, InputDataError, NativeBackendError
 from . import native_build, native_codegen
+from .backends import BACKENDS
 from .interface import model_interface
 
 LOG = logging.getLogger(__name__)
@@ -65,8 +66,6 @@ BATCH_ABI = 1
 BUILD_LAYOUT = "eme-batch-1"
 #: What the messages call this backend.
 LABEL = "compiled EME backend"
-#: Integration backends of :func:`simulate`.
-BACKENDS = ("auto", "python", "native")
 
 #: Return codes of ``eme_simulate_path`` (eme_batch.c) and their meaning.
 _RETURN_CODES = {-1: "wrong number of coefficients", -2: "no rows",

@@ -8,7 +8,8 @@ import sys
 
 PKG = pathlib.Path(__file__).resolve().parents[2] / "eme_cosim"
 ALLOWED_TOP = {"numpy", "scipy", "math", "bisect", "json", "pathlib", "os", "cProfile",
-               "pstats", "time", "argparse", "collections", "csv", "dataclasses", "typing"}
+               "pstats", "time", "argparse", "collections", "csv", "dataclasses", "typing",
+               "importlib"}
 
 
 def test_engine_imports_only_relative_numpy_scipy_stdlib():
