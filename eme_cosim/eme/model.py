@@ -36,15 +36,11 @@ import numpy as np
 
 from ..data.table import Table
 from ..errors import InputDataError, ModelFileError, OutOfDomainError
-from . import completion, domain, integrate, polynomial, stability
+from . import completion, domain, integrate, newton, polynomial, stability
 from .domain import DOMAIN_MARGIN
 from .structure import Structure
 
 LOG = logging.getLogger(__name__)
-
-
-#: Newton tolerance of :meth:`EMEModel.steady_state` on the manifold residual (normalised).
-STEADY_TOL = 1e-12
 
 #: Default largest RK4 step of :meth:`EMEModel.simulate` [s]: the FMUs' default ``dt_max``
 #: and ``ncl simulate``'s step, so the same input path gives the same numbers everywhere;
@@ -551,7 +547,7 @@ class EMEModel:
         highs = np.array([self.domain[self.alpha[k]][1] for k in unknown])
         span = highs - lows
         lo_ext, hi_ext = lows - DOMAIN_MARGIN * span, highs + DOMAIN_MARGIN * span
-        per_dim = 11 if len(unknown) == 1 else 5
+        per_dim = newton.starts_per_dim(len(unknown))
         grids = np.meshgrid(*[np.linspace(lo, hi, per_dim) for lo, hi in zip(lo_ext, hi_ext)],
                             indexing="ij")
         starts = np.column_stack([g.ravel() for g in grids])
@@ -559,9 +555,9 @@ class EMEModel:
         for start in starts:
             a = alpha.copy()
             a[unknown] = start
-            for _ in range(50):
+            for _ in range(newton.STEADY_MAX_ITER):
                 resid = self._P[eq_rows] @ polynomial.monomials(a, self._exps) - targets
-                if np.max(np.abs(resid)) < STEADY_TOL:
+                if np.max(np.abs(resid)) < newton.STEADY_TOL:
                     break
                 grads = polynomial.monomial_gradients(a, self._exps)
                 jac = (self._P[eq_rows] @ grads.T)[:, unknown]
@@ -570,14 +566,18 @@ class EMEModel:
                 except np.linalg.LinAlgError:
                     break
                 # damp so one step never jumps more than a domain width
-                scale = min(1.0, float(np.min(span / np.maximum(np.abs(delta), 1e-300))))
+                scale = min(1.0, float(np.min(span / np.maximum(np.abs(delta),
+                                                                 newton.STEP_FLOOR))))
                 a[unknown] = a[unknown] + scale * delta
             else:
                 continue
             resid = self._P[eq_rows] @ polynomial.monomials(a, self._exps) - targets
-            inside = np.all(a[unknown] >= lo_ext - 1e-12) and np.all(a[unknown] <= hi_ext + 1e-12)
-            if np.max(np.abs(resid)) < STEADY_TOL * 100 and inside:
-                if not any(np.allclose(a, r, atol=1e-9) for r in roots):
+            slack = newton.STEADY_INSIDE_SLACK
+            inside = (np.all(a[unknown] >= lo_ext - slack)
+                      and np.all(a[unknown] <= hi_ext + slack))
+            if np.max(np.abs(resid)) < newton.STEADY_TOL * newton.STEADY_ACCEPT and inside:
+                if not any(np.allclose(a, r, rtol=newton.ROOT_RTOL, atol=newton.ROOT_ATOL)
+                           for r in roots):
                     roots.append(a.copy())
         return roots
 

@@ -23,7 +23,7 @@ import textwrap
 from ..data.names import shown
 from ..errors import FMUBuildError
 from ..eme import domain as eme_domain
-from ..eme import model as eme_model_module
+from ..eme import newton
 from ..eme import polynomial
 from .vendor import FMU_SRC
 
@@ -44,7 +44,7 @@ PAPER_TABLES = {
     ("W_f", "A_n"): ("Table 5", "Table 6"),
 }
 
-_PLACEHOLDER = re.compile(r"\{\{([A-Z_]+)\}\}")
+_PLACEHOLDER = re.compile(r"\{\{([A-Z][A-Z0-9_]*)\}\}")
 #: Characters :func:`c_string` escapes although they are printable ASCII.
 _STRING_UNSAFE = frozenset('"\\?')
 #: Characters :func:`_comment` replaces although they are printable ASCII.
@@ -372,7 +372,7 @@ def _structure(ctx):
     if len(unknown) != len(eq_rows):
         raise FMUBuildError(f"native FMU generator: {len(unknown)} scheduling state(s) but "
                             f"{len(eq_rows)} free input(s); the steady state is not square")
-    n_starts = (11 if len(unknown) == 1 else 5 ** len(unknown)) if unknown else 1
+    n_starts = newton.n_starts(len(unknown))
     lines += ["", _block("Steady state: scheduling states to solve for, from the manifold "
                          "equations u_j = u_je(alpha) of the free inputs "
                          "(EMEModel.steady_alpha_for_inputs)."),
@@ -567,8 +567,16 @@ def generate_model_source(model, interface, guid, template_path=None):
         "GUID_STRING": c_string(guid),
         "HEADER_COMMENT": _header_comment(ctx),
         "SIZES": _sizes(ctx),
-        "DOMAIN_MARGIN": c_double(eme_model_module.DOMAIN_MARGIN),
-        "STEADY_TOL": c_double(eme_model_module.STEADY_TOL),
+        "DOMAIN_MARGIN": c_double(eme_domain.DOMAIN_MARGIN),
+        "STEADY_TOL": c_double(newton.STEADY_TOL),
+        "STEADY_ACCEPT": c_double(newton.STEADY_ACCEPT),
+        "STEADY_MAX_ITER": str(int(newton.STEADY_MAX_ITER)),
+        "STEADY_STARTS_1D": str(int(newton.STEADY_STARTS_1D)),
+        "STEADY_STARTS_PER_DIM": str(int(newton.STEADY_STARTS_PER_DIM)),
+        "STEADY_INSIDE_SLACK": c_double(newton.STEADY_INSIDE_SLACK),
+        "ROOT_ATOL": c_double(newton.ROOT_ATOL),
+        "ROOT_RTOL": c_double(newton.ROOT_RTOL),
+        "STEP_FLOOR": c_double(newton.STEP_FLOOR),
         "COEFFICIENTS": _coefficients(ctx),
         "STRUCTURE": _structure(ctx),
         "SCALING": _scaling(ctx),
