@@ -14,7 +14,6 @@
 """
 
 import argparse
-import json
 import pathlib
 import subprocess
 import sys

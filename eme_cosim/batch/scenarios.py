@@ -15,11 +15,12 @@ import pathlib
 import numpy as np
 
 from ..data.paths import PATH_NAMES, read_input_path, standard_path
+from ..data.variables import ENGINE_INPUTS
 from ..data.scaling import PAPER_INPUT_RANGES, Normalisation
 from ..data.table import Table
 from ..errors import InputDataError
 
-INPUT_NAMES = ("W_f", "A_n")
+INPUT_NAMES = ENGINE_INPUTS
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,13 +1,10 @@
 """CLI commands of the EME models: identify, simulate, linearize, metrics, show."""
 
+from ..data.variables import ENGINE_INPUTS, ENGINE_UNITS
 from ..eme.derivatives import DEFAULT_DEGREE, DEFAULT_WINDOW
 from ..fmu.backends import BACKENDS
 from .arguments import (DERIVATIVE_DEGREE, DERIVATIVE_WINDOW, DYNAMIC_DEGREE, EM_ORDER,
                         EME_STEP_S, bounded, check_outputs)
-
-#: Physical units of the turbofan's variables (used when identifying from its CSV files).
-TURBOFAN_UNITS = {"W_f": "kg/s", "A_n": "m2", "n_HC": "rpm", "n_LC": "rpm", "EPR": "1",
-                  "PR_C": "1", "T_t4": "K", "F_n": "N", "SM_fan": "%", "SM_HPC": "%"}
 
 
 def _names(text):
@@ -39,7 +36,7 @@ def register(subparsers):
     p.add_argument("--out", required=True, help="model file to write (JSON)")
     p.add_argument("--states", type=_names, default=["n_HC", "n_LC"],
                    help="state names (default n_HC,n_LC)")
-    p.add_argument("--inputs", type=_names, default=["W_f", "A_n"],
+    p.add_argument("--inputs", type=_names, default=list(ENGINE_INPUTS),
                    help="input names (default W_f,A_n)")
     p.add_argument("--outputs", type=_names, default=["EPR"],
                    help="outputs besides the states (default EPR)")
@@ -166,7 +163,7 @@ def run_identify(args):
     steady = read_table(args.steady, required=names)
     dynamic = [read_table(d, required=["time"] + names, time_column="time")
                for d in args.dynamic]
-    units = {n: TURBOFAN_UNITS.get(n, "1") for n in names}
+    units = {n: ENGINE_UNITS.get(n, "1") for n in names}
     if args.scaling == "none":
         units = {n: "1" for n in names}
     provenance = {
@@ -318,7 +315,7 @@ def run_jacobian_check(args):
 
     check_outputs([("--out", args.out)], [("--model", args.model), ("--at", args.at)])
     model = EMEModel.load(args.model)
-    missing = [v for v in model.inputs if v not in ("W_f", "A_n")]
+    missing = [v for v in model.inputs if v not in ENGINE_INPUTS]
     if missing:
         raise InputDataError(f"model {model.name}: input(s) {', '.join(missing)} are not the "
                              f"engine's (W_f, A_n); jacobian-check compares with the NCL "
@@ -327,7 +324,7 @@ def run_jacobian_check(args):
     if args.at is None:
         points = default_points()
     else:
-        table = read_table(args.at, required=["W_f", "A_n"], nonnegative=["W_f", "A_n"])
+        table = read_table(args.at, required=ENGINE_INPUTS, nonnegative=ENGINE_INPUTS)
         points = [(float(w), float(a)) for w, a in zip(table["W_f"], table["A_n"])]
     engine = load_turbofan(args.models_dir)
     with Progress(len(points), "jacobian-check", quiet=args.quiet) as bar:
@@ -360,7 +357,7 @@ def run_metrics(args):
         model = EMEModel.load(args.model)
         outputs, inputs, scaling = list(model.outputs), list(model.inputs), model.scaling
     else:
-        inputs = [c for c in ("W_f", "A_n") if c in ref]
+        inputs = [c for c in ENGINE_INPUTS if c in ref]
         outputs = [c for c in ref if c != "time" and c not in inputs and c in cand]
         scaling = None
     if not outputs:

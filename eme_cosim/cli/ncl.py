@@ -7,6 +7,7 @@ corrected identification or a climb profile read them), JSON files a ``flight_co
 field.
 """
 
+from ..data.variables import ENGINE_INPUTS
 from .arguments import (ALTITUDE_M, DT_ISA_K, ENVELOPE_LEVELS, GRID_LEVELS, MACH, NCL_STEP_S,
                         bounded, check_outputs)
 from .batch import add_scheduler_arguments
@@ -151,7 +152,7 @@ def run_linearize(args):
     from ..progress import Progress
 
     check_outputs([("--out", args.out)], [("--at", args.at)])
-    table = read_table(args.at, required=["W_f", "A_n"], nonnegative=["W_f", "A_n"])
+    table = read_table(args.at, required=ENGINE_INPUTS, nonnegative=ENGINE_INPUTS)
     engine = _engine(args)
     fc = engine.flight.as_dict()
     for col in FLIGHT_COLUMNS:

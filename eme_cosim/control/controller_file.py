@@ -37,6 +37,7 @@ import numpy as np
 
 from ..data.atomic import write_json
 from ..data.names import shown, text_problem
+from ..data.variables import ENGINE_INPUTS
 from ..eme.domain import DOMAIN_MARGIN
 from ..errors import ControllerFileError
 from .law import GAIN_STATES, SETPOINT_COLUMNS
@@ -327,7 +328,7 @@ def _actuator_problems(act, problems):
         problems.append(f"actuators is {shown(act)}; expected an object")
         return None
     tau = []
-    for name in ("W_f", "A_n"):
+    for name in ENGINE_INPUTS:
         entry = act.get(name)
         if not isinstance(entry, dict):
             problems.append(f"actuators.{name} is {shown(entry)}; expected "
@@ -360,7 +361,7 @@ def _limit_problems(lim, scaling, sp, problems):
                 problems.append(f"limits.{key} is {value!r}; expected inside the model's "
                                 f"{name} range widened by {DOMAIN_MARGIN:g} of it, "
                                 f"{low - pad:.6g} .. {high + pad:.6g}")
-    for name in ("W_f", "A_n"):
+    for name in ENGINE_INPUTS:
         v = _vector(lim.get(name), f"limits.{name}", problems, 2)
         if v is None or name not in scaling:
             continue

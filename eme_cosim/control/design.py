@@ -29,6 +29,7 @@ import math
 
 import numpy as np
 
+from ..data.variables import ENGINE_INPUTS
 from ..errors import ControllerFileError, InputDataError
 from .controller_file import SCALED, Controller, augmented
 from .law import GAIN_STATES
@@ -191,7 +192,7 @@ def local_report(lin, K, tau_s):
     eig = np.linalg.eigvals(Aa - Ba @ K)
     damping = [(-e.real / abs(e)) if abs(e) > 0 else 1.0 for e in eig]
     margins = {}
-    for i, name in enumerate(("W_f", "A_n")):
+    for i, name in enumerate(ENGINE_INPUTS):
         j = 1 - i
         Aj = Aa - np.outer(Ba[:, j], K[j])
         loop = control.ss(Aj, Ba[:, [i]], K[[i]], np.zeros((1, 1)))
@@ -229,7 +230,7 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None):
     -------
     Controller
     """
-    if list(model.states) != ["n_HC", "n_LC"] or list(model.inputs) != ["W_f", "A_n"]:
+    if list(model.states) != ["n_HC", "n_LC"] or list(model.inputs) != list(ENGINE_INPUTS):
         raise InputDataError(f"model {model.name}: states {list(model.states)}, inputs "
                              f"{list(model.inputs)}; expected states n_HC, n_LC and inputs "
                              f"W_f, A_n")
@@ -280,7 +281,7 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None):
         report_points.append(entry)
     min_damping = min(r["on_eme"]["min_damping"] for r in report_points)
     pm = [r["on_eme"]["margins"][c]["phase_margin_deg"] for r in report_points
-          for c in ("W_f", "A_n")]
+          for c in ENGINE_INPUTS]
     pm = [x for x in pm if x is not None]
     report = {"points": report_points,
               "all_stable_on_eme": all(r["on_eme"]["max_real"] < 0 for r in report_points),

@@ -31,6 +31,8 @@ Runtime module: standard library only (plain floats, the order of operations the
 
 import math
 
+from ..data.variables import ENGINE_INPUTS
+
 #: Columns of the gain matrix K (the LQI state, in this order).
 GAIN_STATES = ("n_HC", "n_LC", "act_W_f", "act_A_n", "int_n_LC", "int_EPR")
 #: Columns of the set-point schedule besides PLA (normalised).
@@ -90,9 +92,9 @@ class ControlLaw:
         self.range = [(self._norm("W_f", lim["W_f"][0]), self._norm("W_f", lim["W_f"][1])),
                       (self._norm("A_n", lim["A_n"][0]), self._norm("A_n", lim["A_n"][1]))]
         act = c.actuators
-        self.lag = [1.0 - math.exp(-self.h / float(act[n]["tau_s"])) for n in ("W_f", "A_n")]
+        self.lag = [1.0 - math.exp(-self.h / float(act[n]["tau_s"])) for n in ENGINE_INPUTS]
         self.rate = [float(act[n]["rate_per_s"]) / self._span(n) * self.h
-                     for n in ("W_f", "A_n")]
+                     for n in ENGINE_INPUTS]
         self.tau_aw = float(c.anti_windup_tau_s)
         self.ref_lag = 1.0 - math.exp(-self.h / float(c.reference_tau_s))
         self.a = [0.0, 0.0]       # actuator positions (normalised)

@@ -25,6 +25,7 @@ import time
 
 import numpy as np
 
+from ..data.variables import ENGINE_INPUTS
 from ..errors import ConvergenceError, InputDataError
 
 #: Initial equilibrium: relative tolerance (of the normalisation range) and iterations.
@@ -45,7 +46,7 @@ class FmuPlant:
         from .runner import FmuRunner
 
         self.runner = FmuRunner(path)
-        self.inputs = ["W_f", "A_n"]
+        self.inputs = list(ENGINE_INPUTS)
         missing = [n for n in self.inputs if n not in self.runner.inputs]
         missing += [n for n in ("n_HC", "n_LC", "EPR", "T_t4") if n not in self.runner.outputs]
         if missing:
@@ -344,7 +345,7 @@ def scenario_metrics(result, scenario, controller):
     lim = controller.limits
     limits = {"T_t4": cm.limit_metrics(t, tab["T_t4"], lim["T_t4_max"]),
               "n_HC": cm.limit_metrics(t, tab["n_HC"], lim["n_HC_max"])}
-    sat = {n: cm.saturation_seconds(t, tab[n], *lim[n]) for n in ("W_f", "A_n")}
+    sat = {n: cm.saturation_seconds(t, tab[n], *lim[n]) for n in ENGINE_INPUTS}
     return {"scenario": scenario.name, "outputs": outputs, "limits": limits,
             "saturation_s": sat, "undefined": undefined, "timing_s": result["timing"]}
 
@@ -363,7 +364,7 @@ def _plot(table, columns, ylabel, path, limit=None):
 
 #: Columns of timeseries.csv before and after the plant's outputs.
 LEADING = ("time", "PLA", "n_LC_ref", "EPR_ref")
-TRAILING = ("W_f", "A_n")
+TRAILING = ENGINE_INPUTS
 
 
 def write_closed_loop_report(result, metrics, controller, out_dir, title, plant_outputs):
@@ -477,7 +478,7 @@ def run_closed_loop_libcosim(ssp_path, scenario, start, step_s=0.01):
     n_steps = int(round(scenario.duration_s / step_s))
     times = np.arange(n_steps + 1) * step_s
     pla, offset = scenario.pla(times), scenario.epr_offset(times)
-    for name in ("W_f", "A_n"):
+    for name in ENGINE_INPUTS:
         execution.real_initial_value(plant, refs["plant"][name], float(start[name]))
         execution.real_initial_value(ctl, refs["controller"][f"{name}_start"],
                                      float(start[name]))

@@ -27,6 +27,7 @@ import numpy as np
 from ..errors import InputDataError
 from .scaling import PAPER_INPUT_RANGES, Normalisation
 from .table import Table, read_table
+from .variables import ENGINE_INPUTS
 
 PLATEAU_S = 10.0
 
@@ -46,7 +47,7 @@ PATH3_SEGMENTS = (
 )
 
 #: Columns of a path besides ``time``.
-INPUT_NAMES = ("W_f", "A_n")
+INPUT_NAMES = ENGINE_INPUTS
 
 PATH_NAMES = ("path1", "path2", "path12", "pathnew", "path3", "path12-noise")
 

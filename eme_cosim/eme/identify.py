@@ -32,6 +32,7 @@ import logging
 import numpy as np
 
 from ..data.scaling import Normalisation
+from ..data.variables import ENGINE_INPUTS, ENGINE_STATES
 from ..errors import EmeCosimError, IdentificationError
 from . import derivatives, dynamic_fit, local_fit, manifold_fit, metrics, stability
 from .model import EMEModel
@@ -40,8 +41,8 @@ from .structure import Structure
 
 LOG = logging.getLogger(__name__)
 
-DEFAULT_STATES = ("n_HC", "n_LC")
-DEFAULT_INPUTS = ("W_f", "A_n")
+DEFAULT_STATES = ENGINE_STATES
+DEFAULT_INPUTS = ENGINE_INPUTS
 DEFAULT_OUTPUTS = ("EPR",)
 
 #: Largest ratio of a plateau's mean tail derivative to its peak |derivative| for the plateau

@@ -18,10 +18,10 @@ from ..data.scaling import PAPER_INPUT_RANGES
 from ..data.table import Table
 from ..errors import ConvergenceError, InputDataError, OutOfDomainError
 from .ambient import ENVELOPE, FlightCondition, mach_limits
-from .turbofan import OUTPUTS
+from .turbofan import INPUTS, OUTPUTS
 
 FLIGHT_COLUMNS = ("H", "Ma", "dT_ISA")
-ENVELOPE_COLUMNS = FLIGHT_COLUMNS + ("W_f", "A_n", "W_f_corrected", "converged") + OUTPUTS
+ENVELOPE_COLUMNS = FLIGHT_COLUMNS + INPUTS + ("W_f_corrected", "converged") + OUTPUTS
 
 
 def flight_grid(h_levels=5, ma_levels=5, dt_isa=0.0):

@@ -15,9 +15,9 @@ from ..data.atomic import write_json
 from ..data.locations import models_dir as default_models_dir
 from ..data.scaling import PAPER_INPUT_RANGES, Normalisation
 from ..data.table import Table
-from .turbofan import OUTPUTS
+from .turbofan import INPUTS, OUTPUTS
 
-GRID_COLUMNS = ("W_f", "A_n") + OUTPUTS
+GRID_COLUMNS = INPUTS + OUTPUTS
 
 
 def steady_grid(engine, wf_levels=10, an_levels=10, progress=None, input_ranges=None,

@@ -38,9 +38,10 @@ from ..data.json_file import data_file_error, number_problem, read_json
 from ..data.locations import models_dir as default_models_dir
 from ..data.names import name_problem, shown
 from ..data.scaling import Normalisation, PAPER_INPUT_RANGES
+from ..data.variables import ENGINE_INPUTS, ENGINE_OUTPUTS, ENGINE_STATES, ENGINE_UNITS
 from ..errors import ConvergenceError, ModelFileError, OutOfDomainError
 from . import thermo
-from .ambient import SLS, FlightCondition
+from .ambient import P0_PA, SLS, T0_K, FlightCondition
 from .components import Combustor, Compressor, Duct, Inlet, Mixer, Nozzle, Shaft, Turbine
 from .components.compressor import CompressorResult
 from .components.mixer import MixerResult
@@ -52,11 +53,10 @@ from .station import Station
 
 _new = tuple.__new__
 
-OUTPUTS = ("n_HC", "n_LC", "EPR", "PR_C", "T_t4", "F_n", "SM_fan", "SM_HPC")
-UNITS = {"W_f": "kg/s", "A_n": "m2", "n_HC": "rpm", "n_LC": "rpm", "EPR": "1", "PR_C": "1",
-         "T_t4": "K", "F_n": "N", "SM_fan": "%", "SM_HPC": "%"}
-INPUTS = ("W_f", "A_n")
-STATES = ("n_HC", "n_LC")
+OUTPUTS = ENGINE_OUTPUTS
+UNITS = ENGINE_UNITS
+INPUTS = ENGINE_INPUTS
+STATES = ENGINE_STATES
 
 #: Unknowns of the per-time-step match (normalised) and their step limits.
 MATCH_UNKNOWNS = ("Rline_fan", "Rline_HPC", "PR_HPT/des", "PR_LPT/des")
@@ -265,8 +265,8 @@ class Turbofan:
             raise data_file_error("engine definition", source, problems)
         self.definition = definition
         amb = definition.get("ambient", {})
-        self.t_amb_k = float(amb.get("T_K", 288.15))
-        self.p_amb_pa = float(amb.get("p_Pa", 101325.0))
+        self.t_amb_k = float(amb.get("T_K", T0_K))
+        self.p_amb_pa = float(amb.get("p_Pa", P0_PA))
         self.mach = float(amb.get("mach", 0.0))
         d = definition["design"]
         losses = definition["losses"]

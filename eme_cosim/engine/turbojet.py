@@ -27,7 +27,7 @@ import pathlib
 
 from ..data.locations import models_dir as default_models_dir
 from . import thermo
-from .ambient import check_flight_condition, isa
+from .ambient import P0_PA, T0_K, check_flight_condition, isa
 from .components import Combustor, Compressor, Inlet, Nozzle, Shaft, Turbine
 from .components.turbine import pr_for_work
 from .maps import load_map
@@ -36,8 +36,8 @@ from .solver import BroydenNewton
 LBF_N = 4.4482216152605
 LBM_KG = 0.45359237
 DEGR_K = 5.0 / 9.0
-T_SLS_K = 288.15
-P_SLS_PA = 101325.0
+T_SLS_K = T0_K
+P_SLS_PA = P0_PA
 
 
 def tsfc_lbm_lbf_h(w_fuel_kg_s, fn_n):

@@ -16,11 +16,12 @@ controller starts bumpless (they act at fmi2ExitInitializationMode only).
 """
 
 import hashlib
-import json
 import pathlib
 
 from ..control.controller_file import SCALED, Controller
 from ..control.law import LAW_INPUTS, SETPOINT_COLUMNS
+from ..data.variables import DESCRIPTIONS as VARIABLE_DESCRIPTIONS
+from ..data.variables import ENGINE_INPUTS, units_of
 from ..errors import FMUBuildError
 from . import native_codegen
 from .interface import FmuInterface, _Builder
@@ -31,10 +32,9 @@ from .native_build import (NATIVE_CAPABILITIES, NATIVE_LOG_CATEGORIES, c_identif
 TEMPLATE_NAME = "controller.c.in"
 SOURCE_FILES = ("controller.c", "fmi2_cosim.c")
 BUILD_LAYOUT = "controller-1"
-UNITS = {"W_f": "kg/s", "A_n": "m2", "n_HC": "rpm", "n_LC": "rpm", "EPR": "1", "T_t4": "K",
-         "PLA": "1", "EPR_offset": "1"}
-DESCRIPTIONS = {"PLA": "power lever angle, 0..1 (clamped)",
-                "EPR_offset": "offset added to the scheduled EPR set point",
+UNITS = units_of(("W_f", "A_n", "n_HC", "n_LC", "EPR", "T_t4", "PLA", "EPR_offset"))
+DESCRIPTIONS = {"PLA": VARIABLE_DESCRIPTIONS["PLA"],
+                "EPR_offset": VARIABLE_DESCRIPTIONS["EPR_offset"],
                 "n_HC": "measured high-pressure spool speed", "n_LC": "measured fan speed",
                 "EPR": "measured engine pressure ratio", "T_t4": "measured turbine inlet "
                 "temperature"}
@@ -91,7 +91,7 @@ def parameters(controller):
                ("A_n_max", lim["A_n"][1], "m2", "A_n command and position maximum")]
     act = controller.actuators
     block("P_ACT")
-    for name in ("W_f", "A_n"):
+    for name in ENGINE_INPUTS:
         params += [(f"tau_{name}", act[name]["tau_s"], "s", f"{name} actuator time constant"),
                    (f"rate_{name}", act[name]["rate_per_s"], "1",
                     f"{name} actuator rate limit ({UNITS[name]} per s)")]
@@ -102,7 +102,7 @@ def parameters(controller):
     params.append(("tau_reference", controller.reference_tau_s, "s",
                    "reference model time constant of the integrators"))
     block("P_START")
-    sp0 = {n: controller.phys(n, sp[n][0]) for n in ("W_f", "A_n")}
+    sp0 = {n: controller.phys(n, sp[n][0]) for n in ENGINE_INPUTS}
     params += [("W_f_start", sp0["W_f"], "kg/s", "plant fuel flow at the start (bumpless "
                 "start); set in initialization mode"),
                ("A_n_start", sp0["A_n"], "m2", "plant nozzle area at the start (bumpless "

@@ -44,24 +44,11 @@ import re
 
 from ..data.names import MAX_DERIVED_NAME_LENGTH, MAX_NAME_LENGTH, name_problem, shown, \
     text_problem
+from ..data.variables import DESCRIPTIONS, ENGINE_INPUTS, KNOWN_UNITS
 from ..errors import FMUBuildError
 
-#: Units known to :mod:`eme_cosim.fmu.model_description` (``UnitDefinitions``).
-KNOWN_UNITS = ("kg/s", "m2", "rpm", "K", "N", "%", "1", "s", "1/s", "m")
-
-#: Human descriptions of the engine variables (SAE ARP755 station numbers).
-DESCRIPTIONS = {
-    "W_f": "fuel mass flow into the combustor",
-    "A_n": "nozzle throat area (station 8)",
-    "n_HC": "high-pressure spool speed (HPC, HPT)",
-    "n_LC": "low-pressure spool speed (fan, LPT)",
-    "EPR": "engine pressure ratio",
-    "PR_C": "HPC total pressure ratio p_t3/p_t25",
-    "T_t4": "combustor exit total temperature (station 4)",
-    "F_n": "net thrust",
-    "SM_fan": "fan surge margin",
-    "SM_HPC": "HPC surge margin",
-}
+# KNOWN_UNITS (units with a modelDescription UnitDefinition) and DESCRIPTIONS (of the
+# engine variables) come from the variable registry, eme_cosim.data.variables.
 
 CAUSALITIES = ("input", "output", "parameter", "calculatedParameter", "local")
 VARIABILITIES = ("constant", "fixed", "tunable", "continuous")
@@ -419,13 +406,13 @@ def ncl_interface(outputs, units, scaling, dt_max_s, model_identifier,
     FmuInterface
     """
     _check_names({"outputs": outputs})
-    missing = [n for n in ("W_f", "A_n", *outputs) if n not in scaling]
+    missing = [n for n in (*ENGINE_INPUTS, *outputs) if n not in scaling]
     if missing:
         raise FMUBuildError(f"engine scaling has no range for {', '.join(missing)}; expected "
                             f"ranges for both inputs and every output "
                             f"(models/engine/turbofan_scaling.json)")
     b = _Builder()
-    for name in ("W_f", "A_n"):
+    for name in ENGINE_INPUTS:
         low, high = scaling.ranges[name]
         b.add_input(name, _unit(units, name), _describe(name) + "; starts at the low end of "
                     "its normalisation range", low, name,
@@ -436,7 +423,7 @@ def ncl_interface(outputs, units, scaling, dt_max_s, model_identifier,
         b.add_output(name + NORM_SUFFIX, "1", f"{_describe(name)}, normalised over the "
                      f"steady grid (norm.{name}.low..high)", "output_norm", name)
     _add_step(b, dt_max_s)
-    b.add_ranges(scaling, ["W_f", "A_n", *outputs], units)
+    b.add_ranges(scaling, [*ENGINE_INPUTS, *outputs], units)
     if flight_limits is not None:
         _add_flight(b, flight_limits, flight_inputs)
     return FmuInterface(kind="ncl", model_name=model_name, model_identifier=model_identifier,

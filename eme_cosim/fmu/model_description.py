@@ -14,22 +14,11 @@ import zipfile
 from xml.etree import ElementTree as ET
 
 from .. import __version__
+from ..data.variables import UNIT_DEFINITIONS
 from ..errors import FMUBuildError
 
-#: ``unit name -> BaseUnit attributes`` (SI exponents and factor to the SI base).
-UNIT_DEFINITIONS = {
-    "kg/s": {"kg": "1", "s": "-1"},
-    "m": {"m": "1"},
-    "m2": {"m": "2"},
-    # rev/min -> rad/s: one revolution is 2 pi rad, one minute 60 s
-    "rpm": {"rad": "1", "s": "-1", "factor": repr(2.0 * 3.141592653589793 / 60.0)},
-    "K": {"K": "1"},
-    "N": {"kg": "1", "m": "1", "s": "-2"},
-    "%": {"factor": "0.01"},
-    "1": {},
-    "s": {"s": "1"},
-    "1/s": {"s": "-1"},
-}
+# UNIT_DEFINITIONS (unit name -> BaseUnit attributes) is the variable registry's
+# (eme_cosim.data.variables), shared with the SSP writer.
 
 #: pythonfmu's log categories (its slave logs with these names).
 LOG_CATEGORIES = {

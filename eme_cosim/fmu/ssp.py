@@ -19,25 +19,21 @@
 """
 
 import io
-import math
 import pathlib
 import zipfile
 from xml.etree import ElementTree as ET
 
 from ..data.atomic import atomic_path
+from ..data.variables import ENGINE_INPUTS, UNIT_DEFINITIONS
 from ..errors import FMUBuildError, InputDataError
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 EME = "https://github.com/eme-cosim/ssp"
-#: Units of the connectors: SI base-unit exponents (and factor).
-UNITS = {"kg/s": {"kg": "1", "s": "-1"}, "m2": {"m": "2"},
-         "rpm": {"s": "-1", "rad": "1", "factor": repr(2 * math.pi / 60)},
-         "K": {"K": "1"}, "1": {}}
 #: (plant output, controller input) and (controller output, plant input) pairs.
 MEASURED = ("n_HC", "n_LC", "EPR", "T_t4")
-COMMANDS = ("W_f", "A_n")
+COMMANDS = ENGINE_INPUTS
 SIGNALS = ("PLA", "EPR_offset")
 
 
@@ -99,7 +95,7 @@ def ssd_text(plant_vars, controller_vars, step_s, stop_time_s=10.0):
                    if n in SIGNALS + MEASURED + COMMANDS})
     for unit in used:
         u = ET.SubElement(units, f"{{{SSC}}}Unit", name=unit)
-        ET.SubElement(u, f"{{{SSC}}}BaseUnit", **UNITS.get(unit, {}))
+        ET.SubElement(u, f"{{{SSC}}}BaseUnit", **UNIT_DEFINITIONS.get(unit, {}))
     exp = ET.SubElement(root, f"{{{SSD}}}DefaultExperiment", startTime="0.0",
                         stopTime=repr(float(stop_time_s)))
     ann = ET.SubElement(ET.SubElement(exp, f"{{{SSD}}}Annotations"), f"{{{SSC}}}Annotation",

@@ -4,6 +4,7 @@ Figures 9, 13, 16) in normalised units."""
 import time
 
 from ..data.table import write_table
+from ..data.variables import ENGINE_INPUTS
 from ..eme.metrics import compare_responses
 from ..fmu import native_sim
 from ..report.plots import plot_response
@@ -12,7 +13,7 @@ from .identification import case_label
 from .paper_reference import TABLE3
 
 OUTPUTS = ("n_HC", "n_LC", "EPR")
-INPUTS = ("W_f", "A_n")
+INPUTS = ENGINE_INPUTS
 
 
 def evaluation_path(identification_path):

@@ -15,10 +15,11 @@ import math
 from typing import NamedTuple
 
 from .. import thermo
+from ..ambient import P0_PA, T0_K
 from ..station import Station
 
-T_REF_K = 288.15
-P_REF_PA = 101325.0
+T_REF_K = T0_K
+P_REF_PA = P0_PA
 _new = tuple.__new__
 
 
