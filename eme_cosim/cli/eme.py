@@ -132,22 +132,13 @@ def register(subparsers):
 
 
 # --------------------------------------------------------------------------- identify
-def _sha256(path):
-    import hashlib
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def run_identify(args):
     """Identify and write the model file; print a short fit summary."""
-    import datetime
     import pathlib
     import time
 
     from .. import __version__
+    from ..data.provenance import identification_provenance
     from ..data.table import read_table
     from ..eme.identify import identify
     from ..errors import InputDataError
@@ -166,16 +157,12 @@ def run_identify(args):
     units = {n: ENGINE_UNITS.get(n, "1") for n in names}
     if args.scaling == "none":
         units = {n: "1" for n in names}
-    provenance = {
-        "tool": f"eme-cosim {__version__}",
-        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "steady": {"file": str(args.steady), "sha256": _sha256(args.steady)},
-        "dynamic": [{"file": str(d), "sha256": _sha256(d)} for d in args.dynamic],
-        "settings": {"alpha": args.alpha, "em_order": args.em_order, "scaling": args.scaling,
-                     "enforce_stability": args.enforce_stability, "cv_order": args.cv_order,
-                     "settle_correction": not args.no_settle_correction,
-                     "dynamic_degree": args.dynamic_degree, "method": args.method},
-    }
+    provenance = identification_provenance(
+        f"eme-cosim {__version__}", args.steady, args.dynamic,
+        settings={"alpha": args.alpha, "em_order": args.em_order, "scaling": args.scaling,
+                  "enforce_stability": args.enforce_stability, "cv_order": args.cv_order,
+                  "settle_correction": not args.no_settle_correction,
+                  "dynamic_degree": args.dynamic_degree, "method": args.method})
     provenance["settings"]["derivatives"] = {"method": "Savitzky-Golay within plateaus",
                                              "window": window, "degree": degree}
     start = time.perf_counter()

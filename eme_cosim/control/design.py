@@ -24,11 +24,11 @@ The report has, per point, the local closed-loop poles, their minimum damping, a
 loop-at-a-time gain and phase margins at each plant input (the other loop closed).
 """
 
-import hashlib
 import math
 
 import numpy as np
 
+from ..data.provenance import file_sha256
 from ..data.variables import ENGINE_INPUTS
 from ..errors import ControllerFileError, InputDataError
 from .controller_file import SCALED, Controller, augmented
@@ -207,11 +207,6 @@ def local_report(lin, K, tau_s):
             "margins": margins}
 
 
-def _sha256(path):
-    with open(path, "rb") as handle:
-        return hashlib.sha256(handle.read()).hexdigest()
-
-
 def design(model, method="lqi", schedule="eme", model_path=None, engine=None):
     """Design a controller on *model* (see the module docstring).
 
@@ -300,7 +295,7 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None):
                   "tau_limit_s": dict(TAU_LIMIT)}
     if model_path is not None:
         provenance["model_file"] = str(model_path)
-        provenance["model_sha256"] = _sha256(model_path)
+        provenance["model_sha256"] = file_sha256(model_path)
     data = {"format": "eme-cosim-controller", "format_version": 1,
             "name": f"{model.name}_{method}_{schedule}", "method": method,
             "schedule": schedule,

@@ -20,9 +20,14 @@ LIN_OUTPUTS = ("EPR", "n_HC", "n_LC", "PR_C", "T_t4", "F_n", "SM_fan", "SM_HPC")
 STEP_CHECK_TOL = 1e-3
 
 
-class LinearModel(dict):
-    """Linear model: a dict with keys ``A, B, C, D`` (physical units), ``A_norm`` ...,
-    ``eigenvalues``, ``states``, ``inputs``, ``outputs``, ``point`` and ``step_check``."""
+class NclJacobian(dict):
+    """The NCL's finite-difference linear model: a dict with keys ``A, B, C, D`` (physical
+    units), ``A_norm`` ..., ``eigenvalues``, ``states``, ``inputs``, ``outputs`` (in
+    :data:`LIN_OUTPUTS` order, EPR first), ``point`` and ``step_check``.
+
+    Not the EME's :class:`eme_cosim.eme.model.LinearModel` (an object in normalised units
+    whose outputs are the model's, states first); named apart so that the two are not
+    confused."""
 
 
 def _match(engine, solver, x_state, u):
@@ -79,7 +84,7 @@ def linearize(engine, W_f, A_n, rel_step=1e-4):
 
     Returns
     -------
-    LinearModel
+    NclJacobian
 
     Raises
     ------
@@ -114,6 +119,6 @@ def linearize(engine, W_f, A_n, rel_step=1e-4):
     c_n = c * sx[None, :] / sy[:, None]
     d_n = d * su[None, :] / sy[:, None]
     eig = np.linalg.eigvals(a)
-    return LinearModel(A=a, B=b, C=c, D=d, A_norm=a_n, B_norm=b_n, C_norm=c_n, D_norm=d_n,
+    return NclJacobian(A=a, B=b, C=c, D=d, A_norm=a_n, B_norm=b_n, C_norm=c_n, D_norm=d_n,
                        eigenvalues=eig, states=STATES, inputs=INPUTS, outputs=LIN_OUTPUTS,
                        point=op, step_check=check)

@@ -1,11 +1,10 @@
 """Demo stage 2: identify the EME models of the paper's Table 3 cases from the NCL data
 (EM fits: Figures 5-7 and 10-12; coefficient tables: Tables 2, 4, 5, 6)."""
 
-import hashlib
-
 import numpy as np
 
 from .. import __version__
+from ..data.provenance import identification_provenance
 from ..eme.identify import DEFAULT_INPUTS, DEFAULT_OUTPUTS, DEFAULT_STATES, identify
 from .context import TABLE3_CASES
 from .figures import plot_em_fit
@@ -14,10 +13,6 @@ from .figures import plot_em_fit
 def case_label(path_name, alpha):
     """File-name friendly label of a Table 3 case, e.g. ``path12_nHC-An``."""
     return f"{path_name}_{alpha.replace('_', '').replace(',', '-')}"
-
-
-def _sha256(path):
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def identify_models(run, engine, data):
@@ -34,11 +29,9 @@ def identify_models(run, engine, data):
     units = {name: engine.UNITS[name] for name in DEFAULT_STATES + DEFAULT_INPUTS + DEFAULT_OUTPUTS}
     for path_name, alpha in TABLE3_CASES:
         dynamic_file = run.path("data", f"{path_name}_ncl.csv")
-        provenance = {"tool": f"eme-cosim {__version__} demo",
-                      "steady_data": {"file": steady_file.name,
-                                      "sha256": _sha256(steady_file)},
-                      "dynamic_data": [{"file": dynamic_file.name,
-                                        "sha256": _sha256(dynamic_file)}]}
+        provenance = identification_provenance(
+            f"eme-cosim {__version__} demo", steady_file, [dynamic_file],
+            settings={"alpha": alpha.split(",")}, names=lambda p: p.name)
         model = identify(data["steady"], [data["responses"][path_name]], alpha.split(","),
                          units=units, provenance=provenance,
                          name=f"EME alpha=({alpha}) from {path_name}")
