@@ -1,15 +1,15 @@
-"""A minimal progress display for long runs.
+"""The progress display of long runs: a ``tqdm`` bar (rate, ETA) with the project's rules.
 
-Drawn on stderr only when stderr is a terminal and the caller did not ask for quiet, so logs,
-pipes and CI stay clean.
+Drawn on stderr only when the stream is a terminal and the caller did not ask for quiet, so
+logs, pipes and CI stay clean (tqdm itself would draw into a pipe). One configuration for every
+command: the CLI's loops, the demo's stages and the batch runner.
 """
 
 import sys
-import time
 
 
 class Progress:
-    """Progress bar for a loop of known length.
+    """Progress bar for a loop of known length (a configured ``tqdm.tqdm``).
 
     Parameters
     ----------
@@ -20,32 +20,37 @@ class Progress:
     quiet : bool
         Suppress all output.
     stream : file-like, optional
-        Where to draw (default ``sys.stderr``).
+        Where to draw (default ``sys.stderr``); nothing is drawn unless it is a terminal.
+    initial : int
+        Units already done (a resumed run).
+    unit : str
+        Name of one unit in the rate (``"case"``: cases/s).
     """
 
-    def __init__(self, total, label="", quiet=False, stream=None):
+    def __init__(self, total, label="", quiet=False, stream=None, initial=0, unit="it"):
         self.total = max(int(total), 1)
         self.label = label
         self.stream = stream if stream is not None else sys.stderr
         self.enabled = (not quiet) and getattr(self.stream, "isatty", lambda: False)()
-        self.done = 0
-        self._last_draw = 0.0
-        self._start = time.perf_counter()
+        self.done = min(int(initial), self.total)
+        self._bar = None
+        if self.enabled:
+            from tqdm import tqdm   # only when a bar is drawn: keeps the CLI start-up light
+            self._bar = tqdm(total=self.total, initial=self.done, desc=label, unit=unit,
+                             file=self.stream, dynamic_ncols=True, mininterval=0.1)
 
     def update(self, n=1):
-        """Advance by *n* units and redraw at most ten times a second."""
-        self.done = min(self.done + n, self.total)
-        now = time.perf_counter()
-        if self.enabled and (now - self._last_draw > 0.1 or self.done == self.total):
-            self._last_draw = now
-            self._draw(now)
+        """Advance by *n* units (tqdm redraws at most ten times a second)."""
+        n = min(int(n), self.total - self.done)
+        self.done += n
+        if self._bar is not None and n > 0:
+            self._bar.update(n)
 
     def close(self):
-        """Finish the bar with a newline."""
-        if self.enabled:
-            self._draw(time.perf_counter())
-            self.stream.write("\n")
-            self.stream.flush()
+        """Finish the bar (its last line stays on the terminal)."""
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
 
     def __enter__(self):
         return self
@@ -54,17 +59,18 @@ class Progress:
         self.close()
         return False
 
-    def _draw(self, now):
-        width = 30
-        frac = self.done / self.total
-        filled = int(round(width * frac))
-        elapsed = now - self._start
-        self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (width - filled)}] "
-                          f"{100 * frac:5.1f}% {elapsed:6.1f}s")
-        self.stream.flush()
-
 
 def stage(message, quiet=False, stream=None):
-    """Print a one-line stage heading (for multi-stage jobs such as the demo)."""
+    """Print a one-line stage heading (for multi-stage jobs such as the demo).
+
+    Parameters
+    ----------
+    message : str
+        The heading.
+    quiet : bool
+        Print nothing.
+    stream : file-like, optional
+        Default ``sys.stderr``.
+    """
     if not quiet:
         print(message, file=stream if stream is not None else sys.stderr, flush=True)

@@ -27,7 +27,6 @@ import logging
 import pathlib
 import shutil
 import signal
-import sys
 import tempfile
 import threading
 import time
@@ -563,6 +562,5 @@ def chunked(cases, workers):
 
 
 def _bar(initial, total, quiet):
-    from tqdm import tqdm
-    return tqdm(total=total, initial=initial, desc="batch", unit="case", file=sys.stderr,
-                disable=quiet or not sys.stderr.isatty(), dynamic_ncols=True)
+    from ..progress import Progress
+    return Progress(total, "batch", quiet=quiet, initial=initial, unit="case")
