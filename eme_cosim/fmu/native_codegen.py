@@ -36,7 +36,7 @@ TEMPLATE_NAME = "eme_model.c.in"
 #: Files of an FMU's ``sources/`` folder, in compile order (listed in the modelDescription).
 SOURCE_FILES = ("eme_model.c", "fmi2_cosim.c")
 #: Headers copied next to them (the FMI 2.0 headers come from fmpy, see native_build).
-HEADER_FILES = ("eme_model.h",)
+HEADER_FILES = ("eme_model.h", "fmi2_guard.h")
 
 #: Paper tables of the preset scheduling choices (Lv et al. 2021).
 PAPER_TABLES = {

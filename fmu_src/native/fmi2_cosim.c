@@ -86,75 +86,22 @@ void eme_log(void *env, fmi2Status status, const char *category, const char *for
     va_end(args);
 }
 
-#if defined(__GNUC__)
-static fmi2Status fail(Component *comp, const char *format, ...)
-    __attribute__((format(printf, 2, 3)));
-#endif
-
-/* Log an error, put the instance into the error phase, return fmi2Error. */
-static fmi2Status fail(Component *comp, const char *format, ...)
-{
-    va_list args;
-    va_start(args, format);
-    log_message(comp, fmi2Error, EME_LOG_ERROR, format, args);
-    va_end(args);
-    comp->phase = EME_PHASE_ERROR;
-    return fmi2Error;
-}
-
-static const char *phase_name(EmePhase phase)
-{
-    switch (phase) {
-    case EME_PHASE_INSTANTIATED:
-        return "instantiated";
-    case EME_PHASE_INITIALIZATION:
-        return "initialization mode";
-    case EME_PHASE_STEPPING:
-        return "step mode";
-    case EME_PHASE_TERMINATED:
-        return "terminated";
-    default:
-        return "error state";
-    }
-}
-
-/* Check that `c` is a component and that the call is allowed in its phase. `allowed` is a
- * bit mask of (1 << EmePhase). Does not change the phase on a refusal (so that a wrong
- * call sequence of the importer does not destroy a good instance), but logs it. */
-static int check_call(Component *comp, const char *function, unsigned int allowed)
-{
-    if (comp == NULL) {
-        return 0;
-    }
-    if ((allowed & (1u << comp->phase)) == 0u) {
-        eme_log(comp, fmi2Error, EME_LOG_ERROR, "%s: not allowed in %s", function,
-                phase_name(comp->phase));
-        return 0;
-    }
-    return 1;
-}
-
-#define PHASE(p) (1u << (p))
-#define ANY_PHASE                                                                         \
-    (PHASE(EME_PHASE_INSTANTIATED) | PHASE(EME_PHASE_INITIALIZATION) |                    \
-     PHASE(EME_PHASE_STEPPING) | PHASE(EME_PHASE_TERMINATED) | PHASE(EME_PHASE_ERROR))
-#define ANY_BUT_ERROR (ANY_PHASE & ~PHASE(EME_PHASE_ERROR))
-#define SETTABLE                                                                          \
-    (PHASE(EME_PHASE_INSTANTIATED) | PHASE(EME_PHASE_INITIALIZATION) |                    \
-     PHASE(EME_PHASE_STEPPING))
+/* The shared FMI error policy (life-cycle check, fail, unsupported types and derivatives,
+ * step arguments, status inquiry) in fmi2_guard.h, over this layer's Component. */
+typedef Component GuardInstance;
+typedef EmePhase GuardPhase;
+#define GUARD_INSTANTIATED EME_PHASE_INSTANTIATED
+#define GUARD_INITIALIZATION EME_PHASE_INITIALIZATION
+#define GUARD_STEPPING EME_PHASE_STEPPING
+#define GUARD_TERMINATED EME_PHASE_TERMINATED
+#define GUARD_ERROR EME_PHASE_ERROR
+#define GUARD_LOG_ERROR EME_LOG_ERROR
+#define GUARD_LOG_WARNING EME_LOG_WARNING
+#define GUARD_ACCEPTED(g) ((void)(g))
+#include "fmi2_guard.h"
 
 /* ------------------------------------------------------------------------------------- */
-/* Inquiry, instantiation, debug logging                                                   */
-
-const char *fmi2GetTypesPlatform(void)
-{
-    return fmi2TypesPlatform;
-}
-
-const char *fmi2GetVersion(void)
-{
-    return fmi2Version;
-}
+/* Instantiation, debug logging                                                            */
 
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                               fmi2String fmuResourceLocation,
@@ -393,62 +340,6 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 
 /* The model has Real variables only: other types accept empty requests and refuse any
  * value reference, naming it. */
-static fmi2Status no_variables_of_type(Component *comp, const char *function,
-                                       const fmi2ValueReference vr[], size_t nvr,
-                                       unsigned int allowed)
-{
-    if (!check_call(comp, function, allowed)) {
-        return fmi2Error;
-    }
-    if (nvr == 0) {
-        return fmi2OK;
-    }
-    return fail(comp, "%s: unknown value reference %u (this FMU has Real variables only)",
-                function, vr != NULL ? (unsigned int)vr[0] : 0u);
-}
-
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          fmi2Integer value[])
-{
-    (void)value;
-    return no_variables_of_type((Component *)c, "fmi2GetInteger", vr, nvr, ANY_PHASE);
-}
-
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          fmi2Boolean value[])
-{
-    (void)value;
-    return no_variables_of_type((Component *)c, "fmi2GetBoolean", vr, nvr, ANY_PHASE);
-}
-
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                         fmi2String value[])
-{
-    (void)value;
-    return no_variables_of_type((Component *)c, "fmi2GetString", vr, nvr, ANY_PHASE);
-}
-
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Integer value[])
-{
-    (void)value;
-    return no_variables_of_type((Component *)c, "fmi2SetInteger", vr, nvr, SETTABLE);
-}
-
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Boolean value[])
-{
-    (void)value;
-    return no_variables_of_type((Component *)c, "fmi2SetBoolean", vr, nvr, SETTABLE);
-}
-
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                         const fmi2String value[])
-{
-    (void)value;
-    return no_variables_of_type((Component *)c, "fmi2SetString", vr, nvr, SETTABLE);
-}
-
 /* ------------------------------------------------------------------------------------- */
 /* FMU state: copies, serialisation                                                        */
 
@@ -727,69 +618,8 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     return fmi2OK;
 }
 
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c,
-                                        const fmi2ValueReference vUnknown_ref[],
-                                        size_t nUnknown,
-                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
-                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
-{
-    Component *comp = (Component *)c;
-    (void)vUnknown_ref;
-    (void)nUnknown;
-    (void)vKnown_ref;
-    (void)nKnown;
-    (void)dvKnown;
-    (void)dvUnknown;
-    if (comp == NULL) {
-        return fmi2Error;
-    }
-    eme_log(comp, fmi2Error, EME_LOG_ERROR,
-            "fmi2GetDirectionalDerivative: not provided (providesDirectionalDerivative is "
-            "false)");
-    return fmi2Error;
-}
-
 /* ------------------------------------------------------------------------------------- */
 /* Co-Simulation                                                                           */
-
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
-                                       size_t nvr, const fmi2Integer order[],
-                                       const fmi2Real value[])
-{
-    Component *comp = (Component *)c;
-    (void)vr;
-    (void)order;
-    (void)value;
-    if (!check_call(comp, "fmi2SetRealInputDerivatives", SETTABLE)) {
-        return fmi2Error;
-    }
-    if (nvr == 0) {
-        return fmi2OK;
-    }
-    eme_log(comp, fmi2Error, EME_LOG_ERROR,
-            "fmi2SetRealInputDerivatives: inputs are held constant over a step "
-            "(canInterpolateInputs is false)");
-    return fmi2Error;
-}
-
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
-                                        size_t nvr, const fmi2Integer order[],
-                                        fmi2Real value[])
-{
-    Component *comp = (Component *)c;
-    (void)vr;
-    (void)order;
-    (void)value;
-    if (!check_call(comp, "fmi2GetRealOutputDerivatives", ANY_PHASE)) {
-        return fmi2Error;
-    }
-    if (nvr == 0) {
-        return fmi2OK;
-    }
-    eme_log(comp, fmi2Error, EME_LOG_ERROR,
-            "fmi2GetRealOutputDerivatives: not provided (maxOutputDerivativeOrder is 0)");
-    return fmi2Error;
-}
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
@@ -800,13 +630,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     if (!check_call(comp, "fmi2DoStep", PHASE(EME_PHASE_STEPPING))) {
         return fmi2Error;
     }
-    if (!(communicationStepSize > 0.0) || !isfinite(communicationStepSize)) {
-        return fail(comp, "fmi2DoStep: communicationStepSize is %g; expected a finite "
-                    "value > 0", communicationStepSize);
-    }
-    if (!isfinite(currentCommunicationPoint)) {
-        return fail(comp, "fmi2DoStep: currentCommunicationPoint is %g; expected a finite "
-                    "time", currentCommunicationPoint);
+    if (!step_arguments_usable(comp, currentCommunicationPoint, communicationStepSize)) {
+        return fmi2Error;
     }
     status = eme_model_do_step(comp->model, communicationStepSize, comp);
     comp->last_step_status = status;
@@ -816,89 +641,4 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     }
     comp->time = currentCommunicationPoint + communicationStepSize;
     return status;
-}
-
-fmi2Status fmi2CancelStep(fmi2Component c)
-{
-    Component *comp = (Component *)c;
-    if (!check_call(comp, "fmi2CancelStep", PHASE(EME_PHASE_STEPPING))) {
-        return fmi2Error;
-    }
-    eme_log(comp, fmi2Error, EME_LOG_ERROR,
-            "fmi2CancelStep: fmi2DoStep always completes synchronously; nothing to cancel");
-    return fmi2Error;
-}
-
-/* Status inquiry (asynchronous stepping is not used: every step completes in fmi2DoStep). */
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
-{
-    Component *comp = (Component *)c;
-    if (!check_call(comp, "fmi2GetStatus", ANY_PHASE) || value == NULL) {
-        return fmi2Error;
-    }
-    if (s == fmi2DoStepStatus) {
-        *value = comp->last_step_status;
-        return fmi2OK;
-    }
-    eme_log(comp, fmi2Discard, EME_LOG_ERROR, "fmi2GetStatus: status kind %d not provided",
-            (int)s);
-    return fmi2Discard;
-}
-
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
-{
-    Component *comp = (Component *)c;
-    if (!check_call(comp, "fmi2GetRealStatus", ANY_PHASE) || value == NULL) {
-        return fmi2Error;
-    }
-    if (s == fmi2LastSuccessfulTime) {
-        *value = comp->time;
-        return fmi2OK;
-    }
-    eme_log(comp, fmi2Discard, EME_LOG_ERROR,
-            "fmi2GetRealStatus: status kind %d not provided", (int)s);
-    return fmi2Discard;
-}
-
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
-{
-    Component *comp = (Component *)c;
-    (void)value;
-    if (!check_call(comp, "fmi2GetIntegerStatus", ANY_PHASE)) {
-        return fmi2Error;
-    }
-    eme_log(comp, fmi2Discard, EME_LOG_ERROR,
-            "fmi2GetIntegerStatus: status kind %d not provided", (int)s);
-    return fmi2Discard;
-}
-
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
-{
-    Component *comp = (Component *)c;
-    if (!check_call(comp, "fmi2GetBooleanStatus", ANY_PHASE) || value == NULL) {
-        return fmi2Error;
-    }
-    if (s == fmi2Terminated) {
-        /* the model never asks to terminate a simulation on its own */
-        *value = fmi2False;
-        return fmi2OK;
-    }
-    eme_log(comp, fmi2Discard, EME_LOG_ERROR,
-            "fmi2GetBooleanStatus: status kind %d not provided", (int)s);
-    return fmi2Discard;
-}
-
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
-{
-    Component *comp = (Component *)c;
-    if (!check_call(comp, "fmi2GetStringStatus", ANY_PHASE) || value == NULL) {
-        return fmi2Error;
-    }
-    if (s == fmi2PendingStatus) {
-        *value = "no asynchronous step pending";
-        return fmi2OK;
-    }
-    eme_log(comp, fmi2Discard, EME_LOG_ERROR,
-            "fmi2GetStringStatus: status kind %d not provided", (int)s);
-    return fmi2Discard;
 }

@@ -64,13 +64,6 @@ typedef enum {
     PHASE_FATAL /* pythonfmu lost its Python object: nothing may reach it any more */
 } Phase;
 
-#define PHASE(p) (1u << (p))
-#define ANY_PHASE                                                                          \
-    (PHASE(PHASE_INSTANTIATED) | PHASE(PHASE_INITIALIZATION) | PHASE(PHASE_STEPPING) |     \
-     PHASE(PHASE_TERMINATED) | PHASE(PHASE_ERROR))
-#define ANY_BUT_ERROR (ANY_PHASE & ~PHASE(PHASE_ERROR))
-#define SETTABLE (PHASE(PHASE_INSTANTIATED) | PHASE(PHASE_INITIALIZATION) | PHASE(PHASE_STEPPING))
-
 typedef struct {
     fmi2CallbackFunctions user;  /* the importer's callbacks */
     fmi2CallbackFunctions inner; /* what pythonfmu gets: our logger, this block as env */
@@ -242,30 +235,21 @@ static void log_message(const Shim *s, fmi2Status status, const char *category,
     emit(s, status, category, message);
 }
 
-#if defined(__GNUC__)
-static void shim_log(const Shim *s, fmi2Status status, const char *format, ...)
-    __attribute__((format(printf, 3, 4)));
-static fmi2Status fail(Shim *s, const char *format, ...) __attribute__((format(printf, 2, 3)));
-#endif
-
-static void shim_log(const Shim *s, fmi2Status status, const char *format, ...)
-{
-    va_list args;
-    va_start(args, format);
-    log_message(s, status, status == fmi2Warning ? LOG_WARNING : LOG_ERROR, format, args);
-    va_end(args);
-}
-
-/* Log an error, put the instance into the error phase, return fmi2Error. */
-static fmi2Status fail(Shim *s, const char *format, ...)
-{
-    va_list args;
-    va_start(args, format);
-    log_message(s, fmi2Error, LOG_ERROR, format, args);
-    va_end(args);
-    s->phase = PHASE_ERROR;
-    return fmi2Error;
-}
+/* The shared FMI error policy (life-cycle check, fail, unsupported types and derivatives,
+ * step arguments, status inquiry) in fmi2_guard.h, over this layer's Shim; a call that
+ * passes the phase check starts with nothing logged by the slave. */
+typedef Shim GuardInstance;
+typedef Phase GuardPhase;
+#define GUARD_INSTANTIATED PHASE_INSTANTIATED
+#define GUARD_INITIALIZATION PHASE_INITIALIZATION
+#define GUARD_STEPPING PHASE_STEPPING
+#define GUARD_TERMINATED PHASE_TERMINATED
+#define GUARD_ERROR PHASE_ERROR
+#define GUARD_FATAL PHASE_FATAL
+#define GUARD_LOG_ERROR LOG_ERROR
+#define GUARD_LOG_WARNING LOG_WARNING
+#define GUARD_ACCEPTED(g) ((g)->logged = fmi2OK)
+#include "fmi2_guard.h"
 
 /* The logger pythonfmu calls: records the worst status of the call, then forwards. Its
  * messages (the slave's own start with MESSAGE_PREFIX) are printf formats. */
@@ -286,38 +270,6 @@ static void inner_logger(fmi2ComponentEnvironment env, fmi2String instance_name,
     vsnprintf(text, sizeof text, message != NULL ? message : "", args);
     va_end(args);
     emit(s, status, category != NULL ? category : "", text);
-}
-
-static const char *phase_name(Phase phase)
-{
-    switch (phase) {
-    case PHASE_INSTANTIATED:
-        return "instantiated";
-    case PHASE_INITIALIZATION:
-        return "initialization mode";
-    case PHASE_STEPPING:
-        return "step mode";
-    case PHASE_TERMINATED:
-        return "terminated";
-    case PHASE_ERROR:
-        return "error state";
-    default:
-        return "a fatal state (the Python slave is lost; free the instance)";
-    }
-}
-
-/* Check that the call is allowed in the current phase; clears the logged status. */
-static int check_call(Shim *s, const char *function, unsigned int allowed)
-{
-    if (s == NULL) {
-        return 0;
-    }
-    if ((allowed & PHASE(s->phase)) == 0u) {
-        shim_log(s, fmi2Error, "%s: not allowed in %s", function, phase_name(s->phase));
-        return 0;
-    }
-    s->logged = fmi2OK;
-    return 1;
 }
 
 /* Combine pythonfmu's status with what the slave logged during the call. */
@@ -342,17 +294,7 @@ static fmi2Status finish(Shim *s, fmi2Status inner)
 }
 
 /* ------------------------------------------------------------------------------------- */
-/* Inquiry, instantiation                                                                  */
-
-const char *fmi2GetTypesPlatform(void)
-{
-    return fmi2TypesPlatform;
-}
-
-const char *fmi2GetVersion(void)
-{
-    return fmi2Version;
-}
+/* Instantiation                                                                           */
 
 static int hex_value(char c)
 {
@@ -472,13 +414,13 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     s->phase = PHASE_ERROR;
 
     if (fmuType != fmi2CoSimulation) {
-        shim_log(s, fmi2Error, "fmi2Instantiate: this FMU supports Co-Simulation only "
+        guard_log(s, fmi2Error, "fmi2Instantiate: this FMU supports Co-Simulation only "
                  "(fmuType %d given)", (int)fmuType);
         fmi2FreeInstance(s);
         return NULL;
     }
     if (fmuGUID == NULL || strcmp(fmuGUID, SHIM_GUID) != 0) {
-        shim_log(s, fmi2Error, "fmi2Instantiate: GUID '%s' does not match this FMU's '%s'",
+        guard_log(s, fmi2Error, "fmi2Instantiate: GUID '%s' does not match this FMU's '%s'",
                  fmuGUID != NULL ? fmuGUID : "(null)", SHIM_GUID);
         fmi2FreeInstance(s);
         return NULL;
@@ -494,14 +436,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         }
     }
     if (problem != NULL) {
-        shim_log(s, fmi2Error, "fmi2Instantiate: resource location '%s' %s; expected the file "
+        guard_log(s, fmi2Error, "fmi2Instantiate: resource location '%s' %s; expected the file "
                  "URI of the extracted FMU's resources folder",
                  fmuResourceLocation != NULL ? fmuResourceLocation : "(null)", problem);
         fmi2FreeInstance(s);
         return NULL;
     }
     if (load_inner(error, sizeof error) != NULL) {
-        shim_log(s, fmi2Error, "fmi2Instantiate: %s", error);
+        guard_log(s, fmi2Error, "fmi2Instantiate: %s", error);
         fmi2FreeInstance(s);
         return NULL;
     }
@@ -515,7 +457,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     s->inner_component = INNER.instantiate(name, fmuType, fmuGUID, location, &s->inner,
                                            visible, fmi2True);
     if (s->inner_component == NULL) {
-        shim_log(s, fmi2Error, "fmi2Instantiate: the Python slave could not be created (see "
+        guard_log(s, fmi2Error, "fmi2Instantiate: the Python slave could not be created (see "
                  "the messages above); this FMU needs a Python 3 with numpy%s in the process "
                  "that loads it", SHIM_NEEDS_SCIPY ? " and scipy" : "");
         fmi2FreeInstance(s);
@@ -700,66 +642,6 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     }
     return finish(s, INNER.set_real(s->inner_component, vr, nvr, value));
 }
-
-/* Real variables only: other types accept empty requests and refuse any reference. */
-static fmi2Status no_variables_of_type(Shim *s, const char *function,
-                                       const fmi2ValueReference vr[], size_t nvr,
-                                       unsigned int allowed)
-{
-    if (!check_call(s, function, allowed)) {
-        return fmi2Error;
-    }
-    if (nvr == 0) {
-        return fmi2OK;
-    }
-    return fail(s, "%s: unknown value reference %u (this FMU has Real variables only)",
-                function, vr != NULL ? (unsigned int)vr[0] : 0u);
-}
-
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          fmi2Integer value[])
-{
-    (void)value;
-    return no_variables_of_type((Shim *)c, "fmi2GetInteger", vr, nvr, ANY_PHASE);
-}
-
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          fmi2Boolean value[])
-{
-    (void)value;
-    return no_variables_of_type((Shim *)c, "fmi2GetBoolean", vr, nvr, ANY_PHASE);
-}
-
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                         fmi2String value[])
-{
-    (void)value;
-    return no_variables_of_type((Shim *)c, "fmi2GetString", vr, nvr, ANY_PHASE);
-}
-
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Integer value[])
-{
-    (void)value;
-    return no_variables_of_type((Shim *)c, "fmi2SetInteger", vr, nvr, SETTABLE);
-}
-
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Boolean value[])
-{
-    (void)value;
-    return no_variables_of_type((Shim *)c, "fmi2SetBoolean", vr, nvr, SETTABLE);
-}
-
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                         const fmi2String value[])
-{
-    (void)value;
-    return no_variables_of_type((Shim *)c, "fmi2SetString", vr, nvr, SETTABLE);
-}
-
-/* ------------------------------------------------------------------------------------- */
-/* FMU states                                                                              */
 
 static ShimState *checked_state(Shim *s, const char *function, fmi2FMUstate state)
 {
@@ -966,67 +848,8 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     return status;
 }
 
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c,
-                                        const fmi2ValueReference vUnknown_ref[],
-                                        size_t nUnknown,
-                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
-                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
-{
-    Shim *s = (Shim *)c;
-    (void)vUnknown_ref;
-    (void)nUnknown;
-    (void)vKnown_ref;
-    (void)nKnown;
-    (void)dvKnown;
-    (void)dvUnknown;
-    if (!check_call(s, "fmi2GetDirectionalDerivative", ANY_PHASE)) {
-        return fmi2Error;
-    }
-    shim_log(s, fmi2Error, "fmi2GetDirectionalDerivative: not provided "
-             "(providesDirectionalDerivative is false)");
-    return fmi2Error;
-}
-
 /* ------------------------------------------------------------------------------------- */
 /* Co-Simulation                                                                           */
-
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
-                                       size_t nvr, const fmi2Integer order[],
-                                       const fmi2Real value[])
-{
-    Shim *s = (Shim *)c;
-    (void)vr;
-    (void)order;
-    (void)value;
-    if (!check_call(s, "fmi2SetRealInputDerivatives", SETTABLE)) {
-        return fmi2Error;
-    }
-    if (nvr == 0) {
-        return fmi2OK;
-    }
-    shim_log(s, fmi2Error, "fmi2SetRealInputDerivatives: inputs are held constant over a "
-             "step (canInterpolateInputs is false)");
-    return fmi2Error;
-}
-
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
-                                        size_t nvr, const fmi2Integer order[],
-                                        fmi2Real value[])
-{
-    Shim *s = (Shim *)c;
-    (void)vr;
-    (void)order;
-    (void)value;
-    if (!check_call(s, "fmi2GetRealOutputDerivatives", ANY_PHASE)) {
-        return fmi2Error;
-    }
-    if (nvr == 0) {
-        return fmi2OK;
-    }
-    shim_log(s, fmi2Error, "fmi2GetRealOutputDerivatives: not provided "
-             "(maxOutputDerivativeOrder is 0)");
-    return fmi2Error;
-}
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
@@ -1036,15 +859,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     if (!check_call(s, "fmi2DoStep", PHASE(PHASE_STEPPING))) {
         return fmi2Error;
     }
-    if (!(communicationStepSize > 0.0) || !isfinite(communicationStepSize)) {
+    if (!step_arguments_usable(s, currentCommunicationPoint, communicationStepSize)) {
         s->last_step_status = fmi2Error;
-        return fail(s, "fmi2DoStep: communicationStepSize is %g; expected a finite value > 0",
-                    communicationStepSize);
-    }
-    if (!isfinite(currentCommunicationPoint)) {
-        s->last_step_status = fmi2Error;
-        return fail(s, "fmi2DoStep: currentCommunicationPoint is %g; expected a finite time",
-                    currentCommunicationPoint);
+        return fmi2Error;
     }
     status = finish(s, INNER.do_step(s->inner_component, currentCommunicationPoint,
                                      communicationStepSize, noSetFMUStatePriorToCurrentPoint));
@@ -1053,86 +870,4 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
         s->time = currentCommunicationPoint + communicationStepSize;
     }
     return status;
-}
-
-fmi2Status fmi2CancelStep(fmi2Component c)
-{
-    Shim *s = (Shim *)c;
-    if (!check_call(s, "fmi2CancelStep", PHASE(PHASE_STEPPING))) {
-        return fmi2Error;
-    }
-    shim_log(s, fmi2Error,
-             "fmi2CancelStep: fmi2DoStep always completes synchronously; nothing to cancel");
-    return fmi2Error;
-}
-
-/* Status inquiry (every step completes inside fmi2DoStep). */
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s_kind, fmi2Status *value)
-{
-    Shim *s = (Shim *)c;
-    if (!check_call(s, "fmi2GetStatus", ANY_PHASE) || value == NULL) {
-        return fmi2Error;
-    }
-    if (s_kind == fmi2DoStepStatus) {
-        *value = s->last_step_status;
-        return fmi2OK;
-    }
-    shim_log(s, fmi2Discard, "fmi2GetStatus: status kind %d not provided", (int)s_kind);
-    return fmi2Discard;
-}
-
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s_kind, fmi2Real *value)
-{
-    Shim *s = (Shim *)c;
-    if (!check_call(s, "fmi2GetRealStatus", ANY_PHASE) || value == NULL) {
-        return fmi2Error;
-    }
-    if (s_kind == fmi2LastSuccessfulTime) {
-        *value = s->time;
-        return fmi2OK;
-    }
-    shim_log(s, fmi2Discard, "fmi2GetRealStatus: status kind %d not provided", (int)s_kind);
-    return fmi2Discard;
-}
-
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s_kind,
-                                fmi2Integer *value)
-{
-    Shim *s = (Shim *)c;
-    (void)value;
-    if (!check_call(s, "fmi2GetIntegerStatus", ANY_PHASE)) {
-        return fmi2Error;
-    }
-    shim_log(s, fmi2Discard, "fmi2GetIntegerStatus: status kind %d not provided", (int)s_kind);
-    return fmi2Discard;
-}
-
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s_kind,
-                                fmi2Boolean *value)
-{
-    Shim *s = (Shim *)c;
-    if (!check_call(s, "fmi2GetBooleanStatus", ANY_PHASE) || value == NULL) {
-        return fmi2Error;
-    }
-    if (s_kind == fmi2Terminated) {
-        /* the model never asks to end a simulation on its own */
-        *value = fmi2False;
-        return fmi2OK;
-    }
-    shim_log(s, fmi2Discard, "fmi2GetBooleanStatus: status kind %d not provided", (int)s_kind);
-    return fmi2Discard;
-}
-
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s_kind, fmi2String *value)
-{
-    Shim *s = (Shim *)c;
-    if (!check_call(s, "fmi2GetStringStatus", ANY_PHASE) || value == NULL) {
-        return fmi2Error;
-    }
-    if (s_kind == fmi2PendingStatus) {
-        *value = "no asynchronous step pending";
-        return fmi2OK;
-    }
-    shim_log(s, fmi2Discard, "fmi2GetStringStatus: status kind %d not provided", (int)s_kind);
-    return fmi2Discard;
 }
