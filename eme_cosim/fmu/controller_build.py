@@ -15,7 +15,6 @@ constants) and ``W_f_start``, ``A_n_start``: the plant's inputs at the start, wh
 controller starts bumpless (they act at fmi2ExitInitializationMode only).
 """
 
-import hashlib
 import pathlib
 
 from ..control.controller_file import SCALED, Controller
@@ -27,7 +26,7 @@ from . import native_codegen
 from .interface import FmuInterface, _Builder
 from .model_description import model_description_xml
 from .native_build import (NATIVE_CAPABILITIES, NATIVE_LOG_CATEGORIES, c_identifier, guid_of,
-                           package_native_fmu, platform_dir, run_compiler)
+                           package_native_fmu, platform_dir, run_compiler, source_digest)
 
 TEMPLATE_NAME = "controller.c.in"
 SOURCE_FILES = ("controller.c", "fmi2_cosim.c")
@@ -209,10 +208,7 @@ def build_controller_fmu(controller_path, out_path, cc=None, validate=True):
     out_path = pathlib.Path(out_path)
     controller = Controller.load(controller_path)
     data = controller_path.read_bytes()
-    digest = hashlib.sha256(BUILD_LAYOUT.encode() + b"\0" + data)
-    for name in (TEMPLATE_NAME, "fmi2_cosim.c", *native_codegen.HEADER_FILES):
-        digest.update((native_codegen.NATIVE_SOURCE_DIR / name).read_bytes())
-    content = digest.hexdigest()
+    content = source_digest(BUILD_LAYOUT, TEMPLATE_NAME, data)
     identifier = f"CTRL_native_{c_identifier(controller.name, 24)}_{content[:10]}"
     interface = controller_interface(controller, identifier)
     xml = model_description_xml(interface, capabilities=NATIVE_CAPABILITIES,

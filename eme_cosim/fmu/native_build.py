@@ -159,18 +159,46 @@ def fmi_header_dir():
     return folder
 
 
-def _digest(model_bytes, options):
-    h = hashlib.sha256()
-    h.update(BUILD_LAYOUT.encode())
-    h.update(options.encode())
-    h.update(b"model.json\0" + model_bytes)
-    for name in (native_codegen.TEMPLATE_NAME, "fmi2_cosim.c", *native_codegen.HEADER_FILES):
+def source_digest(layout, template_name, *parts):
+    """SHA-256 (hex) of what defines a native FMU build: the C sources and the given data.
+
+    One rule for the native EME FMU and the controller FMU: their content digests (part of
+    the model identifier and the GUID) change with the build layout, the data and any C
+    source, and with nothing else.
+
+    Parameters
+    ----------
+    layout : str
+        The builder's layout tag (bumped when the way it builds changes).
+    template_name : str
+        The C template in :data:`native_codegen.NATIVE_SOURCE_DIR`.
+    *parts : bytes
+        The data the FMU is built from (options, model or controller file).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    FMUBuildError
+        If a C source is missing.
+    """
+    h = hashlib.sha256(layout.encode())
+    for part in parts:
+        h.update(b"\0" + part)
+    for name in (template_name, "fmi2_cosim.c", *native_codegen.HEADER_FILES):
         path = native_codegen.NATIVE_SOURCE_DIR / name
         try:
-            h.update(name.encode() + b"\0" + path.read_bytes())
+            h.update(b"\0" + name.encode() + b"\0" + path.read_bytes())
         except OSError as exc:
             raise FMUBuildError(f"native FMU source {path} is missing: {exc}") from None
     return h.hexdigest()
+
+
+def _digest(model_bytes, options):
+    return source_digest(BUILD_LAYOUT, native_codegen.TEMPLATE_NAME, options.encode(),
+                         b"model.json\0" + model_bytes)
 
 
 def c_identifier(text, limit):

@@ -95,6 +95,25 @@ def test_state_get_set_repeats_exactly(built):
     assert first[0] != first[-1]
 
 
+def test_reset_returns_to_the_start_values(built):
+    # fmi2Reset: the start values again, and the same run after it gives the same commands
+    from eme_cosim.cosim.runner import FmuRunner
+
+    folder, controller = built
+    start = {"PLA": 0.2, "W_f_start": 1.8, "A_n_start": 0.29, "T_t4": 1500.0,
+             **{n: controller.phys(n, controller.setpoints[n][4])
+                for n in ("n_HC", "n_LC", "EPR")}}
+    with FmuRunner(folder / "CTRL.fmu") as runner:
+        defaults = runner.get(["PLA", "W_f"])
+        runner.initialize(start)
+        first = _drive(runner, 40, 0)
+        assert first[0] != first[-1]
+        runner.fmu.reset()
+        assert runner.get(["PLA", "W_f"]) == defaults
+        runner.initialize(start)
+        assert _drive(runner, 40, 0) == first
+
+
 def test_non_finite_input_refused_with_its_name(built):
     from eme_cosim.cosim.runner import FmuRunner, StepRejected
 

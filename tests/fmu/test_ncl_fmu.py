@@ -134,6 +134,29 @@ def test_ncl_rolled_back_run_repeats_exactly(ncl_fmu):
     assert np.ptp(runs[0][:, 0]) > 10.0  # the segment crosses the input step at 10 s
 
 
+def test_ncl_reset_returns_to_the_start_values(ncl_fmu):
+    # fmi2Reset: the start values again, and a run after it equals the first run bit for bit
+    table = _short_path(duration_s=3.0)
+    n = len(table["time"])
+
+    def run(runner):
+        runner.initialize({"W_f": table["W_f"][0], "A_n": table["A_n"][0]})
+        rows = []
+        for k in range(n):
+            runner.set({"W_f": table["W_f"][k] + 0.1 * (k > 50), "A_n": table["A_n"][k]})
+            runner.step(k * 0.01, 0.01)
+            rows.append(runner.get(["n_HC", "n_LC", "F_n"]))
+        return np.array(rows)
+
+    with FmuRunner(ncl_fmu.path) as runner:
+        first = run(runner)
+        assert np.ptp(first[:, 0]) > 1.0
+        runner.fmu.reset()
+        assert runner.get(["W_f", "A_n"]) == [ncl_fmu.interface.by_name("W_f").start,
+                                              ncl_fmu.interface.by_name("A_n").start]
+        assert np.array_equal(run(runner), first)
+
+
 def test_ncl_serialized_state_restores_exactly(ncl_fmu):
     table = _short_path(duration_s=11.0)
     with FmuRunner(ncl_fmu.path) as runner:
