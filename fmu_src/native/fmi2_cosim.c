@@ -114,14 +114,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     (void)fmuResourceLocation; /* the model is compiled in; resources are documentation */
     (void)visible;
 
-    if (functions == NULL || functions->allocateMemory == NULL ||
-        functions->freeMemory == NULL) {
-        if (functions != NULL && functions->logger != NULL) {
-            functions->logger(functions->componentEnvironment, name, fmi2Error,
-                              EME_LOG_ERROR,
-                              "fmi2Instantiate: allocateMemory and freeMemory callbacks "
-                              "are required");
-        }
+    if (!callbacks_usable(functions, name)) {
         return NULL;
     }
     comp = (Component *)functions->allocateMemory(1, sizeof(Component));
@@ -138,17 +131,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     memcpy(comp->instance_name, name, name_length + 1);
 
-    if (fmuType != fmi2CoSimulation) {
-        eme_log(comp, fmi2Error, EME_LOG_ERROR,
-                "fmi2Instantiate: this FMU supports Co-Simulation only (fmuType %d given)",
-                (int)fmuType);
-        fmi2FreeInstance(comp);
-        return NULL;
-    }
-    if (fmuGUID == NULL || strcmp(fmuGUID, EME_GUID) != 0) {
-        eme_log(comp, fmi2Error, EME_LOG_ERROR,
-                "fmi2Instantiate: GUID '%s' does not match the compiled model '%s'",
-                fmuGUID != NULL ? fmuGUID : "(null)", EME_GUID);
+    if (!instantiation_matches(comp, fmuType, fmuGUID, EME_GUID)) {
         fmi2FreeInstance(comp);
         return NULL;
     }

@@ -114,6 +114,40 @@ static int step_arguments_usable(GuardInstance *g, fmi2Real current_point, fmi2R
     return 1;
 }
 
+/* fmi2Instantiate, before an instance exists: 1 when the importer's callbacks can allocate
+ * and free memory, else 0 after telling the importer's logger (if any). */
+static int callbacks_usable(const fmi2CallbackFunctions *functions, const char *name)
+{
+    if (functions == NULL || functions->allocateMemory == NULL ||
+        functions->freeMemory == NULL) {
+        if (functions != NULL && functions->logger != NULL) {
+            functions->logger(functions->componentEnvironment, name, fmi2Error,
+                              GUARD_LOG_ERROR, "%s", "fmi2Instantiate: allocateMemory and "
+                              "freeMemory callbacks are required");
+        }
+        return 0;
+    }
+    return 1;
+}
+
+/* fmi2Instantiate: 1 when the importer asks for this FMU (Co-Simulation, its GUID), else 0
+ * after logging why not (the caller frees the instance). */
+static int instantiation_matches(const GuardInstance *g, fmi2Type fmu_type, fmi2String guid,
+                                 const char *expected_guid)
+{
+    if (fmu_type != fmi2CoSimulation) {
+        guard_log(g, fmi2Error, "fmi2Instantiate: this FMU supports Co-Simulation only "
+                  "(fmuType %d given)", (int)fmu_type);
+        return 0;
+    }
+    if (guid == NULL || strcmp(guid, expected_guid) != 0) {
+        guard_log(g, fmi2Error, "fmi2Instantiate: GUID '%s' does not match this FMU's '%s'",
+                  guid != NULL ? guid : "(null)", expected_guid);
+        return 0;
+    }
+    return 1;
+}
+
 /* ------------------------------------------------------------------------------------- */
 /* Inquiry                                                                                 */
 

@@ -389,13 +389,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     const char *problem;
     FILE *marker;
 
-    if (functions == NULL || functions->allocateMemory == NULL ||
-        functions->freeMemory == NULL) {
-        if (functions != NULL && functions->logger != NULL) {
-            functions->logger(functions->componentEnvironment, name, fmi2Error, LOG_ERROR,
-                              "%s", "fmi2Instantiate: allocateMemory and freeMemory "
-                              "callbacks are required");
-        }
+    if (!callbacks_usable(functions, name)) {
         return NULL;
     }
     s = (Shim *)functions->allocateMemory(1, sizeof(Shim));
@@ -413,15 +407,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     memcpy(s->name, name, name_length + 1);
     s->phase = PHASE_ERROR;
 
-    if (fmuType != fmi2CoSimulation) {
-        guard_log(s, fmi2Error, "fmi2Instantiate: this FMU supports Co-Simulation only "
-                 "(fmuType %d given)", (int)fmuType);
-        fmi2FreeInstance(s);
-        return NULL;
-    }
-    if (fmuGUID == NULL || strcmp(fmuGUID, SHIM_GUID) != 0) {
-        guard_log(s, fmi2Error, "fmi2Instantiate: GUID '%s' does not match this FMU's '%s'",
-                 fmuGUID != NULL ? fmuGUID : "(null)", SHIM_GUID);
+    if (!instantiation_matches(s, fmuType, fmuGUID, SHIM_GUID)) {
         fmi2FreeInstance(s);
         return NULL;
     }
@@ -437,8 +423,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     if (problem != NULL) {
         guard_log(s, fmi2Error, "fmi2Instantiate: resource location '%s' %s; expected the file "
-                 "URI of the extracted FMU's resources folder",
-                 fmuResourceLocation != NULL ? fmuResourceLocation : "(null)", problem);
+                  "URI of the extracted FMU's resources folder",
+                  fmuResourceLocation != NULL ? fmuResourceLocation : "(null)", problem);
         fmi2FreeInstance(s);
         return NULL;
     }
@@ -458,8 +444,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                                            visible, fmi2True);
     if (s->inner_component == NULL) {
         guard_log(s, fmi2Error, "fmi2Instantiate: the Python slave could not be created (see "
-                 "the messages above); this FMU needs a Python 3 with numpy%s in the process "
-                 "that loads it", SHIM_NEEDS_SCIPY ? " and scipy" : "");
+                  "the messages above); this FMU needs a Python 3 with numpy%s in the process "
+                  "that loads it", SHIM_NEEDS_SCIPY ? " and scipy" : "");
         fmi2FreeInstance(s);
         return NULL;
     }
