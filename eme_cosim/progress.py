@@ -67,10 +67,10 @@ def stage(message, quiet=False, stream=None):
     ----------
     message : str
         The heading.
-    quiet : bool
+    quiet : bool, optional
         Print nothing.
     stream : file-like, optional
-        Default ``sys.stderr``.
+        Where to print (default stderr).
     """
     if not quiet:
         print(message, file=stream if stream is not None else sys.stderr, flush=True)

@@ -6,6 +6,7 @@ naming the file, column, row (1-based data row, header excluded) and value:
 
 - the file is UTF-8 text (a UTF-8 byte-order mark is accepted and dropped); UTF-16, Latin-1
   or binary files (an FMU given as a CSV) are refused;
+- the file is at most :data:`MAX_CSV_BYTES` long (checked before it is read);
 - the CSV syntax is strict: an unterminated quote or a cell over :data:`MAX_CELL_CHARS`
   characters is an error naming the line, every row has as many cells as the header;
 - header names are distinct variable names (:mod:`.names`; the ``<fmu>.<output>`` columns of
@@ -34,6 +35,11 @@ from .names import NAME_RULE, name_problem, shown
 #: the message can name it).
 MAX_CELL_CHARS = 131072
 
+#: Largest CSV file read [bytes] (1 GiB: ~15 million rows of five columns). Reading keeps
+#: the text and every cell in memory (about 5 times the file size at peak), so a larger or
+#: endless file (a device, a mistaken log) would exhaust memory instead of being refused.
+MAX_CSV_BYTES = 1 << 30
+
 #: Largest time magnitude accepted [s] (about 116 days). Engine records last hours; a larger
 #: value is a unit or format mistake (milliseconds, epoch timestamps) and would make a
 #: simulator step or allocate for ever.
@@ -57,7 +63,15 @@ class Table(OrderedDict):
         return len(next(iter(self.values()))) if self else 0
 
     def require(self, names, source="table"):
-        """Raise :class:`InputDataError` unless every column in *names* is present."""
+        """Raise :class:`InputDataError` unless every column in *names* is present.
+
+        Parameters
+        ----------
+        names : iterable of str
+            The columns needed.
+        source : str, optional
+            Name of the file or table, used in the error message.
+        """
         missing = [n for n in names if n not in self]
         if missing:
             raise InputDataError(
@@ -144,7 +158,10 @@ def read_table(path, required=(), nonnegative=(), time_column=None, min_rows=1):
 def _csv_rows(path):
     """``(line number, cells)`` of every non-blank row of the UTF-8 CSV file *path*."""
     with open(path, "rb") as handle:
-        raw = handle.read()
+        raw = handle.read(MAX_CSV_BYTES + 1)   # bounded even where the size is unknown (a FIFO)
+    if len(raw) > MAX_CSV_BYTES:
+        raise InputDataError(f"{path}: larger than {MAX_CSV_BYTES} bytes; expected a CSV file of "
+                             f"at most {MAX_CSV_BYTES} bytes (split the record)")
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -230,7 +247,17 @@ def check_time(time_s, column="time", source="table"):
 
 
 def check_increasing(time_s, column="time", source="table"):
-    """Raise :class:`InputDataError` unless *time_s* is strictly increasing."""
+    """Raise :class:`InputDataError` unless *time_s* is strictly increasing.
+
+    Parameters
+    ----------
+    time_s : array_like
+        The column's values.
+    column : str, optional
+        Its name, used in the error message.
+    source : str, optional
+        Name of the file or table, used in the error message.
+    """
     time_s = np.asarray(time_s, dtype=float)
     steps = np.diff(time_s)
     bad = np.flatnonzero(~(steps > 0))
