@@ -28,6 +28,7 @@ def test_building_the_whole_parser_is_light():
 
 
 def test_the_check_sees_a_heavy_import():
-    # the engine package is lazy, but asking for the turbofan loads it (and scipy)
+    # the engine package is lazy, but asking for the turbofan loads it
     loaded = _loaded_after("from eme_cosim.engine import load_turbofan")
-    assert "eme_cosim.engine.turbofan" in loaded and "scipy" in loaded
+    assert "eme_cosim.engine.turbofan" in loaded
+    assert "eme_cosim.fmu.native_codegen" in _loaded_after("import eme_cosim.fmu.native_sim")
