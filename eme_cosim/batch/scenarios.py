@@ -24,10 +24,13 @@ import zipfile
 
 import numpy as np
 
-from ..data.paths import INPUT_NAMES, PATH_NAMES, read_input_path, standard_path
+from ..data.paths import PATH_NAMES, read_input_path, standard_path
 from ..data.scaling import PAPER_INPUT_RANGES, Normalisation
 from ..data.table import Table
+from ..data.variables import ENGINE_INPUTS
 from ..errors import EmeCosimError, InputDataError
+
+INPUT_NAMES = ENGINE_INPUTS
 
 
 @dataclasses.dataclass(frozen=True)

@@ -24,11 +24,12 @@ The report has, per point, the local closed-loop poles, their minimum damping, a
 loop-at-a-time gain and phase margins at each plant input (the other loop closed).
 """
 
-import hashlib
 import math
 
 import numpy as np
 
+from ..data.provenance import file_sha256
+from ..data.variables import ENGINE_INPUTS
 from ..errors import ControllerFileError, InputDataError
 from .controller_file import FORMAT_VERSION, SCALED, Controller, augmented
 from .law import GAIN_STATES
@@ -208,7 +209,7 @@ def local_report(lin, K, tau_s):
     eig = np.linalg.eigvals(Aa - Ba @ K)
     damping = [(-e.real / abs(e)) if abs(e) > 0 else 1.0 for e in eig]
     margins = {}
-    for i, name in enumerate(("W_f", "A_n")):
+    for i, name in enumerate(ENGINE_INPUTS):
         j = 1 - i
         Aj = Aa - np.outer(Ba[:, j], K[j])
         loop = control.ss(Aj, Ba[:, [i]], K[[i]], np.zeros((1, 1)))
@@ -221,11 +222,6 @@ def local_report(lin, K, tau_s):
     return {"poles": [[float(e.real), float(e.imag)] for e in eig],
             "max_real": float(max(e.real for e in eig)), "min_damping": float(min(damping)),
             "margins": margins}
-
-
-def _sha256(path):
-    with open(path, "rb") as handle:
-        return hashlib.sha256(handle.read()).hexdigest()
 
 
 def design(model, method="lqi", schedule="eme", model_path=None, engine=None,
@@ -252,7 +248,7 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None,
     -------
     Controller
     """
-    if list(model.states) != ["n_HC", "n_LC"] or list(model.inputs) != ["W_f", "A_n"]:
+    if list(model.states) != ["n_HC", "n_LC"] or list(model.inputs) != list(ENGINE_INPUTS):
         raise InputDataError(f"model {model.name}: states {list(model.states)}, inputs "
                              f"{list(model.inputs)}; expected states n_HC, n_LC and inputs "
                              f"W_f, A_n")
@@ -305,7 +301,7 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None,
         report_points.append(entry)
     min_damping = min(r["on_eme"]["min_damping"] for r in report_points)
     pm = [r["on_eme"]["margins"][c]["phase_margin_deg"] for r in report_points
-          for c in ("W_f", "A_n")]
+          for c in ENGINE_INPUTS]
     pm = [x for x in pm if x is not None]
     report = {"points": report_points,
               "all_stable_on_eme": all(r["on_eme"]["max_real"] < 0 for r in report_points),
@@ -325,7 +321,7 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None,
                   "tau_limit_s": dict(TAU_LIMIT)}
     if model_path is not None:
         provenance["model_file"] = str(model_path)
-        provenance["model_sha256"] = _sha256(model_path)
+        provenance["model_sha256"] = file_sha256(model_path)
     sensors = dict(SENSOR_TAU_S)
     unknown = sorted(set(sensor_tau_s or {}) - set(sensors))
     if unknown:

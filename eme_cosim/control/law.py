@@ -40,6 +40,8 @@ Runtime module: standard library only (plain floats, the order of operations the
 """
 
 
+from ..data.variables import ENGINE_INPUTS
+
 #: Columns of the gain matrix K (the LQI state, in this order).
 GAIN_STATES = ("n_HC", "n_LC", "act_W_f", "act_A_n", "int_n_LC", "int_EPR")
 #: Columns of the set-point schedule besides PLA (normalised).
@@ -138,9 +140,9 @@ class ControlLaw:
         self.range = [(self._norm("W_f", lim["W_f"][0]), self._norm("W_f", lim["W_f"][1])),
                       (self._norm("A_n", lim["A_n"][0]), self._norm("A_n", lim["A_n"][1]))]
         act = c.actuators
-        self.lag = [1.0 - exp_libc(-self.h / float(act[n]["tau_s"])) for n in ("W_f", "A_n")]
+        self.lag = [1.0 - exp_libc(-self.h / float(act[n]["tau_s"])) for n in ENGINE_INPUTS]
         self.rate = [float(act[n]["rate_per_s"]) / self._span(n) * self.h
-                     for n in ("W_f", "A_n")]
+                     for n in ENGINE_INPUTS]
         self.band = [float(c.limit_bands[n]) for n in LIMITED]
         self.sensor_lag = [1.0 - exp_libc(-self.h / tau) if tau > 0.0 else 1.0
                            for tau in (float(c.sensor_tau_s[n]) for n in MEASURED)]

@@ -256,16 +256,24 @@ def test_input_min_max_are_the_accepted_range(fmu, tmp_path):
     assert statuses(r, "setFMUstate") == [OK] * 8, r
 
 
-def test_host_python_without_numpy_or_scipy(fmu, tmp_path):
-    """A pythonfmu FMU in a Python lacking numpy (EME) or scipy (NCL): fmi2Instantiate fails
-    cleanly with a message naming the package (the native FMU needs no Python at all)."""
+def test_host_python_without_numpy(fmu, tmp_path):
+    """A pythonfmu FMU in a Python lacking numpy: fmi2Instantiate fails cleanly with a
+    message naming the package (the native FMU needs no Python at all)."""
     kind, path = fmu
     r = run_case(path, "missing_package", tmp_path)
     if kind == "native_eme":
         assert not r["refused"], r
         return
     assert r["refused"], r
-    assert said(r, f"needs the Python package '{r['package']}'")[0], r
+    assert said(r, "needs the Python package 'numpy'")[0], r
+
+
+def test_host_python_without_scipy_runs_every_fmu(fmu, tmp_path):
+    """No FMU needs scipy: the NCL FMU was refused in a Python without it (its map slopes
+    came from scipy's PchipInterpolator); it now instantiates there like the others."""
+    kind, path = fmu
+    r = run_case(path, "without_scipy", tmp_path)
+    assert not r["refused"], r
 
 
 # ----------------------------------------------------------------- a plain C host
