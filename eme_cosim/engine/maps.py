@@ -88,6 +88,12 @@ class Grid2D:
         self.names = tuple(tables)
         self._cells = [_cell_coefficients(np.asarray(self.x), np.asarray(self.y), tables[n])
                        for n in self.names]
+        # per cell, the coefficient tuples of every table together (one lookup per call)
+        self._cell_tables = [[tuple(cells[i][j] for cells in self._cells)
+                              for j in range(len(self.y) - 1)] for i in range(len(self.x) - 1)]
+        # cell widths, as ``x[i + 1] - x[i]`` would compute them
+        self._dx = [b - a for a, b in zip(self.x, self.x[1:])]
+        self._dy = [b - a for a, b in zip(self.y, self.y[1:])]
         self._x_lo, self._x_hi = self.x[0], self.x[-1]
         self._y_lo, self._y_hi = self.y[0], self.y[-1]
         mx = EXTRAPOLATION_MARGIN * (self._x_hi - self._x_lo)
@@ -104,42 +110,49 @@ class Grid2D:
             when (xv, yv) lies outside the tabulated grid (value bounded-extrapolated).
         """
         x, y = self.x, self.y
-        off = False
-        xb_lo, xb_hi, yb_lo, yb_hi = self.bounds
-        if xv < self._x_lo or xv > self._x_hi:
-            off = True
+        off = not (self._x_lo <= xv <= self._x_hi and self._y_lo <= yv <= self._y_hi)
+        if not off:
+            # inside the grid (the common case): no clamping, no linear continuation
+            i = bisect.bisect_right(x, xv) - 1
+            if i > len(x) - 2:
+                i = len(x) - 2
+            j = bisect.bisect_right(y, yv) - 1
+            if j > len(y) - 2:
+                j = len(y) - 2
+            t_c = (xv - x[i]) / self._dx[i]
+            u_c = (yv - y[j]) / self._dy[j]
+        else:
+            xb_lo, xb_hi, yb_lo, yb_hi = self.bounds
             xv = xb_lo if xv < xb_lo else (xb_hi if xv > xb_hi else xv)
-        if yv < self._y_lo or yv > self._y_hi:
-            off = True
             yv = yb_lo if yv < yb_lo else (yb_hi if yv > yb_hi else yv)
-        i = bisect.bisect_right(x, xv) - 1
-        i = 0 if i < 0 else (len(x) - 2 if i > len(x) - 2 else i)
-        j = bisect.bisect_right(y, yv) - 1
-        j = 0 if j < 0 else (len(y) - 2 if j > len(y) - 2 else j)
-        t = (xv - x[i]) / (x[i + 1] - x[i])
-        u = (yv - y[j]) / (y[j + 1] - y[j])
-        # outside [0, 1] continue the cubic linearly from the edge (bounded, monotone)
-        t_c = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
-        u_c = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
-        dt_ext, du_ext = t - t_c, u - u_c
-        t2 = t_c * t_c
-        tp = (1.0, t_c, t2, t2 * t_c)
+            i = bisect.bisect_right(x, xv) - 1
+            i = 0 if i < 0 else (len(x) - 2 if i > len(x) - 2 else i)
+            j = bisect.bisect_right(y, yv) - 1
+            j = 0 if j < 0 else (len(y) - 2 if j > len(y) - 2 else j)
+            t = (xv - x[i]) / self._dx[i]
+            u = (yv - y[j]) / self._dy[j]
+            # outside [0, 1] continue the cubic linearly from the edge (bounded, monotone)
+            t_c = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+            u_c = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
+            dt_ext, du_ext = t - t_c, u - u_c
+            t2 = t_c * t_c
+            tp = (1.0, t_c, t2, t2 * t_c)
         values = []
-        for cells in self._cells:
-            a = cells[i][j]
+        for a in self._cell_tables[i][j]:
             c0 = a[0] + u_c * (a[1] + u_c * (a[2] + u_c * a[3]))
             c1 = a[4] + u_c * (a[5] + u_c * (a[6] + u_c * a[7]))
             c2 = a[8] + u_c * (a[9] + u_c * (a[10] + u_c * a[11]))
             c3 = a[12] + u_c * (a[13] + u_c * (a[14] + u_c * a[15]))
             v = c0 + t_c * (c1 + t_c * (c2 + t_c * c3))
-            if dt_ext != 0.0:
-                v += dt_ext * (c1 + t_c * (2.0 * c2 + 3.0 * t_c * c3))
-            if du_ext != 0.0:
-                dv_du = 0.0
-                for p in range(4):
-                    dv_du += tp[p] * (a[4 * p + 1] + 2.0 * u_c * a[4 * p + 2]
-                                      + 3.0 * u_c * u_c * a[4 * p + 3])
-                v += du_ext * dv_du
+            if off:
+                if dt_ext != 0.0:
+                    v += dt_ext * (c1 + t_c * (2.0 * c2 + 3.0 * t_c * c3))
+                if du_ext != 0.0:
+                    dv_du = 0.0
+                    for p in range(4):
+                        dv_du += tp[p] * (a[4 * p + 1] + 2.0 * u_c * a[4 * p + 2]
+                                          + 3.0 * u_c * u_c * a[4 * p + 3])
+                    v += du_ext * dv_du
             values.append(v)
         return tuple(values), off
 

@@ -31,8 +31,27 @@ class SolveResult(NamedTuple):
     iterations: int
 
 
+def dot(a, b):
+    """``sum(a_i b_i)`` added left to right, as the builtin ``sum`` of Python 3.11 adds (3.12's
+    compensated ``sum`` would round differently), without a generator: a hot path.
+
+    Parameters
+    ----------
+    a, b : sequence of float
+        Equal-length vectors.
+
+    Returns
+    -------
+    float
+    """
+    total = 0.0
+    for p, q in zip(a, b):
+        total += p * q
+    return total
+
+
 def _mat_vec(m, v):
-    return [sum(mij * vj for mij, vj in zip(row, v)) for row in m]
+    return [dot(row, v) for row in m]
 
 
 def invert(matrix):
@@ -63,7 +82,7 @@ def invert(matrix):
 
 
 def _norm(r):
-    return max(abs(v) for v in r)
+    return max(map(abs, r))
 
 
 class BroydenNewton:
@@ -212,12 +231,12 @@ class BroydenNewton:
             s = [a - b for a, b in zip(xn, x)]
             y = [a - b for a, b in zip(rn, r)]
             jy = _mat_vec(jinv, y)
-            stj = [sum(s[i] * jinv[i][k] for i in range(self.n)) for k in range(self.n)]
-            denom = sum(a * b for a, b in zip(stj, y))
+            stj = [dot(s, col) for col in zip(*jinv)]
+            denom = dot(stj, y)
             if denom != 0.0 and math.isfinite(denom):
                 u = [(a - b) / denom for a, b in zip(s, jy)]
-                jinv = [[jinv[i][k] + u[i] * stj[k] for k in range(self.n)]
-                        for i in range(self.n)]
+                jinv = [[jk + ui * sk for jk, sk in zip(row, stj)]
+                        for row, ui in zip(jinv, u)]
             x, r, norm = xn, rn, nn
             fresh = False
         if norm < self.tol:

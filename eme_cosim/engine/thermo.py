@@ -187,8 +187,9 @@ def mixture(far, fuel=JET_A):
         return hit
     dlow, dhigh, dR = _delta(fuel)
     inv = 1.0 / (1.0 + far)
-    low = tuple((a + far * d) * inv for a, d in zip(AIR_LOW, dlow))
-    high = tuple((a + far * d) * inv for a, d in zip(AIR_HIGH, dhigh))
+    # list comprehensions, not generators: this runs twice per cycle evaluation
+    low = tuple([(a + far * d) * inv for a, d in zip(AIR_LOW, dlow)])
+    high = tuple([(a + far * d) * inv for a, d in zip(AIR_HIGH, dhigh)])
     mix = Mixture(far, low, high, (AIR_R + far * dR) * inv)
     if len(_MIX_CACHE) > 64:
         _MIX_CACHE.clear()
@@ -246,14 +247,29 @@ def _check_t(t_k, what):
 def t_from_h(h_j_kg, mix, t_guess_k=1000.0):
     """Temperature [K] with ``enthalpy(T) == h_j_kg`` (Newton, to < 1e-10 K).
 
+    Parameters
+    ----------
+    h_j_kg : float
+        Specific enthalpy [J/kg].
+    mix : Mixture
+    t_guess_k : float
+        Start of the Newton iteration [K].
+
     Raises
     ------
     OutOfDomainError
         If the temperature falls outside 200-3000 K.
     """
+    # h_cp inlined (same operations in the same order): the inner loop of every component
+    low, high = mix.low, mix.high
+    log = math.log
     t = t_guess_k
     for _ in range(30):
-        h, c = h_cp(t, mix)
+        a0, a1, a2, a3, a4, a5, a6, a7, _ = low if t < T_SWITCH_K else high
+        ti = 1.0 / t
+        h = (-a0 * ti + a1 * log(t) + a7
+             + t * (a2 + t * (a3 / 2.0 + t * (a4 / 3.0 + t * (a5 / 4.0 + t * a6 / 5.0)))))
+        c = (a0 * ti + a1) * ti + a2 + t * (a3 + t * (a4 + t * (a5 + t * a6)))
         dt = (h_j_kg - h) / c
         t += dt
         if t < T_MIN_K or t > T_MAX_K:
@@ -278,9 +294,26 @@ def t_isentropic(t1_k, pressure_ratio, mix, t_guess_k=None):
 
     Solves ``s°(T2) = s°(T1) + R ln(p2/p1)`` by Newton (ds/dT = cp/T). Newton converges
     quadratically, so stopping once a correction is below 1e-6 K leaves an error < 1e-11 K.
+
+    Parameters
+    ----------
+    t1_k : float
+        Start temperature [K].
+    pressure_ratio : float
+        p2/p1.
+    mix : Mixture
+    t_guess_k : float, optional
+        Start of the Newton iteration [K] (default: perfect gas with gamma at *t1_k*).
     """
-    s1, c1 = s_cp(t1_k, mix)
-    target = s1 + mix.R * math.log(pressure_ratio)
+    # s_cp inlined (same operations in the same order): the inner loop of every component
+    low, high = mix.low, mix.high
+    log = math.log
+    a0, a1, a2, a3, a4, a5, a6, _, a8 = low if t1_k < T_SWITCH_K else high
+    ti = 1.0 / t1_k
+    s1 = (-0.5 * a0 * ti * ti - a1 * ti + a2 * log(t1_k) + a8
+          + t1_k * (a3 + t1_k * (a4 / 2.0 + t1_k * (a5 / 3.0 + t1_k * a6 / 4.0))))
+    c1 = (a0 * ti + a1) * ti + a2 + t1_k * (a3 + t1_k * (a4 + t1_k * (a5 + t1_k * a6)))
+    target = s1 + mix.R * log(pressure_ratio)
     if t_guess_k is None:
         # perfect-gas first guess with gamma at the inlet temperature
         g = c1 / (c1 - mix.R)
@@ -288,7 +321,11 @@ def t_isentropic(t1_k, pressure_ratio, mix, t_guess_k=None):
     else:
         t = t_guess_k
     for _ in range(30):
-        s, c = s_cp(t, mix)
+        a0, a1, a2, a3, a4, a5, a6, _, a8 = low if t < T_SWITCH_K else high
+        ti = 1.0 / t
+        s = (-0.5 * a0 * ti * ti - a1 * ti + a2 * log(t) + a8
+             + t * (a3 + t * (a4 / 2.0 + t * (a5 / 3.0 + t * a6 / 4.0))))
+        c = (a0 * ti + a1) * ti + a2 + t * (a3 + t * (a4 + t * (a5 + t * a6)))
         dt = (target - s) * t / c
         t += dt
         if t < T_MIN_K or t > T_MAX_K:

@@ -28,7 +28,7 @@ import math
 
 from ..data.table import Table
 from ..errors import ConvergenceError, InputDataError, OutOfDomainError
-from .solver import BroydenNewton, InfeasibleIterate, invert
+from .solver import BroydenNewton, InfeasibleIterate, dot, invert
 from .turbofan import MATCH_UNKNOWNS, OUTPUTS, _MAX_STEP
 
 #: Integration methods: "ab2" (default) is the second-order Adams-Bashforth method with one
@@ -260,8 +260,7 @@ class TransientSimulator:
         if self._z_last is None:
             return list(x)
         dz = [a - b for a, b in zip(z, self._z_last)]
-        m = self._sens
-        return [x[i] + sum(m[i][j] * dz[j] for j in range(4)) for i in range(4)]
+        return [xi + dot(row, dz) for xi, row in zip(x, self._sens)]
 
     def _learn(self, z, x):
         """Broyden (secant) update of d(match unknowns)/d(normalised speeds, inputs).
@@ -270,15 +269,12 @@ class TransientSimulator:
         """
         if self._z_last is not None:
             dz = [a - b for a, b in zip(z, self._z_last)]
-            zz = sum(v * v for v in dz)
+            zz = dot(dz, dz)
             if zz > 1e-24:
-                m = self._sens
-                dx = [a - b for a, b in zip(x, self._x_last)]
                 new = []
-                for i in range(4):
-                    err = dx[i] - sum(m[i][j] * dz[j] for j in range(4))
-                    f = err / zz
-                    new.append([m[i][j] + f * dz[j] for j in range(4)])
+                for row, xi, xl in zip(self._sens, x, self._x_last):
+                    f = ((xi - xl) - dot(row, dz)) / zz
+                    new.append([mij + f * dj for mij, dj in zip(row, dz)])
                 self._sens = new
         self._z_last = z
         self._x_last = list(x)
@@ -419,8 +415,9 @@ class TransientSimulator:
         if not (math.isfinite(dt_s) and dt_s > 0):
             raise InputDataError(f"dt_s is {dt_s!r}; expected a positive time step [s]")
         u0 = list(self.engine.check_inputs(W_f0, A_n0))
-        u1 = list(self.engine.check_inputs(W_f1, A_n1))
-        self.set_inputs(*u0)
+        # held inputs (every step of a ZOH run) are checked once
+        u1 = u0 if (W_f1 is W_f0 and A_n1 is A_n0) else list(self.engine.check_inputs(W_f1, A_n1))
+        self.u = list(u0)       # what set_inputs(*u0) would set, without a third check
         n_sub = max(1, int(math.ceil(dt_s / self.dt_max_s - 1e-9)))
         h = dt_s / n_sub
         for i in range(n_sub):
