@@ -26,13 +26,18 @@ def mach_from_flow(q, g):
     mach = q / q_max * 0.5 if q < 0.5 * q_max else 0.5
     gm = 0.5 * (g - 1.0)
     expo = -0.5 * (g + 1.0) / (g - 1.0)
-
-    def residual_and_slope(m):
+    # Newton, inlined (a closure called per step cost a third of this hot path, run twice
+    # in the mixer of every cycle evaluation)
+    for _ in range(50):
+        m = mach
         base = 1.0 + gm * m * m
         # d/dM [M base^e] = base^(e-1) (base + 2 e gm M^2)
-        return m * base ** expo - q, base ** (expo - 1.0) * (base + 2.0 * expo * gm * m * m)
-
-    return subsonic_newton(residual_and_slope, mach, 50), False
+        f, df = m * base ** expo - q, base ** (expo - 1.0) * (base + 2.0 * expo * gm * m * m)
+        new = _bounded_subsonic(mach, mach - f / df)
+        if abs(new - mach) < 1e-8:   # quadratic: remaining error ~1e-16
+            return new, False
+        mach = new
+    return mach, False
 
 
 def mach_from_impulse(phi, g):
@@ -46,43 +51,40 @@ def mach_from_impulse(phi, g):
     if phi <= phi_1:
         return 1.0, True
     gm = 0.5 * (g - 1.0)
-
-    def residual_and_slope(m):
+    sqrt = math.sqrt
+    # Newton, inlined: 9-10 steps from this start, in the mixer of every cycle evaluation
+    mach = min(0.9, 1.0 / phi * 2.0)
+    for _ in range(60):
+        m = mach
         b = 1.0 + gm * m * m
-        sb = math.sqrt(b)
+        sb = sqrt(b)
         f = (1.0 + g * m * m) / (m * sb)
         df = (2.0 * g * m * m * sb - (1.0 + g * m * m) * (sb + m * m * gm / sb)) / (m * m * b)
-        return f - phi, df
+        new = _bounded_subsonic(mach, mach - (f - phi) / df)
+        if abs(new - mach) < 1e-8:
+            return new, False
+        mach = new
+    return mach, False
 
-    return subsonic_newton(residual_and_slope, min(0.9, 1.0 / phi * 2.0), 60), False
 
-
-def subsonic_newton(residual_and_slope, mach, iterations):
-    """Newton iteration for a Mach number kept inside (0, 1).
+def _bounded_subsonic(mach, new):
+    """The Newton iterate *new* from *mach*, kept inside (0, 1).
 
     A step that would leave the subsonic interval is replaced by bisection towards the
     violated bound, so the iterate never reaches the singular M = 0 or the sonic point.
 
     Parameters
     ----------
-    residual_and_slope : callable
-        ``M -> (residual, d residual / dM)``.
     mach : float
-        Starting value in (0, 1).
-    iterations : int
-        Iteration limit; the last iterate is returned when it is reached.
+        Current iterate in (0, 1).
+    new : float
+        The Newton iterate from it.
     """
-    for _ in range(iterations):
-        f, df = residual_and_slope(mach)
-        new = mach - f / df
-        if new <= 0.0:
-            new = 0.5 * mach
-        elif new >= 1.0:
-            new = 0.5 * (mach + 1.0)
-        if abs(new - mach) < 1e-8:   # quadratic: remaining error ~1e-16
-            return new
-        mach = new
-    return mach
+    if new <= 0.0:
+        return 0.5 * mach
+    if new >= 1.0:
+        return 0.5 * (mach + 1.0)
+    return new
 
 
 def static_pressure(pt_pa, mach, g):

@@ -139,10 +139,11 @@ class Grid2D:
             tp = (1.0, t_c, t2, t2 * t_c)
         values = []
         for a in self._cell_tables[i][j]:
-            c0 = a[0] + u_c * (a[1] + u_c * (a[2] + u_c * a[3]))
-            c1 = a[4] + u_c * (a[5] + u_c * (a[6] + u_c * a[7]))
-            c2 = a[8] + u_c * (a[9] + u_c * (a[10] + u_c * a[11]))
-            c3 = a[12] + u_c * (a[13] + u_c * (a[14] + u_c * a[15]))
+            a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11, a12, a13, a14, a15 = a
+            c0 = a0 + u_c * (a1 + u_c * (a2 + u_c * a3))
+            c1 = a4 + u_c * (a5 + u_c * (a6 + u_c * a7))
+            c2 = a8 + u_c * (a9 + u_c * (a10 + u_c * a11))
+            c3 = a12 + u_c * (a13 + u_c * (a14 + u_c * a15))
             v = c0 + t_c * (c1 + t_c * (c2 + t_c * c3))
             if off:
                 if dt_ext != 0.0:
