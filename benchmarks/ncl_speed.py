@@ -1,6 +1,10 @@
-"""NCL speed: real-time factor on path12 at the default step, and time per steady point.
+"""NCL speed: real-time factor on path12 and path12-noise at the default step, and time per
+steady point.
 
 Run ``.venv/bin/python benchmarks/ncl_speed.py [--profile]``. Prints ratios; not a test.
+Real-time factors use CPU time (``time.process_time``, best of ``--repeat`` runs), which a
+shared machine distorts less than wall time; wall time is printed too. Targets (issue 13):
+path12 >= 100x, path12-noise >= 40x (every input sample a jump: two matches per step).
 The last block repeats path12 and the steady grid at a flight condition (``--altitude``,
 ``--mach``; default 9 km, Ma 0.7) with the inputs scaled to it (corrected fuel flow) and
 prints the ratio to SLS (target: within 20 %), then times the 5 x 5 x 10 x 10 envelope map
@@ -26,17 +30,12 @@ def main():
     parser.add_argument("--dt", type=float, default=0.01, help="internal step [s]")
     parser.add_argument("--altitude", type=float, default=9000.0, help="altitude [m]")
     parser.add_argument("--mach", type=float, default=0.7, help="flight Mach number")
+    parser.add_argument("--repeat", type=int, default=2, help="runs per path (best is kept)")
     args = parser.parse_args()
     engine = load_turbofan()
     path = standard_path("path12")
-    duration = float(path["time"][-1])
-
-    t0 = time.perf_counter()
-    engine.simulate(path["time"], path["W_f"], path["A_n"], dt_max_s=args.dt)
-    wall = time.perf_counter() - t0
-    steps = (path.n_rows - 1) * max(1, int(round(0.01 / args.dt)))
-    print(f"path12: {duration:.0f} s simulated in {wall:.2f} s wall -> real-time factor "
-          f"{duration / wall:.1f}x ({1e6 * wall / steps:.0f} us per {args.dt} s step)")
+    for name in ("path12", "path12-noise"):
+        real_time_factor(engine, name, args)
 
     sim = engine.transient(2.0, 0.29)
     solver = sim.solver
@@ -49,19 +48,19 @@ def main():
 
     wf = np.linspace(*PAPER_INPUT_RANGES["W_f"], 10)
     an = np.linspace(*PAPER_INPUT_RANGES["A_n"], 10)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for w in wf:
         for a in an:
             engine.steady_state(float(w), float(a))
-    per = (time.perf_counter() - t0) / 100
-    print(f"steady state: {1e3 * per:.2f} ms per point (10 x 10 grid, warm-started)")
+    per = (time.process_time() - t0) / 100
+    print(f"steady state: {1e3 * per:.2f} ms CPU per point (10 x 10 grid, warm-started)")
 
     x = engine.steady_state(2.0, 0.29).unknowns[:4]
     n = 5000
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for _ in range(n):
         engine.evaluate(x, 2.0, 0.29, 13000.0, 9000.0)
-    print(f"one cycle evaluation (residuals): {1e6 * (time.perf_counter() - t0) / n:.1f} us")
+    print(f"one cycle evaluation (residuals): {1e6 * (time.process_time() - t0) / n:.1f} us CPU")
 
     flight_speed(engine, path, args)
 
@@ -71,6 +70,23 @@ def main():
         engine.simulate(path["time"][:3001], path["W_f"][:3001], path["A_n"][:3001])
         prof.disable()
         pstats.Stats(prof).sort_stats("tottime").print_stats(18)
+
+
+def real_time_factor(engine, name, args):
+    """Simulate the standard path *name* and print its real-time factor (CPU and wall)."""
+    path = standard_path(name)
+    duration = float(path["time"][-1])
+    cpus, walls = [], []
+    for _ in range(max(1, args.repeat)):
+        t0, c0 = time.perf_counter(), time.process_time()
+        engine.simulate(path["time"], path["W_f"], path["A_n"], dt_max_s=args.dt)
+        cpus.append(time.process_time() - c0)
+        walls.append(time.perf_counter() - t0)
+    cpu, wall = min(cpus), min(walls)
+    steps = (path.n_rows - 1) * max(1, int(round(0.01 / args.dt)))
+    print(f"{name}: {duration:.0f} s simulated in {cpu:.2f} s CPU ({wall:.2f} s wall) -> "
+          f"real-time factor {duration / cpu:.1f}x CPU, {duration / wall:.1f}x wall "
+          f"({1e6 * cpu / steps:.0f} us CPU per {args.dt} s step)")
 
 
 def flight_speed(engine, path, args):
