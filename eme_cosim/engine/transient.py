@@ -434,14 +434,16 @@ class TransientSimulator:
 
         Reading has no effect on later results (see :meth:`_peek`).
         """
+        return dict(self._output_row())
+
+    def _output_row(self):
+        """The outputs (:attr:`outputs`), cached for the current inputs; not to be changed."""
         cached = self._outputs
         if cached is None or cached[0] != self.u:
             _, x = self._peek()
-            eng = self.engine
-            info = eng.last_info(x, self.u[0], self.u[1], self.n[0], self.n[1])
-            cached = self._outputs = (list(self.u), eng.output_values(info, self.n[0],
-                                                                       self.n[1]))
-        return dict(cached[1])
+            cached = self._outputs = (list(self.u), self.engine.last_outputs(
+                x, self.u[0], self.u[1], self.n[0], self.n[1]))
+        return cached[1]
 
     @property
     def derivatives(self):
@@ -544,24 +546,28 @@ def simulate(engine, time_s, W_f, A_n, dt_max_s=0.01, interp="zoh", progress=Non
             f"time_s: {total:.3g} internal steps of at most {sim.dt_max_s:.3g} s needed (span "
             f"{t[-1] - t[0]:.6g} s, largest interval {steps[k]:.6g} s at rows {k + 1}-{k + 2}); "
             f"expected at most {MAX_TRANSIENT_STEPS} (use a larger dt_max or split the path)")
-    out = {name: np.empty(t.size) for name in OUTPUTS}
-    row = sim.outputs
-    for name in OUTPUTS:
-        out[name][0] = row[name]
-    if progress is not None:
-        progress.update(1)
-    for i in range(1, t.size):
-        dt = float(t[i] - t[i - 1])
-        if interp == "zoh":
-            sim.step(float(wf[i - 1]), float(an[i - 1]), dt)
-            sim.set_inputs(float(wf[i]), float(an[i]))
-        else:
-            sim.advance(float(wf[i - 1]), float(an[i - 1]), float(wf[i]), float(an[i]), dt)
-        row = sim.outputs
-        for name in OUTPUTS:
-            out[name][i] = row[name]
+    # Python floats and lists in the loop (numpy scalar indexing costs more than a step's
+    # bookkeeping); the same values as indexing the arrays
+    tl, wl, al = t.tolist(), wf.tolist(), an.tolist()
+    columns = [[] for _ in OUTPUTS]
+
+    def record():
+        row = sim._output_row()
+        for column, name in zip(columns, OUTPUTS):
+            column.append(row[name])
         if progress is not None:
             progress.update(1)
+
+    record()
+    for i in range(1, t.size):
+        dt = tl[i] - tl[i - 1]
+        if interp == "zoh":
+            sim.step(wl[i - 1], al[i - 1], dt)
+            sim.set_inputs(wl[i], al[i])
+        else:
+            sim.advance(wl[i - 1], al[i - 1], wl[i], al[i], dt)
+        record()
+    out = {name: np.array(column, dtype=float) for name, column in zip(OUTPUTS, columns)}
     table = Table(time=t, W_f=wf, A_n=an)
     for name in OUTPUTS:
         table[name] = out[name]

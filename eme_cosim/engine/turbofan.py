@@ -477,10 +477,33 @@ class Turbofan:
             return self._info(cyc, a_n, n_hc, n_lc)
         return self.evaluate(x, w_f, a_n, n_hc, n_lc, full=True).info
 
+    def last_outputs(self, x, w_f, a_n, n_hc, n_lc):
+        """``output_values(last_info(...))`` without building the info dict (the transient
+        reads the outputs of every row).
+
+        Parameters
+        ----------
+        x : sequence of float
+            The four match unknowns.
+        w_f, a_n, n_hc, n_lc : float
+            Inputs and speeds, as for :meth:`evaluate`.
+        """
+        cyc = self.last_cycle
+        if cyc is None or cyc.key != (tuple(x), w_f, a_n, n_hc, n_lc):
+            self.evaluate(x, w_f, a_n, n_hc, n_lc)
+            cyc = self.last_cycle
+        (sm_fan, _), (sm_hpc, _), exit_ = self._margins_and_exit(cyc, a_n, n_hc, n_lc)
+        return _output_dict(n_hc, n_lc, cyc.st2.Pt, cyc.st3.Pt, cyc.st4.Tt, cyc.st7.Pt,
+                            exit_.F_g, cyc.st13.W * self._v0, sm_fan, sm_hpc)
+
+    def _margins_and_exit(self, cyc, a_n, n_hc, n_lc):
+        """Fan and HPC ``(surge margin, off map)`` and the nozzle exit of a cycle."""
+        return (self.fan.surge_margin(cyc.st2, n_lc, cyc.st13),
+                self.hpc.surge_margin(cyc.st25, n_hc, cyc.st3),
+                self.nozzle.thrust(cyc.st7, a_n, self.p_amb_pa))
+
     def _info(self, cyc, a_n, n_hc, n_lc):
-        sm_fan, off_sf = self.fan.surge_margin(cyc.st2, n_lc, cyc.st13)
-        sm_hpc, off_sh = self.hpc.surge_margin(cyc.st25, n_hc, cyc.st3)
-        exit_ = self.nozzle.thrust(cyc.st7, a_n, self.p_amb_pa)
+        (sm_fan, off_sf), (sm_hpc, off_sh), exit_ = self._margins_and_exit(cyc, a_n, n_hc, n_lc)
         # stations 2 and 25 carry the flows the fan and HPC maps pass at this point
         st2 = Station(cyc.st13.W, cyc.st2.Tt, cyc.st2.Pt, cyc.st2.ht, cyc.st2.mix)
         st25 = Station(cyc.st3.W, cyc.st25.Tt, cyc.st25.Pt, cyc.st25.ht, cyc.st25.mix)
@@ -537,10 +560,8 @@ class Turbofan:
     def output_values(self, info, n_hc, n_lc):
         """Output name -> value (physical units) from the *info* of a full evaluation."""
         st = info["stations"]
-        return {"n_HC": n_hc, "n_LC": n_lc, "EPR": st["7"].Pt / st["2"].Pt,
-                "PR_C": st["3"].Pt / st["2"].Pt, "T_t4": st["4"].Tt,
-                "F_n": info["F_g"] - info["ram_drag_N"], "SM_fan": info["SM_fan"],
-                "SM_HPC": info["SM_HPC"]}
+        return _output_dict(n_hc, n_lc, st["2"].Pt, st["3"].Pt, st["4"].Tt, st["7"].Pt,
+                            info["F_g"], info["ram_drag_N"], info["SM_fan"], info["SM_HPC"])
 
     def operating_point(self, x4, w_f, a_n, n_hc, n_lc, residuals, iterations, steady):
         """Build the :class:`OperatingPoint` of a converged match (refuses off-map points)."""
@@ -818,6 +839,12 @@ class Turbofan:
         if flight is not None:
             self.set_flight_condition(flight)
         return linearize(self, W_f, A_n, rel_step=rel_step)
+
+
+def _output_dict(n_hc, n_lc, pt2, pt3, tt4, pt7, f_g, ram_drag, sm_fan, sm_hpc):
+    """The :data:`OUTPUTS` from the quantities they are made of (SI units, margins in %)."""
+    return {"n_HC": n_hc, "n_LC": n_lc, "EPR": pt7 / pt2, "PR_C": pt3 / pt2, "T_t4": tt4,
+            "F_n": f_g - ram_drag, "SM_fan": sm_fan, "SM_HPC": sm_hpc}
 
 
 def load_turbofan(models_dir=None):
