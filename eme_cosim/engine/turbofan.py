@@ -472,29 +472,29 @@ class Turbofan:
         w_f, a_n, n_hc, n_lc : float
             Inputs and speeds, as for :meth:`evaluate`.
         """
-        cyc = self.last_cycle
-        if cyc is not None and cyc.key == (tuple(x), w_f, a_n, n_hc, n_lc):
-            return self._info(cyc, a_n, n_hc, n_lc)
-        return self.evaluate(x, w_f, a_n, n_hc, n_lc, full=True).info
+        return self._info(self._cycle_at(x, w_f, a_n, n_hc, n_lc), a_n, n_hc, n_lc)
 
     def last_outputs(self, x, w_f, a_n, n_hc, n_lc):
-        """``output_values(last_info(...))`` without building the info dict (the transient
-        reads the outputs of every row).
+        """``output_values(last_info(...))``, the same values without building the info dict
+        (the transient reads the outputs of every row).
 
         Parameters
         ----------
-        x : sequence of float
-            The four match unknowns.
-        w_f, a_n, n_hc, n_lc : float
-            Inputs and speeds, as for :meth:`evaluate`.
+        x, w_f, a_n, n_hc, n_lc
+            The point, as for :meth:`last_info`.
         """
+        cyc = self._cycle_at(x, w_f, a_n, n_hc, n_lc)
+        (sm_fan, _), (sm_hpc, _), exit_ = self._margins_and_exit(cyc, a_n, n_hc, n_lc)
+        return _output_dict(n_hc, n_lc, cyc.st2.Pt, cyc.st3.Pt, cyc.st4.Tt, cyc.st7.Pt,
+                            exit_.F_g, cyc.st13.W * self._v0, sm_fan, sm_hpc)
+
+    def _cycle_at(self, x, w_f, a_n, n_hc, n_lc):
+        """The :class:`CycleState` of the point: the last evaluation if it was this point."""
         cyc = self.last_cycle
         if cyc is None or cyc.key != (tuple(x), w_f, a_n, n_hc, n_lc):
             self.evaluate(x, w_f, a_n, n_hc, n_lc)
             cyc = self.last_cycle
-        (sm_fan, _), (sm_hpc, _), exit_ = self._margins_and_exit(cyc, a_n, n_hc, n_lc)
-        return _output_dict(n_hc, n_lc, cyc.st2.Pt, cyc.st3.Pt, cyc.st4.Tt, cyc.st7.Pt,
-                            exit_.F_g, cyc.st13.W * self._v0, sm_fan, sm_hpc)
+        return cyc
 
     def _margins_and_exit(self, cyc, a_n, n_hc, n_lc):
         """Fan and HPC ``(surge margin, off map)`` and the nozzle exit of a cycle."""
