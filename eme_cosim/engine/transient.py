@@ -84,7 +84,7 @@ def _newton_to_roundoff(fun, x, steps, max_iter=POLISH_MAX_ITER):
                 xp[j] += steps[j]
                 cols.append([(a - b) / steps[j] for a, b in zip(fun(xp), f)])
             jinv = invert([[cols[j][i] for j in range(size)] for i in range(size)])
-            xn = [a - sum(p * q for p, q in zip(row, f)) for a, row in zip(x, jinv)]
+            xn = [a - dot(row, f) for a, row in zip(x, jinv)]
             fn = fun(xn)
         except _EVALUATION_ERRORS:
             break
