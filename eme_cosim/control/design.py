@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from ..errors import ControllerFileError, InputDataError
-from .controller_file import SCALED, Controller, augmented
+from .controller_file import FORMAT_VERSION, SCALED, Controller, augmented
 from .law import GAIN_STATES
 
 #: Design points along PLA (gain schedule) and set-point schedule resolution.
@@ -38,6 +38,12 @@ N_GAIN_POINTS = 11
 N_SETPOINTS = 21
 #: The operating line in normalised inputs: W_f = W0 + W1 PLA, A_n = A0 + A1 PLA.
 LINE = {"W_f": (0.1, 0.8), "A_n": (0.6, -0.2)}
+#: Named operating lines (``control design --line``): ``default`` (:data:`LINE`) and
+#: ``open-nozzle`` (the nozzle opens with power, W_f 0.1 -> 0.75, A_n 0.1 -> 0.9): it crosses
+#: the rectangle where the engine's local models change most (NCL slow eigenvalue -3.4 1/s
+#: at (0, 0), -1.9 at (1, 1); DC gain n_LC/W_f 0.65 -> 0.93), where along ``default`` they
+#: change by about 10 % (slow -2.98 .. -3.29 1/s, fast -8.9 .. -10.8, DC gain 0.53 .. 0.66).
+LINES = {"default": LINE, "open-nozzle": {"W_f": (0.1, 0.65), "A_n": (0.1, 0.8)}}
 #: LQI weights on (n_HC, n_LC, act_W_f, act_A_n, int_n_LC, int_EPR) and on the commands.
 Q_STATES = (0.0, 10.0, 0.0, 0.0, 30.0, 30.0)
 R_INPUTS = (1.0, 1.0)
@@ -54,18 +60,29 @@ TAU_LIMIT = {"T_t4": 0.1, "n_HC": 0.3}
 #: Limits in normalised units of the model's ranges: T_t4 max and n_HC max above the highest
 #: point of the operating line; W_f and A_n ranges: the paper's rectangle.
 LIMITS_N = {"T_t4_max": 0.80, "n_HC_max": 0.82, "W_f": (0.0, 1.0), "A_n": (0.0, 1.0)}
+#: How close (normalised) to its limit a limit regulator competes in the min selector: half
+#: the margin between the top of the operating line (PLA 1: T_t4 0.70, n_HC 0.725) and the
+#: limits, so the loops stay out of a burst to PLA 0.9 and take over in the ``limit``
+#: scenario (T_t4 5 % = 13.7 K, n_HC 5 % = 36 rpm of the NCL's ranges).
+LIMIT_BANDS_N = {"T_t4": 0.05, "n_HC": 0.05}
+#: Sensor time constants [s] by default: none (0). Typical values, for ``--sensor-tau``:
+#: speed pick-ups 0.01-0.02 s, EPR (pressure transducers) 0.02 s, a shielded T_t4
+#: thermocouple 0.1-0.5 s (slower than the T_t4 limit loop's 0.1 s design).
+SENSOR_TAU_S = {"n_HC": 0.0, "n_LC": 0.0, "EPR": 0.0, "T_t4": 0.0}
 
 
-def line_inputs(pla):
+def line_inputs(pla, line="default"):
     """Normalised (W_f, A_n) of the operating line at *pla*.
 
     Parameters
     ----------
     pla : float or array_like
+    line : str
+        A key of :data:`LINES`.
     """
     pla = np.asarray(pla, dtype=float)
-    return np.stack([LINE["W_f"][0] + LINE["W_f"][1] * pla,
-                     LINE["A_n"][0] + LINE["A_n"][1] * pla], axis=-1)
+    w, a = LINES[line]["W_f"], LINES[line]["A_n"]
+    return np.stack([w[0] + w[1] * pla, a[0] + a[1] * pla], axis=-1)
 
 
 def eme_linear(model, u_n):
@@ -211,7 +228,8 @@ def _sha256(path):
         return hashlib.sha256(handle.read()).hexdigest()
 
 
-def design(model, method="lqi", schedule="eme", model_path=None, engine=None):
+def design(model, method="lqi", schedule="eme", model_path=None, engine=None,
+           sensor_tau_s=None, line="default"):
     """Design a controller on *model* (see the module docstring).
 
     Parameters
@@ -224,6 +242,11 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None):
         Recorded (with its SHA-256) in the provenance.
     engine : Turbofan, optional
         The NCL for ``oracle`` (loaded when not given).
+    sensor_tau_s : mapping, optional
+        Sensor time constants [s] by measurement (n_HC, n_LC, EPR, T_t4; missing: 0, none),
+        stored in the controller file; the gains are designed without them.
+    line : str
+        The operating line, a key of :data:`LINES`.
 
     Returns
     -------
@@ -242,14 +265,16 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None):
     if method not in ("lqi", "pi") or schedule not in ("eme", "fixed", "oracle"):
         raise InputDataError(f"method {method!r}, schedule {schedule!r}; expected lqi|pi and "
                              f"eme|fixed|oracle")
+    if line not in LINES:
+        raise InputDataError(f"operating line {line!r}; expected one of {', '.join(LINES)}")
     tau = [ACTUATORS["W_f"]["tau_s"], ACTUATORS["A_n"]["tau_s"]]
     pla_sp = np.linspace(0.0, 1.0, N_SETPOINTS)
     setpoints = {"PLA": [float(p) for p in pla_sp]}
-    eq = [model.equilibrium(model.steady_alpha_for_inputs(u)) for u in line_inputs(pla_sp)]
+    eq = [model.equilibrium(model.steady_alpha_for_inputs(u)) for u in line_inputs(pla_sp, line)]
     for name in ("W_f", "A_n", "n_HC", "n_LC", "EPR"):
         setpoints[name] = [float(e[name]) for e in eq]
     pla_k = np.linspace(0.0, 1.0, N_GAIN_POINTS)
-    points = line_inputs(pla_k)
+    points = line_inputs(pla_k, line)
     eme_lins = [eme_linear(model, u) for u in points]
     if schedule == "oracle":
         if engine is None:
@@ -295,12 +320,19 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None):
               "W_f": [float(lo["W_f"] + x * span["W_f"]) for x in LIMITS_N["W_f"]],
               "A_n": [float(lo["A_n"] + x * span["A_n"]) for x in LIMITS_N["A_n"]]}
     provenance = {"model": model.name, "method": method, "schedule": schedule,
-                  "operating_line": {k: list(v) for k, v in LINE.items()},
+                  "operating_line": {k: list(v) for k, v in LINES[line].items()},
+                  "line": line,
                   "tau_limit_s": dict(TAU_LIMIT)}
     if model_path is not None:
         provenance["model_file"] = str(model_path)
         provenance["model_sha256"] = _sha256(model_path)
-    data = {"format": "eme-cosim-controller", "format_version": 1,
+    sensors = dict(SENSOR_TAU_S)
+    unknown = sorted(set(sensor_tau_s or {}) - set(sensors))
+    if unknown:
+        raise InputDataError(f"sensor time constant(s) for {', '.join(unknown)}; expected "
+                             f"names among {', '.join(sensors)}")
+    sensors.update({k: float(v) for k, v in (sensor_tau_s or {}).items()})
+    data = {"format": "eme-cosim-controller", "format_version": FORMAT_VERSION,
             "name": f"{model.name}_{method}_{schedule}", "method": method,
             "schedule": schedule,
             "scaling": {n: [float(v) for v in model.scaling.ranges[n]] for n in SCALED},
@@ -310,7 +342,8 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None):
                       "g_n_HC": g_nhc, "states": list(GAIN_STATES)},
             "design_models": [{k: lin[k].tolist() for k in "ABCD"} for lin in lins],
             "limits": limits, "actuators": ACTUATORS, "anti_windup_tau_s": ANTI_WINDUP_TAU_S,
-            "reference_tau_s": REFERENCE_TAU_S,
+            "reference_tau_s": REFERENCE_TAU_S, "limit_bands": dict(LIMIT_BANDS_N),
+            "sensor_tau_s": sensors,
             "report": report, "provenance": provenance}
     try:
         return Controller(data, source=f"designed controller {data['name']}")

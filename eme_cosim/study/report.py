@@ -8,6 +8,7 @@ from .. import __version__
 from ..data.atomic import write_text
 from ..eme.show import format_model
 from ..report.html import escape, image, number, page, r2_number, table
+from .closed_loop import closed_loop_section
 from .paper_reference import EM_ERROR_RANGES
 
 PAPER_NOTE = ("Lv et al. 2021, Energies 14, 6277 (CC BY 4.0). The paper's Table 3 labels the "
@@ -149,13 +150,22 @@ def _settings_section(run):
 
 
 def write_report(run, models):
-    """Write ``index.html`` into the run's output folder; returns its path."""
+    """Write ``index.html`` into the run's output folder; returns its path.
+
+    Parameters
+    ----------
+    run : DemoRun
+        The demo run (output folder, settings, progress, timings).
+    models : dict
+        ``{(path, alpha): EMEModel}`` of :func:`~eme_cosim.study.identification.identify_models`.
+    """
     sections = [
         ("1. NCL engine: steady grid and paths", _ncl_section(run)),
         ("2. Equilibrium manifolds (Step 1)", _em_section(run, models)),
         ("3. Validation: Table 3, ours beside the paper's", _table3_section(run)),
         ("4. Linearization and stability", _linearization_section(run)),
         ("5. FMUs and the fmpy side-by-side harness", _fmu_section(run)),
+        ("5b. Closed loop: the EME-designed controller on the NCL", closed_loop_section(run)),
         ("6. The paper's manifolds on our engine", _presets_section(run)),
         ("7. Timing", _timing_section(run)),
         ("8. Versions and settings", _settings_section(run)),
