@@ -28,7 +28,7 @@ import math
 
 from ..data.table import Table
 from ..errors import ConvergenceError, InputDataError, OutOfDomainError
-from .solver import BroydenNewton, InfeasibleIterate, invert
+from .solver import BroydenNewton, InfeasibleIterate, dot, invert
 from .turbofan import MATCH_UNKNOWNS, OUTPUTS, _MAX_STEP
 
 #: Integration methods: "ab2" (default) is the second-order Adams-Bashforth method with one
@@ -84,7 +84,7 @@ def _newton_to_roundoff(fun, x, steps, max_iter=POLISH_MAX_ITER):
                 xp[j] += steps[j]
                 cols.append([(a - b) / steps[j] for a, b in zip(fun(xp), f)])
             jinv = invert([[cols[j][i] for j in range(size)] for i in range(size)])
-            xn = [a - sum(p * q for p, q in zip(row, f)) for a, row in zip(x, jinv)]
+            xn = [a - dot(row, f) for a, row in zip(x, jinv)]
             fn = fun(xn)
         except _EVALUATION_ERRORS:
             break
@@ -260,8 +260,7 @@ class TransientSimulator:
         if self._z_last is None:
             return list(x)
         dz = [a - b for a, b in zip(z, self._z_last)]
-        m = self._sens
-        return [x[i] + sum(m[i][j] * dz[j] for j in range(4)) for i in range(4)]
+        return [xi + dot(row, dz) for xi, row in zip(x, self._sens)]
 
     def _learn(self, z, x):
         """Broyden (secant) update of d(match unknowns)/d(normalised speeds, inputs).
@@ -270,15 +269,12 @@ class TransientSimulator:
         """
         if self._z_last is not None:
             dz = [a - b for a, b in zip(z, self._z_last)]
-            zz = sum(v * v for v in dz)
+            zz = dot(dz, dz)
             if zz > 1e-24:
-                m = self._sens
-                dx = [a - b for a, b in zip(x, self._x_last)]
                 new = []
-                for i in range(4):
-                    err = dx[i] - sum(m[i][j] * dz[j] for j in range(4))
-                    f = err / zz
-                    new.append([m[i][j] + f * dz[j] for j in range(4)])
+                for row, xi, xl in zip(self._sens, x, self._x_last):
+                    f = ((xi - xl) - dot(row, dz)) / zz
+                    new.append([mij + f * dj for mij, dj in zip(row, dz)])
                 self._sens = new
         self._z_last = z
         self._x_last = list(x)
@@ -446,8 +442,9 @@ class TransientSimulator:
         if not (math.isfinite(dt_s) and dt_s > 0):
             raise InputDataError(f"dt_s is {dt_s!r}; expected a positive time step [s]")
         u0 = list(self.engine.check_inputs(W_f0, A_n0))
-        u1 = list(self.engine.check_inputs(W_f1, A_n1))
-        self.set_inputs(*u0)
+        # held inputs (every step of a ZOH run) are checked once
+        u1 = u0 if (W_f1 is W_f0 and A_n1 is A_n0) else list(self.engine.check_inputs(W_f1, A_n1))
+        self.u = list(u0)       # what set_inputs(*u0) would set, without a third check
         n_sub = max(1, int(math.ceil(dt_s / self.dt_max_s - 1e-9)))
         h = dt_s / n_sub
         for i in range(n_sub):
@@ -464,14 +461,16 @@ class TransientSimulator:
 
         Reading has no effect on later results (see :meth:`_peek`).
         """
+        return dict(self._output_row())
+
+    def _output_row(self):
+        """The outputs (:attr:`outputs`), cached for the current inputs; not to be changed."""
         cached = self._outputs
         if cached is None or cached[0] != self.u:
             _, x = self._peek()
-            eng = self.engine
-            info = eng.last_info(x, self.u[0], self.u[1], self.n[0], self.n[1])
-            cached = self._outputs = (list(self.u), eng.output_values(info, self.n[0],
-                                                                       self.n[1]))
-        return dict(cached[1])
+            cached = self._outputs = (list(self.u), self.engine.last_outputs(
+                x, self.u[0], self.u[1], self.n[0], self.n[1]))
+        return cached[1]
 
     @property
     def derivatives(self):
@@ -574,24 +573,28 @@ def simulate(engine, time_s, W_f, A_n, dt_max_s=0.01, interp="zoh", progress=Non
             f"time_s: {total:.3g} internal steps of at most {sim.dt_max_s:.3g} s needed (span "
             f"{t[-1] - t[0]:.6g} s, largest interval {steps[k]:.6g} s at rows {k + 1}-{k + 2}); "
             f"expected at most {MAX_TRANSIENT_STEPS} (use a larger dt_max or split the path)")
-    out = {name: np.empty(t.size) for name in OUTPUTS}
-    row = sim.outputs
-    for name in OUTPUTS:
-        out[name][0] = row[name]
-    if progress is not None:
-        progress.update(1)
-    for i in range(1, t.size):
-        dt = float(t[i] - t[i - 1])
-        if interp == "zoh":
-            sim.step(float(wf[i - 1]), float(an[i - 1]), dt)
-            sim.set_inputs(float(wf[i]), float(an[i]))
-        else:
-            sim.advance(float(wf[i - 1]), float(an[i - 1]), float(wf[i]), float(an[i]), dt)
-        row = sim.outputs
-        for name in OUTPUTS:
-            out[name][i] = row[name]
+    # Python floats and lists in the loop (numpy scalar indexing costs more than a step's
+    # bookkeeping); the same values as indexing the arrays
+    tl, wl, al = t.tolist(), wf.tolist(), an.tolist()
+    columns = [[] for _ in OUTPUTS]
+
+    def record():
+        row = sim._output_row()
+        for column, name in zip(columns, OUTPUTS):
+            column.append(row[name])
         if progress is not None:
             progress.update(1)
+
+    record()
+    for i in range(1, t.size):
+        dt = tl[i] - tl[i - 1]
+        if interp == "zoh":
+            sim.step(wl[i - 1], al[i - 1], dt)
+            sim.set_inputs(wl[i], al[i])
+        else:
+            sim.advance(wl[i - 1], al[i - 1], wl[i], al[i], dt)
+        record()
+    out = {name: np.array(column, dtype=float) for name, column in zip(OUTPUTS, columns)}
     table = Table(time=t, W_f=wf, A_n=an)
     for name in OUTPUTS:
         table[name] = out[name]
