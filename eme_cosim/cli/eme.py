@@ -68,6 +68,12 @@ def register(subparsers):
                    "error at the plateau's end from the deviations of its rows (the correction "
                    "is on by default: it removes the bias toward zero dynamics that the "
                    "manifold error gives settled rows)")
+    p.add_argument("--corrected", action="store_true",
+                   help="identify in corrected variables (theta = Tt2/288.15 K, delta = "
+                   "Pt2/101325 Pa of each row's flight condition: n/sqrt(theta), "
+                   "W_f/(delta sqrt(theta)), EPR as is, corrected time t delta/sqrt(theta)); "
+                   "needs the H, Ma, dT_ISA columns the ncl commands write; the model file "
+                   "records it (format 3) and simulating it needs the flight columns")
     p.add_argument("--name", default=None, help="model name (default: the output file stem)")
     p.set_defaults(handler=run_identify)
 
@@ -181,6 +187,12 @@ def run_identify(args):
     }
     provenance["settings"]["derivatives"] = {"method": "Savitzky-Golay within plateaus",
                                              "window": window, "degree": degree}
+    correction = None
+    if args.corrected:
+        from ..eme.corrected import correct_records
+
+        correction, steady, dynamic = correct_records(steady, dynamic, names, units)
+        provenance["settings"]["corrected"] = correction.to_dict()
     start = time.perf_counter()
     model = identify(steady, dynamic, alpha=args.alpha, states=args.states, inputs=args.inputs,
                      outputs=args.outputs, em_order=args.em_order, scaling=args.scaling,
@@ -191,6 +203,7 @@ def run_identify(args):
                      settle_correction=not args.no_settle_correction,
                      dynamic_degree=args.dynamic_degree, method=args.method)
     elapsed = time.perf_counter() - start
+    model.correction = correction
     model.save(args.out)
     _print_summary(model, elapsed, args.out)
 

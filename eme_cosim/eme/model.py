@@ -122,6 +122,9 @@ class EMEModel:
     dynamic_degree : int, optional
         Total degree in alpha of every entry of G and H (1, the paper's affine form, to 3;
         names in :mod:`.structure`).
+    correction : Correction, optional
+        The model is in corrected variables (:mod:`.corrected`): :meth:`simulate` then needs
+        the flight-condition columns and converts at the boundary. None: physical variables.
 
     Raises
     ------
@@ -131,7 +134,7 @@ class EMEModel:
 
     def __init__(self, states, inputs, outputs, alpha, em_order, em_coefficients,
                  dynamic_coefficients, domain, units=None, scaling=None, steady_alpha=None,
-                 fit=None, provenance=None, name="eme", dynamic_degree=1):
+                 fit=None, provenance=None, name="eme", dynamic_degree=1, correction=None):
         self.structure = Structure(states, inputs, outputs, alpha, dynamic_degree)
         s = self.structure
         problems = s.problems()
@@ -142,6 +145,8 @@ class EMEModel:
         self.states, self.inputs, self.outputs, self.alpha = s.states, s.inputs, s.outputs, s.alpha
         self.em_order = em_order
         self.dynamic_degree = dynamic_degree
+        #: :class:`.corrected.Correction` of a model in corrected variables, else None
+        self.correction = correction
         self.name = name
         self.units = {v: "1" for v in s.z_names + s.output_only}
         self.units.update(units or {})
@@ -721,6 +726,11 @@ class EMEModel:
             the domain by more than :data:`DOMAIN_MARGIN`, or the states diverge (naming the
             row, its time and the RK4 step).
         """
+        if self.correction is not None:
+            # corrected variables: the conversion at the boundary, per row (see .corrected)
+            from .corrected import simulate_corrected
+            return simulate_corrected(self, table, dt_max_s=dt_max_s,
+                                      allow_unstable=allow_unstable)
         if integrator is None:
             integrator = python_integrator
         missing = [c for c in ("time",) + self.inputs if c not in table]

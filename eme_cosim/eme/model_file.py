@@ -18,7 +18,11 @@ Layout (``format_version`` 2)::
       "provenance": {...}                            # data SHA-256, tool version, date, ...
     }
 
-Version 1 files (written before ``dynamic_degree`` existed, always the paper's affine form) are
+Version 3 (written only for a model in corrected variables, so that older readers refuse it
+instead of running it as physical) adds ``"correction"``: ``{"rule": "similarity",
+"reference": {"T_K": 288.15, "p_Pa": 101325.0}, "exponents": {name: [a, b], ...},
+"time": [0.5, -1]}``, the conversion of :mod:`.corrected` (``x_c = x / (theta^a delta^b)``),
+validated on load. Version 1 files (written before ``dynamic_degree`` existed, always the paper's affine form) are
 read as ``dynamic_degree`` 1 and must not carry the field; version 2 files must carry it.
 
 Loading collects every problem (missing or mistyped field, wrong coefficient set, non-finite
@@ -38,14 +42,18 @@ from ..data.names import (MAX_DERIVED_NAME_LENGTH, MAX_NAME_LENGTH, name_problem
                           text_problem, unit_problem)
 from ..data.scaling import Normalisation
 from ..errors import ModelFileError
+from .corrected import Correction
 from .model import DOMAIN_MARGIN, EMEModel, model_file_error
 from .polynomial import MAX_DYNAMIC_DEGREE
 from .structure import Structure
 
 FORMAT = "eme-cosim-model"
 FORMAT_VERSION = 2
-#: Versions :func:`model_from_dict` reads (1: affine dynamics only, no ``dynamic_degree``).
-READABLE_VERSIONS = (1, 2)
+#: Version of a model file in corrected variables (the ``correction`` field).
+CORRECTED_FORMAT_VERSION = 3
+#: Versions :func:`model_from_dict` reads (1: affine dynamics only, no ``dynamic_degree``;
+#: 3: version 2 plus ``correction``).
+READABLE_VERSIONS = (1, 2, 3)
 
 #: Highest manifold polynomial degree accepted (the paper uses 4, ``--cv-order`` tries 1..7).
 #: An unbounded order would let a model file allocate memory for hours (em_order 1e5).
@@ -85,7 +93,8 @@ def model_to_dict(model):
         "steady_alpha": model.steady_alpha.tolist(),
         "fit": _finite_or_null(model.fit),
         "provenance": _finite_or_null(model.provenance),
-    }
+    } | ({} if model.correction is None else
+         {"format_version": CORRECTED_FORMAT_VERSION, "correction": model.correction.to_dict()})
 
 
 def save_model(model, path):
@@ -194,13 +203,18 @@ def model_from_dict(data, source="model"):
     if version == 1 and "dynamic_degree" in data:
         problems.append("dynamic_degree is given in a format_version 1 file; expected it "
                         "only from format_version 2 (version 1 is affine)")
-    elif version == 2:
+    elif version in (2, 3):
         degree = data.get("dynamic_degree")
         if (isinstance(degree, bool) or not isinstance(degree, int)
                 or not 1 <= degree <= MAX_DYNAMIC_DEGREE):
             problems.append(f"dynamic_degree is {shown(degree)}; expected an integer "
                             f"1..{MAX_DYNAMIC_DEGREE}")
             degree = 1
+    if version in (1, 2) and "correction" in data:
+        problems.append(f"correction is given in a format_version {version} file; expected it only "
+                        "from format_version 3 (models in corrected variables)")
+    elif version == 3 and "correction" not in data:
+        problems.append("correction is missing; expected it in a format_version 3 file")
     lists_ok = True
     for field in _LIST_FIELDS:
         value = data.get(field)
@@ -247,6 +261,11 @@ def model_from_dict(data, source="model"):
                     and not math.isfinite(pair[1] - pair[0])):
                 label = name if name_problem(name) is None else shown(name)
                 problems.append(f"domain.{label} is {pair!r}; expected a finite span")
+    correction = None
+    if version == 3 and "correction" in data and lists_ok:
+        variables = list(dict.fromkeys(data["states"] + data["inputs"] + data["outputs"]))
+        correction, bad = Correction.from_dict(data["correction"], variables)
+        problems.extend(bad)
     if problems:
         raise _error(problems, source)
     expected_units = set(data["states"]) | set(data["inputs"]) | set(data["outputs"])
@@ -269,7 +288,7 @@ def model_from_dict(data, source="model"):
             dynamic_coefficients=data["dynamic_coefficients"], domain=data["domain"],
             units=units, scaling=scaling, steady_alpha=data.get("steady_alpha"),
             fit=data.get("fit"), provenance=data.get("provenance"),
-            name=data.get("name", "eme"), dynamic_degree=degree)
+            name=data.get("name", "eme"), dynamic_degree=degree, correction=correction)
     except ModelFileError as exc:
         problems.extend(getattr(exc, "problems", [str(exc)]))
         model = None

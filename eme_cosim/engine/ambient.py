@@ -30,53 +30,19 @@ atmosphere model, inside the envelope); the CLI and the FMU slave call it.
 
 import math
 
+# the atmosphere and its constants are data-layer rules (shared with the EME models in
+# corrected variables, which may not import the engine); re-exported here
+from ..data.flight import (G0_M_S2, H_MAX_MODEL_M, LAPSE_K_M, P0_PA,  # noqa: F401
+                           P_TROPOPAUSE_PA, R_AIR_J_KG_K, T0_K, T_TROPOPAUSE_K, TROPOPAUSE_M,
+                           FLIGHT_UNITS as UNITS, atmosphere_problem, isa,
+                           similarity)
 from ..errors import OutOfDomainError
 from .thermo import T_MIN_K
-
-#: ICAO standard sea-level values and constants (Doc 7488/3, 1993).
-T0_K = 288.15
-P0_PA = 101325.0
-G0_M_S2 = 9.80665
-R_AIR_J_KG_K = 287.05287
-LAPSE_K_M = 0.0065
-TROPOPAUSE_M = 11000.0
-T_TROPOPAUSE_K = T0_K - LAPSE_K_M * TROPOPAUSE_M           # 216.65 K
-#: Base pressure of the isothermal layer as ICAO 1993 Table D gives it (and ``ambiance`` uses);
-#: the troposphere formula reaches 22632.04 Pa there, a 1.8e-6 step kept for fidelity to ICAO.
-P_TROPOPAUSE_PA = 22632.0
-#: Highest altitude of the atmosphere model (top of the isothermal layer) [m].
-H_MAX_MODEL_M = 20000.0
 
 #: The operating envelope (see module docstring); one place for its numbers.
 ENVELOPE = {"H_m": (0.0, 12000.0), "Ma": (0.0, 0.8), "dT_ISA_K": (-30.0, 30.0),
             "ceiling": {"H_from_m": 3000.0, "H_to_m": 12000.0, "Ma_at_top": 0.4},
             "floor": {"H_to_m": 6000.0, "Ma_at_sea_level": 0.6}}
-
-UNITS = {"H": "m", "Ma": "1", "dT_ISA": "K"}
-
-
-def isa(h_m, dt_isa_k=0.0):
-    """ICAO standard atmosphere static temperature [K] and pressure [Pa] at altitude *h_m*.
-
-    Parameters
-    ----------
-    h_m : float
-        Geopotential altitude [m], 0..20 km.
-    dt_isa_k : float
-        Temperature offset from the standard day [K] (pressure unaffected).
-
-    Returns
-    -------
-    tuple
-        ``(T_s [K], p_s [Pa])``.
-    """
-    if h_m <= TROPOPAUSE_M:
-        t_std = T0_K - LAPSE_K_M * h_m
-        p = P0_PA * (t_std / T0_K) ** (G0_M_S2 / (R_AIR_J_KG_K * LAPSE_K_M))
-    else:
-        t_std = T_TROPOPAUSE_K
-        p = P_TROPOPAUSE_PA * math.exp(-G0_M_S2 * (h_m - TROPOPAUSE_M) / (R_AIR_J_KG_K * t_std))
-    return t_std + dt_isa_k, p
 
 
 def mach_limits(h_m):
@@ -140,12 +106,9 @@ def check_flight_condition(H, Ma, dT_ISA, envelope=True):
                                    f"number [{UNITS[name]}]")
         values.append(f)
     h, ma, dt = values
-    if not 0.0 <= h <= H_MAX_MODEL_M:
-        raise OutOfDomainError(f"flight condition H is {h!r} m; expected 0..{H_MAX_MODEL_M:g} m "
-                               f"(the ICAO atmosphere model below 20 km)")
-    if not 0.0 <= ma <= 1.0:
-        raise OutOfDomainError(f"flight condition Ma is {ma!r}; expected 0..1 (subsonic "
-                               f"inlet and flight)")
+    problem = atmosphere_problem(h, ma, dt)     # the atmosphere part of the rule (data layer)
+    if problem is not None:
+        raise OutOfDomainError(problem)
     t_s = isa(h, dt)[0]
     if t_s < T_MIN_K:
         raise OutOfDomainError(f"flight condition dT_ISA is {dt!r} K at H={h!r} m: static "

@@ -24,7 +24,8 @@ and operated at :attr:`Turbofan.flight` (default SLS, so every SLS result is as 
 with :meth:`Turbofan.set_flight_condition` or the ``flight`` argument of the public methods).
 The flight condition sets the engine-face totals (inlet with ram recovery), the ram drag
 (``F_n = F_g - W2 V0``) and the nozzle back pressure. Inputs scale with the engine face's
-similarity parameters relative to SLS, ``theta = Tt2/Tt2_SLS``, ``delta = Pt2/Pt2_SLS``: the
+similarity parameters relative to SLS, ``theta = Tt2/288.15 K``, ``delta = Pt2/101325 Pa`` (the
+one perfect-gas rule :func:`eme_cosim.data.flight.similarity`): the
 fuel-flow limits and the paper's input rectangle apply to the corrected fuel flow
 ``W_f / (delta sqrt(theta))`` (:meth:`Turbofan.corrected_fuel_factor`).
 """
@@ -40,7 +41,7 @@ from ..data.names import name_problem, shown
 from ..data.scaling import Normalisation, PAPER_INPUT_RANGES
 from ..errors import ConvergenceError, ModelFileError, OutOfDomainError
 from . import thermo
-from .ambient import SLS, FlightCondition
+from .ambient import SLS, FlightCondition, similarity
 from .components import Combustor, Compressor, Duct, Inlet, Mixer, Nozzle, Shaft, Turbine
 from .components.compressor import CompressorResult
 from .components.mixer import MixerResult
@@ -304,8 +305,6 @@ class Turbofan:
         self._last_cycle = None
         #: Operating flight condition (:class:`~.ambient.FlightCondition`).
         self.flight = SLS
-        #: Engine-face total temperature and pressure at the design ambient (SLS) [K, Pa].
-        self._face_sls = None
         #: (theta, delta) of the engine face relative to the design ambient.
         self._correction = (1.0, 1.0)
         try:
@@ -316,7 +315,6 @@ class Turbofan:
             # each value is in range, but together they admit no design cycle
             raise ModelFileError(f"engine definition {source}: design cycle infeasible: "
                                  f"{shown(str(exc), 200)}") from None
-        self._face_sls = (self.st2_ref.Tt, self.st2_ref.Pt)
         self.scaling = scaling if scaling is not None else Normalisation(PAPER_INPUT_RANGES)
         self._steady_solver = BroydenNewton(6, tol=1e-9, max_step=_MAX_STEP,
                                             names=STEADY_UNKNOWNS)
@@ -592,8 +590,9 @@ class Turbofan:
         inlet = self.inlet.run(w2, self.t_amb_k, self.p_amb_pa, self.mach)
         self.st2_ref = inlet.station
         self._v0 = inlet.v0_m_s
-        self._correction = (self.st2_ref.Tt / self._face_sls[0],
-                            self.st2_ref.Pt / self._face_sls[1])
+        # the one similarity rule (data.flight), shared with the EME models in corrected
+        # variables; the real-gas face totals above differ from it by <= 3.2e-4
+        self._correction = similarity(flight.H, flight.Ma, flight.dT_ISA)
         self.flight = flight
         # a Jacobian of another condition would mislead the next solve
         self._steady_solver.jinv = None
