@@ -1,20 +1,26 @@
-"""How far the SLS EME carries over the envelope in corrected variables (steady manifold).
+"""How far corrected EME models carry over the flight envelope: steady manifold error and path
+RMSE against the NCL engine, for the corrected SLS EME and for the envelope family.
 
-For every condition of the 5 x 5 envelope grid (ISA) and every point of the paper's 10 x 10
-input rectangle taken as CORRECTED inputs (W_f / (delta sqrt(theta)) relative to SLS, A_n), the
-NCL engine is solved at the condition (physical W_f = corrected x factor) and its outputs are
-corrected (n / sqrt(theta), EPR as is); the EME model identified at SLS
-(``models/identified/ncl_wf_an.json``) gives its steady outputs at the corrected inputs. The
-error is |EME - NCL corrected| over the SLS output range (the normalisation of the model).
-At SLS the error is the model's own manifold error; elsewhere it adds what correction does
-not capture (real-gas effects, ram: the nozzle pressure ratio rises with Mach).
+Models (``models/envelope/``, ``python models/envelope/generate_family.py``):
 
-``--theta-exponent x`` corrects the fuel flow as W_f / (delta theta^x) instead (x = 0.5 is the
-classical form the engine uses; a larger x accounts for cp rising with temperature, the
-"LHV-consistent" forms of the literature use x ~ 0.6-0.7).
+- ``ncl_wf_an_corrected.json``: identified at SLS in corrected variables (theta, delta of the
+  engine face, corrected time; ``eme-cosim identify --corrected``);
+- ``ncl_wf_an_family.json``: 16 corrected models on a (T_s, Ma) grid, bilinearly interpolated.
 
-Run ``.venv/bin/python benchmarks/envelope_eme.py [--theta-exponent 0.5]``; prints a table,
-not a test.
+Errors (:mod:`eme_cosim.study.family`): at each flight condition, the steady outputs over the
+paper's 10 x 10 input rectangle scaled to the condition (``steady max``), and the RMSE of the
+response on the standard paths path12 and path3 scaled to the condition (``path12``,
+``path3``), all in corrected units normalised by the SLS output ranges (``engine.scaling``).
+
+Conditions: ``--set envelope`` the 5 x 5 envelope grid (ISA; ``ncl envelope``'s grid);
+``--set between`` the family's cell centres in (T_s, Ma) (each at its standard-day altitude,
+or a hot/cold day where T_s has none) and mid-envelope points at ISA-15 K / ISA+15 K: all
+between the family's grid points. ``--set climb``: a climb 0 -> 10 km, Ma 0.2 -> 0.8 in 300 s
+with a throttle schedule, NCL (in-process transient with the flight condition changing every
+row) vs the family, as the envelope report runs it through FMUs.
+
+Run ``.venv/bin/python benchmarks/envelope_eme.py --set between [--paths path12,path3]``;
+prints a table (and CPU seconds), not a test.
 """
 
 import argparse
@@ -24,55 +30,126 @@ import time
 import numpy as np
 
 from eme_cosim.data.locations import models_dir
-from eme_cosim.data.scaling import PAPER_INPUT_RANGES
+from eme_cosim.eme.family import EMEFamily
 from eme_cosim.eme.model import EMEModel
 from eme_cosim.engine import load_turbofan
+from eme_cosim.engine.ambient import FlightCondition
 from eme_cosim.engine.envelope import flight_grid
+from eme_cosim.study import family as F
+
+
+def between_conditions():
+    """Conditions between the family's grid points (module docstring)."""
+    t, m = F.FAMILY_T_S_K, F.FAMILY_MA
+    out = []
+    for i in range(len(t) - 1):
+        for j in range(len(m) - 1):
+            out.append(F.condition_for(0.5 * (t[i] + t[i + 1]), 0.5 * (m[j] + m[j + 1])))
+    out += [FlightCondition(3000.0, 0.5, -15.0), FlightCondition(7500.0, 0.65, 15.0),
+            FlightCondition(10500.0, 0.7, 0.0), FlightCondition(1500.0, 0.3, 15.0)]
+    return out
 
 
 def main():
-    """Print the corrected SLS EME's steady error at every envelope condition."""
+    """Print the error table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--theta-exponent", type=float, default=0.5)
+    parser.add_argument("--set", choices=("envelope", "between", "climb"), default="between")
+    parser.add_argument("--paths", default="path12,path3",
+                        help="comma-separated standard paths ('' for steady only)")
+    parser.add_argument("--models", default="corrected,family")
     args = parser.parse_args()
-    model = EMEModel.load(models_dir() / "identified" / "ncl_wf_an.json")
     engine = load_turbofan()
-    conditions, _ = flight_grid(5, 5)
-    wf = np.linspace(*PAPER_INPUT_RANGES["W_f"], 10)
-    an = np.linspace(*PAPER_INPUT_RANGES["A_n"], 10)
-    # EME steady outputs at each corrected input (independent of the condition)
-    eme = {}
-    for w in wf:
-        for a in an:
-            u_n = np.array([model.to_norm("W_f", w), model.to_norm("A_n", a)])
-            x_n = model.steady_state(u_n)
-            y_n = np.asarray(model.output(x_n, u_n), dtype=float)
-            eme[(w, a)] = {name: model.to_phys(name, y_n[k])
-                           for k, name in enumerate(model.outputs)}
-    t0 = time.perf_counter()
-    print(f"{'H [m]':>7} {'Ma':>6} {'theta':>6} {'delta':>6} " + " ".join(
-        f"{'max ' + n:>10}" for n in model.outputs) + f" {'max all':>8} {'rms all':>8}")
-    worst = 0.0
+    d = models_dir() / "envelope"
+    models = {}
+    if "corrected" in args.models:
+        sls = EMEModel.load(d / "ncl_wf_an_corrected.json")
+        models["corrected SLS"] = ((lambda *c: sls), sls.simulate)
+    if "family" in args.models:
+        fam = EMEFamily.load(d / "ncl_wf_an_family.json")
+        models["family"] = (fam.model_at, fam.simulate)
+    if args.set == "climb":
+        return climb(engine, models)
+    conditions = flight_grid(5, 5)[0] if args.set == "envelope" else between_conditions()
+    paths = [p for p in args.paths.split(",") if p]
+    t0 = time.process_time()
+    worst = {k: {"steady": 0.0, **{p: 0.0 for p in paths}} for k in models}
+    print(f"{'model':>14} {'H [m]':>7} {'Ma':>6} {'dT':>5} {'T_s':>7} {'steady max':>10} "
+          + " ".join(f"{p:>8}" for p in paths))
     for fc in conditions:
-        engine.set_flight_condition(fc)
-        theta, delta = engine._correction
-        factor = delta * theta ** args.theta_exponent
-        errs = {n: [] for n in model.outputs}
-        for w in wf:
-            for a in an:
-                op = engine.steady_state(float(w * factor), float(a))
-                ncl = {"n_HC": op["n_HC"] / math.sqrt(theta),
-                       "n_LC": op["n_LC"] / math.sqrt(theta), "EPR": op["EPR"]}
-                for n in model.outputs:
-                    errs[n].append(abs(eme[(w, a)][n] - ncl[n]) / engine.scaling.span(n))
-        all_errs = np.concatenate([errs[n] for n in model.outputs])
-        worst = max(worst, float(np.max(all_errs)))
-        print(f"{fc.H:7.0f} {fc.Ma:6.3f} {theta:6.3f} {delta:6.3f} " + " ".join(
-            f"{max(errs[n]):10.4f}" for n in model.outputs)
-            + f" {np.max(all_errs):8.4f} {math.sqrt(np.mean(all_errs ** 2)):8.4f}")
+        for label, (model_at, simulate) in models.items():
+            st = F.steady_errors(engine, fc, model_at)["max"]
+            worst[label]["steady"] = max(worst[label]["steady"], st)
+            row = []
+            for p in paths:
+                r = F.path_errors(engine, fc, simulate, p)["max"]
+                worst[label][p] = max(worst[label][p], r)
+                row.append(r)
+            print(f"{label:>14} {fc.H:7.0f} {fc.Ma:6.3f} {fc.dT_ISA:5.1f} {fc.T_s_K:7.2f} "
+                  f"{st:10.4f} " + " ".join(f"{r:8.4f}" for r in row), flush=True)
+    for label, w in worst.items():
+        print(f"worst {label}: " + ", ".join(f"{k} {v:.4f}" for k, v in w.items()))
+    print(f"CPU {time.process_time() - t0:.1f} s")
+
+
+def climb_profile(duration_s=300.0, dt_s=0.05):
+    """The climb of the envelope report: H 0 -> 10 km, Ma 0.2 -> 0.8, a throttle schedule
+    (corrected fuel flow steps and ramps, nozzle area moves), as a physical input table."""
+    from eme_cosim.data.flight import similarity, isa
+    from eme_cosim.data.table import Table
+    t = np.arange(0.0, duration_s + 1e-9, dt_s)
+    s = t / duration_s
+    h = 10000.0 * s
+    ma = 0.2 + 0.6 * s
+    # corrected fuel flow [kg/s] (SLS-equivalent): take-off, climb-power steps, a chop and back
+    wfc = np.interp(t, [0, 20, 21, 100, 101, 180, 181, 230, 232, 300],
+                    [2.3, 2.3, 2.0, 2.0, 2.2, 2.2, 1.7, 1.7, 2.1, 2.1])
+    an = np.interp(t, [0, 60, 62, 150, 152, 300], [0.30, 0.30, 0.285, 0.285, 0.31, 0.31])
+    fac = np.array([th ** 0.5 * de for th, de in (similarity(a, b) for a, b in zip(h, ma))])
+    return Table(time=t, W_f=wfc * fac, A_n=an, H=h, Ma=ma, dT_ISA=np.zeros_like(t))
+
+
+def ncl_climb(engine, table):
+    """The NCL's response to a climb table (flight condition set at every row)."""
+    from eme_cosim.data.table import Table
+    rows = {n: [] for n in ("n_HC", "n_LC", "EPR")}
+    sim = None
+    for k in range(len(table["time"])):
+        fc = {"H": float(table["H"][k]), "Ma": float(table["Ma"][k]),
+              "dT_ISA": float(table["dT_ISA"][k])}
+        w, a = float(table["W_f"][k]), float(table["A_n"][k])
+        if sim is None:
+            engine.set_flight_condition(fc)
+            sim = engine.transient(w, a)
+        else:
+            sim.set_flight_condition(fc)
+        out = sim.outputs
+        for n in rows:
+            rows[n].append(out[n])
+        if k + 1 < len(table["time"]):
+            sim.step(w, a, float(table["time"][k + 1] - table["time"][k]))
     engine.set_flight_condition(None)
-    print(f"worst normalised steady error over the envelope: {worst:.4f} "
-          f"({time.perf_counter() - t0:.1f} s)")
+    return Table((n, np.array(v)) for n, v in rows.items())
+
+
+def climb(engine, models):
+    """Print the climb RMSE of each model."""
+    from eme_cosim.eme.corrected import flight_ratios
+    table = climb_profile()
+    t0 = time.process_time()
+    ncl = ncl_climb(engine, table)
+    print(f"NCL climb: CPU {time.process_time() - t0:.1f} s")
+    theta, _ = flight_ratios(table)
+    for label, (_, simulate) in models.items():
+        t0 = time.process_time()
+        out = simulate(table)
+        cpu = time.process_time() - t0
+        rm = {}
+        for n in ("n_HC", "n_LC", "EPR"):
+            fac = np.sqrt(theta) if n != "EPR" else 1.0
+            e = (out[n] - ncl[n]) / fac / engine.scaling.span(n)
+            rm[n] = math.sqrt(float(np.mean(e ** 2)))
+        print(f"{label}: climb RMSE " + ", ".join(f"{k} {v:.4f}" for k, v in rm.items())
+              + f" (CPU {cpu:.1f} s)")
 
 
 if __name__ == "__main__":

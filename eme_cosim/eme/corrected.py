@@ -316,8 +316,8 @@ def simulate_corrected(model, table, model_at=None, dt_max_s=None, allow_unstabl
     if bad is not None:
         row, k = bad
         raise OutOfDomainError(
-            f"simulate: row {row + 1} (t={time_s[row]:.6g} s, H={table['H'][row]!r} m, "
-            f"Ma={table['Ma'][row]!r}): corrected " + ranges[k].problem(float(corrected[k][row])))
+            f"simulate: row {row + 1} (t={time_s[row]:.6g} s, H={float(table['H'][row])!r} m, "
+            f"Ma={float(table['Ma'][row])!r}): corrected " + ranges[k].problem(float(corrected[k][row])))
     u = np.column_stack([model.to_norm(n, c) for n, c in zip(model.inputs, corrected)])
     h_max = model.default_dt_max() if dt_max_s is None else float(dt_max_s)
     tscale = corr.time_factor(theta, delta)

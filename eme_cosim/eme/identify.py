@@ -87,6 +87,8 @@ def _check_varies(columns, names, source, why):
 
 
 def _scaling(kind, steady, names):
+    if isinstance(kind, Normalisation):
+        return kind     # a given normalisation (the members of an envelope family share one)
     if kind == "none":
         return None
     if kind != "minmax":
@@ -114,7 +116,9 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
         Roles; *outputs* are the outputs besides the states (states are outputs too).
     em_order : int
         Manifold polynomial degree (ignored with *cv_order*, which picks it).
-    scaling : {"minmax", "none"}
+    scaling : {"minmax", "none"} or Normalisation
+        The steady data's ranges, none, or a given normalisation (shared by the members of
+        an envelope family, :mod:`.family`).
     enforce_stability : bool
         Constrain the state rows so A(alpha) is Hurwitz on a dense grid.
     cv_order : bool

@@ -1,0 +1,235 @@
+"""Corrected EME models over the flight envelope: identification at a condition, the envelope
+family, and their errors against the NCL engine.
+
+- :func:`identify_at`: the NCL's steady grid and the standard path ``path12``, both scaled to
+  the flight condition (corrected fuel flow), identified in corrected variables
+  (:func:`eme_cosim.eme.corrected.correct_records`), W_f, A_n scheduling as
+  ``models/identified/ncl_wf_an.json``;
+- :func:`build_family`: :func:`identify_at` at every point of a (T_s, Ma) grid with one shared
+  normalisation (the corrected SLS data's), gathered into an :class:`~eme_cosim.eme.family.EMEFamily`;
+- :func:`steady_errors`, :func:`path_errors`: a corrected model's (or a family's) error at a
+  flight condition, normalised by the SLS output ranges of the engine
+  (``engine.scaling``), in corrected units (so the same physical error weighs the same
+  relative to the engine's own range at that condition).
+"""
+
+import math
+
+import numpy as np
+
+from ..data.flight import FLIGHT_COLUMNS, T0_K, T_TROPOPAUSE_K, LAPSE_K_M, TROPOPAUSE_M
+from ..data.paths import standard_path
+from ..data.scaling import Normalisation, PAPER_INPUT_RANGES
+from ..data.table import Table
+from ..eme.corrected import Correction, correct_records, default_exponents, flight_ratios
+from ..eme.family import EMEFamily
+from ..eme.identify import identify
+from ..engine.ambient import FlightCondition
+from ..engine.grid import steady_grid
+
+#: Variables of the corrected models (as ``models/identified/ncl_wf_an.json``).
+NAMES = ("n_HC", "n_LC", "W_f", "A_n", "EPR")
+OUTPUTS = ("n_HC", "n_LC", "EPR")
+ALPHA = ("W_f", "A_n")
+#: The committed family's grid: T_s from the ISA tropopause (216.65 K, the coldest standard
+#: day) to ISA+30 K at sea level, Ma over the envelope box. Colder corners (200 K at Ma 0) are
+#: refused: path12 there drives the fan off its map (t = 90 s: W_f 0.296 kg/s, A_n 0.3144 m2).
+FAMILY_T_S_K = tuple(float(v) for v in np.linspace(T_TROPOPAUSE_K, T0_K + 30.0, 4))
+FAMILY_MA = tuple(float(v) for v in np.linspace(0.0, 0.8, 4))
+
+
+def condition_for(t_s_k, mach):
+    """A flight condition with static temperature *t_s_k* at Mach *mach*: the standard-day
+    altitude where there is one, else sea level (hot) or 11 km (cold) with an ISA offset.
+    Only T_s and Ma matter to a corrected model (:mod:`eme_cosim.eme.family`).
+
+    Parameters
+    ----------
+    t_s_k : float
+        Static temperature [K].
+    mach : float
+        Flight Mach number.
+
+    Returns
+    -------
+    FlightCondition
+        Not checked against the envelope (a grid corner may lie outside it).
+    """
+    if t_s_k > T0_K:
+        return FlightCondition(0.0, mach, t_s_k - T0_K, envelope=False)
+    if t_s_k < T_TROPOPAUSE_K:
+        return FlightCondition(TROPOPAUSE_M, mach, t_s_k - T_TROPOPAUSE_K, envelope=False)
+    return FlightCondition((T0_K - t_s_k) / LAPSE_K_M, mach, 0.0, envelope=False)
+
+
+def _with_flight(table, fc):
+    n = table.n_rows
+    out = Table((c, table[c]) for c in table)
+    for c, v in fc.as_dict().items():
+        out[c] = np.full(n, v)
+    return out
+
+
+def condition_data(engine, fc, path="path12"):
+    """The NCL's steady grid (10 x 10) and *path* at *fc*, inputs scaled to it, with flight
+    columns (what ``ncl steady`` / ``ncl simulate`` write at that condition).
+
+    Parameters
+    ----------
+    engine : Turbofan
+        Left at SLS afterwards.
+    fc : FlightCondition
+    path : str
+        Standard path name.
+
+    Returns
+    -------
+    tuple of Table
+        ``(steady, dynamic)``.
+    """
+    try:
+        engine.set_flight_condition(fc)
+        steady = _with_flight(steady_grid(engine), fc)
+        inp = standard_path(path, input_ranges=engine.input_ranges(PAPER_INPUT_RANGES))
+        dyn = _with_flight(engine.simulate(inp["time"], inp["W_f"], inp["A_n"]), fc)
+    finally:
+        engine.set_flight_condition(None)
+    return steady, dyn
+
+
+def identify_at(engine, fc, scaling="minmax", name=None):
+    """A corrected EME model identified from the NCL at *fc* (module docstring).
+
+    Parameters
+    ----------
+    engine : Turbofan
+    fc : FlightCondition
+    scaling : "minmax" or Normalisation
+        The normalisation (a family's members share one).
+    name : str, optional
+
+    Returns
+    -------
+    EMEModel
+    """
+    steady, dyn = condition_data(engine, fc)
+    units = {n: engine.UNITS[n] for n in NAMES}
+    corr, steady_c, dyn_c = correct_records(steady, [dyn], NAMES, units)
+    model = identify(steady_c, dyn_c, alpha=list(ALPHA), states=["n_HC", "n_LC"],
+                     inputs=["W_f", "A_n"], outputs=["EPR"], scaling=scaling, units=units,
+                     name=name or f"ncl_wf_an_corrected_H{fc.H:.0f}_Ma{fc.Ma:.3f}",
+                     provenance={"flight_condition": fc.as_dict(),
+                                 "data": "ncl steady (10 x 10) and path12 scaled to the "
+                                         "flight condition, in corrected variables"})
+    model.correction = corr
+    return model
+
+
+def sls_scaling(engine):
+    """The normalisation of the corrected SLS steady data (= physical SLS minmax)."""
+    steady, _ = condition_data(engine, FlightCondition(), path="path1")
+    return Normalisation.from_data(steady, list(NAMES))
+
+
+def build_family(engine, t_levels=FAMILY_T_S_K, ma_levels=FAMILY_MA, progress=None):
+    """The envelope family identified on the (T_s, Ma) grid.
+
+    Parameters
+    ----------
+    engine : Turbofan
+    t_levels, ma_levels : sequence of float
+        Grid (T_s [K], Ma).
+    progress : callable, optional
+        Called with a text after each member.
+
+    Returns
+    -------
+    EMEFamily
+    """
+    scaling = sls_scaling(engine)
+    members = []
+    for t_s in t_levels:
+        for ma in ma_levels:
+            fc = condition_for(t_s, ma)
+            members.append(identify_at(engine, fc, scaling=scaling,
+                                       name=f"member T_s={t_s:.2f} K Ma={ma:.3f}"))
+            if progress is not None:
+                progress(f"member T_s={t_s:.2f} K, Ma={ma:.3f} ({fc!r})")
+    return EMEFamily({"T_s": list(t_levels), "Ma": list(ma_levels)}, members,
+                     name="ncl_wf_an_family")
+
+
+def _corrected_outputs(table, correction, names=OUTPUTS):
+    theta, delta = flight_ratios(table)
+    return {n: np.asarray(table[n], dtype=float) / correction.factor(n, theta, delta)
+            for n in names}
+
+
+def steady_errors(engine, fc, model_at, wf_levels=10, an_levels=10):
+    """Steady manifold error of a corrected model at *fc* over the scaled input rectangle.
+
+    Parameters
+    ----------
+    engine : Turbofan
+    fc : FlightCondition
+    model_at : callable
+        ``model_at(H, Ma, dT_ISA)`` -> corrected EMEModel (a family's ``model_at``, or
+        ``lambda *c: model`` for one model).
+    wf_levels, an_levels : int
+        Input levels.
+
+    Returns
+    -------
+    dict
+        ``output -> max |error|`` normalised by the SLS range, and ``"max"``, ``"rms"``.
+    """
+    model = model_at(fc.H, fc.Ma, fc.dT_ISA)
+    steady = _with_flight(steady_grid(engine, wf_levels, an_levels, flight=fc), fc)
+    engine.set_flight_condition(None)
+    corr = model.correction
+    theta, delta = flight_ratios(steady)
+    ncl = _corrected_outputs(steady, corr)
+    u_n = np.column_stack([model.to_norm(n, np.asarray(steady[n]) / corr.factor(n, theta, delta))
+                           for n in model.inputs])
+    errs = {n: [] for n in OUTPUTS}
+    for k, u in enumerate(u_n):
+        x = model.steady_state(u)
+        y = np.asarray(model.output(x, u), dtype=float)
+        for j, n in enumerate(model.outputs):
+            errs[n].append(abs(float(model.to_phys(n, y[j])) - ncl[n][k])
+                           / engine.scaling.span(n))
+    out = {n: float(np.max(v)) for n, v in errs.items()}
+    every = np.concatenate([np.asarray(v) for v in errs.values()])
+    out["max"] = float(np.max(every))
+    out["rms"] = float(math.sqrt(np.mean(every ** 2)))
+    return out
+
+
+def path_errors(engine, fc, simulate, path="path12"):
+    """RMSE of a corrected model's response on *path* scaled to *fc*, against the NCL.
+
+    Parameters
+    ----------
+    engine : Turbofan
+    fc : FlightCondition
+    simulate : callable
+        ``simulate(table)`` -> output table (``model.simulate`` or ``family.simulate``).
+    path : str
+        Standard path name.
+
+    Returns
+    -------
+    dict
+        ``output -> RMSE`` normalised by the SLS range (corrected units), and ``"max"``.
+    """
+    _, ncl = condition_data(engine, fc, path)
+    eme = simulate(Table((c, ncl[c]) for c in ("time", "W_f", "A_n") + FLIGHT_COLUMNS))
+    theta, delta = flight_ratios(ncl)
+    corr = Correction(default_exponents(OUTPUTS, engine.UNITS))
+    out = {}
+    for n in OUTPUTS:
+        err = ((np.asarray(eme[n]) - np.asarray(ncl[n])) / corr.factor(n, theta, delta)
+               / engine.scaling.span(n))
+        out[n] = float(math.sqrt(np.mean(err ** 2)))
+    out["max"] = max(out[n] for n in OUTPUTS)
+    return out
