@@ -90,6 +90,8 @@ class NclSlave(Fmi2Slave):
         for name in self._ranges:
             self._ranges[name] = self._engine.scaling.ranges[name]
         self._guard = self._rt.InputGuard(self._input_rules())
+        self._guard_flight = None     # the flight condition the guard's rules are for
+        self._follow_flight()
         self._sim = None
         self._values = {v["source"]: 0.0 for v in variables if v["role"] == "output"}
         self._time = 0.0
@@ -102,16 +104,36 @@ class NclSlave(Fmi2Slave):
             self, self._itf, Real, (Fmi2Causality, Fmi2Variability, Fmi2Initial),
             self._getter_for, self._setter_for)
 
-    def _input_rules(self):
-        """Hard limits of the engine model, warning outside the paper's input rectangle."""
-        limits = self._turbofan_module.INPUT_LIMITS
+    def _input_rules(self, flight=None):
+        """Hard limits of the engine model, warning outside the paper's input rectangle, both
+        at *flight* (the fuel flow's scale with delta sqrt(theta): the engine's one rule,
+        ``turbofan.input_limits_at``; default SLS)."""
+        at = self._turbofan_module.input_limits_at
+        limits = at(flight)
+        soft = at(flight, {n: self._engine.scaling.ranges[n] for n in ("W_f", "A_n")})
         rules = []
         for var in self._inputs:
             name = var["source"]
-            low, high = self._engine.scaling.ranges[name]
-            rules.append(self._rt.InputRule(var["name"], var["unit"], *limits[name], low, high,
-                                            physical=True, soft_label="paper's input range"))
+            rules.append(self._rt.InputRule(var["name"], var["unit"], *limits[name],
+                                            *soft[name], physical=True,
+                                            soft_label="paper's input range at the flight "
+                                                       "condition"))
         return rules
+
+    def _follow_flight(self):
+        """Rebuild the input guard for the flight condition now set (kept when that condition
+        is invalid: the step or the initialisation refuses it, naming why)."""
+        key = tuple(self._flight)
+        if key == self._guard_flight:
+            return
+        try:
+            flight = self._flight_condition()
+        except Exception:  # noqa: BLE001 - OutOfDomainError: reported where it is used
+            return
+        warned = self._guard.warned
+        self._guard = self._rt.InputGuard(self._input_rules(flight))
+        self._guard.warned = warned
+        self._guard_flight = key
 
     def _getter_for(self, var):
         role, name, source = var["role"], var["name"], var["source"]
@@ -165,6 +187,7 @@ class NclSlave(Fmi2Slave):
                 # the condition is used: at initialisation and at every step
                 self._flight[k] = value
                 self._dirty = True
+                self._follow_flight()
             return set_flight
         return None
 
@@ -385,6 +408,7 @@ class NclSlave(Fmi2Slave):
                 self._sim.set_state(_from_plain(state["sim"]))
             self._u_raw = list(state["u_raw"])
             self._flight = list(state["flight"])
+            self._follow_flight()
             self._values = dict(state["values"])
             self._dt_max = state["dt_max"]
             self._time = state["time"]

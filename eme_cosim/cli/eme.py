@@ -4,6 +4,7 @@ from ..eme.derivatives import DEFAULT_DEGREE, DEFAULT_WINDOW
 from ..fmu.native_sim import BACKENDS
 from .arguments import (DERIVATIVE_DEGREE, DERIVATIVE_WINDOW, DYNAMIC_DEGREE, EM_ORDER,
                         EME_STEP_S, bounded, check_outputs)
+from .ncl import flight_options
 
 #: Physical units of the turbofan's variables (used when identifying from its CSV files).
 TURBOFAN_UNITS = {"W_f": "kg/s", "A_n": "m2", "n_HC": "rpm", "n_LC": "rpm", "EPR": "1",
@@ -81,8 +82,11 @@ def register(subparsers):
         "simulate", help="simulate an EME model on an input path",
         description="RK4 simulation from the steady state of the first input row; inputs held "
         "between rows. Writes time, inputs and outputs in the data's units.")
-    p.add_argument("--model", required=True, help="model file (JSON)")
-    p.add_argument("--input", required=True, help="input CSV: time, W_f, A_n")
+    p.add_argument("--model", required=True,
+                   help="model file (JSON), or an envelope family file (models/envelope/)")
+    p.add_argument("--input", required=True,
+                   help="input CSV: time, W_f, A_n (and H, Ma, dT_ISA for a corrected model "
+                   "or a family: the flight condition of each row, held to the next)")
     p.add_argument("--out", required=True, help="result CSV")
     bounded(p, "--dt-max", float, *EME_STEP_S, None,
             "largest RK4 step [s] (default 0.01 s as the FMUs, less for a model with "
@@ -97,12 +101,16 @@ def register(subparsers):
         "linearize", help="completed linear models A, B, C, D of an EME model",
         description="Linearization completed by Property 2 (Eq. 6) at the model's steady "
         "points, or at each row of --at (alpha columns, or inputs whose equilibrium is "
-        "found). Matrices in normalised units.")
+        "found). Matrices in normalised units. A corrected model (identify --corrected) or an "
+        "envelope family is linearized at the flight condition of --altitude/--mach/--dt-isa: "
+        "its variables stay corrected and normalised, A and B are per physical second there "
+        "(the corrected-time rates times delta/sqrt(theta)).")
     p.add_argument("--model", required=True, help="model file (JSON)")
     p.add_argument("--at", default=None, help="steady-format CSV of points (default: the "
                    "model's steady grid)")
     p.add_argument("--out", required=True, help="result JSON")
     add_allow_unstable(p)
+    flight_options(p)
     p.set_defaults(handler=run_linearize)
 
     p = subparsers.add_parser(
@@ -240,15 +248,27 @@ def _print_summary(model, elapsed_s, out):
 # --------------------------------------------------------------------------- simulate
 def run_simulate(args):
     """Simulate the model on the input CSV and write the response CSV."""
+    from ..data.flight import FLIGHT_COLUMNS
     from ..data.table import read_table, write_table
-    from ..eme.model import EMEModel
+    from ..eme.family import EMEFamily, load_model_or_family
+    from ..errors import InputDataError
     from ..fmu import native_sim
 
     check_outputs([("--out", args.out)], [("--model", args.model), ("--input", args.input)])
-    model = EMEModel.load(args.model)
-    table = read_table(args.input, required=["time"] + list(model.inputs), time_column="time")
-    result = native_sim.simulate(model, table, backend=args.backend, dt_max_s=args.dt_max,
-                                 allow_unstable=args.allow_unstable)
+    model = load_model_or_family(args.model)
+    flight = isinstance(model, EMEFamily) or model.correction is not None
+    required = ["time"] + list(model.inputs) + (list(FLIGHT_COLUMNS) if flight else [])
+    table = read_table(args.input, required=required, time_column="time")
+    if flight:
+        # corrected models and families convert per row in Python (no compiled loop yet)
+        if args.backend == "native":
+            raise InputDataError(f"--backend native: {args.model} is in corrected variables "
+                                 f"(per-row flight condition); expected --backend python or "
+                                 f"auto")
+        result = model.simulate(table, dt_max_s=args.dt_max, allow_unstable=args.allow_unstable)
+    else:
+        result = native_sim.simulate(model, table, backend=args.backend, dt_max_s=args.dt_max,
+                                     allow_unstable=args.allow_unstable)
     write_table(args.out, result)
 
 
@@ -280,11 +300,25 @@ def run_linearize(args):
     import numpy as np
 
     from ..data.atomic import write_json
-    from ..eme.model import EMEModel
+    from ..data.flight import similarity
+    from ..eme.family import EMEFamily, load_model_or_family
+    from ..engine.ambient import FlightCondition
     from ..errors import InputDataError
 
     check_outputs([("--out", args.out)], [("--model", args.model), ("--at", args.at)])
-    model = EMEModel.load(args.model)
+    model = load_model_or_family(args.model)
+    fc = FlightCondition(args.altitude, args.mach, args.dt_isa)
+    rate = 1.0
+    if isinstance(model, EMEFamily):
+        model.check_usable(allow_unstable=args.allow_unstable)
+        model = model.model_at(fc.H, fc.Ma, fc.dT_ISA)
+    if model.correction is not None:
+        theta, delta = similarity(fc.H, fc.Ma, fc.dT_ISA)
+        rate = 1.0 / model.correction.time_factor(theta, delta)
+    elif not fc.is_sls:
+        raise InputDataError(f"--altitude/--mach/--dt-isa: {args.model} is a physical model "
+                             f"identified at one condition; expected a corrected model or a "
+                             f"family to linearize at {fc!r}")
     model.check_usable(allow_unstable=args.allow_unstable, context="linearize")
     points = _points(model, args.at)
     bad = np.argwhere(~np.isfinite(points))
@@ -296,6 +330,11 @@ def run_linearize(args):
                  f"{', '.join(f'{float(v):.6g}' for v in alpha)})")
         try:
             point = model.linearize(alpha).to_dict()
+            if rate != 1.0:     # corrected time -> physical seconds at the condition
+                point["A"] = (np.asarray(point["A"]) * rate).tolist()
+                point["B"] = (np.asarray(point["B"]) * rate).tolist()
+                point["eigenvalues"] = [[re * rate, im * rate]
+                                        for re, im in point["eigenvalues"]]
         except np.linalg.LinAlgError:   # numpy refuses the eigenvalues of a non-finite A
             raise InputDataError(f"{where}: A is not finite; the model's coefficients give no "
                                  f"finite linear model there") from None
@@ -303,7 +342,8 @@ def run_linearize(args):
         linear.append(point)
     result = {"states": list(model.states), "inputs": list(model.inputs),
               "outputs": list(model.outputs), "alpha_names": list(model.alpha),
-              "units": "normalised", "points": linear}
+              "units": "normalised" + (" corrected" if model.correction is not None else ""),
+              "flight_condition": fc.as_dict(), "points": linear}
     write_json(args.out, result)
 
 

@@ -16,7 +16,7 @@ SIM_COLUMNS = ("time",) + STEADY_COLUMNS
 FLIGHT_COLUMNS = ("H", "Ma", "dT_ISA")
 
 
-def _flight_options(parser):
+def flight_options(parser):
     bounded(parser, "--altitude", float, *ALTITUDE_M, 0.0,
             "geopotential (pressure) altitude H [m] (default 0)", "m")
     bounded(parser, "--mach", float, *MACH, 0.0, "flight Mach number Ma (default 0)")
@@ -40,7 +40,7 @@ def register(subparsers):
     s.add_argument("--out", required=True, help="output CSV file")
     bounded(s, "--wf-levels", int, *GRID_LEVELS, 10, "number of W_f levels (default 10)")
     bounded(s, "--an-levels", int, *GRID_LEVELS, 10, "number of A_n levels (default 10)")
-    _flight_options(s)
+    flight_options(s)
     s.add_argument("--models-dir", default=None, help="models folder (default: built-in)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     add_scheduler_arguments(s, default=None)   # issue 12: the grid on the batch machinery
@@ -54,7 +54,7 @@ def register(subparsers):
     bounded(m, "--dt", float, *NCL_STEP_S, 0.01, "largest internal step [s] (0.01)", "s")
     m.add_argument("--interp", choices=("zoh", "linear"), default="zoh",
                    help="inputs held between rows (zoh, default) or interpolated (linear)")
-    _flight_options(m)
+    flight_options(m)
     m.add_argument("--models-dir", default=None, help="models folder (default: built-in)")
     m.add_argument("--quiet", action="store_true", help="no progress bar")
     m.set_defaults(handler=run_simulate)
@@ -65,7 +65,7 @@ def register(subparsers):
                         "its H, Ma, dT_ISA columns, if any, must match the flight options).")
     li.add_argument("--at", required=True, help="CSV with columns W_f, A_n")
     li.add_argument("--out", required=True, help="output JSON file")
-    _flight_options(li)
+    flight_options(li)
     li.add_argument("--models-dir", default=None, help="models folder (default: built-in)")
     li.add_argument("--quiet", action="store_true", help="no progress bar")
     li.set_defaults(handler=run_linearize)

@@ -39,9 +39,11 @@ import numpy as np
 from ..data.atomic import write_text
 from ..data.flight import FLIGHT_COLUMNS, atmosphere_problem, isa
 from ..data.names import shown
-from ..errors import ModelFileError, OutOfDomainError
+from ..errors import InputDataError, ModelFileError, OutOfDomainError
 from . import integrate
 from .corrected import simulate_corrected
+from .model_file import MAX_FILE_BYTES as MODEL_FILE_BYTES
+from .model_file import file_error, model_from_dict, model_to_dict, read_json_document
 
 FORMAT = "eme-cosim-family"
 FORMAT_VERSION = 1
@@ -300,7 +302,6 @@ class EMEFamily:
         self.check_usable(allow_unstable=allow_unstable)
         missing = [c for c in FLIGHT_COLUMNS if c not in table]
         if missing:
-            from ..errors import InputDataError
             raise InputDataError(f"simulate: envelope family {self.name} needs the flight "
                                  f"columns {', '.join(FLIGHT_COLUMNS)}; missing "
                                  f"{', '.join(missing)}")
@@ -317,7 +318,6 @@ class EMEFamily:
     # ------------------------------------------------------------------ files
     def to_dict(self):
         """JSON-ready dict (module docstring)."""
-        from .model_file import model_to_dict
         return {"format": FORMAT, "format_version": FORMAT_VERSION, "name": self.name,
                 "coordinates": list(COORDINATES), "interpolation": "bilinear",
                 "grid": {"T_s": self.t_levels.tolist(), "Ma": self.ma_levels.tolist()},
@@ -341,20 +341,21 @@ class EMEFamily:
         ----------
         path : path-like
         """
-        try:
-            with open(path, "rb") as handle:
-                raw = handle.read(MAX_FILE_BYTES + 1)
-        except OSError as exc:
-            raise ModelFileError(f"{path}: cannot read the family file: {exc.strerror}") from None
-        if len(raw) > MAX_FILE_BYTES:
-            raise ModelFileError(f"{path}: larger than {MAX_FILE_BYTES} bytes; expected an "
-                                 f"envelope family file")
-        try:
-            data = json.loads(raw.decode("utf-8"))
-        except (UnicodeDecodeError, ValueError) as exc:
-            raise ModelFileError(f"{path}: not a JSON family file: {shown(str(exc), 120)}") \
-                from None
+        data = read_json_document(path, MAX_FILE_BYTES, "an eme-cosim envelope family file")
         return family_from_dict(data, str(path))
+
+
+def load_model_or_family(path):
+    """An :class:`EMEModel` or an :class:`EMEFamily`, by the file's ``format`` field.
+
+    Parameters
+    ----------
+    path : path-like
+    """
+    data = read_json_document(path, max(MAX_FILE_BYTES, MODEL_FILE_BYTES))
+    if isinstance(data, dict) and data.get("format") == FORMAT:
+        return family_from_dict(data, str(path))
+    return model_from_dict(data, source=str(path))
 
 
 def grid_problems(grid):
@@ -395,7 +396,6 @@ def family_from_dict(data, source="family"):
     source : str
         Name for messages.
     """
-    from .model_file import model_from_dict
     if not isinstance(data, dict):
         raise _error([f"top level is {type(data).__name__}; expected an object"], source)
     problems = []
@@ -425,8 +425,8 @@ def family_from_dict(data, source="family"):
             try:
                 members.append(model_from_dict(m, f"members[{k}]"))
             except ModelFileError as exc:
-                problems.extend(getattr(exc, "problems", [str(exc)]) if
-                                getattr(exc, "problems", None) else [str(exc)])
+                problems.extend(f"members[{k}]: {p}"
+                                for p in (getattr(exc, "problems", None) or [str(exc)]))
     if problems:
         raise _error(problems, source)
     try:
@@ -437,7 +437,4 @@ def family_from_dict(data, source="family"):
 
 
 def _error(problems, source):
-    exc = ModelFileError(f"{source}: " + "; ".join(problems[:8])
-                         + (f"; and {len(problems) - 8} more" if len(problems) > 8 else ""))
-    exc.problems = list(problems)
-    return exc
+    return file_error(problems, source)

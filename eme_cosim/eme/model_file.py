@@ -136,17 +136,35 @@ def load_model(path):
         If the file is not JSON or any field is missing, mistyped or inconsistent; the
         message (and ``problems``) names every bad field.
     """
+    return model_from_dict(read_json_document(path), source=str(path))
+
+
+def read_json_document(path, max_bytes=MAX_FILE_BYTES, what="an eme-cosim model file"):
+    """The parsed JSON of a model (or family) file, refusing what is not a JSON document.
+
+    Parameters
+    ----------
+    path : str or path-like
+    max_bytes : int
+        Largest file read.
+    what : str
+        What the file should be, for messages.
+
+    Raises
+    ------
+    ModelFileError
+        Too large, not UTF-8, not JSON (naming line and column).
+    """
     path = str(path)
     with open(path, "rb") as handle:
-        raw = handle.read(MAX_FILE_BYTES + 1)
-    if len(raw) > MAX_FILE_BYTES:
-        raise ModelFileError(f"{path}: larger than {MAX_FILE_BYTES} bytes; expected an "
-                             f"eme-cosim model file (JSON)")
+        raw = handle.read(max_bytes + 1)
+    if len(raw) > max_bytes:
+        raise ModelFileError(f"{path}: larger than {max_bytes} bytes; expected {what} (JSON)")
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise ModelFileError(f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset "
-                             f"{exc.start}); expected an eme-cosim model file (JSON)") from None
+                             f"{exc.start}); expected {what} (JSON)") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -155,7 +173,7 @@ def load_model(path):
     except (ValueError, RecursionError) as exc:   # 5000-digit integers, nesting 1e5 deep
         raise ModelFileError(f"{path}: not a usable JSON document "
                              f"({shown(str(exc), 80)})") from None
-    return model_from_dict(data, source=path)
+    return data
 
 
 def size_problems(n_states, n_inputs, n_outputs, em_order):
@@ -267,7 +285,7 @@ def model_from_dict(data, source="model"):
         correction, bad = Correction.from_dict(data["correction"], variables)
         problems.extend(bad)
     if problems:
-        raise _error(problems, source)
+        raise file_error(problems, source)
     expected_units = set(data["states"]) | set(data["inputs"]) | set(data["outputs"])
     missing_units = sorted(expected_units - set(units))
     if missing_units:
@@ -293,7 +311,7 @@ def model_from_dict(data, source="model"):
         problems.extend(getattr(exc, "problems", [str(exc)]))
         model = None
     if problems:
-        raise _error(problems, source)
+        raise file_error(problems, source)
     return model
 
 
@@ -354,7 +372,7 @@ def _name_problems(data):
 MAX_PROBLEM_CHARS = 400
 
 
-def _error(problems, source):
+def file_error(problems, source):
     """The :class:`ModelFileError` of *problems*: a bounded message, the full list in
     ``problems``."""
     err = model_file_error(_short(problems), source)

@@ -68,6 +68,56 @@ _MAX_STEP = (0.25, 0.25, 0.08, 0.08, 0.05, 0.05)
 INPUT_LIMITS = {"W_f": (0.3, 4.0), "A_n": (0.10, 0.60)}
 
 
+def input_limits_at(flight=None, ranges=None):
+    """Input limits (or *ranges*) at a flight condition: the fuel flow's scale with the
+    corrected fuel-flow factor ``delta sqrt(theta)`` (:func:`eme_cosim.data.flight.similarity`),
+    the nozzle area's do not (geometry). The one rule of the engine (``check_inputs``), the
+    NCL FMU slave's input guard and its modelDescription bounds (:func:`input_limits_bounds`).
+
+    Parameters
+    ----------
+    flight : FlightCondition, optional
+        Default SLS (then the limits as they are).
+    ranges : mapping, optional
+        ``{"W_f": (lo, hi), "A_n": (lo, hi)}`` at SLS (default :data:`INPUT_LIMITS`).
+
+    Returns
+    -------
+    dict
+    """
+    ranges = dict(INPUT_LIMITS if ranges is None else ranges)
+    if flight is None:
+        return ranges
+    theta, delta = similarity(flight.H, flight.Ma, flight.dT_ISA)
+    f = delta * math.sqrt(theta)
+    ranges["W_f"] = (ranges["W_f"][0] * f, ranges["W_f"][1] * f)
+    return ranges
+
+
+def input_limits_bounds():
+    """The widest physical input limits over the flight envelope (the FMU's ``min``/``max``;
+    the limits at the condition of a step are :func:`input_limits_at`).
+
+    ``delta sqrt(theta)`` falls with altitude, rises with Mach and with dT_ISA; its extremes
+    lie on the envelope's boundary, which is sampled every 100 m (H) at its Mach lines and
+    the dT_ISA extremes (the cold one cut at the 200 K gas limit).
+    """
+    from .ambient import ENVELOPE, FlightCondition, mach_limits
+    lo_h, hi_h = ENVELOPE["H_m"]
+    lo_t, hi_t = ENVELOPE["dT_ISA_K"]
+    factors = []
+    for h in [lo_h + k * 100.0 for k in range(int((hi_h - lo_h) / 100.0) + 1)]:
+        t_std = FlightCondition(h, mach_limits(h)[0], 0.0).T_s_K
+        for ma in mach_limits(h):
+            for dt in (max(lo_t, thermo.T_MIN_K - t_std), hi_t):
+                theta, delta = similarity(h, ma, dt)
+                factors.append(delta * math.sqrt(theta))
+    f_lo, f_hi = min(factors), max(factors)
+    out = dict(INPUT_LIMITS)
+    out["W_f"] = (INPUT_LIMITS["W_f"][0] * f_lo, INPUT_LIMITS["W_f"][1] * f_hi)
+    return out
+
+
 @dataclass(slots=True)
 class CycleState:
     """One evaluation of the flowsheet, keyed by SAE ARP755 station.
@@ -631,16 +681,15 @@ class Turbofan:
             Nozzle area [m²].
         """
         factor = {"W_f": self.corrected_fuel_factor(), "A_n": 1.0}
+        limits = input_limits_at(self.flight)
         for name, value in (("W_f", w_f), ("A_n", a_n)):
             try:
                 v = float(value)
             except (TypeError, ValueError):
                 raise OutOfDomainError(f"input {name} is {value!r}; expected a number "
                                        f"[{UNITS[name]}]") from None
-            lo, hi = INPUT_LIMITS[name]
-            if factor[name] != 1.0:
-                # the limits hold for the corrected value; name the physical ones here
-                lo, hi = lo * factor[name], hi * factor[name]
+            # the limits hold for the corrected value; the physical ones are named here
+            lo, hi = limits[name]
             if not math.isfinite(v) or not lo <= v <= hi:
                 paper = PAPER_INPUT_RANGES[name]
                 where = ""

@@ -402,8 +402,9 @@ def ncl_interface(outputs, units, scaling, dt_max_s, model_identifier,
     stop_time_s, step_size_s : float
         DefaultExperiment stop time and communication step [s].
     input_limits : mapping, optional
-        ``{input: (low, high)}`` the engine accepts (``engine.turbofan.INPUT_LIMITS``):
-        the inputs' ``min``/``max``.
+        ``{input: (low, high)}`` the engine accepts anywhere in the envelope
+        (``engine.turbofan.input_limits_bounds``): the inputs' ``min``/``max``; the slave
+        checks the limits at the current flight condition (``input_limits_at``).
     flight_limits : mapping, optional
         ``{"H": (m, m), "Ma": (lo, hi), "dT_ISA": (K, K)}``: the envelope box
         (``engine.ambient.ENVELOPE``), the flight variables' ``min``/``max``; without it the

@@ -132,7 +132,7 @@ def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None, flight_inputs=False):
     from ..data.locations import models_dir as default_models_dir
     from ..engine import load_turbofan
     from ..engine.ambient import ENVELOPE
-    from ..engine.turbofan import INPUT_LIMITS
+    from ..engine.turbofan import input_limits_bounds
 
     models_dir = pathlib.Path(models_dir) if models_dir is not None else default_models_dir()
     engine = load_turbofan(models_dir=models_dir)
@@ -152,7 +152,7 @@ def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None, flight_inputs=False):
     tag = content[:10]
     flight_limits = {"H": ENVELOPE["H_m"], "Ma": ENVELOPE["Ma"], "dT_ISA": ENVELOPE["dT_ISA_K"]}
     interface = ncl_interface(engine.OUTPUTS, engine.UNITS, engine.scaling, dt_s,
-                              f"NCL_turbofan_{tag}", input_limits=INPUT_LIMITS,
+                              f"NCL_turbofan_{tag}", input_limits=input_limits_bounds(),
                               flight_limits=flight_limits, flight_inputs=flight_inputs)
     return _build(script, f"ncl_slave_{tag}", f"emecosim_ncl_{tag}", files, dict(data),
                   interface, content, out_path, {"models_dir": "models"}, needs_scipy=True)

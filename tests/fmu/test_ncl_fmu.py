@@ -196,9 +196,43 @@ def test_ncl_fmu_at_a_flight_condition_equals_engine_simulate(ncl_fmu):
     got = _fmu_run_at(ncl_fmu.path, FLIGHT, w_f, a_n, n)
     moved = time >= 0.1 - 1e-9
     for j, name in enumerate(["n_HC", "n_LC", "EPR", "F_n", "T_t4"]):
-        assert np.array_equal(got[moved, j], expected[name][moved]), name
+        # Bit-equal at 9 km / Ma 0.7 / ISA and in the climb test below; at this ISA+5 K
+        # condition (since the corrected fuel-flow factor became the perfect-gas similarity
+        # rule, data.flight) the start is bit-equal but the transient after the input change
+        # drifts apart by up to 1.03e-12 relative (9.2e-9 rpm n_LC): the FMU solves the match
+        # at the new inputs when they are read before the step, the in-process run does not,
+        # so the two Broyden warm starts differ and both land within the solver tolerance.
+        scale = np.max(np.abs(expected[name][moved]))
+        assert np.max(np.abs(got[moved, j] - expected[name][moved])) <= 1e-11 * scale, name
     # and it is not the SLS engine
     assert got[-1, 3] < 0.5 * load_turbofan().steady_state(2.2, 0.29)["F_n"]
+
+
+def test_ncl_fmu_input_guard_follows_the_flight_condition(ncl_fmu):
+    """At 12 km, Ma 0.5 the paper's rectangle is W_f 0.33..0.50 kg/s physical (corrected
+    1.59..2.39 kg/s); the low SLS limit 0.3 kg/s is a corrected 1.44 kg/s: the FMU accepts
+    0.25 kg/s there (corrected 1.20, inside the engine's limits) as the engine does, and
+    refuses 1.0 kg/s (corrected 4.8 > 4.0 kg/s), naming the limits at the condition."""
+    from eme_cosim.cosim.runner import FmuRunner, StepRejected
+    flight = {"H": 12000.0, "Ma": 0.5}
+    eng = load_turbofan()
+    eng.set_flight_condition(flight)
+    assert 0.2 < eng.corrected_fuel_factor() < 0.21
+    v = ncl_fmu.interface.by_name("W_f")
+    assert v.min < 0.25 and v.max > 4.0     # the widest limits over the envelope
+    n = 30
+    time = np.arange(n) * 0.01
+    w_f = np.where(time < 0.1, 0.30, 0.25)
+    got = _fmu_run_at(ncl_fmu.path, flight, w_f, np.full(n, 0.29), n)
+    expected = eng.simulate(time, w_f, np.full(n, 0.29), dt_max_s=0.01)
+    assert np.array_equal(got[:, 0], expected["n_HC"])
+    with FmuRunner(ncl_fmu.path, logging_on=True) as runner:
+        runner.initialize({"W_f": 0.3, "A_n": 0.29, **flight})
+        runner.set({"W_f": 1.0})
+        with pytest.raises(StepRejected) as info:
+            runner.step(0.0, 0.01)
+        text = " ".join(m for _, m in info.value.messages)
+        assert "W_f" in text and "0.804" in text, text
 
 
 @pytest.mark.parametrize("flight, word", [

@@ -1,0 +1,156 @@
+"""Envelope family: the file format and its validation, bilinear interpolation of the
+coefficients, simulation with flight columns, the committed family's provenance."""
+
+import importlib.util
+import json
+import math
+import pathlib
+
+import numpy as np
+import pytest
+
+from eme_cosim.data.flight import isa, similarity
+from eme_cosim.data.table import Table
+from eme_cosim.eme.family import EMEFamily, family_from_dict, load_model_or_family
+from eme_cosim.eme.model_file import model_from_dict, model_to_dict
+from eme_cosim.errors import InputDataError, ModelFileError, OutOfDomainError
+
+from test_corrected import corrected_copy  # noqa: E402  (tests/eme is on sys.path)
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+FAMILY = ROOT / "models" / "envelope" / "ncl_wf_an_family.json"
+CORRECTED = ROOT / "models" / "envelope" / "ncl_wf_an_corrected.json"
+GRID = {"T_s": [220.0, 260.0, 300.0], "Ma": [0.0, 0.8]}
+
+
+def _member(scale):
+    """The corrected SLS model with its dynamic coefficients and manifold offsets changed
+    by *scale* (a distinct but usable member)."""
+    data = model_to_dict(corrected_copy())
+    data["dynamic_coefficients"] = {k: v * scale for k, v in data["dynamic_coefficients"].items()}
+    for var in data["em_coefficients"].values():
+        first = next(iter(var))
+        var[first] += 0.01 * (scale - 1.0)
+    return model_from_dict(data)
+
+
+@pytest.fixture(scope="module")
+def family():
+    scales = [1.0, 1.1, 0.9, 1.2, 1.05, 0.95]
+    return EMEFamily(GRID, [_member(s) for s in scales], name="synthetic")
+
+
+def test_grid_points_are_the_members_and_midpoints_the_average(family):
+    # T_s = 260 K is the standard day at (288.15 - 260) / 0.0065 m
+    h = (288.15 - 260.0) / 0.0065
+    at = family.model_at(h, 0.8, 0.0)
+    member = family.members[1 * 2 + 1]
+    assert np.array_equal(at._P, member._P) and np.array_equal(at._Kg, member._Kg)
+    # midpoint of the cell T_s 220..260, Ma 0..0.8: ISA+10 K at the altitude of 230 K
+    mid = family.model_at((288.15 - 230.0) / 0.0065, 0.4, 10.0)
+    assert isa((288.15 - 230.0) / 0.0065, 10.0)[0] == pytest.approx(240.0, abs=1e-9)
+    expect = sum(family.members[k]._Kg for k in (0, 1, 2, 3)) / 4.0
+    assert np.max(np.abs(mid._Kg - expect)) < 1e-14
+    expect = sum(family.members[k]._P for k in (0, 1, 2, 3)) / 4.0
+    assert np.max(np.abs(mid._P - expect)) < 1e-14
+    # named coefficients of the blend are the blend of the named coefficients
+    em, dyn = family.named_coefficients(mid)
+    name = "k_a11"
+    assert dyn[name] == pytest.approx(np.mean([family.members[k].dynamic_coefficients[name]
+                                               for k in (0, 1, 2, 3)]), rel=1e-13)
+    assert set(em) == set(family.members[0].em_coefficients)
+
+
+def test_outside_the_grid_is_refused(family):
+    with pytest.raises(OutOfDomainError, match=r"static temperature of 216.65 K; expected "
+                                               r"220..300 K"):
+        family.model_at(11000.0, 0.5, 0.0)
+    with pytest.raises(OutOfDomainError, match="H is 25000.0 m"):
+        family.model_at(25000.0, 0.5, 0.0)
+
+
+def test_simulate_at_a_grid_condition_equals_the_member(family):
+    h = (288.15 - 260.0) / 0.0065
+    t = np.arange(0.0, 20.0001, 0.05)
+    n = len(t)
+    theta, delta = similarity(h, 0.0)
+    wf = np.where(t < 5.0, 1.7, 2.2) * delta * math.sqrt(theta)
+    table = Table(time=t, W_f=wf, A_n=np.full(n, 0.3), H=np.full(n, h), Ma=np.zeros(n),
+                  dT_ISA=np.zeros(n))
+    a = family.simulate(table)
+    b = family.members[2].simulate(table)
+    for name in ("n_HC", "n_LC", "EPR"):
+        assert np.max(np.abs(a[name] - b[name])) < 1e-9 * np.max(np.abs(b[name])), name
+    del table["Ma"]
+    with pytest.raises(InputDataError, match="needs the flight columns H, Ma, dT_ISA; "
+                                             "missing Ma"):
+        family.simulate(table)
+
+
+def test_family_file_round_trip_and_validation(family, tmp_path):
+    path = tmp_path / "f.json"
+    family.save(path)
+    back = load_model_or_family(path)
+    assert isinstance(back, EMEFamily)
+    assert np.array_equal(back._Kg, family._Kg)
+    data = json.loads(path.read_text())
+    bad = json.loads(json.dumps(data))
+    bad["grid"]["T_s"] = [300.0, 260.0, 220.0]
+    bad["interpolation"] = "cubic"
+    bad["members"][3]["em_order"] = 3
+    with pytest.raises(ModelFileError) as info:
+        family_from_dict(bad)
+    text = "; ".join(info.value.problems)
+    for words in ("grid.T_s is [300.0, 260.0, 220.0]; expected 2..32 strictly increasing",
+                  "interpolation is 'cubic'", "members[3]: "):
+        assert words in text, words
+    bad = json.loads(json.dumps(data))
+    bad["members"] = bad["members"][:5]
+    with pytest.raises(ModelFileError, match=r"members has 5 models; expected 3 x 2 = 6"):
+        family_from_dict(bad)
+    bad = json.loads(json.dumps(data))
+    physical = model_to_dict(model_from_dict(bad["members"][0]))
+    physical.pop("correction")
+    physical["format_version"] = 2
+    bad["members"][0] = physical
+    with pytest.raises(ModelFileError, match=r"members\[0\] .* is not a corrected model"):
+        family_from_dict(bad)
+    bad = json.loads(json.dumps(data))
+    bad["members"][4]["scaling"]["n_HC"] = [1.0, 2.0]
+    with pytest.raises(ModelFileError, match=r"members\[4\] .* differs from members\[0\]"):
+        family_from_dict(bad)
+
+
+def _generator():
+    spec = importlib.util.spec_from_file_location(
+        "generate_family", ROOT / "models" / "envelope" / "generate_family.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_committed_envelope_models_are_not_stale():
+    """The committed files record the digest of everything that defines them; a change of
+    the engine data, the generator or the correction code without regenerating fails."""
+    digest = _generator().inputs_digest()
+    family = EMEFamily.load(FAMILY)
+    assert family.provenance["inputs_sha256"] == digest, \
+        "run python models/envelope/generate_family.py"
+    assert load_model_or_family(CORRECTED).provenance["inputs_sha256"] == digest
+    assert len(family.members) == 16
+    family.check_usable()
+
+
+@pytest.mark.slow
+def test_one_committed_member_is_reproduced():
+    """Re-identify the member at T_s = 284.32 K, Ma = 0.533 and compare with the file."""
+    from eme_cosim.engine import load_turbofan
+    from eme_cosim.study import family as F
+    family = EMEFamily.load(FAMILY)
+    engine = load_turbofan()
+    i, j = 2, 2
+    fc = F.condition_for(family.t_levels[i], family.ma_levels[j])
+    member = F.identify_at(engine, fc, scaling=family.template.scaling)
+    ref = family.members[i * len(family.ma_levels) + j]
+    assert np.max(np.abs(member._Kg - ref._Kg)) < 1e-9 * np.max(np.abs(ref._Kg))
+    assert np.max(np.abs(member._P - ref._P)) < 1e-9 * np.max(np.abs(ref._P))
