@@ -649,6 +649,25 @@ class Turbofan:
         self._last_parts = self._last_cycle = None
         return flight
 
+    def pycycle_margins(self, op):
+        """pyCycle's stall margins (SMN at constant speed, SMW at constant corrected flow,
+        unscaled maps; :mod:`.components.compressor`) of the fan and the HPC at a steady
+        point, besides our scaled-map ``SM_fan``/``SM_HPC``.
+
+        Parameters
+        ----------
+        op : OperatingPoint
+            A :meth:`steady_state` result (its stations and spool speeds).
+
+        Returns
+        -------
+        dict
+            ``{"fan": {"SMN": %, "SMW": %}, "HPC": {...}}``.
+        """
+        st = op.stations
+        return {"fan": self.fan.pycycle_margins(st["2"], op["n_LC"], st["13"]),
+                "HPC": self.hpc.pycycle_margins(st["25"], op["n_HC"], st["3"])}
+
     def corrected_fuel_factor(self):
         """``delta sqrt(theta)`` of the engine face relative to SLS (1 at SLS): the physical
         fuel flow that corresponds to a corrected (SLS-equivalent) one is ``W_fc`` times it."""

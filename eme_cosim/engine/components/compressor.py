@@ -5,10 +5,20 @@ quantities use the SLS ISA reference (288.15 K, 101325 Pa)::
 
     Nc = N / sqrt(Tt/288.15),   Wc = W sqrt(Tt/288.15) / (Pt/101325)
 
-Surge margin at constant corrected speed (pyCycle's SMN, with the surge line at the map's
-stall R-line)::
+Surge margin at constant corrected speed (the form of pyCycle's SMN, with the surge line at
+the map's stall R-line), computed on the SCALED map (our ``SM_fan``, ``SM_HPC`` outputs)::
 
     SM = ((PR_surge / Wc_surge) / (PR / Wc) - 1) * 100   [%]
+
+pyCycle 4.4 (``pycycle/maps/map_data`` ``StallCalcs``) evaluates its margins on the UNSCALED
+map values ``PRmap``, ``WcMap`` at the operating point's map speed and R-line, and offers two:
+
+    SMN = ((Wc / Wc_stall,N) / (PR / PR_stall,N) - 1) * 100   at constant map speed
+    SMW = (PR_stall,W - PR) / PR * 100                        at constant corrected flow
+
+(the stall point ``W`` found on the stall R-line at the map speed whose ``WcMap`` equals the
+operating point's). :meth:`Compressor.pycycle_margins` computes both; SMN on the unscaled map
+differs from our scaled-map SM because the PR scalar acts on ``PR - 1``, not on PR.
 """
 
 import math
@@ -102,6 +112,51 @@ class Compressor:
         wc_s, pr_s, _, off_s = self.map_point(nc_map, self.map.rline_stall)
         sm = ((pr_s / wc_s) / (pr / wc) - 1.0) * 100.0
         return CompressorResult(out, w * (ht_out - st_in.ht), sm, off or off_s)
+
+    def pycycle_margins(self, st_in, n_rpm, st_out):
+        """pyCycle's stall margins SMN and SMW [%] on the unscaled map (module docstring).
+
+        Parameters
+        ----------
+        st_in, st_out : Station
+            Inlet and outlet of an evaluated point.
+        n_rpm : float
+            Mechanical speed.
+
+        Returns
+        -------
+        dict
+            ``{"SMN": %, "SMW": %}``; SMW is None when no stall-line point of the map has the
+            operating point's corrected flow (the map's speed range does not reach it).
+        """
+        theta = st_in.Tt / T_REF_K
+        sq = math.sqrt(theta)
+        nc_map = n_rpm / sq / self.s_nc
+        wc_map = st_out.W * sq / (st_in.Pt / P_REF_PA) / self.s_wc
+        pr_map = 1.0 + (st_out.Pt / st_in.Pt - 1.0) / self.s_pr
+        rs = self.map.rline_stall
+        (wc_n, _, pr_n), _ = self.map.grid(nc_map, rs)
+        smn = ((wc_map / wc_n) / (pr_map / pr_n) - 1.0) * 100.0
+
+        def gap(nc):
+            return self.map.grid(nc, rs)[0][0] - wc_map
+
+        lo, hi = float(self.map.grid.x[0]), float(self.map.grid.x[-1])
+        g_lo, g_hi = gap(lo), gap(hi)
+        smw = None
+        if g_lo * g_hi <= 0.0:
+            for _ in range(200):    # bisection: the stall-line flow rises with speed
+                mid = 0.5 * (lo + hi)
+                g_mid = gap(mid)
+                if (g_mid <= 0.0) == (g_lo <= 0.0):
+                    lo, g_lo = mid, g_mid
+                else:
+                    hi = mid
+                if hi - lo <= 1e-12 * max(1.0, abs(hi)):
+                    break
+            pr_w = self.map.grid(0.5 * (lo + hi), rs)[0][2]
+            smw = (pr_w - pr_map) / pr_map * 100.0
+        return {"SMN": smn, "SMW": smw}
 
     def surge_margin(self, st_in, n_rpm, st_out):
         """Surge margin [%] (see module docstring) and off-map flag of an evaluated point."""
