@@ -24,7 +24,6 @@ prints a table (and CPU seconds), not a test.
 """
 
 import argparse
-import math
 import time
 
 import numpy as np
@@ -91,63 +90,17 @@ def main():
     print(f"CPU {time.process_time() - t0:.1f} s")
 
 
-def climb_profile(duration_s=300.0, dt_s=0.05):
-    """The climb of the envelope report: H 0 -> 10 km, Ma 0.2 -> 0.8, a throttle schedule
-    (corrected fuel flow steps and ramps, nozzle area moves), as a physical input table."""
-    from eme_cosim.data.flight import similarity, isa
-    from eme_cosim.data.table import Table
-    t = np.arange(0.0, duration_s + 1e-9, dt_s)
-    s = t / duration_s
-    h = 10000.0 * s
-    ma = 0.2 + 0.6 * s
-    # corrected fuel flow [kg/s] (SLS-equivalent): take-off, climb-power steps, a chop and back
-    wfc = np.interp(t, [0, 20, 21, 100, 101, 180, 181, 230, 232, 300],
-                    [2.3, 2.3, 2.0, 2.0, 2.2, 2.2, 1.7, 1.7, 2.1, 2.1])
-    an = np.interp(t, [0, 60, 62, 150, 152, 300], [0.30, 0.30, 0.285, 0.285, 0.31, 0.31])
-    fac = np.array([th ** 0.5 * de for th, de in (similarity(a, b) for a, b in zip(h, ma))])
-    return Table(time=t, W_f=wfc * fac, A_n=an, H=h, Ma=ma, dT_ISA=np.zeros_like(t))
-
-
-def ncl_climb(engine, table):
-    """The NCL's response to a climb table (flight condition set at every row)."""
-    from eme_cosim.data.table import Table
-    rows = {n: [] for n in ("n_HC", "n_LC", "EPR")}
-    sim = None
-    for k in range(len(table["time"])):
-        fc = {"H": float(table["H"][k]), "Ma": float(table["Ma"][k]),
-              "dT_ISA": float(table["dT_ISA"][k])}
-        w, a = float(table["W_f"][k]), float(table["A_n"][k])
-        if sim is None:
-            engine.set_flight_condition(fc)
-            sim = engine.transient(w, a)
-        else:
-            sim.set_flight_condition(fc)
-        out = sim.outputs
-        for n in rows:
-            rows[n].append(out[n])
-        if k + 1 < len(table["time"]):
-            sim.step(w, a, float(table["time"][k + 1] - table["time"][k]))
-    engine.set_flight_condition(None)
-    return Table((n, np.array(v)) for n, v in rows.items())
-
-
 def climb(engine, models):
     """Print the climb RMSE of each model."""
-    from eme_cosim.eme.corrected import flight_ratios
-    table = climb_profile()
+    table = F.climb_profile()
     t0 = time.process_time()
-    ncl = ncl_climb(engine, table)
+    ncl = F.ncl_climb(engine, table)
     print(f"NCL climb: CPU {time.process_time() - t0:.1f} s")
-    theta, _ = flight_ratios(table)
     for label, (_, simulate) in models.items():
         t0 = time.process_time()
         out = simulate(table)
         cpu = time.process_time() - t0
-        rm = {}
-        for n in ("n_HC", "n_LC", "EPR"):
-            fac = np.sqrt(theta) if n != "EPR" else 1.0
-            e = (out[n] - ncl[n]) / fac / engine.scaling.span(n)
-            rm[n] = math.sqrt(float(np.mean(e ** 2)))
+        rm = F.rmse_normalised(engine, table, out, ncl)
         print(f"{label}: climb RMSE " + ", ".join(f"{k} {v:.4f}" for k, v in rm.items())
               + f" (CPU {cpu:.1f} s)")
 

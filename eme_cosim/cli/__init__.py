@@ -18,7 +18,8 @@ from ..errors import EmeCosimError
 from .arguments import OneLineParser, one_line
 
 #: Modules of this package that register subcommands, in the order ``--help`` lists them.
-COMMAND_MODULES = ("ncl", "paths", "eme", "export", "validate", "batch", "demo", "control")
+COMMAND_MODULES = ("ncl", "paths", "eme", "export", "validate", "batch", "demo", "control",
+                   "envelope")
 
 EXIT_USAGE = 2
 

@@ -122,3 +122,129 @@ def write_envelope_report(engine, out_dir, h_levels=5, ma_levels=5, wf_levels=10
         write_json(work / "envelope.json", doc)
         plot_envelope(converged, summary, work / "envelope.png", excluded)
     return doc
+
+
+def write_eme_envelope_report(engine, out_dir, corrected, family, h_levels=5, ma_levels=5,
+                              levels=5, climb_s=300.0, progress=None):
+    """``eme-cosim envelope --out DIR``: how corrected EME models carry over the envelope.
+
+    Writes into a fresh folder (atomically):
+
+    - ``envelope.png``: the envelope and the converged region of the NCL at the grid
+      conditions (as ``ncl envelope``);
+    - ``error_maps.png``: steady manifold max error (normalised by the SLS ranges, corrected
+      units) of the corrected SLS EME and of the envelope family at every grid condition;
+    - ``climb.png`` / ``climb.csv``: a climb (:func:`~eme_cosim.study.family.climb_profile`)
+      run on the NCL (flight condition changed every row) and on the family, side by side;
+    - ``envelope_eme.json``: every number of the plots, the climb RMSEs and the run time.
+
+    Parameters
+    ----------
+    engine : Turbofan
+    out_dir : path-like
+    corrected : EMEModel
+        A corrected model (e.g. ``models/envelope/ncl_wf_an_corrected.json``).
+    family : EMEFamily
+    h_levels, ma_levels : int
+        The envelope grid (as ``ncl envelope``).
+    levels : int
+        Input levels per axis of the steady error (``levels x levels`` points).
+    climb_s : float
+        Climb duration [s].
+    progress : object, optional
+        Progress bar, one update per condition and one per 100 climb rows.
+
+    Returns
+    -------
+    dict
+        The ``envelope_eme.json`` content.
+    """
+    from . import family as F
+
+    t0 = time.perf_counter()
+    conditions, excluded = flight_grid(h_levels, ma_levels)
+    table, summary = envelope_map(engine, conditions, levels, levels)
+    rows = []
+    for fc in conditions:
+        row = {"flight_condition": fc.as_dict()}
+        for label, model_at in (("corrected_sls", lambda *c: corrected),
+                                ("family", family.model_at)):
+            row[label] = F.steady_errors(engine, fc, model_at, levels, levels)
+        rows.append(row)
+        if progress is not None:
+            progress.update(1)
+    climb_in = F.climb_profile(climb_s)
+    ncl = F.ncl_climb(engine, climb_in)
+    eme = family.simulate(climb_in)
+    sls = corrected.simulate(climb_in)
+    climb = {"family": F.rmse_normalised(engine, climb_in, eme, ncl),
+             "corrected_sls": F.rmse_normalised(engine, climb_in, sls, ncl)}
+    doc = {"description": "corrected EME models over the flight envelope vs the NCL "
+                          "(eme-cosim envelope)",
+           "errors": "steady max |EME - NCL| over the scaled input rectangle and climb RMSE, "
+                     "corrected units, normalised by the SLS output ranges",
+           "grid": {"h_levels": h_levels, "ma_levels": ma_levels, "input_levels": levels},
+           "conditions": rows, "excluded_conditions": excluded,
+           "worst_steady": {k: max(r[k]["max"] for r in rows)
+                            for k in ("corrected_sls", "family")},
+           "climb": {"duration_s": climb_s, "rmse": climb},
+           "models": {"corrected_sls": corrected.name, "family": family.name},
+           "seconds": time.perf_counter() - t0}
+    with atomic_dir(out_dir, "envelope") as work:
+        plot_envelope(Table((c, table[c][table["converged"] == 1.0]) for c in ENVELOPE_COLUMNS
+                            if c != "converged"), summary, work / "envelope.png", excluded)
+        _plot_error_maps(rows, work / "error_maps.png")
+        out = Table((c, climb_in[c]) for c in climb_in)
+        for n in F.OUTPUTS:
+            out[f"{n}_ncl"] = ncl[n]
+            out[f"{n}_family"] = eme[n]
+            out[f"{n}_corrected_sls"] = sls[n]
+        write_table(work / "climb.csv", out)
+        _plot_climb(out, work / "climb.png")
+        write_json(work / "envelope_eme.json", doc)
+    return doc
+
+
+def _plot_error_maps(rows, path):
+    fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.2), sharey=True)
+    h = np.linspace(*ENVELOPE["H_m"], 121)
+    lines = np.array([mach_limits(float(v)) for v in h])
+    ma = [r["flight_condition"]["Ma"] for r in rows]
+    hh = [r["flight_condition"]["H"] / 1e3 for r in rows]
+    for ax, key, title in ((axes[0], "corrected_sls", "corrected SLS EME"),
+                           (axes[1], "family", "envelope family")):
+        err = [r[key]["max"] for r in rows]
+        ax.fill_betweenx(h / 1e3, lines[:, 0], lines[:, 1], color="0.92")
+        sc = ax.scatter(ma, hh, c=err, cmap="viridis_r", s=80, edgecolors="k",
+                        norm=matplotlib.colors.LogNorm(vmin=1e-3, vmax=0.3))
+        for x, y, e in zip(ma, hh, err):
+            ax.annotate(f"{e:.3f}", (x, y), textcoords="offset points", xytext=(0, 7),
+                        ha="center", fontsize=6)
+        ax.set_title(f"{title}: worst {max(err):.3f}", fontsize=10)
+        ax.set_xlabel("flight Mach number Ma")
+    axes[0].set_ylabel("altitude H [km]")
+    fig.subplots_adjust(left=0.07, right=0.86, bottom=0.13, top=0.9, wspace=0.08)
+    fig.colorbar(sc, cax=fig.add_axes([0.88, 0.13, 0.02, 0.77]),
+                 label="normalised steady max error (log)")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _plot_climb(table, path):
+    fig, axes = plt.subplots(4, 1, figsize=(9.0, 9.0), sharex=True)
+    t = table["time"]
+    axes[0].plot(t, table["H"] / 1e3, label="H [km]")
+    axes[0].plot(t, table["Ma"] * 10, label="Ma x 10")
+    axes[0].plot(t, table["W_f"], label="W_f [kg/s]")
+    axes[0].legend(fontsize=7)
+    for ax, n in zip(axes[1:], ("n_HC", "n_LC", "EPR")):
+        ax.plot(t, table[f"{n}_ncl"], "k-", lw=1.2, label="NCL")
+        ax.plot(t, table[f"{n}_family"], "r--", lw=1.0, label="family EME")
+        ax.plot(t, table[f"{n}_corrected_sls"], "b:", lw=1.0, label="corrected SLS EME")
+        ax.set_ylabel(n)
+        ax.legend(fontsize=7)
+    axes[-1].set_xlabel("time [s]")
+    axes[0].set_title("climb 0 -> 10 km, Ma 0.2 -> 0.8: NCL vs EME")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

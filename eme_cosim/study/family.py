@@ -17,7 +17,8 @@ import math
 
 import numpy as np
 
-from ..data.flight import FLIGHT_COLUMNS, T0_K, T_TROPOPAUSE_K, LAPSE_K_M, TROPOPAUSE_M
+from ..data.flight import (FLIGHT_COLUMNS, LAPSE_K_M, T0_K, T_TROPOPAUSE_K, TROPOPAUSE_M,
+                           similarity)
 from ..data.paths import standard_path
 from ..data.scaling import Normalisation, PAPER_INPUT_RANGES
 from ..data.table import Table
@@ -224,11 +225,97 @@ def path_errors(engine, fc, simulate, path="path12"):
     """
     _, ncl = condition_data(engine, fc, path)
     eme = simulate(Table((c, ncl[c]) for c in ("time", "W_f", "A_n") + FLIGHT_COLUMNS))
-    theta, delta = flight_ratios(ncl)
+    return rmse_normalised(engine, ncl, eme, ncl)
+
+def climb_profile(duration_s=300.0, dt_s=0.05):
+    """A climb: H 0 -> 10 km and Ma 0.2 -> 0.8 linearly over *duration_s*, ISA, with a
+    throttle schedule in corrected fuel flow (take-off 2.3 kg/s, climb-power steps 2.0 / 2.2,
+    a chop to 1.7 and back to 2.1) and nozzle-area moves (0.30 -> 0.285 -> 0.31 m2); the
+    physical fuel flow is the corrected one times delta sqrt(theta) of each row.
+
+    Parameters
+    ----------
+    duration_s : float
+        Length [s] (the schedule's times scale with it).
+    dt_s : float
+        Row interval [s].
+
+    Returns
+    -------
+    Table
+        ``time, W_f, A_n, H, Ma, dT_ISA``.
+    """
+    t = np.arange(0.0, duration_s + 1e-9, dt_s)
+    s = t / duration_s
+    h = 10000.0 * s
+    ma = 0.2 + 0.6 * s
+    k = duration_s / 300.0
+    wfc = np.interp(t, np.array([0, 20, 21, 100, 101, 180, 181, 230, 232, 300]) * k,
+                    [2.3, 2.3, 2.0, 2.0, 2.2, 2.2, 1.7, 1.7, 2.1, 2.1])
+    an = np.interp(t, np.array([0, 60, 62, 150, 152, 300]) * k,
+                   [0.30, 0.30, 0.285, 0.285, 0.31, 0.31])
+    fac = np.array([th ** 0.5 * de for th, de in (similarity(a, b) for a, b in zip(h, ma))])
+    return Table(time=t, W_f=wfc * fac, A_n=an, H=h, Ma=ma, dT_ISA=np.zeros_like(t))
+
+
+def ncl_climb(engine, table, progress=None):
+    """The NCL's response to a table with flight columns: the transient simulator, its flight
+    condition changed at every row (held over the row, as the FMU with ``--flight-inputs``).
+
+    Parameters
+    ----------
+    engine : Turbofan
+        Left at SLS afterwards.
+    table : mapping
+        ``time, W_f, A_n, H, Ma, dT_ISA``.
+    progress : object, optional
+        Progress bar with ``update(n)`` (one per row).
+
+    Returns
+    -------
+    Table
+        ``n_HC, n_LC, EPR`` per row.
+    """
+    rows = {n: [] for n in OUTPUTS}
+    sim = None
+    try:
+        for k in range(len(table["time"])):
+            fc = {c: float(table[c][k]) for c in FLIGHT_COLUMNS}
+            w, a = float(table["W_f"][k]), float(table["A_n"][k])
+            if sim is None:
+                engine.set_flight_condition(fc)
+                sim = engine.transient(w, a)
+            else:
+                sim.set_flight_condition(fc)
+            out = sim.outputs
+            for n in rows:
+                rows[n].append(out[n])
+            if k + 1 < len(table["time"]):
+                sim.step(w, a, float(table["time"][k + 1] - table["time"][k]))
+            if progress is not None:
+                progress.update(1)
+    finally:
+        engine.set_flight_condition(None)
+    return Table((n, np.array(v)) for n, v in rows.items())
+
+
+def rmse_normalised(engine, table, a, b):
+    """RMSE of outputs *a* vs *b* (tables) in corrected units over the SLS ranges.
+
+    Parameters
+    ----------
+    engine : Turbofan
+        Its ``scaling`` gives the SLS ranges.
+    table : mapping
+        The flight columns of the rows.
+    a, b : mapping
+        Outputs ``n_HC, n_LC, EPR``.
+    """
+    theta, delta = flight_ratios(table)
     corr = Correction(default_exponents(OUTPUTS, engine.UNITS))
     out = {}
     for n in OUTPUTS:
-        err = ((np.asarray(eme[n]) - np.asarray(ncl[n])) / corr.factor(n, theta, delta)
+        err = ((np.asarray(a[n]) - np.asarray(b[n])) / corr.factor(n, theta, delta)
                / engine.scaling.span(n))
         out[n] = float(math.sqrt(np.mean(err ** 2)))
     out["max"] = max(out[n] for n in OUTPUTS)
