@@ -17,6 +17,8 @@ FLIGHT_COLUMNS = ("H", "Ma", "dT_ISA")
 
 
 def flight_options(parser):
+    """Add ``--altitude``, ``--mach`` and ``--dt-isa`` (the envelope box's bounds) to *parser*
+    (every ``ncl`` command, and ``linearize`` of corrected models and families)."""
     bounded(parser, "--altitude", float, *ALTITUDE_M, 0.0,
             "geopotential (pressure) altitude H [m] (default 0)", "m")
     bounded(parser, "--mach", float, *MACH, 0.0, "flight Mach number Ma (default 0)")

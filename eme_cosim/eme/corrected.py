@@ -288,6 +288,7 @@ def simulate_corrected(model, table, model_at=None, dt_max_s=None, allow_unstabl
     Table
         ``time``, the inputs, ``H``, ``Ma``, ``dT_ISA``, then every output (physical).
     """
+    from .model import MAX_SUBSTEPS     # here: model imports this module lazily
     corr = model.correction
     missing = [c for c in ("time",) + tuple(model.inputs) if c not in table]
     if missing:
@@ -321,6 +322,12 @@ def simulate_corrected(model, table, model_at=None, dt_max_s=None, allow_unstabl
     u = np.column_stack([model.to_norm(n, c) for n, c in zip(model.inputs, corrected)])
     h_max = model.default_dt_max() if dt_max_s is None else float(dt_max_s)
     tscale = corr.time_factor(theta, delta)
+    with np.errstate(over="ignore"):    # an infinite count is refused just below
+        total = float(np.sum(np.maximum(1.0, np.ceil(dt / tscale[:-1] / h_max - 1e-9))))
+    if not total <= MAX_SUBSTEPS:
+        raise InputDataError(f"simulate: {total:.3g} RK4 steps of at most {h_max:.3g} s "
+                             f"(corrected time) needed; expected at most {MAX_SUBSTEPS} (use "
+                             f"a larger dt_max or split the path)")
     sfac = np.array([[corr.factor(s, th, de) for s in model.states]
                      for th, de in zip(theta, delta)])
     conds = list(zip(*(np.asarray(table[c], dtype=float).tolist() for c in FLIGHT_COLUMNS)))

@@ -39,9 +39,9 @@ import numpy as np
 from ..data.atomic import write_text
 from ..data.flight import FLIGHT_COLUMNS, atmosphere_problem, isa
 from ..data.names import shown
-from ..errors import InputDataError, ModelFileError, OutOfDomainError
+from ..errors import ModelFileError, OutOfDomainError
 from . import integrate
-from .corrected import simulate_corrected
+from .corrected import flight_ratios, simulate_corrected
 from .model_file import MAX_FILE_BYTES as MODEL_FILE_BYTES
 from .model_file import file_error, model_from_dict, model_to_dict, read_json_document
 
@@ -300,11 +300,8 @@ class EMEFamily:
         Table
         """
         self.check_usable(allow_unstable=allow_unstable)
-        missing = [c for c in FLIGHT_COLUMNS if c not in table]
-        if missing:
-            raise InputDataError(f"simulate: envelope family {self.name} needs the flight "
-                                 f"columns {', '.join(FLIGHT_COLUMNS)}; missing "
-                                 f"{', '.join(missing)}")
+        # the flight columns and the atmosphere (one rule, .corrected), then the grid
+        flight_ratios(table, f"simulate: envelope family {self.name}")
         cols = [np.asarray(table[c], dtype=float) for c in FLIGHT_COLUMNS]
         for k, cond in enumerate(zip(*(c.tolist() for c in cols))):
             problem = self.condition_problem(*cond)

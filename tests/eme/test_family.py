@@ -82,8 +82,9 @@ def test_simulate_at_a_grid_condition_equals_the_member(family):
     for name in ("n_HC", "n_LC", "EPR"):
         assert np.max(np.abs(a[name] - b[name])) < 1e-9 * np.max(np.abs(b[name])), name
     del table["Ma"]
-    with pytest.raises(InputDataError, match="needs the flight columns H, Ma, dT_ISA; "
-                                             "missing Ma"):
+    with pytest.raises(InputDataError, match="envelope family synthetic: a corrected model "
+                                             "needs the flight-condition columns H, Ma, "
+                                             "dT_ISA; missing Ma"):
         family.simulate(table)
 
 
@@ -143,7 +144,12 @@ def test_committed_envelope_models_are_not_stale():
 
 @pytest.mark.slow
 def test_one_committed_member_is_reproduced():
-    """Re-identify the member at T_s = 284.32 K, Ma = 0.533 and compare with the file."""
+    """Re-identify the member at T_s = 284.32 K, Ma = 0.533 and compare with the file.
+
+    Not bit for bit: the generator's engine had solved the other conditions first, and the
+    NCL's steady and transient solves depend on their warm start within the solver tolerance
+    (1e-9 normalised residual); measured 8.1e-9 relative on the dynamic coefficients. A
+    changed identification or engine moves them by orders of magnitude more."""
     from eme_cosim.engine import load_turbofan
     from eme_cosim.study import family as F
     family = EMEFamily.load(FAMILY)
@@ -152,5 +158,5 @@ def test_one_committed_member_is_reproduced():
     fc = F.condition_for(family.t_levels[i], family.ma_levels[j])
     member = F.identify_at(engine, fc, scaling=family.template.scaling)
     ref = family.members[i * len(family.ma_levels) + j]
-    assert np.max(np.abs(member._Kg - ref._Kg)) < 1e-9 * np.max(np.abs(ref._Kg))
-    assert np.max(np.abs(member._P - ref._P)) < 1e-9 * np.max(np.abs(ref._P))
+    assert np.max(np.abs(member._Kg - ref._Kg)) < 1e-7 * np.max(np.abs(ref._Kg))
+    assert np.max(np.abs(member._P - ref._P)) < 1e-7 * np.max(np.abs(ref._P))
