@@ -177,3 +177,13 @@ def test_model_file_round_trip_and_validation(tmp_path):
                   "correction.exponents has 'T_x'", "correction.exponents.n_HC is",
                   "correction.time is 'fast'"):
         assert words in text, words
+
+
+def test_too_many_rk4_steps_are_refused_before_integrating():
+    corr = corrected_copy()
+    t = np.array([0.0, 1e9])
+    table = Table(time=t, W_f=np.full(2, 2.0), A_n=np.full(2, 0.3), H=np.zeros(2),
+                  Ma=np.zeros(2), dT_ISA=np.zeros(2))
+    with pytest.raises(InputDataError, match=r"RK4 steps of at most .* needed; expected at "
+                                             r"most 10000000"):
+        corr.simulate(table)
