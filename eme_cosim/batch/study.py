@@ -6,7 +6,7 @@ the fly, or ``builtin = "ncl"``), its scenarios (``[scenarios.NAME]``, kinds in
 ``values``, a ``range`` or seeded ``random`` draws, applied to a ``target``), the metrics
 per case (``[metrics]``) and the outputs to keep (``[outputs]``). The cases are the
 Cartesian product of the scenarios and every axis, in file order; case ``c000000`` is the
-first. README "Batch studies" documents every key; ``eme-cosim batch --example FILE``
+first. docs/batch.md ("The study file") documents every key; ``eme-cosim batch --example FILE``
 writes a commented example.
 
 :func:`load_study` reads and validates a file and raises one
@@ -29,7 +29,7 @@ from ..errors import ValidationError
 from .scenarios import SCENARIO_KINDS, ScenarioSpec, base_dir_of
 
 TOP_KEYS = {"study", "fmus", "scenarios", "axes", "metrics", "outputs"}
-STUDY_KEYS = {"name", "step", "timeout", "reference"}
+STUDY_KEYS = {"name", "step", "timeout", "reference", "hard_timeout"}
 FMU_KEYS = {"fmu", "model", "native", "dt", "builtin", "linear_outputs"}
 AXIS_KEYS = {"target", "values", "range", "random"}
 RANGE_KEYS = {"start", "stop", "num", "step"}
@@ -51,7 +51,25 @@ MAX_AXIS_VALUES = 100_000
 
 @dataclasses.dataclass(frozen=True)
 class FmuEntry:
-    """One ``[fmus.NAME]`` entry: where the FMU comes from."""
+    """One ``[fmus.NAME]`` entry: where the FMU comes from.
+
+    Attributes
+    ----------
+    name : str
+        The FMU's name (``[fmus.NAME]``).
+    fmu : pathlib.Path or None
+        A ready FMU file.
+    model : pathlib.Path or None
+        An EME model file, exported on the fly.
+    native : bool
+        Export *model* as the native C FMU (else pythonfmu).
+    dt : float
+        The exported FMU's default ``dt_max`` [s].
+    builtin : str or None
+        ``"ncl"``: the NCL FMU, built on the fly.
+    linear_outputs : bool
+        Whether the exported EME FMU has the local linear model outputs.
+    """
 
     name: str
     fmu: pathlib.Path = None
@@ -64,7 +82,18 @@ class FmuEntry:
 
 @dataclasses.dataclass(frozen=True)
 class Axis:
-    """One parameter axis: its name, target and values (Python numbers, in order)."""
+    """One parameter axis: its name, target and values (Python numbers, in order).
+
+    Attributes
+    ----------
+    name : str
+        The axis name (``[axes.NAME]``).
+    target : str
+        What it sets: ``input.noise``, ``input.seed``, ``input.scale.W_f``/``A_n`` or
+        ``FMU.PARAMETER``.
+    values : tuple
+        The values, Python numbers, in order.
+    """
 
     name: str
     target: str
@@ -81,7 +110,7 @@ class Study:
         The study file.
     text : str
         Its content (its digest identifies the study for ``--resume``).
-    name, step_s, timeout_s, reference
+    name, step_s, timeout_s, hard_timeout, reference
         ``[study]`` settings (``reference`` is an FMU name or ``None``).
     fmus : dict
         ``name -> FmuEntry`` in file order.
@@ -101,6 +130,7 @@ class Study:
     name: str
     step_s: float
     timeout_s: float
+    hard_timeout: bool
     reference: str
     fmus: dict
     scenarios: dict
@@ -193,15 +223,28 @@ def load_study(path):
         problems.append(f"[study].timeout is {shown(timeout)}; expected a per-case limit in "
                         f"{TIMEOUT_S[0]:g}..{TIMEOUT_S[1]:g} s")
 
+    hard_timeout = settings.get("hard_timeout", False)
+    if not isinstance(hard_timeout, bool):
+        problems.append(f"[study].hard_timeout is {shown(hard_timeout)}; expected true or false")
     fmus = _fmus(_table(doc, "fmus", problems), base, problems)
     reference = settings.get("reference")
     if reference is not None and reference not in fmus:
         problems.append(f"[study].reference is {shown(reference)}; expected one of the FMUs "
                         f"({', '.join(fmus) or 'none defined'})")
 
-    scenarios = _scenarios(_table(doc, "scenarios", problems), base, problems)
+    raw_scenarios = _table(doc, "scenarios", problems)
+    scenarios = _scenarios(raw_scenarios, base, problems)
     axes = _axes(_table(doc, "axes", problems), fmus, problems)
     metrics = _metrics(_table(doc, "metrics", problems), axes, reference, problems)
+    # by the entries' kind, so a closed-loop entry with other problems still counts
+    closed = [n for n, e in raw_scenarios.items()
+              if isinstance(e, dict) and e.get("kind") == "closed-loop"]
+    for axis in axes:
+        if closed and axis.target.startswith("input."):
+            problems.append(f"[axes.{axis.name}].target {axis.target!r} acts on input tables; "
+                            f"the closed-loop scenario(s) {', '.join(closed)} have none (their "
+                            f"controller sets the inputs); expected FMU.PARAMETER targets "
+                            f"only, or the closed-loop scenarios in a study of their own")
     outputs = _table(doc, "outputs", problems)
     _unknown("[outputs]", outputs, OUTPUTS_KEYS, problems)
     series = outputs.get("series", [])
@@ -221,7 +264,8 @@ def load_study(path):
     if problems:
         raise ValidationError(_headed(path, problems))
     return Study(path=path, text=text, name=name, step_s=float(step),
-                 timeout_s=float(timeout), reference=reference, fmus=fmus,
+                 timeout_s=float(timeout), hard_timeout=hard_timeout, reference=reference,
+                 fmus=fmus,
                  scenarios=scenarios, axes=axes, metrics=metrics, series=series)
 
 
