@@ -353,7 +353,15 @@ MAX_PROBLEM_CHARS = 400
 
 def file_error(problems, source):
     """The :class:`ModelFileError` of *problems*: a bounded message, the full list in
-    ``problems``."""
+    ``problems`` (model files and envelope family files).
+
+    Parameters
+    ----------
+    problems : list of str
+        Every problem found.
+    source : str
+        The file, prefixed to the message.
+    """
     err = model_file_error(_short(problems), source)
     err.problems = list(problems)
     return err
