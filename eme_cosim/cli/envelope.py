@@ -1,6 +1,7 @@
 """CLI command ``eme-cosim envelope --out DIR``: corrected EME models over the flight envelope."""
 
-from .arguments import ENVELOPE_LEVELS, GRID_LEVELS, bounded, check_outputs
+from .arguments import GRID_LEVELS, bounded, check_outputs
+from .ncl import envelope_grid_options
 
 #: Climb duration bounds [s].
 CLIMB_S = (10.0, 3600.0)
@@ -15,15 +16,11 @@ def register(subparsers):
         "the envelope grid, and a climb (0 -> 10 km, Ma 0.2 -> 0.8) on the NCL and the "
         "family side by side; writes envelope.png, error_maps.png, climb.png, climb.csv and "
         "envelope_eme.json into --out (docs/envelope.md).")
-    p.add_argument("--out", required=True, help="output folder (replaced if this command "
-                   "wrote it)")
+    envelope_grid_options(p)
     p.add_argument("--corrected", default=None, help="corrected model file (default "
                    "models/envelope/ncl_wf_an_corrected.json)")
     p.add_argument("--family", default=None, help="family file (default "
                    "models/envelope/ncl_wf_an_family.json)")
-    bounded(p, "--h-levels", int, *ENVELOPE_LEVELS, 5, "number of altitudes (default 5)")
-    bounded(p, "--ma-levels", int, *ENVELOPE_LEVELS, 5,
-            "number of Mach numbers per altitude (default 5)")
     bounded(p, "--levels", int, *GRID_LEVELS, 5, "input levels per axis of the steady error "
             "(default 5)")
     bounded(p, "--climb", float, *CLIMB_S, 300.0, "climb duration [s] (default 300)", "s")

@@ -16,6 +16,16 @@ SIM_COLUMNS = ("time",) + STEADY_COLUMNS
 FLIGHT_COLUMNS = ("H", "Ma", "dT_ISA")
 
 
+def envelope_grid_options(parser):
+    """``--out`` (a report folder) and the envelope grid ``--h-levels``, ``--ma-levels`` of
+    ``ncl envelope`` and ``eme-cosim envelope``."""
+    parser.add_argument("--out", required=True, help="output folder (replaced if this command "
+                        "wrote it)")
+    bounded(parser, "--h-levels", int, *ENVELOPE_LEVELS, 5, "number of altitudes (default 5)")
+    bounded(parser, "--ma-levels", int, *ENVELOPE_LEVELS, 5,
+            "number of Mach numbers per altitude (default 5)")
+
+
 def flight_options(parser):
     """Add ``--altitude``, ``--mach`` and ``--dt-isa`` (the envelope box's bounds) to *parser*
     (every ``ncl`` command, and ``linearize`` of corrected models and families)."""
@@ -77,11 +87,7 @@ def register(subparsers):
                        "envelope (altitudes, and Mach numbers between the ceiling and floor "
                        "lines), each over the paper's input rectangle scaled to the condition; "
                        "writes envelope.csv, envelope.json and envelope.png into --out.")
-    e.add_argument("--out", required=True, help="output folder (replaced if this command "
-                   "wrote it)")
-    bounded(e, "--h-levels", int, *ENVELOPE_LEVELS, 5, "number of altitudes (default 5)")
-    bounded(e, "--ma-levels", int, *ENVELOPE_LEVELS, 5,
-            "number of Mach numbers per altitude (default 5)")
+    envelope_grid_options(e)
     bounded(e, "--wf-levels", int, *GRID_LEVELS, 10, "number of W_f levels (default 10)")
     bounded(e, "--an-levels", int, *GRID_LEVELS, 10, "number of A_n levels (default 10)")
     bounded(e, "--dt-isa", float, *DT_ISA_K, 0.0,
