@@ -17,7 +17,19 @@ SIM_COLUMNS = ("time",) + STEADY_COLUMNS
 FLIGHT_COLUMNS = ("H", "Ma", "dT_ISA")
 
 
-def _flight_options(parser):
+def envelope_grid_options(parser):
+    """``--out`` (a report folder) and the envelope grid ``--h-levels``, ``--ma-levels`` of
+    ``ncl envelope`` and ``eme-cosim envelope``."""
+    parser.add_argument("--out", required=True, help="output folder (replaced if this command "
+                        "wrote it)")
+    bounded(parser, "--h-levels", int, *ENVELOPE_LEVELS, 5, "number of altitudes (default 5)")
+    bounded(parser, "--ma-levels", int, *ENVELOPE_LEVELS, 5,
+            "number of Mach numbers per altitude (default 5)")
+
+
+def flight_options(parser):
+    """Add ``--altitude``, ``--mach`` and ``--dt-isa`` (the envelope box's bounds) to *parser*
+    (every ``ncl`` command, and ``linearize`` of corrected models and families)."""
     bounded(parser, "--altitude", float, *ALTITUDE_M, 0.0,
             "geopotential (pressure) altitude H [m] (default 0)", "m")
     bounded(parser, "--mach", float, *MACH, 0.0, "flight Mach number Ma (default 0)")
@@ -41,7 +53,7 @@ def register(subparsers):
     s.add_argument("--out", required=True, help="output CSV file")
     bounded(s, "--wf-levels", int, *GRID_LEVELS, 10, "number of W_f levels (default 10)")
     bounded(s, "--an-levels", int, *GRID_LEVELS, 10, "number of A_n levels (default 10)")
-    _flight_options(s)
+    flight_options(s)
     s.add_argument("--models-dir", default=None, help="models folder (default: built-in)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     add_scheduler_arguments(s, default=None)   # issue 12: the grid on the batch machinery
@@ -55,7 +67,7 @@ def register(subparsers):
     bounded(m, "--dt", float, *NCL_STEP_S, 0.01, "largest internal step [s] (0.01)", "s")
     m.add_argument("--interp", choices=("zoh", "linear"), default="zoh",
                    help="inputs held between rows (zoh, default) or interpolated (linear)")
-    _flight_options(m)
+    flight_options(m)
     m.add_argument("--models-dir", default=None, help="models folder (default: built-in)")
     m.add_argument("--quiet", action="store_true", help="no progress bar")
     m.set_defaults(handler=run_simulate)
@@ -66,7 +78,7 @@ def register(subparsers):
                         "its H, Ma, dT_ISA columns, if any, must match the flight options).")
     li.add_argument("--at", required=True, help="CSV with columns W_f, A_n")
     li.add_argument("--out", required=True, help="output JSON file")
-    _flight_options(li)
+    flight_options(li)
     li.add_argument("--models-dir", default=None, help="models folder (default: built-in)")
     li.add_argument("--quiet", action="store_true", help="no progress bar")
     li.set_defaults(handler=run_linearize)
@@ -76,11 +88,7 @@ def register(subparsers):
                        "envelope (altitudes, and Mach numbers between the ceiling and floor "
                        "lines), each over the paper's input rectangle scaled to the condition; "
                        "writes envelope.csv, envelope.json and envelope.png into --out.")
-    e.add_argument("--out", required=True, help="output folder (replaced if this command "
-                   "wrote it)")
-    bounded(e, "--h-levels", int, *ENVELOPE_LEVELS, 5, "number of altitudes (default 5)")
-    bounded(e, "--ma-levels", int, *ENVELOPE_LEVELS, 5,
-            "number of Mach numbers per altitude (default 5)")
+    envelope_grid_options(e)
     bounded(e, "--wf-levels", int, *GRID_LEVELS, 10, "number of W_f levels (default 10)")
     bounded(e, "--an-levels", int, *GRID_LEVELS, 10, "number of A_n levels (default 10)")
     bounded(e, "--dt-isa", float, *DT_ISA_K, 0.0,
