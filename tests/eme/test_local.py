@@ -2,14 +2,17 @@
 plants of dynamic degree 1, 2, 3, refusal of data that are not local-step data, and the
 engine's Jacobian at a point between the base points.
 
-Recovery tolerance: the local models are exact to O(amplitude^2) (the quadratic terms of the
-local fit absorb the curvature) and otherwise limited by the Savitzky-Golay derivative
-estimate, as in the paper method's tests. With 0.1 % steps the completed A, B at interior
-points agree with the plant's to 0.4-1.1e-6 of the largest entry and C, D to 2.8e-6
-(measured; 2 % steps give ~1e-3, 0.2 % the same as 0.1 %: the derivative estimate is the
-floor); ``JAC_TOL = 5e-6`` relative. The degree-3
-coefficients themselves are fitted from 16 base points and come out within 7e-5
-(``COEF_TOL = 2e-4``, the paper method's ``DYN_TOL``).
+Recovery tolerance (the issue's 1e-6): the local models are exact up to the Taylor remainder
+of their quadratic fit (relative O(amplitude^2), cubic terms aliasing into the linear part) and
+the Savitzky-Golay derivative estimate (O(dt^5) of the fastest response). Measured on the
+degree-3 plants: with the path command's smallest steps (0.1 %) and 0.01-s samples the
+coefficients come out within 7e-5 and the completed A..D within 2.8e-6 of the largest entry
+(the remainder: 0.03 % steps give 1e-5, 0.01 % steps 4e-7, both at 0.005-s samples; 0.01 %
+steps at 0.01-s samples stay at 1e-5, the derivative estimate). The recovery test therefore
+shrinks the design's steps to 0.01 % of the range (:func:`tiny_steps`), samples every 5 ms
+and holds 4 s (at 3 s the n_HC,A_n plant's slow state moves too little per step: 3.7e-6):
+measured coefficients within 4.2e-7 and Jacobians within 3.1e-8, so ``COEF_TOL = JAC_TOL =
+1e-6`` is the issue's figure with a margin of 2.4 on the worst case.
 """
 
 import json
@@ -27,8 +30,8 @@ from eme_cosim.errors import IdentificationError
 from tests.eme.conftest import load_preset
 from tests.eme.test_identify import steady_of
 
-JAC_TOL = 5e-6
-COEF_TOL = 2e-4
+JAC_TOL = 1e-6
+COEF_TOL = 1e-6
 UNIT = {"W_f": (0.0, 1.0), "A_n": (0.0, 1.0)}
 POINTS = ([0.3, 0.4], [0.7, 0.6], [0.5, 0.5], [0.45, 0.8])
 
@@ -45,12 +48,24 @@ def plant_of(name, degree, seed=1):
     return model_from_dict(doc)
 
 
+def tiny_steps(shrink=10, hold_s=4.0, dt_s=0.005):
+    """The local-steps design on unit ranges with its 0.1 % steps shrunk *shrink* times
+    around the base levels (below what the path command allows: a test-only design whose
+    Taylor remainder is below 1e-8)."""
+    path = local_steps_path(amplitude=0.001, hold_s=hold_s, dt_s=dt_s, input_ranges=UNIT)
+    levels = np.linspace(0.001, 0.999, 4)
+    for name in ("W_f", "A_n"):
+        values = np.asarray(path[name], dtype=float)
+        base = levels[np.argmin(np.abs(values[:, None] - levels[None, :]), axis=1)]
+        path[name] = base + (values - base) / shrink
+    return path
+
+
 @pytest.mark.parametrize("degree", [1, 2, 3])
 @pytest.mark.parametrize("name", ["paper_wf_an", "paper_nhc_an"])
 def test_local_mode_recovers_polynomial_dynamics(name, degree):
     plant = plant_of(name, degree)
-    record = plant.simulate(local_steps_path(amplitude=0.001, input_ranges=UNIT),
-                            dt_max_s=0.0025)
+    record = plant.simulate(tiny_steps(), dt_max_s=0.005)
     model = identify(steady_of(plant), [record], alpha=plant.alpha, em_order=plant.em_order,
                      scaling="none", validate=False, method="local", dynamic_degree=degree)
     assert model.dynamic_degree == degree
