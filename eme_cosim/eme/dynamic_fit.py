@@ -51,7 +51,12 @@ def column_labels(structure):
     return [f"d{v}*{t}" for v in structure.free_vars for t in terms]
 
 
-def _check_rank(phi, structure):
+#: What a rank-deficient fit of the paper's method advises (the data are staircase paths).
+PAPER_ADVICE = ("use a path that moves the scheduling variables independently (e.g. path1 and "
+                "path2 together, or pathnew)")
+
+
+def _check_rank(phi, structure, advice=PAPER_ADVICE):
     norms = np.linalg.norm(phi, axis=0)
     labels = column_labels(structure)
     dead = [labels[c] for c in np.flatnonzero(norms == 0)]
@@ -72,15 +77,14 @@ def _check_rank(phi, structure):
             f"{len(null)} unexcited direction(s)): the data do not separate "
             f"{', '.join(labels[c] for c in cols)} (coefficients "
             f"{', '.join(first_row[c] for c in cols)} and the same terms of the other rows); "
-            f"use a path that moves the scheduling variables independently (e.g. path1 and "
-            f"path2 together, or pathnew)")
+            f"{advice}")
     if cond > COND_WARN:
         LOG.warning("dynamic regressors are ill conditioned (condition number %.3g); "
                     "dynamic coefficients may be poorly determined", cond)
     return cond
 
 
-def fit_dynamics(structure, alpha, dz, xdot, y_dev):
+def fit_dynamics(structure, alpha, dz, xdot, y_dev, advice=PAPER_ADVICE):
     """Least-squares fit of every identifiable entry.
 
     Parameters
@@ -94,6 +98,9 @@ def fit_dynamics(structure, alpha, dz, xdot, y_dev):
         ``(N, n)`` state derivative estimates [1/s].
     y_dev : array_like
         ``(N, r')`` output deviations ``y - y_e(alpha)`` of the outputs that are not states.
+    advice : str
+        What a rank-deficiency error tells the user to do (the local method's rows come from
+        base points, not paths: :func:`.local_fit.rank_advice`).
 
     Returns
     -------
@@ -108,7 +115,7 @@ def fit_dynamics(structure, alpha, dz, xdot, y_dev):
     if phi.shape[0] < phi.shape[1]:
         raise IdentificationError(f"dynamic data have {phi.shape[0]} usable row(s); the "
                                   f"{phi.shape[1]} regressors need at least as many")
-    cond = _check_rank(phi, structure)
+    cond = _check_rank(phi, structure, advice)
     n, terms = structure.n, structure.n_dyn_terms
     nf = len(structure.free_pos)
     sol, *_ = np.linalg.lstsq(phi, rhs, rcond=None)

@@ -208,12 +208,15 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
         local_fit.check_base_points(bases, structure.n_dyn_terms, dynamic_degree)
         local_models = local_fit.local_models(structure, a_loc, z_loc, xd_loc, yo_loc, groups)
         a_all, dz_all, xd_all, yd_all = local_fit.stage2_rows(structure, local_models)
+        advice = local_fit.rank_advice(structure, bases, dynamic_degree)
     else:
         rows = [_dynamic_rows(em_model, rec, f"dynamic data {i + 1}", to_n, derivative_window,
                               derivative_degree, settle_correction)
                 for i, rec in enumerate(dynamic)]
         a_all, dz_all, xd_all, yd_all = (np.vstack([r[k] for r in rows]) for k in range(4))
-    kg, kh, dyn_report = dynamic_fit.fit_dynamics(structure, a_all, dz_all, xd_all, yd_all)
+        advice = dynamic_fit.PAPER_ADVICE
+    kg, kh, dyn_report = dynamic_fit.fit_dynamics(structure, a_all, dz_all, xd_all, yd_all,
+                                                  advice)
     dyn_report["method"] = method
     if method == "local":
         dyn_report["local"] = {"groups": int(len(np.unique(groups))),

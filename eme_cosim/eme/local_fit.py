@@ -169,6 +169,36 @@ def check_base_points(points, n_terms, degree):
             f"--dynamic-degree")
 
 
+def rank_advice(structure, points, degree):
+    """What a rank-deficient stage 2 (:func:`.dynamic_fit.fit_dynamics` on
+    :func:`stage2_rows`) tells the user: the base points do not determine G(alpha)'s terms.
+
+    Parameters
+    ----------
+    structure : Structure
+    points : numpy.ndarray
+        ``(B, m)`` distinct base points (normalised alpha).
+    degree : int
+        The dynamic degree.
+
+    Returns
+    -------
+    str
+        Names the scheduling variables the base points do not vary (or, when each varies,
+        says they lie on too few lines for the degree) and what to add.
+    """
+    flat = [a for k, a in enumerate(structure.alpha)
+            if np.ptp(points[:, k]) <= BASE_DISTINCT]
+    where = (f"no two base points differ in {', '.join(flat)}" if flat else
+             f"the {len(points)} base points do not determine a degree-{degree} polynomial "
+             f"in {', '.join(structure.alpha)} (too few distinct levels of a variable, or "
+             f"all on a few lines)")
+    return (f"in --method local the rows are local models at base points and {where}; add "
+            f"base points that vary every scheduling variable independently (e.g. `eme-cosim "
+            f"paths local-steps --base 4`, a rectangle of base points), or use a lower "
+            f"--dynamic-degree")
+
+
 def local_models(structure, alpha, z, xdot, y_only, groups):
     """Stage 1: the local linear model of every group.
 

@@ -169,3 +169,22 @@ def test_engine_jacobian_between_base_points():
                                    engine.scaling.to_phys("A_n", a))
             errors = compare_point(model, lin, engine.scaling)["eigenvalue_relative_error"]
             assert max(errors) < 0.05, (alpha, w, a, errors)
+
+
+def test_rank_deficiency_advice_names_what_the_base_points_miss():
+    """Base points on a line (A_n's base level the same everywhere): enough of them for the
+    count check, but stage 2 cannot separate the A_n terms; the advice is about base points,
+    not the paper method's paths."""
+    plant = load_preset("paper_wf_an")
+    path = local_steps_path(base=3, amplitude=0.001, hold_s=1.0, input_ranges=UNIT)
+    an = np.asarray(path["A_n"], dtype=float)
+    levels = np.linspace(0.001, 0.999, 3)
+    path["A_n"] = 0.5 + an - levels[np.argmin(np.abs(an[:, None] - levels), axis=1)]
+    record = plant.simulate(path, dt_max_s=0.0025)
+    with pytest.raises(IdentificationError) as info:
+        identify(steady_of(plant), [record], alpha=plant.alpha, em_order=4, scaling="none",
+                 validate=False, method="local", dynamic_degree=1)
+    text = str(info.value)
+    assert "rank deficient" in text and "dn_HC*A_n" in text
+    assert "no two base points differ in A_n" in text and "--dynamic-degree" in text
+    assert "path1" not in text
