@@ -1,8 +1,8 @@
 """Benchmark: issue 9's targets for the local-model method (dynamic degree 3, both alphas).
 
 ``python benchmarks/local_accuracy.py`` runs the NCL engine on the 10 x 10 steady grid, the
-default local-steps design (``eme-cosim paths local-steps``: 4 x 4 base points, 2 % steps,
-3-s holds, 528 s of engine time), path12 and path3, identifies both alphas with
+default local-steps design (``eme-cosim paths local-steps``: 6 x 6 base points, 2 % steps,
+1.5-s holds, 594 s of engine time), path12 and path3, identifies both alphas with
 ``method="local", dynamic_degree=3`` (timed, without the self-validation) and prints:
 
 - the completed-Jacobian accuracy over the grid + midpoints (181 points) against

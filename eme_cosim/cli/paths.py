@@ -14,12 +14,12 @@ def register(subparsers):
     p.add_argument("--out", required=True, help="output CSV file")
     bounded(p, "--dt", float, *PATH_DT_S, 0.01, "sample interval [s] (default 0.01)", "s")
     add_noise_arguments(p)
-    bounded(p, "--base", int, *LOCAL_BASE, 4,
-            "local-steps: base points per input (default 4: 16 base equilibria)")
+    bounded(p, "--base", int, *LOCAL_BASE, 6,
+            "local-steps: base points per input (default 6: 36 base equilibria)")
     bounded(p, "--amplitude", float, *LOCAL_AMPLITUDE, 0.02,
             "local-steps: step size, fraction of each input's range (default 0.02)")
-    bounded(p, "--hold", float, *LOCAL_HOLD_S, 3.0,
-            "local-steps: hold of every step [s] (default 3; 2x at each base point)", "s")
+    bounded(p, "--hold", float, *LOCAL_HOLD_S, 1.5,
+            "local-steps: hold of every step [s] (default 1.5; 2x at each base point)", "s")
     p.set_defaults(handler=run)
 
 

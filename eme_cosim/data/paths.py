@@ -174,14 +174,16 @@ LOCAL_AMPLITUDE = (0.001, 0.03)
 LOCAL_HOLD_S = (0.5, 60.0)
 
 
-def local_steps_path(base=4, amplitude=0.02, hold_s=3.0, dt_s=0.01, input_ranges=None):
+def local_steps_path(base=6, amplitude=0.02, hold_s=1.5, dt_s=0.01, input_ranges=None):
     """Small steps around base x base equilibria of the input rectangle, as a :class:`Table`.
 
     Base points: levels ``amplitude .. 1 - amplitude`` of each normalised input (so every step
     stays inside the rectangle), visited W_f level by level with A_n alternately rising and
     falling. At each base point the inputs hold it for ``2 hold_s`` (settling after the move),
     then take the offsets :data:`LOCAL_STEP_OFFSETS` times *amplitude*, *hold_s* each.
-    Duration ``base^2 (2 + 9) hold_s`` (528 s for the defaults).
+    Duration ``base^2 (2 + 9) hold_s`` (594 s for the defaults: 6 x 6 base points, 1.5-s
+    holds; 4 x 4 at 3 s (528 s) leaves the degree-3 fit too few points in the high-W_f corner,
+    where the slow eigenvalue changes fastest: worst eigenvalue errors 11.5 % / 14.4 %).
 
     Parameters
     ----------

@@ -217,13 +217,17 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
         advice = dynamic_fit.PAPER_ADVICE
     kg, kh, dyn_report = dynamic_fit.fit_dynamics(structure, a_all, dz_all, xd_all, yd_all,
                                                   advice)
+    if method == "local":
+        grads = np.array([em_model.em_gradient(mdl["alpha"]) for mdl in local_models])
+        kg = local_fit.eigen_weighted(structure, kg, local_models, grads)
     dyn_report["method"] = method
     if method == "local":
         dyn_report["local"] = {"groups": int(len(np.unique(groups))),
                                "rows": int(len(groups)),
                                "base_points": bases.tolist(),
                                "local_max_step": local_fit.LOCAL_MAX_STEP,
-                               "base_move_min": local_fit.BASE_MOVE_MIN}
+                               "base_move_min": local_fit.BASE_MOVE_MIN,
+                               "eigenvalue_weight": local_fit.EIG_WEIGHT}
     else:
         dyn_report["settle_correction"] = {
             "enabled": bool(settle_correction),

@@ -28,7 +28,10 @@ completion (Property 2) rebuilds them from the manifold's gradient, as for every
 Stage 2: the coefficients of G(alpha), H(alpha) of the model's dynamic degree are the least-
 squares fit of those local models at the groups' mean alpha (:func:`stage2_rows` turns them
 into rows of :func:`.dynamic_fit.fit_dynamics`, so its rank check and
-:func:`.dynamic_fit.enforce_stability` apply unchanged).
+:func:`.dynamic_fit.enforce_stability` apply unchanged); then the state rows are refitted with
+the completed A's eigenvalues at the base points in the objective (:func:`eigen_weighted`,
+weight :data:`EIG_WEIGHT`; ``--enforce-stability`` re-solves the plain least squares, without
+it).
 
 A degree-d entry has ``C(d + m, m)`` coefficients: at least that many distinct base points
 are needed (refused otherwise, naming the counts).
@@ -39,7 +42,7 @@ Runtime module: numpy only.
 import numpy as np
 
 from ..errors import IdentificationError
-from . import derivatives
+from . import completion, derivatives
 
 #: Largest input jump (fraction of the input's steady-data range) that is a local step.
 LOCAL_MAX_STEP = 0.06
@@ -50,6 +53,14 @@ BASE_MOVE_MIN = 0.10
 SEGMENT_FLOOR = 1e-4
 #: Distinct base points are those whose alpha differ by more than this (normalised range).
 BASE_DISTINCT = 0.5 * BASE_MOVE_MIN
+#: Weight of the eigenvalue residuals against the entry residuals in stage 2
+#: (:func:`eigen_weighted`). Measured on the engine (6 x 6 base points, degree 3, 181 points,
+#: n_HC,A_n / W_f,A_n): weight 0 (plain least squares of the entries): both eigenvalues within
+#: 5 % at 93 % / 87 % of the points, worst 9.7 % / 12.3 %; 5: 92 % / 91 %, worst 8.1 % /
+#: 9.9 %, A and B medians <= 3.6 %, path RMSE <= 0.0029; 10: 95 % / 97 %, worst 7.7 % / 6.6 %,
+#: but the B median reaches 6.2 % and path3 n_LC 0.0032 (the eigenvalues are bought with the
+#: entries).
+EIG_WEIGHT = 5.0
 
 
 def local_groups(time_s, inputs, spans, source):
@@ -284,6 +295,63 @@ def stage2_rows(structure, models):
             ydev.append(mdl["H"][:, j])
     return (np.array(alpha), np.array(dz), np.array(xdot),
             np.array(ydev).reshape(len(dz), -1))
+
+
+def eigen_weighted(structure, kg, models, em_grads, weight=EIG_WEIGHT):
+    """Stage 2 of the state rows with the completed A's eigenvalues in the objective.
+
+    Plain least squares of the entries (:func:`stage2_rows`) spreads the error evenly over the
+    entries, but the slow eigenvalue (a small difference of large entries) is far more
+    sensitive to some combinations than to others: on the engine it leaves the slow
+    eigenvalue 10-20 % off where it changes fastest (the high-W_f corner), while the local
+    models themselves are within 1.8 % there. This minimises (Gauss-Newton, from the plain
+    fit *kg*) the sum of squared entry residuals, each relative to its entry's largest
+    |value| over the base points, plus *weight*^2 times the squared relative errors of the
+    eigenvalues of the completed A at every base point (against the A completed from that
+    base point's local G, both with the model's manifold gradient).
+
+    Parameters
+    ----------
+    structure : Structure
+    kg : numpy.ndarray
+        ``(n, n_free, T)`` plain least-squares coefficients (the start).
+    models : list of dict
+        The local models (:func:`local_models`).
+    em_grads : numpy.ndarray
+        ``(B, len(em_vars), m)`` the fitted manifold's gradient at every model's alpha.
+    weight : float
+        Weight of the eigenvalue residuals (:data:`EIG_WEIGHT`; 0 returns *kg*).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, n_free, T)``.
+    """
+    if weight == 0:
+        return kg
+    from scipy.optimize import least_squares
+    alphas = np.array([mdl["alpha"] for mdl in models])
+    g_loc = np.array([mdl["G"] for mdl in models])                       # (B, n, n_free)
+    phi = structure.dynamic_basis(alphas)                                # (B, T)
+    no_h = np.zeros((len(models), len(structure.output_only), g_loc.shape[2]))
+
+    def eigs(g):
+        a = completion.complete(structure, g, no_h, em_grads)[0]
+        lam = np.linalg.eigvals(a)
+        return lam[np.arange(len(lam))[:, None], np.lexsort((lam.imag, lam.real))]
+
+    lam_ref = eigs(g_loc)
+    lam_scale = np.maximum(np.abs(lam_ref), 1e-12)
+    scale = np.maximum(np.max(np.abs(g_loc), axis=0), 1e-12)
+
+    def residuals(flat):
+        g = np.einsum("ijt,bt->bij", flat.reshape(kg.shape), phi)
+        d_lam = (eigs(g) - lam_ref) / lam_scale
+        return np.concatenate([((g - g_loc) / scale).ravel(), weight * d_lam.real.ravel(),
+                               weight * d_lam.imag.ravel()])
+
+    sol = least_squares(residuals, kg.ravel(), method="lm")
+    return sol.x.reshape(kg.shape)
 
 
 def centre_within(values, groups):

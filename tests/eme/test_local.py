@@ -52,7 +52,8 @@ def tiny_steps(shrink=10, hold_s=4.0, dt_s=0.005):
     """The local-steps design on unit ranges with its 0.1 % steps shrunk *shrink* times
     around the base levels (below what the path command allows: a test-only design whose
     Taylor remainder is below 1e-8)."""
-    path = local_steps_path(amplitude=0.001, hold_s=hold_s, dt_s=dt_s, input_ranges=UNIT)
+    path = local_steps_path(base=4, amplitude=0.001, hold_s=hold_s, dt_s=dt_s,
+                            input_ranges=UNIT)
     levels = np.linspace(0.001, 0.999, 4)
     for name in ("W_f", "A_n"):
         values = np.asarray(path[name], dtype=float)
