@@ -46,11 +46,13 @@ def main():
         paths[name] = (table, engine.simulate(table["time"], table["W_f"], table["A_n"]))
     lins = [engine.linearize(w, a) for w, a, _ in default_points()]
     for alpha in (("n_HC", "A_n"), ("W_f", "A_n")):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         model = identify(steady, [local], alpha, method="local", dynamic_degree=3,
                          validate=False)
-        elapsed = time.perf_counter() - start
-        print(f"\nalpha = {','.join(alpha)}: identify {elapsed:.2f} s (target < 5 s)")
+        elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
+        # CPU time too: on a loaded machine the wall time measures the other jobs
+        print(f"\nalpha = {','.join(alpha)}: identify {elapsed:.2f} s wall, {cpu:.2f} s CPU "
+              f"(target < 5 s)")
         s = summarise([compare_point(model, lin, engine.scaling) for lin in lins])
         for e in s["eigenvalues"]:
             print(f"  eigenvalue {e['rank']}: median {100 * e['median']:.2f} %, max "

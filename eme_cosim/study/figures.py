@@ -126,3 +126,36 @@ def plot_eigenvalue_real_parts(real_parts, label, path):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, path)
+
+
+def plot_eigenvalue_error_maps(maps, path):
+    """Maps of the worst eigenvalue error over the input rectangle, one panel per
+    (alpha, method), on one colour scale (the demo's method comparison, issue 9).
+
+    Parameters
+    ----------
+    maps : dict
+        ``{(alpha, method): [[W_f_norm, A_n_norm, relative error], ...]}``.
+    path : path-like
+        PNG file to write.
+    """
+    rows = sorted({a for a, _ in maps})
+    cols = sorted({m for _, m in maps}, reverse=True)      # paper, then local
+    top = max(100.0 * max(e for pts in maps.values() for _, _, e in pts), 10.0)
+    fig, axes = plt.subplots(len(rows), len(cols), figsize=(4.2 * len(cols), 3.6 * len(rows)),
+                             squeeze=False)
+    for i, alpha in enumerate(rows):
+        for j, method in enumerate(cols):
+            ax = axes[i][j]
+            pts = np.asarray(maps[(alpha, method)], dtype=float)
+            sc = ax.scatter(pts[:, 0], pts[:, 1], c=100.0 * pts[:, 2], cmap="magma_r", vmin=0,
+                            vmax=top, s=36, marker="s", edgecolors="none")
+            bad = pts[:, 2] > 0.05
+            ax.scatter(pts[bad, 0], pts[bad, 1], s=60, facecolors="none", edgecolors="tab:blue",
+                       linewidths=0.8)
+            ax.set_title(f"{method} method, alpha=({alpha}): worst {100 * pts[:, 2].max():.1f} %",
+                         fontsize=9)
+            ax.set_xlabel("W_f (normalised)")
+            ax.set_ylabel("A_n (normalised)")
+            fig.colorbar(sc, ax=ax, label="worst eigenvalue error [%]")
+    return _save(fig, path)

@@ -7,6 +7,7 @@ import numpy as np
 from ..eme.stability import stability_report
 from .figures import plot_eigenvalue_real_parts
 from .jacobian_check import rescaler
+from .method_compare import compare_methods
 
 #: Matrix entries compared between the EME and NCL linearizations (EPR is the only output
 #: that is not a state).
@@ -44,6 +45,7 @@ def linearization_study(run, engine, data, models):
                          "stable": report["stable"],
                          "jacobians": [_compare(model, engine, lin) for lin in ncl_lin]}
     run.results["linearization"] = result
+    compare_methods(run, engine, models)
     return result
 
 

@@ -70,6 +70,31 @@ def _table3_section(run):
             + _figs(run, "fig", "NCL vs EME, absolute error below (paper Figs. 9, 13, 14, 16)"))
 
 
+def _methods_section(run):
+    comp = run.results["method_comparison"]
+    rows = []
+    for alpha, methods in comp["methods"].items():
+        for method, s in methods.items():
+            e = s["eigenvalues"]
+            rows.append([alpha, method, 100 * e[0]["median"], 100 * e[0]["max"],
+                         100 * e[1]["median"], 100 * e[1]["max"],
+                         100 * s["all_eigenvalues_within_5pct"],
+                         100 * s["entries"]["A"]["median"], 100 * s["entries"]["B"]["median"]])
+    files = ", ".join(f"models/identified/{f}" for f in comp["local_models"].values())
+    return ("<p>Completed linear models A(alpha), B(alpha) of the paper's two-step method "
+            "(this run's path12 models) and of the local-model method (<code>identify "
+            f"--method local --dynamic-degree 3</code>, the committed {escape(files)}) against "
+            f"the engine's finite-difference linear models at {comp['points']} points (the "
+            "steady grid and its cell midpoints), engine-normalised units. Eigenvalues sorted "
+            "by real part (1 = fast) and paired by least relative distance; entries below 10 "
+            "% of their matrix's largest are left out of the entry medians.</p>"
+            + table(["alpha", "method", "eig 1 median [%]", "eig 1 worst [%]",
+                     "eig 2 median [%]", "eig 2 worst [%]", "both within 5 % [% of points]",
+                     "A median [%]", "B median [%]"], rows, name_columns=2)
+            + _figs(run, "methods_", "Worst eigenvalue error over the input rectangle "
+                    "(circled: above 5 %)"))
+
+
 def _linearization_section(run):
     lin = run.results["linearization"]
     rows = [[alpha, r["steady_min_real"], r["steady_max_real"], r["dense_worst_real"],
@@ -154,11 +179,12 @@ def write_report(run, models):
         ("1. NCL engine: steady grid and paths", _ncl_section(run)),
         ("2. Equilibrium manifolds (Step 1)", _em_section(run, models)),
         ("3. Validation: Table 3, ours beside the paper's", _table3_section(run)),
-        ("4. Linearization and stability", _linearization_section(run)),
-        ("5. FMUs and the fmpy side-by-side harness", _fmu_section(run)),
-        ("6. The paper's manifolds on our engine", _presets_section(run)),
-        ("7. Timing", _timing_section(run)),
-        ("8. Versions and settings", _settings_section(run)),
+        ("4. Control-oriented accuracy: paper vs local method", _methods_section(run)),
+        ("5. Linearization and stability", _linearization_section(run)),
+        ("6. FMUs and the fmpy side-by-side harness", _fmu_section(run)),
+        ("7. The paper's manifolds on our engine", _presets_section(run)),
+        ("8. Timing", _timing_section(run)),
+        ("9. Versions and settings", _settings_section(run)),
     ]
     path = pathlib.Path(run.out) / "index.html"
     write_text(path, page("eme-cosim demo: the paper's study on our engine", sections))

@@ -189,3 +189,28 @@ def test_rank_deficiency_advice_names_what_the_base_points_miss():
     assert "rank deficient" in text and "dn_HC*A_n" in text
     assert "no two base points differ in A_n" in text and "--dynamic-degree" in text
     assert "path1" not in text
+
+
+def test_eigen_weighted_stage2_trades_entries_for_eigenvalues():
+    """Stage 2's eigenvalue term: local models whose G is not affine in alpha, fitted at
+    degree 1. Plain least squares of the entries leaves the base points' eigenvalues off;
+    the weighted refit brings the worst one down, and weight 0 is the plain fit."""
+    from eme_cosim.eme import local_fit
+    s = Structure(("n_HC", "n_LC"), ("W_f", "A_n"), ("n_HC", "n_LC", "EPR"), ("W_f", "A_n"), 1)
+    grid = np.array([[a, b] for a in (0.0, 0.5, 1.0) for b in (0.0, 0.5, 1.0)])
+    models = [{"alpha": a, "G": np.array([[-8.0 - 3.0 * a[0] ** 2, 2.0],
+                                           [1.7, -4.0 + 2.5 * a[0] * a[1]]])} for a in grid]
+    phi = s.dynamic_basis(grid)
+    flat, *_ = np.linalg.lstsq(phi, np.array([m["G"].ravel() for m in models]), rcond=None)
+    kg = flat.T.reshape(2, 2, -1)
+    grads = np.zeros((len(grid), 3, 2))         # alpha = the inputs: A is G's state columns
+
+    def worst(k):
+        g = np.einsum("ijt,bt->bij", k, phi)
+        got = np.sort(np.linalg.eigvals(g).real, axis=1)
+        want = np.sort(np.linalg.eigvals(np.array([m["G"] for m in models])).real, axis=1)
+        return np.max(np.abs(got - want) / np.abs(want))
+
+    refit = local_fit.eigen_weighted(s, kg, models, grads, weight=5.0)
+    assert worst(refit) < 0.5 * worst(kg), (worst(refit), worst(kg))
+    assert local_fit.eigen_weighted(s, kg, models, grads, weight=0) is kg

@@ -71,6 +71,7 @@ def test_every_artefact_exists(demo_dir):
                                                    "metrics.csv", "index.html")]
     expected += [f"figures/steady_{o}.png" for o in ("n_HC", "n_LC", "EPR")]
     expected += [f"figures/eig_{a}.png" for a in ("n_HC_A_n", "W_f_A_n")]
+    expected += ["figures/methods_eig_error.png"]
     expected += [f"figures/fig{k}_{p}_{o}.png" for k, p in (("9", "path12"), ("13", "path12"),
                                                              ("16", "path3"))
                  for o in ("n_HC", "n_LC", "EPR")]
@@ -118,6 +119,23 @@ def test_report_fmu_and_timing_numbers_agree(demo_dir):
     for alpha, entry in lin.items():
         row = next(r for r in rows if r and r[0] == alpha and len(r) == 6)
         assert row[3] == number(entry["dense_worst_real"])
+
+
+def test_report_method_comparison_agrees_with_metrics_json(demo_dir):
+    """Section 4 (issue 9): both methods' eigenvalue figures as in metrics.json, and the
+    local method's worst eigenvalue error below the paper method's for both alphas."""
+    comp = json.loads((demo_dir / "metrics.json").read_text())["method_comparison"]
+    rows = _report_rows(demo_dir)
+    assert comp["points"] == 6 * 6 + 5 * 5             # the fast run's grid and midpoints
+    for alpha, methods in comp["methods"].items():
+        assert set(methods) == {"paper", "local"}
+        for method, s in methods.items():
+            row = next(r for r in rows if r[:2] == [alpha, method] and len(r) == 9)
+            assert row[3] == number(100 * s["eigenvalues"][0]["max"])
+            assert row[6] == number(100 * s["all_eigenvalues_within_5pct"])
+            assert len(s["errors"]) == comp["points"]
+        worst = {m: max(e["max"] for e in s["eigenvalues"]) for m, s in methods.items()}
+        assert worst["local"] < worst["paper"], (alpha, worst)
 
 
 def test_report_renders_in_headless_chromium(demo_dir, tmp_path):
