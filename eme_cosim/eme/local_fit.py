@@ -350,7 +350,10 @@ def eigen_weighted(structure, kg, models, em_grads, weight=EIG_WEIGHT):
         return np.concatenate([((g - g_loc) / scale).ravel(), weight * d_lam.real.ravel(),
                                weight * d_lam.imag.ravel()])
 
-    sol = least_squares(residuals, kg.ravel(), method="lm")
+    # tight tolerances: the degree-3 coefficients partly cancel, so a loose stop leaves them
+    # 1e-5 apart between runs on data that differ only in the last digits (CSV round trip)
+    sol = least_squares(residuals, kg.ravel(), method="lm", jac="3-point", xtol=1e-14,
+                        ftol=1e-14, gtol=1e-14)
     return sol.x.reshape(kg.shape)
 
 
