@@ -6,6 +6,10 @@ extracts and instantiates each FMU once per thread (a ``threading.local`` cache:
 instance is never shared between threads) and calls ``fmi2Reset`` between cases, so the
 cost of loading an FMU (0.8 s for the NCL FMU) is paid once per worker, not per case.
 A case on a reset instance gives bit-identical results to one on a fresh instance (tests).
+The FMUs are driven by :func:`eme_cosim.cosim.direct.run_grid` (the harness's input mapping,
+direct fmi2 calls on preallocated arrays: the harness's results bit for bit, at about a
+tenth of fmpy's per-call cost); ``closed-loop`` scenarios run
+:func:`eme_cosim.cosim.closed_loop.run_closed_loop` with each FMU as the plant.
 
 FMUs travel as bytes when the job says so (a scheduler on another machine: no shared file
 system); each worker process writes them once to its own temporary folder. A case that
@@ -25,9 +29,9 @@ import time
 import numpy as np
 
 from ..cosim.compare import compare
-from ..cosim.sidebyside import SideBySide, _Driven, communication_grid
-from ..data.paths import INPUT_NAMES
-from ..cosim.runner import FmuRunner, StepRejected
+from ..cosim.direct import run_grid
+from ..cosim.runner import FmuRunner
+from ..cosim.sidebyside import DrivenFmu, SideBySide, communication_grid, input_names
 from ..errors import EmeCosimError
 from .scenarios import case_inputs
 
@@ -91,6 +95,9 @@ class Job:
         Outputs whose final and peak (maximum) values are kept, per FMU that has them.
     series : tuple of str
         Outputs kept as time series (``("*",)``: every output).
+    hard_timeout : bool
+        Run each case in a case host process killed when the case overruns its timeout
+        (:mod:`eme_cosim.batch.host`).
     """
 
     fmus: tuple
@@ -104,6 +111,7 @@ class Job:
     final: tuple
     peak: tuple
     series: tuple
+    hard_timeout: bool = False
 
     def shipped(self):
         """This job with every FMU's bytes inside (for workers without the client's files)."""
@@ -178,79 +186,6 @@ def _close_all():
         shutil.rmtree(_TEMP["dir"], ignore_errors=True)
 
 
-class _Cached(_Driven):
-    """The harness's lockstep driver (:class:`eme_cosim.cosim.sidebyside._Driven`: input
-    mapping, unit conversion, normalised inputs, timing, result) on a cached, reset instance
-    instead of a new one, with a faster :meth:`advance`: the same FMI calls with the same
-    values (so the same results bit for bit) through preallocated ctypes arrays, without
-    fmpy's per-call array building; fmpy's own wrappers are used where its raw function
-    table is unavailable."""
-
-    def __init__(self, runner, reference=None):
-        self.path = pathlib.Path(runner.fmu_path)
-        self.runner = runner
-        self._setup(INPUT_NAMES, reference, {}, record_linear=False)
-        self._raw = None
-
-    def bind(self, inputs):
-        """Precompute this FMU's input columns for the grid *inputs* and the raw calls."""
-        from fmpy.fmi2 import fmi2Real, fmi2ValueReference
-
-        functions = getattr(self.runner.fmu, "_functions", None)
-        if not functions or not all(f in functions for f in ("fmi2SetReal", "fmi2GetReal",
-                                                              "fmi2DoStep")):
-            return
-        names = list(self.input_map)
-        columns = []
-        for name in names:
-            column, rng, convert = self.input_map[name]
-            v = np.asarray(inputs[column], dtype=float)
-            # elementwise IEEE operations: the values of _Driven.values, point by point
-            if convert is not None:
-                v = convert[0] * v + convert[1]
-            columns.append((v if rng is None else (v - rng[0]) / (rng[1] - rng[0])).tolist())
-        vr = self.runner.vr
-        self._raw = {
-            "set": functions["fmi2SetReal"], "get": functions["fmi2GetReal"],
-            "step": functions["fmi2DoStep"], "c": self.runner.fmu.component,
-            "columns": columns, "n_in": len(names),
-            "in_vr": (fmi2ValueReference * len(names))(*[vr[n] for n in names]),
-            "in_val": (fmi2Real * len(names))(),
-            "n_out": len(self.output_vars),
-            "out_vr": (fmi2ValueReference * len(self.output_vars))(
-                *[vr[n] for n in self.output_vars]),
-            "out_val": (fmi2Real * len(self.output_vars))(),
-        }
-
-    def advance(self, inputs, k, time_s, step_s):
-        """Set the inputs of point *k*, record every output, then step (timed)."""
-        raw = self._raw
-        if raw is None:
-            return super().advance(inputs, k, time_s, step_s)
-        t0 = time.perf_counter()
-        messages = self.runner.messages
-        before = len(messages)
-        in_val = raw["in_val"]
-        for j, column in enumerate(raw["columns"]):
-            in_val[j] = column[k]
-        c = raw["c"]
-        status = raw["set"](c, raw["in_vr"], raw["n_in"], in_val)
-        if status <= 1:
-            function = "fmi2GetReal"
-            status = raw["get"](c, raw["out_vr"], raw["n_out"], raw["out_val"])
-            if status <= 1:
-                self.records.append(raw["out_val"][:])
-                if step_s is not None:
-                    function = "fmi2DoStep"
-                    status = raw["step"](c, time_s, step_s, 1)
-        else:
-            function = "fmi2SetReal"
-        if status > 1:
-            raise StepRejected(f"{function} of {self.path.name} at t={float(time_s)!r} s",
-                               status, messages[before:])
-        self.wall_s += time.perf_counter() - t0
-
-
 # --------------------------------------------------------------------------- one case
 def case_table(job, values):
     """The input table of the case with axis *values* (scenario, noise, seed, scaling).
@@ -309,24 +244,25 @@ def simulate_case(job, values):
     table = case_table(job, values)
     grid, inputs = communication_grid(table, job.step_s)
     params = _parameters(job, values)
+    deadline = start + job.timeout_s
+
+    def check(k):
+        if time.perf_counter() > deadline:
+            raise CaseTimeout(f"case ran longer than the timeout of {job.timeout_s:g} s "
+                              f"(stopped at t={float(grid[k]):.6g} s of "
+                              f"{float(grid[-1]):.6g} s)")
+
+    names = input_names(table)
     driven = []
     try:
         for source in job.fmus:
             runner = _runner(source)
-            d = _Cached(runner, driven[0] if driven else None)
+            d = DrivenFmu(runner.fmu_path, names, driven[0] if driven else None,
+                          record_linear=False, runner=runner)
             driven.append(d)
             runner.set(params.get(source.name, {}))
             d.initialize(inputs, grid[0], grid[-1])
-            d.bind(inputs)
-        deadline = start + job.timeout_s
-        for k in range(len(grid)):
-            step = job.step_s if k + 1 < len(grid) else None
-            for d in driven:
-                d.advance(inputs, k, grid[k], step)
-            if time.perf_counter() > deadline:
-                raise CaseTimeout(f"case ran longer than the timeout of {job.timeout_s:g} s "
-                                  f"(stopped at t={float(grid[k]):.6g} s of "
-                                  f"{float(grid[-1]):.6g} s)")
+        run_grid(driven, inputs, grid, job.step_s, check)
     except BaseException:
         for source in job.fmus:
             _discard(source)
@@ -336,7 +272,7 @@ def simulate_case(job, values):
     for run, source in zip(runs, job.fmus):
         run.name = source.name
     return SideBySide(grid, inputs, job.step_s, runs[0], runs[1:],
-                      {n: driven[0].units.get(n, "") for n in INPUT_NAMES})
+                      {n: driven[0].units.get(n, "") for n in names})
 
 
 def case_metrics(job, result):
@@ -377,12 +313,103 @@ def case_series(job, result):
     result : SideBySide
         The case's run (:func:`simulate_case`).
     """
-    out = {"time": result.time_s, **{n: result.inputs[n] for n in INPUT_NAMES}}
+    out = {"time": result.time_s, **result.inputs}
     for run in [result.reference, *result.candidates]:
         for output, values in run.outputs.items():
             if "*" in job.series or output in job.series:
                 out[f"{run.name}.{output}"] = values
     return out
+
+
+def closed_loop_case(job, values):
+    """Run the closed-loop scenario of *values* with each FMU of *job* as the plant.
+
+    Parameters
+    ----------
+    job : Job
+        The study's job.
+    values : dict
+        ``axis name -> value`` (``scenario`` names a ``closed-loop`` scenario).
+
+    Returns
+    -------
+    tuple of dict
+        ``(metrics, series or None)``: the numeric fields of each run's ``metrics.json``
+        (``PLANT.outputs.n_LC.rise_time_s`` ...), ``final``/``peak`` of the table's columns,
+        and the kept columns (``time``, ``PLANT.COLUMN``).
+
+    Raises
+    ------
+    CaseTimeout
+        When the case runs longer than ``job.timeout_s``.
+    eme_cosim.errors.EmeCosimError
+        On an FMU, controller or initialisation error.
+    """
+    import json
+
+    from ..control.controller_file import Controller
+    from ..control.scenarios import Scenario
+    from ..cosim.closed_loop import (FmuController, FmuPlant, LawController, run_closed_loop,
+                                     scenario_metrics)
+
+    start = time.perf_counter()
+    spec = dict(job.scenarios[values["scenario"]].params)
+    scenario = Scenario(spec["scenario"])
+    params = _parameters(job, values)
+
+    def check(_fraction):
+        if time.perf_counter() > start + job.timeout_s:
+            raise CaseTimeout(f"case ran longer than the timeout of {job.timeout_s:g} s "
+                              f"(closed-loop scenario {scenario.name}, "
+                              f"{100 * _fraction:.0f} % done)")
+
+    metrics, series = {}, ({"time": None} if job.series else None)
+    for source in job.fmus:
+        if spec["controller_fmu"]:
+            driver = FmuController(_fmu_file(FmuSource(
+                "controller", spec["controller_digest"], spec["controller_name"],
+                spec["controller_data"])))
+            controller = driver.controller
+        else:
+            controller = Controller(json.loads(spec["controller_data"]),
+                                    source=f"controller file {spec['controller_name']}")
+            driver = LawController(controller, job.step_s)
+        try:
+            plant = FmuPlant(_fmu_file(source))
+            try:
+                plant.runner.set(params.get(source.name, {}))
+                result = run_closed_loop(plant, driver, scenario, step_s=job.step_s,
+                                         progress=check)
+            finally:
+                plant.close()
+        finally:
+            driver.close()
+        found = scenario_metrics(result, scenario, controller)
+        for key in ("outputs", "limits", "saturation_s"):
+            _numbers(f"{source.name}.{key}", found[key], metrics)
+        table = result["table"]
+        for output in job.final:
+            if output in table:
+                metrics[f"{source.name}.{output}.final"] = float(table[output][-1])
+        for output in job.peak:
+            if output in table:
+                metrics[f"{source.name}.{output}.peak"] = float(np.max(table[output]))
+        if series is not None:
+            series["time"] = table["time"]
+            for column, v in table.items():
+                if column != "time" and ("*" in job.series or column in job.series):
+                    series[f"{source.name}.{column}"] = v
+    return metrics, series
+
+
+def _numbers(prefix, value, out):
+    """The numeric leaves of *value* (nested dicts) into *out* as ``prefix.key...``; a
+    ``None`` (an undefined metric) is kept as ``None``."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            _numbers(f"{prefix}.{key}", item, out)
+    elif value is None or (isinstance(value, (int, float)) and not isinstance(value, bool)):
+        out[prefix] = None if value is None else float(value)
 
 
 def run_case(job, case_id, values):
@@ -407,10 +434,13 @@ def run_case(job, case_id, values):
     start = time.perf_counter()
     series = None
     try:
-        result = simulate_case(job, values)
-        metrics = case_metrics(job, result)
-        if job.series:
-            series = case_series(job, result)
+        if job.scenarios[values["scenario"]].drives == "closed-loop":
+            metrics, series = closed_loop_case(job, values)
+        else:
+            result = simulate_case(job, values)
+            metrics = case_metrics(job, result)
+            if job.series:
+                series = case_series(job, result)
         status = OK
     except Exception as exc:  # noqa: BLE001 - every failure of a case is its recorded status
         metrics = {}
@@ -436,9 +466,13 @@ def run_cases(job, key, cases):
     list of dict
         One row per case, in order.
     """
+    if job.hard_timeout:
+        from .host import run_case_hosted as run
+    else:
+        run = run_case
     rows = []
     for case_id, values in cases:
         if STOP.is_set():
             break
-        rows.append(run_case(job, case_id, values))
+        rows.append(run(job, case_id, values))
     return rows

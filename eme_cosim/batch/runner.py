@@ -27,7 +27,6 @@ import logging
 import pathlib
 import shutil
 import signal
-import sys
 import tempfile
 import threading
 import time
@@ -318,6 +317,7 @@ def make_job(study, fmu_paths):
     from fmpy import read_model_description
 
     problems, sources, outputs = [], {}, set()
+    needs = _scenario_needs(study)
     for name, path in fmu_paths.items():
         try:
             md = read_model_description(str(path))
@@ -326,8 +326,17 @@ def make_job(study, fmu_paths):
             continue
         params = tuple(v.name for v in md.modelVariables
                        if v.causality == "parameter" and v.type == "Real")
+        have = {v.name: v.causality for v in md.modelVariables}
         outputs |= {v.name for v in md.modelVariables if v.causality == "output"}
+        for variable, (causality, why) in needs.items():
+            if have.get(variable) != causality:
+                problems.append(f"[fmus.{name}]: no {causality} {variable!r}, which {why} "
+                                f"needs")
         sources[name] = FmuSource(name, _digest(path), str(path), None, params)
+    if any(spec.drives == "closed-loop" for spec in study.scenarios.values()):
+        # the closed-loop table's own columns (the master's and the controller's)
+        from ..cosim.closed_loop import LEADING, FmuController
+        outputs |= (set(LEADING) | set(FmuController.OUTPUTS) | {"EPR_offset"}) - {"time"}
     targets = {}
     for axis in study.axes:
         targets[axis.name] = axis.target
@@ -353,10 +362,29 @@ def make_job(study, fmu_paths):
         order.insert(0, study.reference)
     return Job(fmus=tuple(sources[n] for n in order), reference=study.reference,
                scenarios=dict(study.scenarios), targets=targets, step_s=study.step_s,
-               timeout_s=study.timeout_s,
+               timeout_s=study.timeout_s, hard_timeout=study.hard_timeout,
                compare=tuple(m["compare"]) if study.reference is not None else (),
                outputs=None if m["outputs"] is None else tuple(m["outputs"]),
                final=tuple(m["final"]), peak=tuple(m["peak"]), series=tuple(study.series))
+
+
+def _scenario_needs(study):
+    """``variable -> (causality, which scenario needs it)`` beyond the W_f, A_n inputs every
+    input-driven scenario needs (those the harness checks when a case starts)."""
+    from ..cosim.closed_loop import PLANT_INPUTS, PLANT_OUTPUTS
+    from .scenarios import FLIGHT_COLUMNS
+
+    needs = {}
+    for name, spec in study.scenarios.items():
+        if spec.kind == "flight-profile":
+            needs.update({v: ("input", f"flight-profile scenario {name}")
+                          for v in FLIGHT_COLUMNS})
+        elif spec.drives == "closed-loop":
+            needs.update({v: ("input", f"closed-loop scenario {name} (the plant)")
+                          for v in PLANT_INPUTS})
+            needs.update({v: ("output", f"closed-loop scenario {name} (the plant)")
+                          for v in PLANT_OUTPUTS})
+    return needs
 
 
 def axis_types(study):
@@ -488,7 +516,8 @@ class _Sink:
         self.last = time.perf_counter()
 
 
-def run_study(study, out_dir, scheduler="local", workers=2, resume=False, quiet=False):
+def run_study(study, out_dir, scheduler="local", workers=2, resume=False, quiet=False,
+              retry_failed=False):
     """Run every case of *study* (those not yet in *out_dir* with *resume*).
 
     Parameters
@@ -505,6 +534,9 @@ def run_study(study, out_dir, scheduler="local", workers=2, resume=False, quiet=
         Continue the run in *out_dir*, skipping finished cases.
     quiet : bool
         No progress bar.
+    retry_failed : bool
+        With *resume*: also run again the cases that failed (their rows are replaced);
+        without it a failed case counts as done, like an ok one.
 
     Returns
     -------
@@ -530,6 +562,8 @@ def run_study(study, out_dir, scheduler="local", workers=2, resume=False, quiet=
                      for n, p in paths.items()}
             job = make_job(study, paths)
     done = results.finished(out_dir) if existing else None
+    if done is not None and retry_failed:
+        done = results.drop_failed(out_dir)
     done_ids = set(done.column("case").to_pylist()) if done is not None else set()
     cases = [(cid, values) for cid, values in study.cases() if cid not in done_ids]
     # serial: one case per task (no scheduler cost to amortise; Ctrl-C loses no finished case)
@@ -586,6 +620,5 @@ def chunked(cases, workers):
 
 
 def _bar(initial, total, quiet):
-    from tqdm import tqdm
-    return tqdm(total=total, initial=initial, desc="batch", unit="case", file=sys.stderr,
-                disable=quiet or not sys.stderr.isatty(), dynamic_ncols=True)
+    from ..progress import Progress
+    return Progress(total, "batch", quiet=quiet, initial=initial, unit="case")

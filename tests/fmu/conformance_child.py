@@ -430,21 +430,28 @@ class _Blocked:
         return None
 
 
-def case_missing_package(path):
-    """Instantiate in a Python without numpy (EME) or scipy (NCL); fmpy has already imported
-    numpy for itself, so the package is blocked for imports from now on."""
-    chosen = {}
-
+def _instantiate_without(path, package):
+    """Instantiate in a Python without *package*; fmpy has already imported numpy for itself,
+    so the package is blocked for imports from now on."""
     def block(md):
-        package = "scipy" if "NCL" in md.coSimulation.modelIdentifier else "numpy"
         for name in [m for m in sys.modules if m == package or m.startswith(package + ".")]:
             del sys.modules[name]
         sys.meta_path.insert(0, _Blocked(package))
-        chosen["package"] = package
 
     result = _raw_instantiate(path, prepare=block)
-    result["package"] = chosen["package"]
+    result["package"] = package
     return result
+
+
+def case_missing_package(path):
+    """Instantiate in a Python without numpy (every pythonfmu FMU needs it)."""
+    return _instantiate_without(path, "numpy")
+
+
+def case_without_scipy(path):
+    """Instantiate in a Python without scipy (no FMU needs it: the engine's map slopes are
+    numpy code)."""
+    return _instantiate_without(path, "scipy")
 
 
 CASES = {name[len("case_"):]: function for name, function in globals().items()
