@@ -1,8 +1,8 @@
 """Benchmark: issue 9's targets for the local-model method (dynamic degree 3, both alphas).
 
 ``python benchmarks/local_accuracy.py`` runs the NCL engine on the 10 x 10 steady grid, the
-default local-steps design (``eme-cosim paths local-steps``: 4 x 4 base points, 2 % steps,
-3-s holds, 528 s of engine time), path12 and path3, identifies both alphas with
+default local-steps design (``eme-cosim paths local-steps``: 6 x 6 base points, 2 % steps,
+1.5-s holds, 594 s of engine time), path12 and path3, identifies both alphas with
 ``method="local", dynamic_degree=3`` (timed, without the self-validation) and prints:
 
 - the completed-Jacobian accuracy over the grid + midpoints (181 points) against
@@ -46,11 +46,13 @@ def main():
         paths[name] = (table, engine.simulate(table["time"], table["W_f"], table["A_n"]))
     lins = [engine.linearize(w, a) for w, a, _ in default_points()]
     for alpha in (("n_HC", "A_n"), ("W_f", "A_n")):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         model = identify(steady, [local], alpha, method="local", dynamic_degree=3,
                          validate=False)
-        elapsed = time.perf_counter() - start
-        print(f"\nalpha = {','.join(alpha)}: identify {elapsed:.2f} s (target < 5 s)")
+        elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
+        # CPU time too: on a loaded machine the wall time measures the other jobs
+        print(f"\nalpha = {','.join(alpha)}: identify {elapsed:.2f} s wall, {cpu:.2f} s CPU "
+              f"(target < 5 s)")
         s = summarise([compare_point(model, lin, engine.scaling) for lin in lins])
         for e in s["eigenvalues"]:
             print(f"  eigenvalue {e['rank']}: median {100 * e['median']:.2f} %, max "
