@@ -241,13 +241,22 @@ def test_two_instances(fmu, tmp_path):
 def test_input_min_max_are_the_accepted_range(fmu, tmp_path):
     """modelDescription min/max of every input are exactly where the FMU's input range
     starts refusing (the NCL's solver may still fail inside, far from its operating range:
-    that is another message)."""
+    that is another message). The NCL's fuel-flow range scales with the flight condition, so
+    it declares the widest range over the envelope; at the default condition (SLS) it
+    refuses, by the same rule, what lies outside the engine's limits there
+    (``engine.turbofan.input_limits_at``)."""
+    from eme_cosim.engine.turbofan import input_limits_at
+
     kind, path = fmu
     r = run_case(path, "input_limits", tmp_path)
     tried = r["tried"]
     assert len(tried) == 8, r
+    here = input_limits_at() if kind == "ncl" else {}
     for k, t in enumerate(tried):
         outside = k % 4 >= 2
+        if t["input"] in here:     # declared range is wider: the condition's range decides
+            low, high = here[t["input"]]
+            outside = outside or not low <= t["value"] <= high
         assert t["range_refused"] == outside, t
         if outside:
             assert t["status"] == ERROR, t
