@@ -46,40 +46,34 @@ Both agree to rounding (~1e-16 per step).
 
 import copy
 import importlib
-import json
 import math
-import os
 from operator import mul
 
-from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
-from pythonfmu.enums import Fmi2Status
+# the FMU's vendored runtime: the builder names its package after this module
+# (eme_slave_<tag> -> emecosim_eme_<tag>, pythonfmu_build.runtime_package: unique per FMU,
+# so two FMUs in one process keep separate modules). Nothing is read from a file: pythonfmu's
+# loader runs this script again at every fmi2Instantiate, with the __file__ of the first load
+_rt = importlib.import_module(
+    "emecosim_" + __name__.replace("_slave_", "_", 1) + ".fmu_runtime")
+# pythonfmu's Fmi2Slave with the shared skeleton; the name stays, since pythonfmu's loader
+# finds the slave class by the text "class <name>(Fmi2Slave):"
+Fmi2Slave = _rt.slave_base()
 
 
 class EmeSlave(Fmi2Slave):
     """One EME model instance; every variable comes from ``interface.json``."""
 
-    #: the vendored fmu_runtime, for the class-level ``_fmu_state_from_bytes``
-    _runtime = None
-
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         resources = self.resources
-        with open(os.path.join(resources, "slave.json")) as handle:
-            config = json.load(handle)
-        package = config["package"]
-        self._rt = importlib.import_module(package + ".fmu_runtime")
-        type(self)._runtime = self._rt
-        self._rt.require_packages(("numpy",))
-        self._model_file = importlib.import_module(package + ".eme.model_file")
-        self._model_module = importlib.import_module(package + ".eme.model")
-        self._itf = self._rt.read_json(resources, "interface.json")
-        self._data = self._rt.read_json(resources, config["model_file"])
-        self.modelName = self._itf["model_identifier"]
-        self.description = self._itf["description"]
+        config = self._start(("numpy",))
+        self._model_file = self._module("eme.model_file")
+        self._model_module = self._module("eme.model")
+        self._data = _rt.read_json(resources, config["model_file"])
         self._model = self._model_file.model_from_dict(self._data, source="model.json")
         self._margin = self._model_module.DOMAIN_MARGIN
         self._setup_variables()
-        self._guard = self._rt.InputGuard(self._input_rules())
+        self._guard = _rt.InputGuard(self._input_rules())
         self._time = 0.0
         self._model_dirty = False
         self._domain_warned = False
@@ -100,13 +94,7 @@ class EmeSlave(Fmi2Slave):
             self._x = self._model.steady_state(self._u_used).tolist()
         except Exception:  # noqa: BLE001 - start values off the manifold: init will say so
             self._x = [0.0] * len(self._model.states)
-        self._rt.register_interface(
-            self, self._itf, Real, (Fmi2Causality, Fmi2Variability, Fmi2Initial),
-            self._getter_for, self._setter_for)
-        # the getters and setters pythonfmu holds, by value reference (get_real, set_real)
-        variables = [self.vars[vr] for vr in range(len(self.vars))]
-        self._getters = [var.getter for var in variables]
-        self._setters = [var.setter for var in variables]
+        self._register(self._getter_for, self._setter_for)
 
     # ---------------------------------------------------------------- variables
     def _setup_variables(self):
@@ -153,7 +141,7 @@ class EmeSlave(Fmi2Slave):
     def _input_rules(self):
         """Allowed and identified ranges of every input: the EME domain policy of the
         vendored ``eme.domain`` (the same function ``EMEModel.simulate`` applies)."""
-        domain = importlib.import_module(self._model_module.__package__ + ".domain")
+        domain = self._module("eme.domain")
         return domain.input_ranges(self._model, names=[v["name"] for v in self._inputs],
                                    units=[v["unit"] if not self._normalised_only
                                           else "(normalised)" for v in self._inputs])
@@ -206,7 +194,7 @@ class EmeSlave(Fmi2Slave):
             return lambda: value
         # outputs: evaluated lazily from the state and the inputs now set; never raise
         if role == "linear":
-            return self._rt.safe_getter(lambda: self._linear()[name],
+            return _rt.safe_getter(lambda: self._linear()[name],
                                         lambda: self._linear_cache.get(name, 0.0))
         vr = var["value_reference"]
 
@@ -230,7 +218,7 @@ class EmeSlave(Fmi2Slave):
         if role == "coefficient":
             def set_coefficient(value):
                 value = float(value)
-                problem = self._rt.parameter_problem(name, value, var["unit"])
+                problem = _rt.parameter_problem(name, value, var["unit"])
                 if problem:
                     self._error(f"fmi2SetReal: {problem} (keeping {self._coeffs[name]!r})")
                     return
@@ -241,7 +229,7 @@ class EmeSlave(Fmi2Slave):
         if role == "step":
             def set_step(value):
                 value = float(value)
-                problem = self._rt.parameter_problem(name, value, "s", positive=True)
+                problem = _rt.parameter_problem(name, value, "s", positive=True)
                 if problem:
                     self._error(f"fmi2SetReal: {problem} (keeping {self._dt_max!r} s)")
                     return
@@ -250,38 +238,6 @@ class EmeSlave(Fmi2Slave):
             return set_step
         return None
 
-    # ---------------------------------------------------------------- FMI values
-    def get_real(self, vrs):
-        """fmi2GetReal: the variables' getters by value reference (pythonfmu's own
-        ``get_real`` looks each variable up and type-checks it on every call)."""
-        getters = self._getters
-        if vrs and min(vrs) < 0:
-            return self._rt.bad_references(self, "fmi2GetReal", vrs, len(getters))
-        try:
-            return [getters[vr]() for vr in vrs]
-        except IndexError:
-            # the guard layer refuses unknown references first; never raise into pythonfmu
-            return self._rt.bad_references(self, "fmi2GetReal", vrs, len(getters))
-
-    def set_real(self, vrs, values):
-        """fmi2SetReal: the variables' setters by value reference."""
-        setters = self._setters
-        for vr, value in zip(vrs, values):
-            setter = setters[vr] if 0 <= vr < len(setters) else None
-            if setter is None:
-                # the guard layer refuses these first; never raise into pythonfmu
-                self._error(self._rt.not_settable_message(vr))
-                return None
-            setter(value)
-        return None
-
-    @classmethod
-    def _fmu_state_from_bytes(cls, state):
-        """pythonfmu's deserialiser, without raising (junk bytes become an invalid state
-        that fmi2SetFMUstate refuses)."""
-        if cls._runtime is None:
-            return {"invalid": "no instance of this FMU"}
-        return cls._runtime.state_from_bytes(state)
 
     # ---------------------------------------------------------------- evaluation
     def _checked_inputs(self):
@@ -437,18 +393,8 @@ class EmeSlave(Fmi2Slave):
         except Exception as exc:  # noqa: BLE001
             self._error(f"coefficients rejected, keeping the previous ones: {exc}")
 
-    def _error(self, text):
-        self.log(self._rt.instance_message(self.instance_name, text),
-                 Fmi2Status.error)
-
-    def _warning(self, text):
-        self.log(self._rt.instance_message(self.instance_name, text),
-                 Fmi2Status.warning)
 
     # ---------------------------------------------------------------- FMI
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self._time = float(start_time)
-
     def exit_initialization_mode(self):
         try:
             problems = self._guard.problems(self._u_raw)
@@ -469,18 +415,7 @@ class EmeSlave(Fmi2Slave):
         except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
             self._error(f"at initialisation: no steady state for the inputs: {exc}")
 
-    def do_step(self, current_time, step_size):
-        try:
-            return self._step(current_time, step_size)
-        except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
-            self._error(f"step at t={current_time!r} s failed: {exc!r}")
-            return False
-
     def _step(self, current_time, step_size):
-        problem = self._rt.step_problem(step_size, self._dt_max)
-        if problem:
-            self._error(f"step at t={current_time!r} s rejected: {problem}; state unchanged")
-            return False
         u_raw = self._u_raw
         ok, u_n = self._checked_inputs()
         if not ok:
@@ -495,7 +430,7 @@ class EmeSlave(Fmi2Slave):
         self._ensure_model()
         size, dt_max, split = self._substeps
         if size != step_size or dt_max != self._dt_max:
-            split = self._rt.substeps(step_size, self._dt_max)
+            split = _rt.substeps(step_size, self._dt_max)
             self._substeps = (step_size, self._dt_max, split)
         n, h = split
         x = self._advance(self._x, u_n, h, n)
@@ -532,26 +467,16 @@ class EmeSlave(Fmi2Slave):
                          for a, (lo, hi) in self._model.domain.items())
 
     # ---------------------------------------------------------------- state
-    def _get_fmu_state(self):
+    def _state(self):
         # plain lists and numbers: pythonfmu serialises states with JSON, which keeps floats
         # exact (17 significant digits)
         return {"x": [float(v) for v in self._x], "u_raw": list(self._u_raw),
                 "u_used": [float(v) for v in self._u_used], "coeffs": dict(self._coeffs),
                 "dt_max": self._dt_max, "time": self._time,
                 "warned": sorted(self._guard.warned), "domain_warned": self._domain_warned,
-                "initialized": self._initialized, "guid": self._itf["model_identifier"]}
-
-    def _set_fmu_state(self, state):
-        try:
-            self._restore(state)
-        except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
-            self._error(f"fmi2SetFMUstate: not a state of this FMU ({exc!r}); state unchanged")
+                "initialized": self._initialized}
 
     def _restore(self, state):
-        if "invalid" in state:
-            raise ValueError(state["invalid"])
-        if state.get("guid") != self._itf["model_identifier"]:
-            raise ValueError(f"state of FMU {state.get('guid')!r}")
         if state["coeffs"] != self._coeffs:
             self._coeffs = dict(state["coeffs"])
             self._model_dirty = True

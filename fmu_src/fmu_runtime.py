@@ -12,13 +12,17 @@ numpy and relative imports. It holds what both slaves do the same way:
 - split a communication step into equal sub-steps of at most ``dt_max``, refusing a step
   that would need more than :data:`MAX_SUBSTEPS` of them (it would not return for minutes),
 - check parameter values when they are set (:func:`parameter_problem`),
-- turn serialised FMU state bytes back into a state without raising (:func:`state_from_bytes`).
+- turn serialised FMU state bytes back into a state without raising (:func:`state_from_bytes`),
+- the slave skeleton (:class:`SlaveSkeleton`): the constructor head, fmi2GetReal/SetReal by
+  value reference, error and warning logging, the fmi2DoStep guard and the FMU state
+  identity check, written once for both slaves.
 
 A value or step the slave refuses is logged as an error and never raised: the FMU's guard
 layer (``native/pythonfmu_shim.c``) turns a call during which an error was logged into
 fmi2Error, as the native FMU returns (docs/fmu.md, "FMU error policy").
 """
 
+import importlib
 import json
 import math
 import os
@@ -328,3 +332,129 @@ def bad_references(slave, function, vrs, count):
     bad = [vr for vr in vrs if not 0 <= vr < count]
     slave._error(f"{function}: unknown value reference(s) {bad}; expected 0..{count - 1}")
     return [float("nan")] * len(vrs)
+
+
+
+class SlaveSkeleton:
+    """What both pythonfmu slaves do the same way; a mixin placed before ``Fmi2Slave``.
+
+    A slave script imports its FMU's vendored copy of this module when it is imported (the
+    package name is in ``slave.json`` beside the script), so every FMU in a process has its
+    own skeleton and modules, and derives its class from :func:`slave_base`. A slave
+    provides ``_dt_max`` (the internal step [s]), ``_step(current_time, step_size)``
+    (fmi2DoStep after the step size is checked), ``_state()`` and ``_restore(state)``
+    (fmi2GetFMUstate/SetFMUstate without the identity).
+    """
+    def _start(self, needs):
+        """Constructor head: check *needs* (package names, :func:`require_packages`), read
+        ``interface.json`` into ``self._itf``, take the FMU's name and description; returns
+        the parsed ``slave.json``."""
+        require_packages(needs)
+        self._itf = read_json(self.resources, "interface.json")
+        self.modelName = self._itf["model_identifier"]
+        self.description = self._itf["description"]
+        return read_json(self.resources, "slave.json")
+
+    @staticmethod
+    def _module(name):
+        """The vendored package's module *name* (``eme.model``, ``engine``)."""
+        return importlib.import_module(f"{__package__}.{name}")
+
+    def _register(self, getter_for, setter_for):
+        """Register the interface's variables (:func:`register_interface`) and keep their
+        getters and setters by value reference for :meth:`get_real` and :meth:`set_real`.
+
+        Parameters
+        ----------
+        getter_for, setter_for : callable
+            ``f(variable_dict) -> callable or None``.
+        """
+        from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Variability, Real
+        register_interface(self, self._itf, Real, (Fmi2Causality, Fmi2Variability, Fmi2Initial),
+                           getter_for, setter_for)
+        variables = [self.vars[vr] for vr in range(len(self.vars))]
+        self._getters = [var.getter for var in variables]
+        self._setters = [var.setter for var in variables]
+
+    def get_real(self, vrs):
+        """fmi2GetReal: the variables' getters by value reference (pythonfmu's own
+        ``get_real`` looks each variable up and type-checks it on every call)."""
+        getters = self._getters
+        if vrs and min(vrs) < 0:
+            return bad_references(self, "fmi2GetReal", vrs, len(getters))
+        try:
+            return [getters[vr]() for vr in vrs]
+        except IndexError:
+            # the guard layer refuses unknown references first; never raise into pythonfmu
+            return bad_references(self, "fmi2GetReal", vrs, len(getters))
+
+    def set_real(self, vrs, values):
+        """fmi2SetReal: the variables' setters by value reference."""
+        setters = self._setters
+        for vr, value in zip(vrs, values):
+            setter = setters[vr] if 0 <= vr < len(setters) else None
+            if setter is None:
+                # the guard layer refuses these first; never raise into pythonfmu
+                self._error(not_settable_message(vr))
+                return None
+            setter(value)
+        return None
+
+    def _log_status(self, text, status):
+        from pythonfmu.enums import Fmi2Status
+        self.log(instance_message(self.instance_name, text), getattr(Fmi2Status, status))
+
+    def _error(self, text):
+        """Log *text* as an error (the guard layer then returns fmi2Error)."""
+        self._log_status(text, "error")
+
+    def _warning(self, text):
+        """Log *text* as a warning."""
+        self._log_status(text, "warning")
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._time = float(start_time)
+
+    def do_step(self, current_time, step_size):
+        """fmi2DoStep: refuse a step size :func:`step_problem` refuses, else ``_step``;
+        never raises."""
+        try:
+            problem = step_problem(step_size, self._dt_max)
+            if problem:
+                self._error(f"step at t={current_time!r} s rejected: {problem}; "
+                            f"state unchanged")
+                return False
+            return self._step(current_time, step_size)
+        except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
+            self._error(f"step at t={current_time!r} s failed: {exc!r}")
+            return False
+
+    def _get_fmu_state(self):
+        state = self._state()
+        state["guid"] = self._itf["model_identifier"]
+        return state
+
+    def _set_fmu_state(self, state):
+        try:
+            if "invalid" in state:
+                raise ValueError(state["invalid"])
+            if state.get("guid") != self._itf["model_identifier"]:
+                raise ValueError(f"state of FMU {state.get('guid')!r}")
+            self._restore(state)
+        except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
+            self._error(f"fmi2SetFMUstate: not a state of this FMU ({exc!r}); state unchanged")
+
+    #: pythonfmu's deserialiser, without raising (junk bytes become an invalid state that
+    #: fmi2SetFMUstate refuses)
+    _fmu_state_from_bytes = staticmethod(state_from_bytes)
+
+
+def slave_base():
+    """pythonfmu's ``Fmi2Slave`` with :class:`SlaveSkeleton` mixed in, for a slave class.
+
+    pythonfmu's loader finds the slave class by the text ``class <name>(Fmi2Slave):`` in the
+    script, so a slave binds this class to the name ``Fmi2Slave``; pythonfmu's builder takes
+    the script's ``Fmi2Slave`` subclass with the longest MRO, which is the slave's.
+    """
+    from pythonfmu import Fmi2Slave
+    return type("Fmi2Slave", (SlaveSkeleton, Fmi2Slave), {"__module__": __name__})

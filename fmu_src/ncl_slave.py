@@ -45,35 +45,30 @@ Behaviour (docs/fmu.md):
 
 import copy
 import importlib
-import json
 import math
 import os
 
-from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
-from pythonfmu.enums import Fmi2Status
+# the FMU's vendored runtime: the builder names its package after this module
+# (ncl_slave_<tag> -> emecosim_ncl_<tag>, pythonfmu_build.runtime_package: unique per FMU,
+# so two FMUs in one process keep separate modules). Nothing is read from a file: pythonfmu's
+# loader runs this script again at every fmi2Instantiate, with the __file__ of the first load
+_rt = importlib.import_module(
+    "emecosim_" + __name__.replace("_slave_", "_", 1) + ".fmu_runtime")
+# pythonfmu's Fmi2Slave with the shared skeleton; the name stays, since pythonfmu's loader
+# finds the slave class by the text "class <name>(Fmi2Slave):"
+Fmi2Slave = _rt.slave_base()
 
 
 class NclSlave(Fmi2Slave):
     """One NCL turbofan instance; every variable comes from ``interface.json``."""
 
-    #: the vendored fmu_runtime, for the class-level ``_fmu_state_from_bytes``
-    _runtime = None
-
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         resources = self.resources
-        with open(os.path.join(resources, "slave.json")) as handle:
-            config = json.load(handle)
-        package = config["package"]
-        self._rt = importlib.import_module(package + ".fmu_runtime")
-        type(self)._runtime = self._rt
-        self._rt.require_packages(("numpy",))
-        engine_pkg = importlib.import_module(package + ".engine")
-        self._turbofan_module = importlib.import_module(package + ".engine.turbofan")
-        self._ambient = importlib.import_module(package + ".engine.ambient")
-        self._itf = self._rt.read_json(resources, "interface.json")
-        self.modelName = self._itf["model_identifier"]
-        self.description = self._itf["description"]
+        config = self._start(("numpy",))
+        engine_pkg = self._module("engine")
+        self._turbofan_module = self._module("engine.turbofan")
+        self._ambient = self._module("engine.ambient")
         self._engine = engine_pkg.load_turbofan(
             models_dir=os.path.join(resources, config["models_dir"]))
         variables = self._itf["variables"]
@@ -89,7 +84,7 @@ class NclSlave(Fmi2Slave):
         self._ranges = {v["source"]: None for v in variables if v["role"] == "output_norm"}
         for name in self._ranges:
             self._ranges[name] = self._engine.scaling.ranges[name]
-        self._guard = self._rt.InputGuard(self._input_rules())
+        self._guard = _rt.InputGuard(self._input_rules())
         self._sim = None
         self._values = {v["source"]: 0.0 for v in variables if v["role"] == "output"}
         self._time = 0.0
@@ -98,9 +93,7 @@ class NclSlave(Fmi2Slave):
         self._held = dict(self._values)  # its outputs
         self._reported = self._values  # what the output getters returned last
         self._init_point = (None, None, None)  # (inputs, dt_max, simulator) in init mode
-        self._rt.register_interface(
-            self, self._itf, Real, (Fmi2Causality, Fmi2Variability, Fmi2Initial),
-            self._getter_for, self._setter_for)
+        self._register(self._getter_for, self._setter_for)
 
     def _input_rules(self):
         """Hard limits of the engine model, warning outside the paper's input rectangle."""
@@ -109,7 +102,7 @@ class NclSlave(Fmi2Slave):
         for var in self._inputs:
             name = var["source"]
             low, high = self._engine.scaling.ranges[name]
-            rules.append(self._rt.InputRule(var["name"], var["unit"], *limits[name], low, high,
+            rules.append(_rt.InputRule(var["name"], var["unit"], *limits[name], low, high,
                                             physical=True, soft_label="paper's input range"))
         return rules
 
@@ -145,7 +138,7 @@ class NclSlave(Fmi2Slave):
         if role == "step":
             def set_step(value):
                 value = float(value)
-                problem = self._rt.parameter_problem(name, value, "s", positive=True)
+                problem = _rt.parameter_problem(name, value, "s", positive=True)
                 if problem:
                     self._error(f"fmi2SetReal: {problem} (keeping {self._dt_max!r} s)")
                     return
@@ -168,40 +161,7 @@ class NclSlave(Fmi2Slave):
             return set_flight
         return None
 
-    # ---------------------------------------------------------------- FMI values
-    def get_real(self, vrs):
-        """fmi2GetReal without raising (the guard layer refuses unknown references first)."""
-        count = len(self.vars)
-        if any(not 0 <= vr < count for vr in vrs):
-            return self._rt.bad_references(self, "fmi2GetReal", vrs, count)
-        return super().get_real(vrs)
 
-    def set_real(self, vrs, values):
-        """fmi2SetReal without raising (the guard layer refuses these first)."""
-        count = len(self.vars)
-        for vr, value in zip(vrs, values):
-            var = self.vars.get(vr) if 0 <= vr < count else None
-            if var is None or var.setter is None:
-                self._error(self._rt.not_settable_message(vr))
-                return None
-            var.setter(value)
-        return None
-
-    @classmethod
-    def _fmu_state_from_bytes(cls, state):
-        """pythonfmu's deserialiser, without raising (junk bytes become an invalid state
-        that fmi2SetFMUstate refuses)."""
-        if cls._runtime is None:
-            return {"invalid": "no instance of this FMU"}
-        return cls._runtime.state_from_bytes(state)
-
-    def _error(self, text):
-        self.log(self._rt.instance_message(self.instance_name, text),
-                 Fmi2Status.error)
-
-    def _warning(self, text):
-        self.log(self._rt.instance_message(self.instance_name, text),
-                 Fmi2Status.warning)
 
     def _current(self):
         """Outputs at the current speeds and the inputs now set; never raises.
@@ -275,9 +235,6 @@ class NclSlave(Fmi2Slave):
         self._values = values
 
     # ---------------------------------------------------------------- FMI
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self._time = float(start_time)
-
     def exit_initialization_mode(self):
         try:
             problems = self._guard.problems(self._u_raw)
@@ -309,18 +266,7 @@ class NclSlave(Fmi2Slave):
             self._error(f"at initialisation: no steady state for W_f = {self._u_raw[0]!r} "
                         f"kg/s, A_n = {self._u_raw[1]!r} m2: {exc}")
 
-    def do_step(self, current_time, step_size):
-        try:
-            return self._step(current_time, step_size)
-        except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
-            self._error(f"step at t={current_time!r} s failed: {exc!r}")
-            return False
-
     def _step(self, current_time, step_size):
-        problem = self._rt.step_problem(step_size, self._dt_max)
-        if problem:
-            self._error(f"step at t={current_time!r} s rejected: {problem}; state unchanged")
-            return False
         if self._sim is None:
             self._error(f"step at t={current_time!r} s rejected: the engine has no valid "
                         f"initial state (see the initialisation error)")
@@ -362,7 +308,7 @@ class NclSlave(Fmi2Slave):
         return True
 
     # ---------------------------------------------------------------- state
-    def _get_fmu_state(self):
+    def _state(self):
         # plain JSON-able data (pythonfmu serialises states with JSON); deep copies, since
         # the importer may restore one saved state several times
         return {"sim": None if self._sim is None else _plain(self._sim.get_state()),
@@ -370,32 +316,25 @@ class NclSlave(Fmi2Slave):
                 "flight": list(self._flight),
                 "dt_max": self._dt_max, "time": self._time, "warned": sorted(self._guard.warned),
                 "rest_inputs": None if self._rest_inputs is None else list(self._rest_inputs),
-                "held": dict(self._held), "reported": dict(self._reported), "guid": self._itf["model_identifier"]}
+                "held": dict(self._held), "reported": dict(self._reported)}
 
-    def _set_fmu_state(self, state):
-        try:
-            if "invalid" in state:
-                raise ValueError(state["invalid"])
-            if state.get("guid") != self._itf["model_identifier"]:
-                raise ValueError(f"state of FMU {state.get('guid')!r}")
-            if state["sim"] is not None:
-                if self._sim is None:
-                    u = state["u_raw"]
-                    self._sim = self._engine.transient(u[0], u[1], dt_max_s=state["dt_max"])
-                self._sim.set_state(_from_plain(state["sim"]))
-            self._u_raw = list(state["u_raw"])
-            self._flight = list(state["flight"])
-            self._values = dict(state["values"])
-            self._dt_max = state["dt_max"]
-            self._time = state["time"]
-            self._guard.warned = set(state["warned"])
-            rest = state["rest_inputs"]
-            self._rest_inputs = None if rest is None else list(rest)
-            self._held = dict(state["held"])
-            self._reported = dict(state["reported"])
-            self._dirty = True
-        except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
-            self._error(f"fmi2SetFMUstate: not a state of this FMU ({exc!r}); state unchanged")
+    def _restore(self, state):
+        if state["sim"] is not None:
+            if self._sim is None:
+                u = state["u_raw"]
+                self._sim = self._engine.transient(u[0], u[1], dt_max_s=state["dt_max"])
+            self._sim.set_state(_from_plain(state["sim"]))
+        self._u_raw = list(state["u_raw"])
+        self._flight = list(state["flight"])
+        self._values = dict(state["values"])
+        self._dt_max = state["dt_max"]
+        self._time = state["time"]
+        self._guard.warned = set(state["warned"])
+        rest = state["rest_inputs"]
+        self._rest_inputs = None if rest is None else list(rest)
+        self._held = dict(state["held"])
+        self._reported = dict(state["reported"])
+        self._dirty = True
 
 
 def _plain(value):

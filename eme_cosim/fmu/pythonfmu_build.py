@@ -105,7 +105,7 @@ def build_eme_fmu(model_path, out_path, dt_max_s=0.01, linear_outputs=True):
     interface = model_interface(model, f"EME_{vendor.c_identifier(model.name, 24)}_{tag}",
                                 dt_max_s=dt_max_s, linear_outputs=linear_outputs)
     extra = {"model.json": model_path}
-    return _build(script, f"eme_slave_{tag}", f"emecosim_eme_{tag}", files, extra, interface,
+    return _build(script, f"eme_slave_{tag}", files, extra, interface,
                   content, out_path, {"model_file": "model.json"}, needs_scipy=False)
 
 
@@ -154,12 +154,28 @@ def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None, flight_inputs=False):
     interface = ncl_interface(engine.OUTPUTS, engine.UNITS, engine.scaling, dt_s,
                               f"NCL_turbofan_{tag}", input_limits=INPUT_LIMITS,
                               flight_limits=flight_limits, flight_inputs=flight_inputs)
-    return _build(script, f"ncl_slave_{tag}", f"emecosim_ncl_{tag}", files, dict(data),
+    return _build(script, f"ncl_slave_{tag}", files, dict(data),
                   interface, content, out_path, {"models_dir": "models"}, needs_scipy=False)
 
 
-def _build(script, module_name, package_name, package_entries, data_entries, interface,
+def runtime_package(module_name):
+    """Name of the vendored package of the slave module *module_name*.
+
+    ``eme_slave_<tag>`` -> ``emecosim_eme_<tag>``: the slave script derives it from its own
+    ``__name__`` the same way (``fmu_src/eme_slave.py``), since pythonfmu's loader runs the
+    script again at every fmi2Instantiate, where a file beside it may be gone.
+
+    Parameters
+    ----------
+    module_name : str
+        The slave script's module name in the FMU.
+    """
+    return "emecosim_" + module_name.replace("_slave_", "_", 1)
+
+
+def _build(script, module_name, package_entries, data_entries, interface,
            content, out_path, slave_config, needs_scipy):
+    package_name = runtime_package(module_name)
     _check_default_step(interface)
     out_path = pathlib.Path(out_path)
     interface = dataclasses.replace(interface, description=interface.description + (
@@ -169,10 +185,6 @@ def _build(script, module_name, package_name, package_entries, data_entries, int
     with atomic_path(out_path) as partial, \
             tempfile.TemporaryDirectory(prefix="emecosim_fmu_") as tmp:
         tmp = pathlib.Path(tmp)
-        src = tmp / "src"
-        src.mkdir()
-        slave_script = src / f"{module_name}.py"
-        shutil.copyfile(script, slave_script)
         stage = tmp / "stage"
         vendor.copy_entries(package_entries, stage / package_name)
         vendor.copy_entries(data_entries.items(), stage)
@@ -180,6 +192,10 @@ def _build(script, module_name, package_name, package_entries, data_entries, int
         (stage / "slave.json").write_text(json.dumps({"package": package_name,
                                                       **slave_config}, indent=1))
         project = sorted(stage.iterdir())
+        # the script beside slave.json and the package, as in the FMU's resources: it
+        # imports the vendored fmu_runtime when pythonfmu imports it to find the class
+        slave_script = stage / f"{module_name}.py"
+        shutil.copyfile(script, slave_script)
         with _isolated_import(module_name, package_name):
             built = _pythonfmu_build(slave_script, tmp / "out", project)
         guid = replace_in_fmu(built, interface, content_digest=content)
