@@ -3,10 +3,13 @@
 The builder (:mod:`eme_cosim.fmu.pythonfmu_build`) copies this script into the FMU under a
 unique module name (pythonfmu issue 228) and puts beside it, in ``resources/``:
 
-- ``slave.json``: the name of the vendored eme-cosim package copy and the model file name,
+- ``slave.json``: the model file name (and the vendored package's name, for a reader),
 - ``interface.json``: every FMI variable (:mod:`eme_cosim.fmu.interface`),
 - ``model.json``: the EME model file,
 - the vendored package (``errors``, ``data``, ``eme``, ``fmu_runtime``) under a unique name.
+
+What both slaves do the same way (the constructor head, fmi2GetReal/SetReal, logging, the
+fmi2DoStep guard, the FMU state identity check) is ``fmu_runtime.SlaveSkeleton``.
 
 Behaviour (docs/fmu.md):
 
@@ -228,13 +231,8 @@ class EmeSlave(Fmi2Slave):
             return set_coefficient
         if role == "step":
             def set_step(value):
-                value = float(value)
-                problem = _rt.parameter_problem(name, value, "s", positive=True)
-                if problem:
-                    self._error(f"fmi2SetReal: {problem} (keeping {self._dt_max!r} s)")
-                    return
-                self._dt_max = value
-                self._version += 1
+                if self._set_dt_max(name, value):
+                    self._version += 1
             return set_step
         return None
 
@@ -397,11 +395,7 @@ class EmeSlave(Fmi2Slave):
     # ---------------------------------------------------------------- FMI
     def exit_initialization_mode(self):
         try:
-            problems = self._guard.problems(self._u_raw)
-            if problems:
-                for text in problems:
-                    self._error(f"at initialisation: {text}; no steady state taken (the "
-                                f"instance needs fmi2Reset or fmi2SetFMUstate)")
+            if self._refuse_init(self._guard.problems(self._u_raw)):
                 return
             for text in self._guard.new_warnings(self._u_raw):
                 self._warning(f"at initialisation: {text}")
@@ -419,13 +413,10 @@ class EmeSlave(Fmi2Slave):
         u_raw = self._u_raw
         ok, u_n = self._checked_inputs()
         if not ok:
-            for text in self._guard.problems(u_raw):
-                self._error(f"step at t={current_time!r} s rejected: {text}")
-            return False
+            return self._refuse_step(current_time, self._guard.problems(u_raw))
         if u_raw != self._warned_inputs:
             # the warnings depend on the input values only: same values, nothing new to say
-            for text in self._guard.new_warnings(u_raw):
-                self._warning(f"at t={current_time!r} s: {text}")
+            self._warn_step(current_time, self._guard.new_warnings(u_raw))
             self._warned_inputs = list(u_raw)
         self._ensure_model()
         size, dt_max, split = self._substeps
@@ -435,23 +426,20 @@ class EmeSlave(Fmi2Slave):
         n, h = split
         x = self._advance(self._x, u_n, h, n)
         if not all(map(math.isfinite, x)):
-            self._error(f"step at t={current_time!r} s rejected: the state became "
-                        f"non-finite {x}")
-            return False
+            return self._refuse_step(current_time, [f"the state became non-finite {x}"])
         z = x + u_n
         excess = self._domain_excess(z)
         if excess > 0:
             alpha = [z[p] for p in self._alpha_pos]
             if excess > self._margin:
-                self._error(f"step at t={current_time!r} s rejected: scheduling variables "
-                            f"{self._alpha_text(alpha)} (normalised) would lie {excess:.3g} "
-                            f"of a range outside the identified domain {self._domain_text()}; "
-                            f"allowed at most {self._margin}")
-                return False
+                return self._refuse_step(current_time, [
+                    f"scheduling variables {self._alpha_text(alpha)} (normalised) would lie "
+                    f"{excess:.3g} of a range outside the identified domain "
+                    f"{self._domain_text()}; allowed at most {self._margin}"])
             if not self._domain_warned:
-                self._warning(f"at t={current_time!r} s: scheduling variables "
-                              f"{self._alpha_text(alpha)} outside the identified domain "
-                              f"{self._domain_text()}; extrapolating")
+                self._warn_step(current_time, [
+                    f"scheduling variables {self._alpha_text(alpha)} outside the identified "
+                    f"domain {self._domain_text()}; extrapolating"])
         self._domain_warned = excess > 0
         self._x = x
         self._u_used = u_n

@@ -389,7 +389,15 @@ class SlaveSkeleton:
             return bad_references(self, "fmi2GetReal", vrs, len(getters))
 
     def set_real(self, vrs, values):
-        """fmi2SetReal: the variables' setters by value reference."""
+        """fmi2SetReal: the variables' setters by value reference.
+
+        Parameters
+        ----------
+        vrs : list of int
+            Value references.
+        values : list of float
+            Their new values.
+        """
         setters = self._setters
         for vr, value in zip(vrs, values):
             setter = setters[vr] if 0 <= vr < len(setters) else None
@@ -412,18 +420,88 @@ class SlaveSkeleton:
         """Log *text* as a warning."""
         self._log_status(text, "warning")
 
+    def _refuse_init(self, texts):
+        """Log each of *texts* as a reason fmi2ExitInitializationMode took no steady state;
+        True when there is one."""
+        for text in texts:
+            self._error(f"at initialisation: {text}; no steady state taken (the instance "
+                        f"needs fmi2Reset or fmi2SetFMUstate)")
+        return bool(texts)
+
+    def _refuse_step(self, current_time, texts):
+        """Log each of *texts* as a reason the step at *current_time* [s] is rejected;
+        returns False (what ``do_step`` then returns).
+
+        Parameters
+        ----------
+        current_time : float
+            The step's start [s].
+        texts : sequence of str
+            The reasons.
+        """
+        for text in texts:
+            self._error(f"step at t={current_time!r} s rejected: {text}")
+        return False
+
+    def _warn_step(self, current_time, texts):
+        """Log each of *texts* as a warning of the step at *current_time* [s].
+
+        Parameters
+        ----------
+        current_time : float
+            The step's start [s].
+        texts : sequence of str
+            The warnings.
+        """
+        for text in texts:
+            self._warning(f"at t={current_time!r} s: {text}")
+
+    def _set_dt_max(self, name, value):
+        """fmi2SetReal of the internal step *name* [s]: True when *value* is taken, else
+        logs why not and keeps ``self._dt_max``.
+
+        Parameters
+        ----------
+        name : str
+            FMI variable name.
+        value : float
+            The value set.
+        """
+        value = float(value)
+        problem = parameter_problem(name, value, "s", positive=True)
+        if problem:
+            self._error(f"fmi2SetReal: {problem} (keeping {self._dt_max!r} s)")
+            return False
+        self._dt_max = value
+        return True
+
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        """fmi2SetupExperiment: the start time; the stop time and tolerance are not used.
+
+        Parameters
+        ----------
+        start_time : float
+            [s].
+        stop_time, tolerance : float or None
+            Ignored.
+        """
         self._time = float(start_time)
 
     def do_step(self, current_time, step_size):
         """fmi2DoStep: refuse a step size :func:`step_problem` refuses, else ``_step``;
-        never raises."""
+        never raises.
+
+        Parameters
+        ----------
+        current_time : float
+            The step's start [s].
+        step_size : float
+            The communication step [s].
+        """
         try:
             problem = step_problem(step_size, self._dt_max)
             if problem:
-                self._error(f"step at t={current_time!r} s rejected: {problem}; "
-                            f"state unchanged")
-                return False
+                return self._refuse_step(current_time, [f"{problem}; state unchanged"])
             return self._step(current_time, step_size)
         except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
             self._error(f"step at t={current_time!r} s failed: {exc!r}")

@@ -3,10 +3,13 @@
 The builder (:mod:`eme_cosim.fmu.pythonfmu_build`) copies this script into the FMU under a
 unique module name (pythonfmu issue 228) and puts beside it, in ``resources/``:
 
-- ``slave.json``: the vendored package's name and the data folder (``models``),
+- ``slave.json``: the data folder (``models``) (and the vendored package's name, for a reader),
 - ``interface.json``: every FMI variable (:mod:`eme_cosim.fmu.interface`),
 - ``models/engine`` and ``models/maps``: the engine definition and component maps,
 - the vendored package (``errors``, ``data``, ``engine``, ``fmu_runtime``) under a unique name.
+
+What both slaves do the same way (the constructor head, fmi2GetReal/SetReal, logging, the
+fmi2DoStep guard, the FMU state identity check) is ``fmu_runtime.SlaveSkeleton``.
 
 Behaviour (docs/fmu.md):
 
@@ -136,14 +139,7 @@ class NclSlave(Fmi2Slave):
                 self._dirty = True
             return set_input
         if role == "step":
-            def set_step(value):
-                value = float(value)
-                problem = _rt.parameter_problem(name, value, "s", positive=True)
-                if problem:
-                    self._error(f"fmi2SetReal: {problem} (keeping {self._dt_max!r} s)")
-                    return
-                self._dt_max = value
-            return set_step
+            return lambda value: self._set_dt_max(name, value)
         if role == "flight":
             k = self._flight_names.index(var["source"])
             unit = var["unit"]
@@ -238,17 +234,13 @@ class NclSlave(Fmi2Slave):
     def exit_initialization_mode(self):
         try:
             problems = self._guard.problems(self._u_raw)
-            for text in problems:
-                self._error(f"at initialisation: {text}; no steady state taken (the "
-                            f"instance needs fmi2Reset or fmi2SetFMUstate)")
-            if problems:
+            if self._refuse_init(problems):
                 return
             try:
                 flight = self._flight_condition()
             except Exception as exc:  # noqa: BLE001 - OutOfDomainError: reported, no state
                 self._sim = None
-                self._error(f"at initialisation: {exc}; no steady state taken (the instance "
-                            f"needs fmi2Reset or fmi2SetFMUstate)")
+                self._refuse_init([str(exc)])
                 return
             u = self._u_raw
             for text in self._guard.new_warnings(u):
@@ -268,23 +260,18 @@ class NclSlave(Fmi2Slave):
 
     def _step(self, current_time, step_size):
         if self._sim is None:
-            self._error(f"step at t={current_time!r} s rejected: the engine has no valid "
-                        f"initial state (see the initialisation error)")
-            return False
+            return self._refuse_step(current_time, ["the engine has no valid initial state "
+                                                    "(see the initialisation error)"])
         problems = self._guard.problems(self._u_raw)
         if problems:
-            for text in problems:
-                self._error(f"step at t={current_time!r} s rejected: {text}")
-            return False
+            return self._refuse_step(current_time, problems)
         flight = None
         if self._flight_inputs:
             try:
                 flight = self._flight_condition()
             except Exception as exc:  # noqa: BLE001 - OutOfDomainError: reported, state kept
-                self._error(f"step at t={current_time!r} s rejected: {exc}; state unchanged")
-                return False
-        for text in self._guard.new_warnings(self._u_raw):
-            self._warning(f"at t={current_time!r} s: {text}")
+                return self._refuse_step(current_time, [f"{exc}; state unchanged"])
+        self._warn_step(current_time, self._guard.new_warnings(self._u_raw))
         saved = self._sim.get_state()  # fresh copies, not shared with the simulator
         try:
             if flight is not None and flight != self._sim.flight:
@@ -297,10 +284,10 @@ class NclSlave(Fmi2Slave):
                 raise ArithmeticError(f"non-finite spool speeds {self._sim.n}")
         except Exception as exc:  # noqa: BLE001 - solver failure: restore, report, go on
             self._sim.set_state(saved)
-            self._error(f"step at t={current_time!r} s rejected: the engine solver failed "
-                        f"for W_f = {self._u_raw[0]!r} kg/s, A_n = {self._u_raw[1]!r} m2 "
-                        f"at {self._sim.flight!r}: {exc}; state restored to the start of the step")
-            return False
+            return self._refuse_step(current_time, [
+                f"the engine solver failed for W_f = {self._u_raw[0]!r} kg/s, A_n = "
+                f"{self._u_raw[1]!r} m2 at {self._sim.flight!r}: {exc}; state restored to the "
+                f"start of the step"])
         if self._rest_inputs is not None and list(self._u_raw) != self._rest_inputs:
             self._rest_inputs = None  # the inputs moved: report the integration from now on
         self._time = current_time + step_size

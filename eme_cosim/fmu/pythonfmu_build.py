@@ -192,8 +192,8 @@ def _build(script, module_name, package_entries, data_entries, interface,
         (stage / "slave.json").write_text(json.dumps({"package": package_name,
                                                       **slave_config}, indent=1))
         project = sorted(stage.iterdir())
-        # the script beside slave.json and the package, as in the FMU's resources: it
-        # imports the vendored fmu_runtime when pythonfmu imports it to find the class
+        # the script beside the package, as in the FMU's resources: it imports the
+        # vendored fmu_runtime when pythonfmu's builder imports it to find the class
         slave_script = stage / f"{module_name}.py"
         shutil.copyfile(script, slave_script)
         with _isolated_import(module_name, package_name):
