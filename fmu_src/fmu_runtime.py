@@ -444,15 +444,8 @@ class SlaveSkeleton:
         return False
 
     def _warn_step(self, current_time, texts):
-        """Log each of *texts* as a warning of the step at *current_time* [s].
-
-        Parameters
-        ----------
-        current_time : float
-            The step's start [s].
-        texts : sequence of str
-            The warnings.
-        """
+        """Log each of *texts* as a warning of the step at *current_time* [s] (the
+        arguments of :meth:`_refuse_step`)."""
         for text in texts:
             self._warning(f"at t={current_time!r} s: {text}")
 
