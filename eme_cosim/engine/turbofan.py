@@ -24,7 +24,8 @@ and operated at :attr:`Turbofan.flight` (default SLS, so every SLS result is as 
 with :meth:`Turbofan.set_flight_condition` or the ``flight`` argument of the public methods).
 The flight condition sets the engine-face totals (inlet with ram recovery), the ram drag
 (``F_n = F_g - W2 V0``) and the nozzle back pressure. Inputs scale with the engine face's
-similarity parameters relative to SLS, ``theta = Tt2/Tt2_SLS``, ``delta = Pt2/Pt2_SLS``: the
+similarity parameters relative to SLS, ``theta = Tt2/288.15 K``, ``delta = Pt2/101325 Pa`` (the
+one perfect-gas rule :func:`eme_cosim.data.flight.similarity`): the
 fuel-flow limits and the paper's input rectangle apply to the corrected fuel flow
 ``W_f / (delta sqrt(theta))`` (:meth:`Turbofan.corrected_fuel_factor`).
 """
@@ -41,7 +42,7 @@ from ..data.scaling import Normalisation, PAPER_INPUT_RANGES
 from ..data.variables import ENGINE_INPUTS, ENGINE_OUTPUTS, ENGINE_STATES, ENGINE_UNITS
 from ..errors import ConvergenceError, ModelFileError, OutOfDomainError
 from . import thermo
-from .ambient import P0_PA, SLS, T0_K, FlightCondition
+from .ambient import P0_PA, SLS, T0_K, FlightCondition, similarity
 from .components import Combustor, Compressor, Duct, Inlet, Mixer, Nozzle, Shaft, Turbine
 from .components.compressor import CompressorResult
 from .components.mixer import MixerResult
@@ -65,6 +66,56 @@ _MAX_STEP = (0.25, 0.25, 0.08, 0.08, 0.05, 0.05)
 
 #: Hard physical limits on inputs (beyond them no engine point exists or makes sense).
 INPUT_LIMITS = {"W_f": (0.3, 4.0), "A_n": (0.10, 0.60)}
+
+
+def input_limits_at(flight=None, ranges=None):
+    """Input limits (or *ranges*) at a flight condition: the fuel flow's scale with the
+    corrected fuel-flow factor ``delta sqrt(theta)`` (:func:`eme_cosim.data.flight.similarity`),
+    the nozzle area's do not (geometry). The one rule of the engine (``check_inputs``), the
+    NCL FMU slave's input guard and its modelDescription bounds (:func:`input_limits_bounds`).
+
+    Parameters
+    ----------
+    flight : FlightCondition, optional
+        Default SLS (then the limits as they are).
+    ranges : mapping, optional
+        ``{"W_f": (lo, hi), "A_n": (lo, hi)}`` at SLS (default :data:`INPUT_LIMITS`).
+
+    Returns
+    -------
+    dict
+    """
+    ranges = dict(INPUT_LIMITS if ranges is None else ranges)
+    if flight is None:
+        return ranges
+    theta, delta = similarity(flight.H, flight.Ma, flight.dT_ISA)
+    f = delta * math.sqrt(theta)
+    ranges["W_f"] = (ranges["W_f"][0] * f, ranges["W_f"][1] * f)
+    return ranges
+
+
+def input_limits_bounds():
+    """The widest physical input limits over the flight envelope (the FMU's ``min``/``max``;
+    the limits at the condition of a step are :func:`input_limits_at`).
+
+    ``delta sqrt(theta)`` falls with altitude, rises with Mach and with dT_ISA; its extremes
+    lie on the envelope's boundary, which is sampled every 100 m (H) at its Mach lines and
+    the dT_ISA extremes (the cold one cut at the 200 K gas limit).
+    """
+    from .ambient import ENVELOPE, FlightCondition, mach_limits
+    lo_h, hi_h = ENVELOPE["H_m"]
+    lo_t, hi_t = ENVELOPE["dT_ISA_K"]
+    factors = []
+    for h in [lo_h + k * 100.0 for k in range(int((hi_h - lo_h) / 100.0) + 1)]:
+        t_std = FlightCondition(h, mach_limits(h)[0], 0.0).T_s_K
+        for ma in mach_limits(h):
+            for dt in (max(lo_t, thermo.T_MIN_K - t_std), hi_t):
+                theta, delta = similarity(h, ma, dt)
+                factors.append(delta * math.sqrt(theta))
+    f_lo, f_hi = min(factors), max(factors)
+    out = dict(INPUT_LIMITS)
+    out["W_f"] = (INPUT_LIMITS["W_f"][0] * f_lo, INPUT_LIMITS["W_f"][1] * f_hi)
+    return out
 
 
 @dataclass(slots=True)
@@ -314,8 +365,6 @@ class Turbofan:
         self._last_cycle = None
         #: Operating flight condition (:class:`~.ambient.FlightCondition`).
         self.flight = SLS
-        #: Engine-face total temperature and pressure at the design ambient (SLS) [K, Pa].
-        self._face_sls = None
         #: (theta, delta) of the engine face relative to the design ambient.
         self._correction = (1.0, 1.0)
         try:
@@ -326,7 +375,6 @@ class Turbofan:
             # each value is in range, but together they admit no design cycle
             raise ModelFileError(f"engine definition {source}: design cycle infeasible: "
                                  f"{shown(str(exc), 200)}") from None
-        self._face_sls = (self.st2_ref.Tt, self.st2_ref.Pt)
         self.scaling = scaling if scaling is not None else Normalisation(PAPER_INPUT_RANGES)
         self._steady_solver = BroydenNewton(6, tol=1e-9, max_step=_MAX_STEP,
                                             names=STEADY_UNKNOWNS)
@@ -677,13 +725,33 @@ class Turbofan:
         inlet = self.inlet.run(w2, self.t_amb_k, self.p_amb_pa, self.mach)
         self.st2_ref = inlet.station
         self._v0 = inlet.v0_m_s
-        self._correction = (self.st2_ref.Tt / self._face_sls[0],
-                            self.st2_ref.Pt / self._face_sls[1])
+        # the one similarity rule (data.flight), shared with the EME models in corrected
+        # variables; the real-gas face totals above differ from it by <= 3.2e-4
+        self._correction = similarity(flight.H, flight.Ma, flight.dT_ISA)
         self.flight = flight
         # a Jacobian of another condition would mislead the next solve
         self._steady_solver.jinv = None
         self._last_parts = self._last_cycle = None
         return flight
+
+    def pycycle_margins(self, op):
+        """pyCycle's stall margins (SMN at constant speed, SMW at constant corrected flow,
+        unscaled maps; :mod:`.components.compressor`) of the fan and the HPC at a steady
+        point, besides our scaled-map ``SM_fan``/``SM_HPC``.
+
+        Parameters
+        ----------
+        op : OperatingPoint
+            A :meth:`steady_state` result (its stations and spool speeds).
+
+        Returns
+        -------
+        dict
+            ``{"fan": {"SMN": %, "SMW": %}, "HPC": {...}}``.
+        """
+        st = op.stations
+        return {"fan": self.fan.pycycle_margins(st["2"], op["n_LC"], st["13"]),
+                "HPC": self.hpc.pycycle_margins(st["25"], op["n_HC"], st["3"])}
 
     def corrected_fuel_factor(self):
         """``delta sqrt(theta)`` of the engine face relative to SLS (1 at SLS): the physical
@@ -717,16 +785,15 @@ class Turbofan:
             Nozzle area [m²].
         """
         factor = {"W_f": self.corrected_fuel_factor(), "A_n": 1.0}
+        limits = input_limits_at(self.flight)
         for name, value in (("W_f", w_f), ("A_n", a_n)):
             try:
                 v = float(value)
             except (TypeError, ValueError):
                 raise OutOfDomainError(f"input {name} is {value!r}; expected a number "
                                        f"[{UNITS[name]}]") from None
-            lo, hi = INPUT_LIMITS[name]
-            if factor[name] != 1.0:
-                # the limits hold for the corrected value; name the physical ones here
-                lo, hi = lo * factor[name], hi * factor[name]
+            # the limits hold for the corrected value; the physical ones are named here
+            lo, hi = limits[name]
             if not math.isfinite(v) or not lo <= v <= hi:
                 paper = PAPER_INPUT_RANGES[name]
                 where = ""
