@@ -174,15 +174,28 @@ def step_cost(folder, built):
     return costs["direct"]
 
 
-def scaling(folder, ncl, n_cases):
+def scaling(folder, ncl, n_cases, stop_s=20.0):
     """Serial against 2 workers, with and without the cluster start-up; returns the NCL
-    cost per communication point [s] (serial)."""
-    text = _study_text(f'[fmus.ncl]\nfmu = "{ncl}"', 'path = "path3"\nstop = 20.0',
+    cost per communication point [s] (serial).
+
+    Parameters
+    ----------
+    folder : path-like
+        Scratch folder.
+    ncl : path-like
+        The NCL FMU.
+    n_cases : int
+        Cases per run.
+    stop_s : float
+        Length of each case's path3 [s] (longer cases show the scaling without the fixed
+        cost of a study).
+    """
+    text = _study_text(f'[fmus.ncl]\nfmu = "{ncl}"', f'path = "path3"\nstop = {stop_s!r}',
                        f'[axes.scale]\ntarget = "input.scale.W_f"\n'
                        f'range = {{start = 0.98, stop = 1.0, num = {n_cases}}}',
                        'final = ["n_HC"]\npeak = ["T_t4"]')
     path = _write(folder, "scaling.toml", text)
-    warm = _write(folder, "warm.toml", text.replace("stop = 20.0", "stop = 1.0")
+    warm = _write(folder, "warm.toml", text.replace(f"stop = {stop_s!r}", "stop = 1.0")
                   .replace(f"num = {n_cases}", "num = 4"))
     serial, serial_cpu, table = _run(path, pathlib.Path(folder) / "sc_serial", "serial")
     cold, _, _ = _run(path, pathlib.Path(folder) / "sc_local", "local", 2)
@@ -193,7 +206,7 @@ def scaling(folder, ncl, n_cases):
         workers_cpu = _worker_cpu(client) - before
     busy = sum(table2.column("wall_s").to_pylist()) / 2
     rate = 3600 * n_cases
-    print(f"  serial: {n_cases} NCL cases (path3, 20 s) in {serial:.2f} s "
+    print(f"  serial: {n_cases} NCL cases (path3, {stop_s:g} s) in {serial:.2f} s "
           f"({rate / serial:.0f} cases/h), CPU {serial_cpu:.2f} s")
     print(f"  2 workers, cluster started by the study: {cold:.2f} s ({rate / cold:.0f} cases/h); "
           f"{serial / cold:.2f}x serial")
@@ -201,7 +214,7 @@ def scaling(folder, ncl, n_cases):
           f"cases/h); {serial / running:.2f}x serial (target >= 1.8x); CPU {workers_cpu:.2f} s "
           f"in the workers + {client_cpu:.2f} s in the client; {serial / busy:.2f}x on the "
           f"cases' own wall time")
-    points = 2001
+    points = int(round(stop_s / 0.01)) + 1
     return serial / n_cases / points
 
 
@@ -312,6 +325,8 @@ def extrapolate(ncl_case_s, eme_case_s, per_task_s, tasks_per_s, rows_per_s):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer cases (about 2 min)")
+    parser.add_argument("--ncl-stop", type=float, default=20.0,
+                        help="length of each NCL scaling case [s] (default 20)")
     parser.add_argument("--eme-step", type=float, default=0.01,
                         help="communication step of the 1000-case EME study [s]")
     parser.add_argument("--only", default="1,2,3,4,5,6",
@@ -332,7 +347,7 @@ def main():
             step_cost(folder, built)
         if 3 in only:
             print("3. scaling on NCL cases")
-            ncl_point = scaling(folder, ncl, 4 if args.quick else 8)
+            ncl_point = scaling(folder, ncl, 4 if args.quick else 8, args.ncl_stop)
         if 4 in only and (ncl_point is not None or not args.quick):
             print("4. Dask overhead per case")
             per_task, rate, ncl_case = overhead(folder, ncl, 200 if args.quick else 2000,
