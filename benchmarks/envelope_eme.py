@@ -19,7 +19,8 @@ between the family's grid points. ``--set climb``: a climb 0 -> 10 km, Ma 0.2 ->
 with a throttle schedule, NCL (in-process transient with the flight condition changing every
 row) vs the family, as the envelope report runs it through FMUs.
 
-Run ``.venv/bin/python benchmarks/envelope_eme.py --set between [--paths path12,path3]``;
+Run ``.venv/bin/python benchmarks/envelope_eme.py --set between [--paths path12,path3]
+[--models family] [--family FILE]``;
 prints a table (and CPU seconds), not a test.
 """
 
@@ -56,6 +57,9 @@ def main():
     parser.add_argument("--paths", default="path12,path3",
                         help="comma-separated standard paths ('' for steady only)")
     parser.add_argument("--models", default="corrected,family")
+    parser.add_argument("--family", default=None,
+                        help="family file (default models/envelope/ncl_wf_an_family.json; "
+                             "e.g. a former version, for before/after)")
     args = parser.parse_args()
     engine = load_turbofan()
     d = models_dir() / "envelope"
@@ -64,7 +68,7 @@ def main():
         sls = EMEModel.load(d / "ncl_wf_an_corrected.json")
         models["corrected SLS"] = ((lambda *c: sls), sls.simulate)
     if "family" in args.models:
-        fam = EMEFamily.load(d / "ncl_wf_an_family.json")
+        fam = EMEFamily.load(args.family or d / "ncl_wf_an_family.json")
         models["family"] = (fam.model_at, fam.simulate)
     if args.set == "climb":
         return climb(engine, models)

@@ -1,7 +1,8 @@
 """Corrected EME models over the flight envelope: identification at a condition, the envelope
 family, and their errors against the NCL engine.
 
-- :func:`identify_at`: the NCL's steady grid and the standard path ``path12``, both scaled to
+- :func:`identify_at`: the NCL's steady grid and standard paths (``path12``; the family's
+  members also ``pathnew``, :data:`FAMILY_PATHS`), all scaled to
   the flight condition (corrected fuel flow), identified in corrected variables
   (:func:`eme_cosim.eme.corrected.correct_records`), W_f, A_n scheduling as
   ``models/identified/ncl_wf_an.json``;
@@ -37,6 +38,11 @@ ALPHA = ("W_f", "A_n")
 #: refused: path12 there drives the fan off its map (t = 90 s: W_f 0.296 kg/s, A_n 0.3144 m2).
 FAMILY_T_S_K = tuple(float(v) for v in np.linspace(T_TROPOPAUSE_K, T0_K + 30.0, 4))
 FAMILY_MA = tuple(float(v) for v in np.linspace(0.0, 0.8, 4))
+#: The standard paths the family's members are identified on. path12 alone leaves the cold
+#: members' off-design error high (path3 RMSE 0.0111 at 216.65 K, Ma 0, against 0.0043 on
+#: path12 itself); pathnew's Halton plateaus excite the coefficients away from the diagonals.
+#: path3 stays out: it is the family's validation path.
+FAMILY_PATHS = ("path12", "pathnew")
 
 
 def condition_for(t_s_k, mach):
@@ -98,7 +104,7 @@ def condition_data(engine, fc, path="path12"):
     return steady, dyn
 
 
-def identify_at(engine, fc, scaling="minmax", name=None):
+def identify_at(engine, fc, scaling="minmax", name=None, paths=("path12",)):
     """A corrected EME model identified from the NCL at *fc* (module docstring).
 
     Parameters
@@ -108,20 +114,24 @@ def identify_at(engine, fc, scaling="minmax", name=None):
     scaling : "minmax" or Normalisation
         The normalisation (a family's members share one).
     name : str, optional
+    paths : sequence of str
+        Standard paths scaled to *fc*, one dynamic record each (the family uses
+        :data:`FAMILY_PATHS`).
 
     Returns
     -------
     EMEModel
     """
-    steady, dyn = condition_data(engine, fc)
+    steady, dyn = condition_data(engine, fc, paths[0])
+    dyns = [dyn] + [condition_data(engine, fc, p)[1] for p in paths[1:]]
     units = {n: engine.UNITS[n] for n in NAMES}
-    corr, steady_c, dyn_c = correct_records(steady, [dyn], NAMES, units)
+    corr, steady_c, dyn_c = correct_records(steady, dyns, NAMES, units)
     model = identify(steady_c, dyn_c, alpha=list(ALPHA), states=["n_HC", "n_LC"],
                      inputs=["W_f", "A_n"], outputs=["EPR"], scaling=scaling, units=units,
                      name=name or f"ncl_wf_an_corrected_H{fc.H:.0f}_Ma{fc.Ma:.3f}",
                      provenance={"flight_condition": fc.as_dict(),
-                                 "data": "ncl steady (10 x 10) and path12 scaled to the "
-                                         "flight condition, in corrected variables"})
+                                 "data": f"ncl steady (10 x 10) and {', '.join(paths)} scaled "
+                                         f"to the flight condition, in corrected variables"})
     model.correction = corr
     return model
 
@@ -132,7 +142,8 @@ def sls_scaling(engine):
     return Normalisation.from_data(steady, list(NAMES))
 
 
-def build_family(engine, t_levels=FAMILY_T_S_K, ma_levels=FAMILY_MA, progress=None):
+def build_family(engine, t_levels=FAMILY_T_S_K, ma_levels=FAMILY_MA, progress=None,
+                 paths=FAMILY_PATHS):
     """The envelope family identified on the (T_s, Ma) grid.
 
     Parameters
@@ -142,6 +153,8 @@ def build_family(engine, t_levels=FAMILY_T_S_K, ma_levels=FAMILY_MA, progress=No
         Grid (T_s [K], Ma).
     progress : callable, optional
         Called with a text after each member.
+    paths : sequence of str
+        Standard paths each member is identified on.
 
     Returns
     -------
@@ -152,7 +165,7 @@ def build_family(engine, t_levels=FAMILY_T_S_K, ma_levels=FAMILY_MA, progress=No
     for t_s in t_levels:
         for ma in ma_levels:
             fc = condition_for(t_s, ma)
-            members.append(identify_at(engine, fc, scaling=scaling,
+            members.append(identify_at(engine, fc, scaling=scaling, paths=paths,
                                        name=f"member T_s={t_s:.2f} K Ma={ma:.3f}"))
             if progress is not None:
                 progress(f"member T_s={t_s:.2f} K, Ma={ma:.3f} ({fc!r})")

@@ -142,6 +142,18 @@ def test_committed_envelope_models_are_not_stale():
     family.check_usable()
 
 
+def test_committed_family_is_identified_on_its_paths_and_not_on_path3():
+    """path3 validates the family between its grid points (benchmarks/envelope_eme.py), so no
+    member may have seen it; every member was identified on FAMILY_PATHS."""
+    from eme_cosim.study import family as F
+    assert "path3" not in F.FAMILY_PATHS and "path12" in F.FAMILY_PATHS
+    family = EMEFamily.load(FAMILY)
+    assert family.provenance["paths"] == list(F.FAMILY_PATHS)
+    expect = f"ncl steady (10 x 10) and {', '.join(F.FAMILY_PATHS)} scaled"
+    for m in family.members:
+        assert m.provenance["data"].startswith(expect), m.name
+
+
 @pytest.mark.slow
 def test_one_committed_member_is_reproduced():
     """Re-identify the member at T_s = 284.32 K, Ma = 0.533 and compare with the file.
@@ -156,7 +168,7 @@ def test_one_committed_member_is_reproduced():
     engine = load_turbofan()
     i, j = 2, 2
     fc = F.condition_for(family.t_levels[i], family.ma_levels[j])
-    member = F.identify_at(engine, fc, scaling=family.template.scaling)
+    member = F.identify_at(engine, fc, scaling=family.template.scaling, paths=F.FAMILY_PATHS)
     ref = family.members[i * len(family.ma_levels) + j]
     assert np.max(np.abs(member._Kg - ref._Kg)) < 1e-7 * np.max(np.abs(ref._Kg))
     assert np.max(np.abs(member._P - ref._P)) < 1e-7 * np.max(np.abs(ref._P))
