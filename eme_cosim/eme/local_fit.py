@@ -51,6 +51,9 @@ BASE_MOVE_MIN = 0.10
 #: Fraction of an input's range below which a jump does not cut a plateau in local-step data
 #: (the paper method's 1 % would miss steps smaller than that).
 SEGMENT_FLOOR = 1e-4
+#: Largest input change within a plateau (fraction of the steady-data range) taken as held:
+#: held samples are equal to the bit; this only absorbs unit-conversion round-off.
+HELD_TOL = 1e-9
 #: Distinct base points are those whose alpha differ by more than this (normalised range).
 BASE_DISTINCT = 0.5 * BASE_MOVE_MIN
 #: Weight of the eigenvalue residuals against the entry residuals in stage 2
@@ -88,12 +91,14 @@ def local_groups(time_s, inputs, spans, source):
     IdentificationError
         No small step at all, or a jump between the local and the base-move limits.
     """
-    starts = derivatives.segment_starts(inputs, segment_threshold(inputs))
+    threshold = segment_threshold(inputs)
+    starts = derivatives.segment_starts(inputs, threshold)
     ends = np.append(starts[1:], len(inputs))
     group = np.full(len(inputs), -1, dtype=int)
     current = 0
     small = 0
     for k, (s0, s1) in enumerate(zip(starts, ends)):
+        _check_held(time_s, inputs, spans, threshold, s0, s1, source)
         if k > 0:
             jump = np.abs(inputs[s0] - inputs[s0 - 1]) / spans
             worst = int(np.argmax(jump))
@@ -115,6 +120,25 @@ def local_groups(time_s, inputs, spans, source):
             f"data's range); --method local needs small steps around base equilibria, e.g. "
             f"`eme-cosim paths local-steps`")
     return group
+
+
+def _check_held(time_s, inputs, spans, threshold, s0, s1, source):
+    """Refuse an input that moves inside a plateau by less than the step threshold.
+
+    Such moves (steps below :data:`SEGMENT_FLOOR` of the record's range, ramps, input noise)
+    cut no plateau, so their response would be fitted as if the input were held: a synthetic
+    plant with steps of 7e-5 of the range gave coefficients 98 % off without a word.
+    """
+    held = inputs[s0:s1]
+    moved = np.abs(held - held[0]) / spans
+    if np.any(moved > HELD_TOL):
+        row, col = np.unravel_index(int(np.argmax(moved)), moved.shape)
+        raise IdentificationError(
+            f"{source}: row {s0 + row + 1} (t = {time_s[s0 + row]:.6g} s): input {col + 1} "
+            f"moves by {moved[row, col]:.3g} of its steady-data range within a plateau, less "
+            f"than the step threshold ({threshold[col] / spans[col]:.3g} of that range; "
+            f"steps must be at least {SEGMENT_FLOOR} of the record's range and above its "
+            f"noise); --method local needs inputs held between steps")
 
 
 def segment_threshold(inputs):

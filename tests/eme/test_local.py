@@ -110,6 +110,24 @@ def test_steps_between_the_limits_name_the_row_and_both_limits():
     assert "at most 0.06 (local)" in text and "0.1 or more as moves" in text
 
 
+@pytest.mark.parametrize("amplitude", [7e-5, 2e-5])
+def test_steps_below_the_plateau_threshold_are_refused(amplitude):
+    """Steps smaller than SEGMENT_FLOOR of the record's range cut no plateau: they used to
+    be fitted as held inputs (coefficients 98 % off, no error). Now refused, naming the row."""
+    plant = load_preset("paper_wf_an")
+    path = local_steps_path(amplitude=0.001, input_ranges=UNIT)
+    wf = np.asarray(path["W_f"]).copy()
+    wf[2000:2400] += amplitude                # one step far below the 1e-4 floor
+    path["W_f"] = wf
+    record = plant.simulate(path, dt_max_s=0.0025)
+    with pytest.raises(IdentificationError) as info:
+        identify(steady_of(plant), [record], alpha=plant.alpha, em_order=4, scaling="none",
+                 validate=False, method="local")
+    text = str(info.value)
+    assert "row 2001 (t = 20 s): input 1 moves by" in text and "within a plateau" in text
+    assert "needs inputs held between steps" in text
+
+
 def test_too_few_base_points_for_the_degree():
     plant = load_preset("paper_wf_an")
     record = plant.simulate(local_steps_path(base=3, amplitude=0.001, input_ranges=UNIT),
