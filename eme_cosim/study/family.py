@@ -28,6 +28,7 @@ from ..eme.family import EMEFamily
 from ..eme.identify import identify
 from ..engine.ambient import FlightCondition
 from ..engine.grid import steady_grid
+from ..errors import IdentificationError
 
 #: Variables of the corrected models (as ``models/identified/ncl_wf_an.json``).
 NAMES = ("n_HC", "n_LC", "W_f", "A_n", "EPR")
@@ -43,6 +44,10 @@ FAMILY_MA = tuple(float(v) for v in np.linspace(0.0, 0.8, 4))
 #: path12 itself); pathnew's Halton plateaus excite the coefficients away from the diagonals.
 #: path3 stays out: it is the family's validation path.
 FAMILY_PATHS = ("path12", "pathnew")
+#: Least-squares weight of each path's record (an integer: the record is repeated). path12
+#: weighted 3 keeps its own fit (0.0053 instead of 0.0061 at 216.65 K, Ma 0, measured; 2 gave
+#: 0.0056) at the same path3 error (0.0050).
+FAMILY_PATH_WEIGHTS = (3, 1)
 
 
 def condition_for(t_s_k, mach):
@@ -104,7 +109,7 @@ def condition_data(engine, fc, path="path12"):
     return steady, dyn
 
 
-def identify_at(engine, fc, scaling="minmax", name=None, paths=("path12",)):
+def identify_at(engine, fc, scaling="minmax", name=None, paths=("path12",), weights=None):
     """A corrected EME model identified from the NCL at *fc* (module docstring).
 
     Parameters
@@ -117,13 +122,20 @@ def identify_at(engine, fc, scaling="minmax", name=None, paths=("path12",)):
     paths : sequence of str
         Standard paths scaled to *fc*, one dynamic record each (the family uses
         :data:`FAMILY_PATHS`).
+    weights : sequence of int, optional
+        Least-squares weight of each path (its record repeated that often); default 1 each.
 
     Returns
     -------
     EMEModel
     """
     steady, dyn = condition_data(engine, fc, paths[0])
-    dyns = [dyn] + [condition_data(engine, fc, p)[1] for p in paths[1:]]
+    records = [dyn] + [condition_data(engine, fc, p)[1] for p in paths[1:]]
+    weights = [1] * len(paths) if weights is None else [int(w) for w in weights]
+    if len(weights) != len(paths) or min(weights) < 1:
+        raise IdentificationError(f"weights is {weights!r}; expected one integer >= 1 per path "
+                         f"({len(paths)})")
+    dyns = [r for r, w in zip(records, weights) for _ in range(w)]
     units = {n: engine.UNITS[n] for n in NAMES}
     corr, steady_c, dyn_c = correct_records(steady, dyns, NAMES, units)
     model = identify(steady_c, dyn_c, alpha=list(ALPHA), states=["n_HC", "n_LC"],
@@ -131,7 +143,9 @@ def identify_at(engine, fc, scaling="minmax", name=None, paths=("path12",)):
                      name=name or f"ncl_wf_an_corrected_H{fc.H:.0f}_Ma{fc.Ma:.3f}",
                      provenance={"flight_condition": fc.as_dict(),
                                  "data": f"ncl steady (10 x 10) and {', '.join(paths)} scaled "
-                                         f"to the flight condition, in corrected variables"})
+                                         f"to the flight condition, in corrected variables",
+                                 **({} if set(weights) == {1} else
+                                    {"path_weights": dict(zip(paths, weights))})})
     model.correction = corr
     return model
 
@@ -143,7 +157,7 @@ def sls_scaling(engine):
 
 
 def build_family(engine, t_levels=FAMILY_T_S_K, ma_levels=FAMILY_MA, progress=None,
-                 paths=FAMILY_PATHS):
+                 paths=FAMILY_PATHS, weights=FAMILY_PATH_WEIGHTS):
     """The envelope family identified on the (T_s, Ma) grid.
 
     Parameters
@@ -155,6 +169,8 @@ def build_family(engine, t_levels=FAMILY_T_S_K, ma_levels=FAMILY_MA, progress=No
         Called with a text after each member.
     paths : sequence of str
         Standard paths each member is identified on.
+    weights : sequence of int
+        Their least-squares weights (:func:`identify_at`).
 
     Returns
     -------
@@ -165,7 +181,7 @@ def build_family(engine, t_levels=FAMILY_T_S_K, ma_levels=FAMILY_MA, progress=No
     for t_s in t_levels:
         for ma in ma_levels:
             fc = condition_for(t_s, ma)
-            members.append(identify_at(engine, fc, scaling=scaling, paths=paths,
+            members.append(identify_at(engine, fc, scaling=scaling, paths=paths, weights=weights,
                                        name=f"member T_s={t_s:.2f} K Ma={ma:.3f}"))
             if progress is not None:
                 progress(f"member T_s={t_s:.2f} K, Ma={ma:.3f} ({fc!r})")

@@ -9,7 +9,8 @@
   identification at every point of the grid T_s = 216.65, 250.48, 284.32, 318.15 K x
   Ma = 0, 0.267, 0.533, 0.8 (:data:`eme_cosim.study.family.FAMILY_T_S_K`, ``FAMILY_MA``),
   with the corrected SLS data's normalisation shared by all 16 members, each identified on the
-  steady grid and the standard paths path12 and pathnew (:data:`eme_cosim.study.family.FAMILY_PATHS`;
+  steady grid and the standard paths path12 (weight 3) and pathnew
+  (:data:`eme_cosim.study.family.FAMILY_PATHS`, ``FAMILY_PATH_WEIGHTS``;
   path3 is left for validation).
 
 Provenance (in both files): the generator, and the SHA-256 of every input that defines the
@@ -60,7 +61,8 @@ def main():
     sls.save(HERE / "ncl_wf_an_corrected.json")
     family = F.build_family(engine, progress=print)
     family.provenance = provenance() | {"grid": "T_s x Ma, bilinear", "members": 16,
-                                         "paths": list(F.FAMILY_PATHS)}
+                                         "paths": list(F.FAMILY_PATHS),
+                                         "path_weights": list(F.FAMILY_PATH_WEIGHTS)}
     family.save(HERE / "ncl_wf_an_family.json")
 
 

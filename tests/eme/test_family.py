@@ -149,9 +149,11 @@ def test_committed_family_is_identified_on_its_paths_and_not_on_path3():
     assert "path3" not in F.FAMILY_PATHS and "path12" in F.FAMILY_PATHS
     family = EMEFamily.load(FAMILY)
     assert family.provenance["paths"] == list(F.FAMILY_PATHS)
+    assert family.provenance["path_weights"] == list(F.FAMILY_PATH_WEIGHTS)
     expect = f"ncl steady (10 x 10) and {', '.join(F.FAMILY_PATHS)} scaled"
     for m in family.members:
         assert m.provenance["data"].startswith(expect), m.name
+        assert m.provenance["path_weights"] == dict(zip(F.FAMILY_PATHS, F.FAMILY_PATH_WEIGHTS))
 
 
 @pytest.mark.slow
@@ -168,7 +170,8 @@ def test_one_committed_member_is_reproduced():
     engine = load_turbofan()
     i, j = 2, 2
     fc = F.condition_for(family.t_levels[i], family.ma_levels[j])
-    member = F.identify_at(engine, fc, scaling=family.template.scaling, paths=F.FAMILY_PATHS)
+    member = F.identify_at(engine, fc, scaling=family.template.scaling, paths=F.FAMILY_PATHS,
+                           weights=F.FAMILY_PATH_WEIGHTS)
     ref = family.members[i * len(family.ma_levels) + j]
     assert np.max(np.abs(member._Kg - ref._Kg)) < 1e-7 * np.max(np.abs(ref._Kg))
     assert np.max(np.abs(member._P - ref._P)) < 1e-7 * np.max(np.abs(ref._P))
