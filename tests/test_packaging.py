@@ -90,7 +90,7 @@ def test_wheel_contents_and_metadata(dists):
     for must in ("models/engine/turbofan.json", "models/maps/FanMap.json",
                  "models/maps/PROVENANCE.md", "models/presets/paper_wf_an.json",
                  "models/identified/ncl_nhc_an.json", "fmu_src/eme_slave.py",
-                 "fmu_src/ncl_slave.py", "fmu_src/fmu_runtime.py",
+                 "fmu_src/ncl_slave.py", "fmu_src/flight_slave.py", "fmu_src/fmu_runtime.py",
                  "fmu_src/native/eme_model.c.in", "fmu_src/native/fmi2_cosim.c"):
         assert f"{BUNDLED}/{must}" in names
     data = {n for n in names if n.startswith(BUNDLED + "/")}

@@ -43,9 +43,15 @@ def register(subparsers):
 def run_export(args):
     """Build the EME FMU (pythonfmu, or native with ``--native``)."""
     check_outputs([("--out", args.out)], [("--model", args.model)])
-    from ..eme.model import EMEModel
+    from ..eme.family import EMEFamily, load_model_or_family
 
-    EMEModel.load(args.model).check_usable(allow_unstable=args.allow_unstable, context="export")
+    loaded = load_model_or_family(args.model)
+    if isinstance(loaded, EMEFamily):
+        loaded.check_usable(allow_unstable=args.allow_unstable)
+    else:
+        loaded.check_usable(allow_unstable=args.allow_unstable, context="export")
+    if isinstance(loaded, EMEFamily) or loaded.correction is not None:
+        return _export_flight(args)
     if args.native:
         return _export_native(args)
     from ..fmu.pythonfmu_build import build_eme_fmu
@@ -53,6 +59,19 @@ def run_export(args):
     result = build_eme_fmu(args.model, args.out, dt_max_s=args.dt,
                            linear_outputs=not args.no_linear)
     _summary(result)
+
+
+def _export_flight(args):
+    """A corrected model or an envelope family: the FMU with H, Ma, dT_ISA as inputs."""
+    from ..errors import FMUBuildError
+    from ..fmu.pythonfmu_build import build_flight_fmu
+
+    if args.native:
+        raise FMUBuildError(f"--model {args.model}: a corrected model or an envelope family "
+                            f"is exported as a pythonfmu FMU with the flight condition as "
+                            f"inputs (no native build, no linear outputs); expected no "
+                            f"--native")
+    _summary(build_flight_fmu(args.model, args.out, dt_max_s=args.dt))
 
 
 # --- native C FMU (issue 5; owned by the native generator) ---------------------------------
@@ -78,5 +97,6 @@ def run_export_ncl(args):
 def _summary(result):
     itf = result.interface
     print(f"wrote {result.path}: {itf.model_identifier}, GUID {result.guid}, "
-          f"{len(itf.variables)} variables ({len(itf.input_names)} inputs, "
+          f"{len(itf.variables)} variables ({sum(v.causality == 'input' for v in itf.variables)} "
+          f"inputs, "
           f"{len(itf.output_names)} outputs); fmpy validate: no problems")

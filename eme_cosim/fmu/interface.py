@@ -437,7 +437,7 @@ def ncl_interface(outputs, units, scaling, dt_max_s, model_identifier,
 def eme_interface(inputs, outputs, alpha, units, scaling, coefficients, model_identifier,
                   model_name="EME turbofan", n_states=None, linear_outputs=True,
                   dt_max_s=0.01, stop_time_s=180.0, step_size_s=0.01, description=None,
-                  input_limits=None):
+                  input_limits=None, flight_limits=None):
     """The interface of an EME model FMU (Python or native).
 
     Parameters
@@ -468,6 +468,10 @@ def eme_interface(inputs, outputs, alpha, units, scaling, coefficients, model_id
     input_limits : mapping, optional
         ``{input: (low, high)}`` the FMU accepts (:func:`eme_input_limits`): the inputs'
         ``min``/``max``.
+    flight_limits : mapping, optional
+        ``{"H": (low, high), "Ma": ..., "dT_ISA": ...}``: the FMU of a corrected model or an
+        envelope family, with the flight condition as inputs (role ``flight``) of these
+        ``min``/``max``; without it the FMU has no flight variables.
 
     Returns
     -------
@@ -492,6 +496,8 @@ def eme_interface(inputs, outputs, alpha, units, scaling, coefficients, model_id
             b.add_input(name, _unit(units, name), _describe(name) + "; starts at the low end "
                         "of its normalisation range", scaling.ranges[name][0], name,
                         limits=limits.get(name), nominal=scaling.ranges[name][1])
+    if flight_limits is not None:
+        _add_flight(b, flight_limits, True)
     if not normalised_only:
         for name in outputs:
             b.add_output(name, _unit(units, name), _describe(name), "output", name)

@@ -28,7 +28,7 @@ import zipfile
 from ..data.atomic import atomic_path
 from ..errors import FMUBuildError
 from . import vendor
-from .interface import model_interface, ncl_interface
+from .interface import eme_interface, model_interface, ncl_interface
 from .model_description import replace_in_fmu
 
 LOG = logging.getLogger(__name__)
@@ -107,6 +107,71 @@ def build_eme_fmu(model_path, out_path, dt_max_s=0.01, linear_outputs=True):
     extra = {"model.json": model_path}
     return _build(script, f"eme_slave_{tag}", files, extra, interface,
                   content, out_path, {"model_file": "model.json"}, needs_scipy=False)
+
+
+def build_flight_fmu(model_path, out_path, dt_max_s=0.01):
+    """Export a corrected EME model or an envelope family as a pythonfmu FMI 2.0
+    Co-Simulation FMU whose inputs are the model's (physical) and the flight condition
+    ``H`` [m], ``Ma`` [1], ``dT_ISA`` [K] (``fmu_src/flight_slave.py``, docs/envelope.md).
+
+    Parameters
+    ----------
+    model_path : path-like
+        A corrected EME model file or an ``eme-cosim-family`` file
+        (:func:`eme_cosim.eme.family.load_model_or_family`).
+    out_path : path-like
+        The ``.fmu`` to write.
+    dt_max_s : float
+        Default of the FMU's ``dt_max`` parameter: largest internal RK4 step [s] of
+        corrected time.
+
+    Returns
+    -------
+    BuildResult
+
+    Raises
+    ------
+    ModelFileError
+        If the file is invalid.
+    FMUBuildError
+        If the model is not in corrected variables, or packing or validation fails.
+    """
+    from ..data.flight import FLIGHT_COLUMNS
+    from ..eme.family import EMEFamily, load_model_or_family
+    from ..engine.ambient import ENVELOPE
+
+    model_path = pathlib.Path(model_path)
+    loaded = load_model_or_family(model_path)
+    template = loaded.template if isinstance(loaded, EMEFamily) else loaded
+    if template.correction is None:
+        raise FMUBuildError(f"{model_path}: model {template.name} is not in corrected "
+                            f"variables; expected a corrected model (identify --corrected) "
+                            f"or an envelope family (the plain EME FMU: build_eme_fmu)")
+    limits = dict(zip(FLIGHT_COLUMNS, (ENVELOPE["H_m"], ENVELOPE["Ma"], ENVELOPE["dT_ISA_K"])))
+    if isinstance(loaded, EMEFamily):
+        # Ma: the envelope box cut to the family's grid (the static temperature range of
+        # the grid is not a box in H, dT_ISA: the slave checks it, condition_problem)
+        lo, hi = loaded.ma_range()
+        limits["Ma"] = (max(lo, limits["Ma"][0]), min(hi, limits["Ma"][1]))
+    files = vendor.package_files("eme")
+    script = vendor.fmu_source("flight_slave.py")
+    options = json.dumps({"layout": BUILD_LAYOUT, "dt_max_s": dt_max_s}, sort_keys=True)
+    shim = vendor.fmu_source(SHIM_SOURCE)
+    content = vendor.digest([*files, ("model.json", model_path), ("slave.py", script),
+                             ("shim.c", shim)], options)
+    tag = content[:10]
+    kind = "family" if isinstance(loaded, EMEFamily) else "corrected"
+    interface = eme_interface(
+        template.inputs, template.outputs, template.alpha, template.units, template.scaling,
+        {}, f"EME_{kind}_{vendor.c_identifier(loaded.name, 20)}_{tag}",
+        model_name=f"EME {kind} {loaded.name} (alpha = {', '.join(template.alpha)}; flight "
+        f"condition inputs)", linear_outputs=False, dt_max_s=dt_max_s,
+        description=f"Equilibrium manifold expansion (EME) turbofan model in corrected "
+        f"variables ({'envelope family interpolated in T_s, Ma' if kind == 'family' else 'one model'}), "
+        f"flight condition H, Ma, dT_ISA as inputs", flight_limits=limits)
+    return _build(script, f"flight_slave_{tag}", files, {"model.json": model_path},
+                  interface, content, out_path, {"model_file": "model.json"},
+                  needs_scipy=False)
 
 
 def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None, flight_inputs=False):
