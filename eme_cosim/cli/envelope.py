@@ -24,6 +24,9 @@ def register(subparsers):
     bounded(p, "--levels", int, *GRID_LEVELS, 5, "input levels per axis of the steady error "
             "(default 5)")
     bounded(p, "--climb", float, *CLIMB_S, 300.0, "climb duration [s] (default 300)", "s")
+    p.add_argument("--climb-in-process", action="store_true",
+                   help="run the climb in process (the NCL simulator and the models' "
+                   "simulate) instead of as FMUs side by side through the harness")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(handler=run)
 
@@ -54,7 +57,8 @@ def run(args):
     engine = load_turbofan()
     with Progress(args.h_levels * args.ma_levels, "envelope", quiet=args.quiet) as bar:
         doc = write_eme_envelope_report(engine, args.out, corrected, family, args.h_levels,
-                                        args.ma_levels, args.levels, args.climb, progress=bar)
+                                        args.ma_levels, args.levels, args.climb, progress=bar,
+                                        fmus=not args.climb_in_process)
     if not args.quiet:
         w = doc["worst_steady"]
         c = doc["climb"]["rmse"]

@@ -129,7 +129,7 @@ def write_envelope_report(engine, out_dir, h_levels=5, ma_levels=5, wf_levels=10
 
 
 def write_eme_envelope_report(engine, out_dir, corrected, family, h_levels=5, ma_levels=5,
-                              levels=5, climb_s=300.0, progress=None):
+                              levels=5, climb_s=300.0, progress=None, fmus=True):
     """``eme-cosim envelope --out DIR``: how corrected EME models carry over the envelope.
 
     Writes into a fresh folder (atomically):
@@ -139,7 +139,9 @@ def write_eme_envelope_report(engine, out_dir, corrected, family, h_levels=5, ma
     - ``error_maps.png``: steady manifold max error (normalised by the SLS ranges, corrected
       units) of the corrected SLS EME and of the envelope family at every grid condition;
     - ``climb.png`` / ``climb.csv``: a climb (:func:`~eme_cosim.study.family.climb_profile`)
-      run on the NCL (flight condition changed every row) and on the family, side by side;
+      run side by side as FMUs through the harness (:func:`climb_as_fmus`: the NCL FMU
+      exported with flight inputs, the family FMU and the corrected SLS model's FMU), or
+      in process with ``fmus=False``;
     - ``envelope_eme.json``: every number of the plots, the climb RMSEs and the run time.
 
     Parameters
@@ -157,6 +159,8 @@ def write_eme_envelope_report(engine, out_dir, corrected, family, h_levels=5, ma
         Climb duration [s].
     progress : object, optional
         Progress bar, one update per condition and one per 100 climb rows.
+    fmus : bool
+        Run the climb as FMUs through the harness (default), else in process.
 
     Returns
     -------
@@ -178,9 +182,13 @@ def write_eme_envelope_report(engine, out_dir, corrected, family, h_levels=5, ma
         if progress is not None:
             progress.update(1)
     climb_in = F.climb_profile(climb_s)
-    ncl = F.ncl_climb(engine, climb_in)
-    eme = family.simulate(climb_in)
-    sls = corrected.simulate(climb_in)
+    if fmus:
+        climb_in, ncl, eme, sls, fmu_doc = climb_as_fmus(climb_in, corrected, family)
+    else:
+        ncl = F.ncl_climb(engine, climb_in)
+        eme = family.simulate(climb_in)
+        sls = corrected.simulate(climb_in)
+        fmu_doc = None
     climb = {"family": F.rmse_normalised(engine, climb_in, eme, ncl),
              "corrected_sls": F.rmse_normalised(engine, climb_in, sls, ncl)}
     doc = {"description": "corrected EME models over the flight envelope vs the NCL "
@@ -191,7 +199,7 @@ def write_eme_envelope_report(engine, out_dir, corrected, family, h_levels=5, ma
            "conditions": rows, "excluded_conditions": excluded,
            "worst_steady": {k: max(r[k]["max"] for r in rows)
                             for k in ("corrected_sls", "family")},
-           "climb": {"duration_s": climb_s, "rmse": climb},
+           "climb": {"duration_s": climb_s, "rmse": climb, "fmus": fmu_doc},
            "models": {"corrected_sls": corrected.name, "family": family.name},
            "seconds": time.perf_counter() - t0}
     with atomic_dir(out_dir, "envelope") as work:
@@ -207,6 +215,63 @@ def write_eme_envelope_report(engine, out_dir, corrected, family, h_levels=5, ma
         _plot_climb(out, work / "climb.png")
         write_json(work / "envelope_eme.json", doc)
     return doc
+
+
+def climb_as_fmus(climb_in, corrected, family, step_s=None):
+    """The climb run side by side as FMUs through the harness (:func:`eme_cosim.cosim.api.
+    validate`): reference the NCL FMU with ``H``, ``Ma``, ``dT_ISA`` as inputs
+    (``export-ncl --flight-inputs``), candidates the family FMU and the corrected SLS model's
+    FMU (``export``, :func:`eme_cosim.fmu.pythonfmu_build.build_flight_fmu`), built in a
+    scratch folder.
+
+    Parameters
+    ----------
+    climb_in : Table
+        ``time, W_f, A_n, H, Ma, dT_ISA`` (:func:`eme_cosim.study.family.climb_profile`).
+    corrected : EMEModel
+        The corrected model.
+    family : EMEFamily
+        The envelope family.
+    step_s : float, optional
+        Communication step [s] (default the climb's row interval).
+
+    Returns
+    -------
+    tuple
+        ``(grid inputs, ncl, family, corrected, doc)``: the inputs at the communication points
+        (a Table), the three FMUs' outputs there (Tables) and a dict of the FMUs' names, wall
+        times and real-time factors.
+    """
+    import tempfile
+    import pathlib
+
+    from ..cosim.api import validate
+    from ..fmu.pythonfmu_build import build_flight_fmu, build_ncl_fmu
+    from . import family as F
+
+    t = np.asarray(climb_in["time"], dtype=float)
+    step = float(t[1] - t[0]) if step_s is None else float(step_s)
+    with tempfile.TemporaryDirectory(prefix="emecosim_climb_") as tmp:
+        tmp = pathlib.Path(tmp)
+        corrected.save(tmp / "corrected.json")
+        family.save(tmp / "family.json")
+        ncl_fmu = build_ncl_fmu(tmp / "NCL.fmu", dt_s=0.01, flight_inputs=True).path
+        fam_fmu = build_flight_fmu(tmp / "family.json", tmp / "family.fmu").path
+        sls_fmu = build_flight_fmu(tmp / "corrected.json", tmp / "corrected.fmu").path
+        run = validate(ncl_fmu, [fam_fmu, sls_fmu], climb_in, step_s=step,
+                       outputs=list(F.OUTPUTS)).result
+    grid = Table(time=run.time_s)
+    for c in climb_in:
+        if c != "time":
+            grid[c] = run.inputs[c]
+    ncl, eme, sls = (Table((n, np.asarray(r.outputs[n], dtype=float)) for n in F.OUTPUTS)
+                     for r in (run.reference, *run.candidates))
+    doc = {r.name: {"wall_s": r.wall_s, "realtime_factor": r.realtime_factor}
+           for r in (run.reference, *run.candidates)}
+    doc = {"harness": "eme_cosim.cosim.api.validate", "step_s": step, "runs": doc,
+           "reference": run.reference.name,
+           "candidates": [r.name for r in run.candidates]}
+    return grid, ncl, eme, sls, doc
 
 
 def _plot_error_maps(rows, path):
