@@ -11,7 +11,7 @@ Behaviour (docs/envelope.md "Envelope family FMU"): the same computation as
 ``EMEFamily.simulate`` / ``eme.corrected.simulate_corrected`` at the communication points.
 Inputs ``W_f``, ``A_n`` (physical) and ``H``, ``Ma``, ``dT_ISA`` set before a step are held
 over it; the step integrates the model of that flight condition (``EMEFamily.model_at``) over
-the corrected duration (``corrected.interval_substeps``) from the PHYSICAL states re-corrected
+the corrected duration (``fmu_runtime.substeps``) from the PHYSICAL states re-corrected
 with that condition's theta, delta. Outputs are evaluated from the physical state at the
 inputs and flight condition now set. Bad inputs (not finite, a flight condition outside the
 atmosphere model or the family's grid, corrected inputs outside the model's domain policy,
@@ -217,8 +217,10 @@ class FlightSlave(Fmi2Slave):
         m, theta, delta, u_n, corrected = point
         self._warn_step(current_time, self._guard.new_warnings(corrected))
         x_n = self._x_n(m, theta, delta, u_n)
-        n_sub, h_c = self._module("eme.corrected").interval_substeps(
-            step_size, self._corr.time_factor(theta, delta), self._dt_max)
+        # the sub-step rule of fmu_runtime.substeps on the corrected duration: the same
+        # float operations as the interval loop of corrected.simulate_corrected
+        n_sub, h_c = _rt.substeps(step_size / self._corr.time_factor(theta, delta),
+                                  self._dt_max)
         if n_sub > _rt.MAX_SUBSTEPS:
             return self._refuse_step(current_time, [
                 f"{n_sub} RK4 steps of at most dt_max = {self._dt_max!r} s (corrected time) "

@@ -265,24 +265,6 @@ def correct_records(steady, dynamic, names, units):
     return corr, steady_c, dynamic_c
 
 
-def interval_substeps(dt_s, time_factor, h_max):
-    """``(n, h_c)``: equal RK4 steps of at most *h_max* covering one interval in corrected
-    time (the rule :func:`simulate_corrected` and the flight FMU slave share).
-
-    Parameters
-    ----------
-    dt_s : float
-        Physical duration of the interval [s].
-    time_factor : float
-        :meth:`Correction.time_factor` of the interval's flight condition.
-    h_max : float
-        Largest RK4 step in corrected time [s].
-    """
-    dtc = dt_s / time_factor
-    n_sub = max(1, int(math.ceil(dtc / h_max - 1e-9)))
-    return n_sub, dtc / n_sub
-
-
 def simulate_corrected(model, table, model_at=None, dt_max_s=None, allow_unstable=False):
     """Simulate a corrected model (or a family) on a physical input table with flight columns.
 
@@ -373,8 +355,9 @@ def simulate_corrected(model, table, model_at=None, dt_max_s=None, allow_unstabl
         y_n[k] = m.output_floats(x_n, uk)
         alphas[k] = m.scheduling(x_n, uk)
         if k + 1 < len(time_s):
-            n_sub, h_c = interval_substeps(dt[k], tscale[k], h_max)
-            x_n = m.step_floats(x_n, uk, h_c, n_sub)
+            dtc = dt[k] / tscale[k]
+            n_sub = max(1, int(math.ceil(dtc / h_max - 1e-9)))
+            x_n = m.step_floats(x_n, uk, dtc / n_sub, n_sub)
             if not all(math.isfinite(v) for v in x_n):
                 raise OutOfDomainError(f"simulate: the model diverged in the interval after "
                                        f"row {k + 1} (t={time_s[k]:.6g} s)")
