@@ -77,7 +77,7 @@ class FlightSlave(Fmi2Slave):
                 self._specs.append((v["value_reference"], "alpha",
                                     list(m.alpha).index(v["source"])))
         self._row = [0.0] * len(variables)
-        self._x_phys = None          # physical states after the last step (None: none yet)
+        self._x_phys = None          # physical states (None: not initialised)
         self._x_start = None         # (condition, normalised steady state) of initialisation
         self._time = 0.0
         self._initialized = False
@@ -154,13 +154,19 @@ class FlightSlave(Fmi2Slave):
     def _state_factors(self, theta, delta):
         return [self._corr.factor(s, theta, delta) for s in self._template.states]
 
+    def _physical(self, x_n, theta, delta):
+        """Physical states of normalised corrected states *x_n* at (theta, delta)."""
+        f = self._state_factors(theta, delta)
+        return [(lo + span * xn) * fj for xn, fj, lo, span in zip(x_n, f, self._x_lo,
+                                                                   self._x_span)]
+
     def _x_n(self, m, theta, delta, u_n):
         """Normalised corrected states at this point: the initial steady state before the
         first step at its own condition, else the physical states re-corrected (as
         ``simulate_corrected`` does at every row after the first)."""
+        if self._x_start is not None and self._x_start[0] == tuple(self._flight):
+            return self._x_start[1]
         if self._x_phys is None:
-            if self._x_start is not None and self._x_start[0] == tuple(self._flight):
-                return self._x_start[1]
             return m.steady_state(u_n).tolist()   # before initialisation: its steady state
         f = self._state_factors(theta, delta)
         return [(xp / fj - lo) / span
@@ -197,11 +203,13 @@ class FlightSlave(Fmi2Slave):
             point, problems = self._point()
             if self._refuse_init(problems or []):
                 return
-            m, _, _, u_n, corrected = point
+            m, theta, delta, u_n, corrected = point
             for text in self._guard.new_warnings(corrected):
                 self._warning(f"at initialisation: {text}")
-            self._x_start = (tuple(self._flight), m.steady_state(u_n).tolist())
-            self._x_phys = None
+            x_n = m.steady_state(u_n).tolist()
+            self._x_start = (tuple(self._flight), x_n)
+            # a condition changed before the first step re-corrects these physical states
+            self._x_phys = self._physical(x_n, theta, delta)
             self._initialized = True
             self._version += 1
         except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
@@ -239,9 +247,8 @@ class FlightSlave(Fmi2Slave):
             self._warn_step(current_time, [f"scheduling variables {m._alpha_text(alpha)} "
                                            f"outside the identified domain; extrapolating"])
         self._domain_warned = excess > 0
-        f = self._state_factors(theta, delta)
-        self._x_phys = [(lo + span * xn) * fj
-                        for xn, fj, lo, span in zip(x_n, f, self._x_lo, self._x_span)]
+        self._x_phys = self._physical(x_n, theta, delta)
+        self._x_start = None
         self._time = current_time + step_size
         self._version += 1
         return True

@@ -106,3 +106,18 @@ def test_corrected_model_fmu_equals_simulate(tmp_path):
 def test_plain_model_is_refused(tmp_path):
     with pytest.raises(FMUBuildError, match="not in corrected variables"):
         build_flight_fmu(models_dir() / "identified" / "ncl_wf_an.json", tmp_path / "x.fmu")
+
+
+def test_family_fmu_carries_physical_states_over_a_condition_change(family_fmu):
+    """A flight condition set after initialisation, before the first step: the spools keep
+    their physical speeds (the states are re-corrected, not re-settled), as simulate does
+    at every row boundary."""
+    from eme_cosim.cosim.runner import FmuRunner
+    with FmuRunner(family_fmu.path, logging_on=True) as runner:
+        runner.initialize({"W_f": 1.6, "A_n": 0.29, "H": 3000.0, "Ma": 0.5, "dT_ISA": 0.0})
+        before = runner.get(["n_HC", "n_LC", "n_HC_norm"])
+        runner.set({"H": 4000.0})
+        after = runner.get(["n_HC", "n_LC", "n_HC_norm"])
+        assert after[:2] == pytest.approx(before[:2], rel=1e-14, abs=0.0)
+        assert abs(after[2] - before[2]) > 1e-3     # corrected speed moved with theta
+        runner.step(0.0, 0.05)
