@@ -15,7 +15,9 @@ MANY = "[1.0, 1.002, 1.004, 1.006, 1.008, 1.01, 1.012, 1.014, 1.016, 1.018]"
 
 
 def test_interrupt_then_resume(write_study, tmp_path, capsys):
-    study = write_study(scales=MANY, stop=10.0)            # 2 x 2 x 10 x 2 = 80 cases
+    # 2 x 2 x 10 x 2 = 80 cases of 200 s: a few seconds even with the direct FMI driver (with
+    # 10-s cases the whole study finished between two polls on an idle machine)
+    study = write_study(scales=MANY, stop=200.0)
     out = tmp_path / "out"
     child = subprocess.Popen([sys.executable, "-m", "eme_cosim", "batch", str(study),
                               "--out", str(out), "--scheduler", "serial", "--quiet"],
