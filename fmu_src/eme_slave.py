@@ -230,10 +230,7 @@ class EmeSlave(Fmi2Slave):
                 self._version += 1
             return set_coefficient
         if role == "step":
-            def set_step(value):
-                if self._set_dt_max(name, value):
-                    self._version += 1
-            return set_step
+            return self._step_setter(name)
         return None
 
 

@@ -121,10 +121,7 @@ class FlightSlave(Fmi2Slave):
                 self._version += 1
             return set_value
         if role == "step":
-            def set_step(value):
-                if self._set_dt_max(name, value):
-                    self._version += 1
-            return set_step
+            return self._step_setter(name)
         return None
 
     # ---------------------------------------------------------------- the model at a point

@@ -468,6 +468,20 @@ class SlaveSkeleton:
         self._dt_max = value
         return True
 
+    def _step_setter(self, name):
+        """The fmi2SetReal setter of the internal step *name* for a slave that counts its
+        input changes in ``self._version`` (a taken value invalidates what was computed).
+
+        Parameters
+        ----------
+        name : str
+            FMI variable name.
+        """
+        def set_step(value):
+            if self._set_dt_max(name, value):
+                self._version += 1
+        return set_step
+
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         """fmi2SetupExperiment: the start time; the stop time and tolerance are not used.
 
