@@ -14,16 +14,13 @@
 
 import time
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..data.atomic import atomic_dir, write_json  # noqa: E402
-from ..data.table import Table, write_table  # noqa: E402
-from ..engine.ambient import ENVELOPE, mach_limits  # noqa: E402
-from ..engine.envelope import ENVELOPE_COLUMNS, envelope_map, flight_grid  # noqa: E402
+from ..data.atomic import atomic_dir, write_json
+from ..data.table import Table, write_table
+from ..engine.ambient import ENVELOPE, mach_limits
+from ..engine.envelope import ENVELOPE_COLUMNS, envelope_map, flight_grid
+from ..report.plots import pyplot
 
 
 def plot_envelope(table, summary, path, excluded=()):
@@ -40,6 +37,7 @@ def plot_envelope(table, summary, path, excluded=()):
     excluded : sequence of dict, optional
         Grid conditions outside the envelope (drawn as crosses).
     """
+    plt = pyplot()
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(10.0, 4.2))
     h = np.linspace(*ENVELOPE["H_m"], 121)
     lines = np.array([mach_limits(float(v)) for v in h])
@@ -275,6 +273,8 @@ def climb_as_fmus(climb_in, corrected, family, step_s=None):
 
 
 def _plot_error_maps(rows, path):
+    plt = pyplot()
+    from matplotlib.colors import LogNorm
     fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.2), sharey=True)
     h = np.linspace(*ENVELOPE["H_m"], 121)
     lines = np.array([mach_limits(float(v)) for v in h])
@@ -285,7 +285,7 @@ def _plot_error_maps(rows, path):
         err = [r[key]["max"] for r in rows]
         ax.fill_betweenx(h / 1e3, lines[:, 0], lines[:, 1], color="0.92")
         sc = ax.scatter(ma, hh, c=err, cmap="viridis_r", s=80, edgecolors="k",
-                        norm=matplotlib.colors.LogNorm(vmin=1e-3, vmax=0.3))
+                        norm=LogNorm(vmin=1e-3, vmax=0.3))
         for x, y, e in zip(ma, hh, err):
             ax.annotate(f"{e:.3f}", (x, y), textcoords="offset points", xytext=(0, 7),
                         ha="center", fontsize=6)
@@ -300,6 +300,7 @@ def _plot_error_maps(rows, path):
 
 
 def _plot_climb(table, path):
+    plt = pyplot()
     fig, axes = plt.subplots(4, 1, figsize=(9.0, 9.0), sharex=True)
     t = table["time"]
     axes[0].plot(t, table["H"] / 1e3, label="H [km]")
