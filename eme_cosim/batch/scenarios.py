@@ -30,8 +30,6 @@ from ..data.table import Table
 from ..data.variables import ENGINE_INPUTS
 from ..errors import EmeCosimError, InputDataError
 
-INPUT_NAMES = ENGINE_INPUTS
-
 
 @dataclasses.dataclass(frozen=True)
 class ScenarioSpec:
@@ -132,7 +130,7 @@ class CsvScenario:
         """The picklable settings of *entry* (the file's columns as tuples)."""
         table = read_input_path(base_dir / entry["file"])
         return {"columns": tuple((c, tuple(float(v) for v in table[c]))
-                                 for c in ("time",) + INPUT_NAMES),
+                                 for c in ("time",) + ENGINE_INPUTS),
                 "stop": entry.get("stop")}
 
     @staticmethod
@@ -353,7 +351,7 @@ def case_inputs(table, noise=0.0, seed=0, scale=None):
     if noise > 0:
         scaling = Normalisation(PAPER_INPUT_RANGES)
         rng = np.random.default_rng(int(seed))
-        for name in INPUT_NAMES:
+        for name in ENGINE_INPUTS:
             norm = scaling.to_norm(name, out[name]) + rng.normal(0.0, noise, out.n_rows)
             out[name] = scaling.to_phys(name, norm)
     for name, factor in (scale or {}).items():
