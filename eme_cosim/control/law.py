@@ -2,7 +2,9 @@
 
 Everything inside is normalised by the controller's scaling (``x_n = (x - low)/(high - low)``,
 the EME model's); inputs and outputs are physical. One call of :meth:`ControlLaw.step`
-advances the controller by one sample period ``h`` with its inputs held (sample and hold):
+advances the controller by one sample period ``h`` with its inputs held (sample and hold);
+``h`` is the step of that call, as the controller FMU takes each doStep's (lags and rate
+limits recomputed when it changes: :meth:`ControlLaw._use_step`):
 
 0. sensors: each measurement passes a first-order lag (time constant ``sensor_tau_s[name]``,
    exact discretisation ``1 - exp(-h / tau)``, :func:`exp_libc`; 0 s: none), started at the measured values;
@@ -119,7 +121,7 @@ class ControlLaw:
     controller : Controller
         A validated controller (:mod:`.controller_file`).
     step_s : float
-        The sample period h [s].
+        The nominal sample period h [s]: the step of a :meth:`step` call that gives none.
     """
 
     def __init__(self, controller, step_s):
@@ -140,14 +142,14 @@ class ControlLaw:
         self.range = [(self._norm("W_f", lim["W_f"][0]), self._norm("W_f", lim["W_f"][1])),
                       (self._norm("A_n", lim["A_n"][0]), self._norm("A_n", lim["A_n"][1]))]
         act = c.actuators
-        self.lag = [1.0 - exp_libc(-self.h / float(act[n]["tau_s"])) for n in ENGINE_INPUTS]
-        self.rate = [float(act[n]["rate_per_s"]) / self._span(n) * self.h
-                     for n in ENGINE_INPUTS]
+        self.tau_act = [float(act[n]["tau_s"]) for n in ENGINE_INPUTS]
+        self.rate_per_s = [float(act[n]["rate_per_s"]) / self._span(n) for n in ENGINE_INPUTS]
         self.band = [float(c.limit_bands[n]) for n in LIMITED]
-        self.sensor_lag = [1.0 - exp_libc(-self.h / tau) if tau > 0.0 else 1.0
-                           for tau in (float(c.sensor_tau_s[n]) for n in MEASURED)]
+        self.tau_sensor = [float(c.sensor_tau_s[n]) for n in MEASURED]
         self.tau_aw = float(c.anti_windup_tau_s)
-        self.ref_lag = 1.0 - exp_libc(-self.h / float(c.reference_tau_s))
+        self.tau_ref = float(c.reference_tau_s)
+        self._step_h = None
+        self._use_step(self.h)
         self.a = [0.0, 0.0]       # actuator positions (normalised)
         self.c = [0.0, 0.0]       # last commands (after selector and clamps)
         self.v = [0.0, 0.0]       # integrators (in command units)
@@ -155,6 +157,22 @@ class ControlLaw:
         self.refs = (0.0, 0.0)    # (n_LC_ref, EPR_ref) normalised, of the last inputs
         self.rm = [0.0, 0.0]      # reference model (the integrators' references)
         self.ys = [0.0, 0.0, 0.0, 0.0]  # lagged measurements (normalised, MEASURED order)
+
+    def _use_step(self, h):
+        """The coefficients of a step of *h* seconds (recomputed only when *h* changes).
+
+        The one rule of the law and the C FMU: every step uses its own h (an importer's
+        communication steps may vary, or differ by round-off), in the lags ``1 - exp(-h /
+        tau)`` and the rate limits ``rate h``.
+        """
+        if h == self._step_h:
+            return
+        self._step_h = h
+        self.lag = [1.0 - exp_libc(-h / tau) for tau in self.tau_act]
+        self.rate = [r * h for r in self.rate_per_s]
+        self.sensor_lag = [1.0 - exp_libc(-h / tau) if tau > 0.0 else 1.0
+                           for tau in self.tau_sensor]
+        self.ref_lag = 1.0 - exp_libc(-h / self.tau_ref)
 
     def _span(self, name):
         low, high = self.scaling[name]
@@ -230,20 +248,24 @@ class ControlLaw:
                 "W_f_loop": self.loop, "n_LC_ref": self._phys("n_LC", self.refs[0]),
                 "EPR_ref": self._phys("EPR", self.refs[1])}
 
-    def step(self, inputs):
+    def step(self, inputs, step_s=None):
         """Advance one sample period with *inputs* (physical, :data:`LAW_INPUTS`) held.
 
         Parameters
         ----------
         inputs : mapping
             PLA [-], EPR_offset [-] and the measurements n_HC, n_LC [rpm], EPR [-], T_t4 [K].
+        step_s : float, optional
+            This step's length h [s] (the communication step of the call, as the controller
+            FMU takes it from each doStep); default the law's sample period.
 
         Returns
         -------
         dict
             :meth:`outputs` after the step.
         """
-        h = self.h
+        h = self.h if step_s is None else float(step_s)
+        self._use_step(h)
         y = self._sensed(inputs)
         s = self._setpoints(float(inputs["PLA"]), float(inputs["EPR_offset"]))
         K, g_t4, g_nhc = self._gains(y[1])

@@ -144,7 +144,7 @@ class LawController:
         step_s : float
             Communication step [s].
         """
-        self.law.step(inputs)
+        self.law.step(inputs, step_s)
 
     def outputs(self):
         """Actuator positions, selected loop, references."""

@@ -92,6 +92,44 @@ def test_fmu_with_sensor_lags_equals_the_reference_law(built_with_sensors):
     _law_and_fmu_tables(*built_with_sensors, "CTRL_sensors.fmu", "burst")
 
 
+def test_fmu_equals_the_law_with_non_uniform_steps(built_with_sensors):
+    """An importer whose communication steps vary (here by up to +-40 %, and by round-off of
+    t_k + h) gets from the FMU what the law gives with the same steps (each call's h, one
+    rule): every lag coefficient and the rate limit follow the step of the call."""
+    from eme_cosim.control.law import ControlLaw
+    from eme_cosim.cosim.runner import FmuRunner
+
+    folder, controller = built_with_sensors
+    sp = {n: controller.phys(n, controller.setpoints[n][4]) for n in ("n_HC", "n_LC", "EPR")}
+    start = {"PLA": 0.2, "EPR_offset": 0.0, "T_t4": 1500.0, **sp}
+    law = ControlLaw(controller, 0.01)
+    law.initialise(start, 1.8, 0.29)
+    rng = np.random.default_rng(7)
+    # steps around 0.01 s: random ones, and the round-off an importer's t_k + h - t_k gives
+    steps = list(0.01 * (1.0 + 0.4 * rng.uniform(-1.0, 1.0, 60)))
+    t = 0.0
+    for _ in range(40):
+        steps.append((t + 0.01) - t)
+        t += 0.01
+    t = 0.0
+    got, ref = [], []
+    with FmuRunner(folder / "CTRL_sensors.fmu") as runner:
+        runner.initialize({**start, "W_f_start": 1.8, "A_n_start": 0.29})
+        for k, h in enumerate(steps):
+            inputs = {**start, "PLA": 0.2 + 0.7 * min(1.0, k / 30.0),
+                      "n_LC": sp["n_LC"] * (1.0 + 0.01 * math.sin(0.3 * k)),
+                      "T_t4": 1500.0 + 20.0 * math.cos(0.2 * k)}
+            runner.set(inputs)
+            runner.step(t, h)
+            t += h
+            got.append(runner.get(["W_f", "A_n"]))
+            out = law.step(inputs, h)
+            ref.append([out["W_f"], out["A_n"]])
+    got, ref = np.array(got), np.array(ref)
+    assert np.ptp(ref[:, 0]) > 0.1 and np.ptp(ref[:, 1]) > 1e-3     # the commands move
+    np.testing.assert_allclose(got, ref, rtol=0.0, atol=1e-12 * np.max(np.abs(ref)))
+
+
 def test_inputs_declare_the_range_the_law_accepts(built):
     from fmpy import read_model_description
 
