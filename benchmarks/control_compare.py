@@ -14,8 +14,11 @@
 5. the normalised RMSE between the EME-plant and the NCL-plant closed-loop responses;
 6. how much the NCL's local linear models change along the operating line (why the schedule
    gains little over fixed gains there), and the three schedules on the ``open-nozzle`` line
-   (design.LINES), where they change most;
-7. the controller FMU in the C driver of tests/fmu/c_driver (ns per step) and the time split
+   (design.LINES), where they change most: where the EME schedule is better than fixed
+   gains (:func:`better_than_fixed`, printed and in the report);
+7. which error of the EME's local models makes its ``epr-step`` coupling differ from the
+   oracle's (:func:`coupling_attribution`: oracle designs with single EME entries swapped in);
+8. the controller FMU in the C driver of tests/fmu/c_driver (ns per step) and the time split
    of a closed-loop NCL run (plant / controller / master).
 """
 
@@ -41,6 +44,9 @@ DESIGNS = {"local-eme": (LOCAL_MODEL, "lqi", "eme"), "local-fixed": (LOCAL_MODEL
            "oracle": (LOCAL_MODEL, "lqi", "oracle"), "local-pi": (LOCAL_MODEL, "pi", "eme")}
 #: The open-nozzle operating line (design.LINES): where the plant's local models change most.
 OPEN_NOZZLE_SCENARIOS = ("burst", "chop", "steps", "step-low")
+#: Metrics of the open-nozzle comparison of the EME schedule with fixed gains (output, key).
+OPEN_NOZZLE_METRICS = (("EPR", "overshoot_percent"), ("EPR", "t95_s"), ("EPR", "settling_time_s"),
+                       ("n_LC", "overshoot_percent"), ("n_LC", "settling_time_s"))
 #: The metrics of the "within 10 % of the oracle" target.
 TARGET_METRICS = (("n_LC", "t95_s"), ("n_LC", "overshoot_percent"),
                   ("n_LC", "settling_time_s"), ("n_LC", "steady_error_percent"),
@@ -133,6 +139,107 @@ def ratios(metrics, oracle, floor=0.05):
     return out
 
 
+def better_than_fixed(open_nozzle, margin=0.2, floor=0.05):
+    """Where the EME schedule beats fixed gains on the open-nozzle line.
+
+    Parameters
+    ----------
+    open_nozzle : dict
+        ``{scenario: {"eme"|"fixed"|"oracle": metrics}}``.
+    margin : float
+        The fixed-gain metric must exceed the EME schedule's by more than this fraction.
+    floor : float
+        Both at or below this (s or %) count as equal.
+
+    Returns
+    -------
+    list of dict
+        ``scenario, metric, eme, fixed, oracle`` for every metric of
+        :data:`OPEN_NOZZLE_METRICS` where fixed gains are worse by more than *margin*.
+    """
+    rows = []
+    for name, per in open_nozzle.items():
+        for output, key in OPEN_NOZZLE_METRICS:
+            v = {s: per[s]["outputs"][output][key] for s in ("eme", "fixed", "oracle")}
+            if None in v.values() or max(v["eme"], v["fixed"]) <= floor:
+                continue
+            if v["fixed"] > (1.0 + margin) * max(v["eme"], floor):
+                rows.append({"scenario": name, "metric": f"{output}.{key}", **v})
+    return rows
+
+
+def coupling_attribution(ncl, model, engine):
+    """n_LC coupling of ``epr-step`` on the NCL for designs on hybrid local models.
+
+    Each case designs the oracle schedule (the NCL's finite-difference models ``n``) with one
+    part taken from the EME's models ``e`` (or the other way round), so the difference to the
+    oracle's coupling is what that part's error costs. ``x_e'`` is the equilibrium's gradient
+    ``-A^-1 B`` (the EME's comes from its manifold polynomial: ``B = -A x_e'``).
+
+    Parameters
+    ----------
+    ncl : path-like
+        The NCL FMU.
+    model : EMEModel
+        The control-design EME.
+    engine : Turbofan
+
+    Returns
+    -------
+    dict
+        ``{"coupling_percent": {case: value}, "at_PLA_0.5": entries of both models}``.
+    """
+    from eme_cosim.control.design import design, eme_linear, line_inputs, ncl_linear
+    from eme_cosim.control.scenarios import Scenario
+
+    cache = {}
+
+    def pair(u):
+        key = tuple(float(x) for x in u)
+        if key not in cache:
+            cache[key] = (eme_linear(model, u), ncl_linear(engine, model, u))
+        return cache[key]
+
+    def xe(lin):
+        return np.linalg.solve(-lin["A"], lin["B"])
+
+    def hybrid(base, **parts):
+        out = dict(base)
+        out.update(parts)
+        return out
+
+    def b_entry(e, n):
+        b = n["B"].copy()
+        b[1, 1] = e["B"][1, 1]
+        return hybrid(n, B=b)
+
+    def eme_with_ncl_dc(e, n):
+        x = xe(e)
+        x[1, 1] = xe(n)[1, 1]
+        return hybrid(e, B=-e["A"] @ x)
+
+    cases = {
+        "oracle (NCL A, B, C, D)": lambda e, n: n,
+        "EME (local-eme)": lambda e, n: e,
+        "NCL, EME's A": lambda e, n: hybrid(n, A=e["A"]),
+        "NCL, EME's B": lambda e, n: hybrid(n, B=e["B"]),
+        "NCL, EME's C, D": lambda e, n: hybrid(n, C=e["C"], D=e["D"]),
+        "NCL, EME's b_nLC,A_n": b_entry,
+        "NCL A, EME's x_e' (B = -A x_e')": lambda e, n: hybrid(n, B=-n["A"] @ xe(e)),
+        "EME, NCL's dn_LC/dA_n in x_e'": eme_with_ncl_dc,
+    }
+    out = {}
+    for label, fn in cases.items():
+        c = design(model, schedule="oracle", linear_models=lambda u, fn=fn: fn(*pair(u)))
+        out[label] = run(ncl, c, Scenario("epr-step"))[1]["outputs"]["n_LC"]["coupling_percent"]
+    e, n = pair(line_inputs(0.5))
+    entries = {"b_nLC_An": [float(e["B"][1, 1]), float(n["B"][1, 1])],
+               "dnLC_dAn": [float(xe(e)[1, 1]), float(xe(n)[1, 1])],
+               "dnHC_dAn": [float(xe(e)[0, 1]), float(xe(n)[0, 1])],
+               "order": "EME, NCL (normalised)"}
+    return {"coupling_percent": out, "at_PLA_0.5": entries}
+
+
 def plant_variation(oracle):
     """Eigenvalues and DC gains of the NCL's linear models at the oracle's design points.
 
@@ -154,8 +261,10 @@ def plant_variation(oracle):
             "dc_n_LC_per_W_f_range": [min(g11), max(g11)], "points": rows}
 
 
-def write_report(folder, results, runs, eme_runs):
-    """index.html comparing the schedules on the NCL and the EME plant with the NCL plant."""
+def write_report(folder, results, runs, eme_runs, wide_runs):
+    """index.html comparing the schedules on the NCL and the EME plant with the NCL plant,
+    the three schedules on the open-nozzle line (where the EME schedule beats fixed gains)
+    and the coupling attribution."""
     from eme_cosim.data.atomic import atomic_dir, write_json, write_text
     from eme_cosim.report import html
 
@@ -185,6 +294,21 @@ def write_report(folder, results, runs, eme_runs):
                                                  eme_runs[name]["table"][output], "k-.")
             png = _overlay(tmp / f"{name}_{output}.png", curves, label)
             images.append((f"{name}: {output}", png))
+        wide_rows = []
+        for name in OPEN_NOZZLE_SCENARIOS:
+            for sched in ("eme", "fixed", "oracle"):
+                o = results["open_nozzle"][name][sched]["outputs"]
+                wide_rows.append([name, sched] + [o[out][key] for out, key in OPEN_NOZZLE_METRICS])
+        better = [[r["scenario"], r["metric"], r["eme"], r["fixed"], r["oracle"]]
+                  for r in results["open_nozzle_better_than_fixed"]]
+        for name, output in (("step-low", "EPR"), ("chop", "EPR")):
+            curves = {f"open-nozzle, {s}": (wide_runs[(name, s)]["table"]["time"],
+                                            wide_runs[(name, s)]["table"][output], st)
+                      for s, st in (("eme", "b-"), ("fixed", "g--"), ("oracle", "r:"))}
+            png = _overlay(tmp / f"open_nozzle_{name}_{output}.png", curves, output)
+            images.append((f"open-nozzle line, {name}: {output}", png))
+        att = results["coupling_attribution"]
+        att_rows = [[label, v] for label, v in att["coupling_percent"].items()]
         sections = [
             ("", "<p>Controllers designed on models/control/ncl_local_wf_an_t4.json (local "
                  "method, local-*) and ncl_wf_an_t4.json (paper method, paper-*): the EME gain "
@@ -195,6 +319,20 @@ def write_report(folder, results, runs, eme_runs):
                                       "n_LC settling [s]", "EPR t95 [s]", "EPR overshoot %",
                                       "n_LC coupling %", "T_t4 over [s]", "n_HC over [s]"],
                                      rows, name_columns=2)),
+            ("Open-nozzle line: EME schedule vs fixed gains",
+             "<p>The three schedules of the local model on the open-nozzle line (the nozzle "
+             "opens with power), where the NCL's local models change most; percentages of the "
+             "commanded change.</p>"
+             + html.table(["scenario", "schedule"] + [f"{o} {k}" for o, k in OPEN_NOZZLE_METRICS],
+                          wide_rows, name_columns=2)
+             + "<p>Where fixed gains are worse than the EME schedule by more than 20 %:</p>"
+             + html.table(["scenario", "metric", "eme", "fixed", "oracle"], better,
+                          name_columns=2)),
+            ("epr-step coupling: which model error",
+             "<p>n_LC coupling (% of its range) of oracle designs with parts of the EME's "
+             "local models swapped in (x_e' = -A^-1 B, the equilibrium's gradient; the EME's is "
+             "its manifold polynomial's).</p>"
+             + html.table(["design models", "n_LC coupling %"], att_rows)),
             ("EME plant vs NCL plant (RMSE, normalised)",
              html.table(["scenario", "n_HC", "n_LC", "EPR", "T_t4"], rmse)),
             ("Figures", "".join(html.image(p, c) for c, p in images)),
@@ -257,10 +395,16 @@ def main():
         wide = {s: design(models[LOCAL_MODEL], schedule=s, model_path=LOCAL_MODEL,
                           line="open-nozzle") for s in ("eme", "fixed", "oracle")}
         results["open_nozzle_variation"] = plant_variation(wide["oracle"])
+        wide_runs = {}
         for name in OPEN_NOZZLE_SCENARIOS:
             for sched, c in wide.items():
-                results["open_nozzle"].setdefault(name, {})[sched] = run(ncl, c,
-                                                                         Scenario(name))[1]
+                res, met = run(ncl, c, Scenario(name))
+                results["open_nozzle"].setdefault(name, {})[sched] = met
+                wide_runs[(name, sched)] = res
+        results["open_nozzle_better_than_fixed"] = better_than_fixed(results["open_nozzle"])
+        from eme_cosim.engine import load_turbofan
+        results["coupling_attribution"] = coupling_attribution(ncl, models[LOCAL_MODEL],
+                                                               load_turbofan())
         res, met = run(ncl, ctrls["local-eme"], Scenario("limit"), disable_limits=True)
         results["limit_without_limit_loops"] = met["limits"]
         ctrls["local-eme"].save(tmp / "C.json")
@@ -271,7 +415,7 @@ def main():
         if args.report:
             eme_runs = {name: run(eme, ctrls["local-eme"], Scenario(name))[0]
                         for name in ("burst", "epr-step")}
-            write_report(args.report, results, runs, eme_runs)
+            write_report(args.report, results, runs, eme_runs, wide_runs)
     f = lambda v: "undef" if v is None else f"{v:.3f}"  # noqa: E731
     print("\nNCL plant (per scenario, per schedule): n_LC t95/overshoot/settling/steady, "
           "EPR t95/overshoot, coupling, T_t4 & n_HC seconds over")
@@ -310,6 +454,18 @@ def main():
                   f"{f(o['n_LC']['overshoot_percent'])} ts {f(o['n_LC']['settling_time_s'])} "
                   f"| EPR t95 {f(o['EPR']['t95_s'])} os {f(o['EPR']['overshoot_percent'])} ts "
                   f"{f(o['EPR']['settling_time_s'])}")
+    print("\nopen-nozzle line, where the EME schedule beats fixed gains by more than 20 % "
+          "(eme / fixed / oracle):")
+    for r in results["open_nozzle_better_than_fixed"]:
+        print(f"  {r['scenario']:8s} {r['metric']:22s} {r['eme']:.3f} / {r['fixed']:.3f} / "
+              f"{r['oracle']:.3f}")
+    att = results["coupling_attribution"]
+    print("\nepr-step n_LC coupling [% of range] of oracle designs with EME parts swapped in:")
+    for label, v in att["coupling_percent"].items():
+        print(f"  {label:34s} {v:.4f}")
+    print(f"  entries at PLA 0.5 ({att['at_PLA_0.5']['order']}): "
+          + ", ".join(f"{k} {v[0]:.4f} / {v[1]:.4f}" for k, v in att["at_PLA_0.5"].items()
+                      if k != "order"))
     print("\nEME plant, local-eme:")
     for name in SCENARIOS:
         o = results["eme_plant"][name]["outputs"]

@@ -225,7 +225,7 @@ def local_report(lin, K, tau_s):
 
 
 def design(model, method="lqi", schedule="eme", model_path=None, engine=None,
-           sensor_tau_s=None, line="default"):
+           sensor_tau_s=None, line="default", linear_models=None):
     """Design a controller on *model* (see the module docstring).
 
     Parameters
@@ -243,6 +243,11 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None,
         stored in the controller file; the gains are designed without them.
     line : str
         The operating line, a key of :data:`LINES`.
+    linear_models : callable, optional
+        ``u_n -> {"A", "B", "C", "D", "C_all", "D_all"}`` (as :func:`eme_linear`): the local
+        models to design on at the design points instead of the EME's (``eme``, ``fixed``)
+        or the NCL's (``oracle``), for attribution studies (which model error moves which
+        closed-loop metric: ``benchmarks/control_compare.py``); recorded in the provenance.
 
     Returns
     -------
@@ -272,7 +277,9 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None,
     pla_k = np.linspace(0.0, 1.0, N_GAIN_POINTS)
     points = line_inputs(pla_k, line)
     eme_lins = [eme_linear(model, u) for u in points]
-    if schedule == "oracle":
+    if linear_models is not None:
+        lins = [linear_models(u) for u in points]
+    elif schedule == "oracle":
         if engine is None:
             from ..engine import load_turbofan
             engine = load_turbofan()
@@ -296,7 +303,7 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None,
         entry = {"PLA": float(p), "n_LC": sigma[k],
                  "alpha": [float(a) for a in model.steady_alpha_for_inputs(points[k])],
                  "on_eme": local_report(lin, K[k], tau)}
-        if schedule == "oracle":
+        if lins is not eme_lins:
             entry["on_design_model"] = local_report(lins[k], K[k], tau)
         report_points.append(entry)
     min_damping = min(r["on_eme"]["min_damping"] for r in report_points)
@@ -319,6 +326,8 @@ def design(model, method="lqi", schedule="eme", model_path=None, engine=None,
                   "operating_line": {k: list(v) for k, v in LINES[line].items()},
                   "line": line,
                   "tau_limit_s": dict(TAU_LIMIT)}
+    if linear_models is not None:
+        provenance["design_models"] = "given (linear_models), not the schedule's own"
     if model_path is not None:
         provenance["model_file"] = str(model_path)
         provenance["model_sha256"] = file_sha256(model_path)

@@ -5,9 +5,19 @@ local-method EME with T_t4; the demo's own models have no T_t4 output) the EME g
 fixed mid-point gains and the NCL oracle schedule, runs ``burst`` and ``epr-step`` with each
 on the NCL FMU of stage 5 (the reference law as the controller, fmpy master of
 :mod:`..cosim.closed_loop`), and reports the metrics side by side with one overlay figure per
-scenario. About 10 s of the demo (six 10-s closed-loop runs of the NCL FMU and the oracle's
-11 engine linearizations). Separate from the other stages: :func:`closed_loop_study` adds
-``run.results["closed_loop"]``, :func:`closed_loop_section` is the report section.
+scenario. Then where the schedule is visibly better than fixed gains: the three schedules
+designed for the ``open-nozzle`` operating line (the nozzle opens with power; the NCL's local
+models change more along it), the 6-s ``step-low`` scenario, EPR overlaid (along the default
+line fixed gains are within 5 % of the schedule). About 10 s of the demo (six 10-s and three
+6-s closed-loop runs of the NCL FMU and the oracles' 22 engine linearizations). Separate from
+the other stages: :func:`closed_loop_study` adds ``run.results["closed_loop"]``,
+:func:`closed_loop_section` is the report section.
+
+Why the demo does not identify its own T_t4-output local model: it would simulate the 594-s
+local-steps design on the NCL (11.4 s CPU) and identify (1.8 s), twice this stage, and give
+the committed model (``tests/control/test_control_model.py`` checks that a fresh
+identification equals it); the demo's own models have no T_t4 output, which the T_t4 limit
+loop is designed on.
 """
 
 from ..control.design import design, python_control
@@ -20,6 +30,9 @@ from ..report.html import escape, image, table
 
 SCENARIOS = ("burst", "epr-step")
 SCHEDULES = ("eme", "fixed", "oracle")
+#: The comparison with fixed gains where the schedule matters: operating line, scenario,
+#: output (docs/control.md, "Measured").
+OPEN_NOZZLE = {"line": "open-nozzle", "scenario": "step-low", "output": "EPR"}
 CONTROL_MODEL = "ncl_local_wf_an_t4.json"
 STYLES = {"eme": "b-", "fixed": "g--", "oracle": "r:"}
 
@@ -56,22 +69,35 @@ def closed_loop_study(run, engine):
            "scenarios": {}, "figures": {}}
     for name in SCENARIOS:
         sc = Scenario(name)
-        tables = {}
-        for sched, c in ctrls.items():
-            plant = FmuPlant(run.path("fmus", "NCL.fmu"))
-            try:
-                res = run_closed_loop(plant, LawController(c, 0.01), sc)
-            finally:
-                plant.close()
-            met = scenario_metrics(res, sc, c)
-            met.pop("timing_s", None)
-            out["scenarios"].setdefault(name, {})[sched] = met
-            tables[sched] = res["table"]
+        metrics, tables = _run_all(run, ctrls, sc)
+        out["scenarios"][name] = metrics
         png = _overlay(run, name, sc.output, tables)
         # relative to the report folder: the run is built in a temporary sibling
         out["figures"][name] = f"cosim/{png.name}"
+    wide = {s: design(model, schedule=s, engine=engine, line=OPEN_NOZZLE["line"])
+            for s in SCHEDULES}
+    sc = Scenario(OPEN_NOZZLE["scenario"])
+    metrics, tables = _run_all(run, wide, sc)
+    png = _overlay(run, f"{OPEN_NOZZLE['line']}_{sc.name}", OPEN_NOZZLE["output"], tables)
+    out["open_nozzle"] = {**OPEN_NOZZLE, "metrics": metrics, "figure": f"cosim/{png.name}"}
     run.results["closed_loop"] = out
     return out
+
+
+def _run_all(run, ctrls, sc):
+    """Metrics and tables of scenario *sc* on the NCL FMU with each controller of *ctrls*."""
+    metrics, tables = {}, {}
+    for sched, c in ctrls.items():
+        plant = FmuPlant(run.path("fmus", "NCL.fmu"))
+        try:
+            res = run_closed_loop(plant, LawController(c, 0.01), sc)
+        finally:
+            plant.close()
+        met = scenario_metrics(res, sc, c)
+        met.pop("timing_s", None)
+        metrics[sched] = met
+        tables[sched] = res["table"]
+    return metrics, tables
 
 
 def _overlay(run, name, output, tables):
@@ -113,4 +139,27 @@ def closed_loop_section(run):
                      "n_LC settling [s]", "n_LC coupling %", "EPR t95 [s]",
                      "EPR settling [s]", "worst steady error %", "s over limits"],
                     rows, name_columns=2)
-            + "".join(image(run.out / p, f"closed loop {n}") for n, p in cl["figures"].items()))
+            + "".join(image(run.out / p, f"closed loop {n}") for n, p in cl["figures"].items())
+            + _open_nozzle_html(run, cl.get("open_nozzle")))
+
+
+def _open_nozzle_html(run, wide):
+    """The open-nozzle comparison: where the schedule is better than fixed gains."""
+    if not wide:
+        return ""
+    out = wide["output"]
+    rows = [[s, m["outputs"][out]["overshoot_percent"], m["outputs"][out]["t95_s"],
+             m["outputs"][out]["settling_time_s"], m["outputs"]["n_LC"]["settling_time_s"]]
+            for s, m in wide["metrics"].items()]
+    os_ = {s: wide["metrics"][s]["outputs"][out]["overshoot_percent"] for s in SCHEDULES}
+    return (f"<p>Where the schedule is better than fixed gains: the three schedules designed "
+            f"for the {escape(wide['line'])} operating line (the nozzle opens with power; the "
+            f"NCL's local models change more along it than along the default line, where "
+            f"fixed gains are within 5 % of the schedule), scenario "
+            f"{escape(wide['scenario'])}: {escape(out)} overshoot {os_['eme']:.3f} % with "
+            f"the EME schedule, {os_['fixed']:.3f} % with fixed gains, {os_['oracle']:.3f} % "
+            f"with the oracle (of the commanded change).</p>"
+            + table(["schedule", f"{out} overshoot %", f"{out} t95 [s]", f"{out} settling [s]",
+                     "n_LC settling [s]"], rows, name_columns=1)
+            + image(run.out / wide["figure"], f"closed loop, {wide['line']} line, "
+                    f"{wide['scenario']}: {out}"))

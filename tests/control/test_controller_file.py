@@ -33,6 +33,29 @@ def test_design_is_stable_with_damping_on_every_local_model(designed):
         assert point["on_eme"]["min_damping"] >= rep["min_damping"] > 0.5
 
 
+def test_design_on_given_linear_models(control_model, designed):
+    """linear_models replaces the design models (attribution studies): the EME's own give the
+    EME design's gains exactly; one entry changed moves the gains and is what is stored."""
+    from eme_cosim.control.design import design, eme_linear
+
+    same = design(control_model, linear_models=lambda u: eme_linear(control_model, u))
+    assert same.gains["K"] == designed.gains["K"]
+    assert "design_models" in same.provenance and "design_models" not in designed.provenance
+
+    def scaled(u):
+        lin = eme_linear(control_model, u)
+        lin["B"] = lin["B"].copy()
+        lin["B"][1, 1] *= 1.1
+        return lin
+
+    other = design(control_model, linear_models=scaled)
+    b = [m["B"][1][1] / d["B"][1][1] for m, d in zip(other.design_models,
+                                                      designed.design_models)]
+    np.testing.assert_allclose(b, 1.1, rtol=1e-12)
+    assert np.max(np.abs(np.array(other.gains["K"]) - np.array(designed.gains["K"]))) > 1e-3
+    assert "on_design_model" in other.report["points"][0]
+
+
 def test_not_json_and_non_finite_refused(tmp_path, controller_dict):
     with pytest.raises(ControllerFileError, match="not JSON"):
         _load(tmp_path, None, text="{")

@@ -165,3 +165,12 @@ def test_report_closed_loop_agrees_with_metrics_json(demo_dir):
             assert m["limits"]["T_t4"]["seconds_over"] == 0.0
     burst = metrics["scenarios"]["burst"]["eme"]["outputs"]["n_LC"]
     assert burst["t95_s"] <= 2.0 and burst["overshoot_percent"] <= 2.0
+    # where the schedule is visibly better than fixed gains: the open-nozzle line
+    wide = metrics["open_nozzle"]
+    assert (wide["line"], wide["scenario"]) == ("open-nozzle", "step-low")
+    assert set(wide["metrics"]) == {"eme", "fixed", "oracle"}
+    over = {s: m["outputs"]["EPR"]["overshoot_percent"] for s, m in wide["metrics"].items()}
+    assert over["fixed"] > 2.0 * over["eme"] and over["eme"] < 1.5 * over["oracle"]
+    row = next(r for r in rows if len(r) == 5 and r[0] == "fixed")
+    assert row[1] == number(over["fixed"])
+    assert (demo_dir / wide["figure"]).is_file()
