@@ -194,15 +194,19 @@ def test_ncl_fmu_flight_parameters_in_the_interface(ncl_fmu):
     assert [v.name for v in itf.variables[-3:]] == ["H", "Ma", "dT_ISA"]
 
 
-def _fmu_run_at(path, flight, w_f, a_n, n_steps=60, extra_sets=()):
-    from eme_cosim.cosim.runner import FmuRunner
+def _fmu_run_at(path, flight, time, w_f, a_n):
+    """The FMU at *flight* over the table: set, read, then step by ``time[k + 1] - time[k]``,
+    the very steps ``engine.simulate`` integrates (``np.arange(n) * 0.01`` has steps that
+    differ from 0.01 by a few ulps, and an ulp of step size shows at 1e-11 after an input
+    jump)."""
     rows = []
     with FmuRunner(path, logging_on=True) as runner:
         runner.initialize({"W_f": w_f[0], "A_n": a_n[0], **flight})
-        for k in range(n_steps):
+        for k in range(len(time)):
             runner.set({"W_f": w_f[k], "A_n": a_n[k]})
             rows.append(runner.get(["n_HC", "n_LC", "EPR", "F_n", "T_t4"]))
-            runner.step(0.01 * k, 0.01)
+            if k + 1 < len(time):
+                runner.step(time[k], time[k + 1] - time[k])
         assert not [m for m in runner.messages if m[0] >= 2], runner.messages
     return np.array(rows)
 
@@ -216,18 +220,11 @@ def test_ncl_fmu_at_a_flight_condition_equals_engine_simulate(ncl_fmu):
     w_f = np.where(time < 0.1, 1.9, 2.2) * f
     a_n = np.full(n, 0.29)
     expected = eng.simulate(time, w_f, a_n, dt_max_s=0.01)
-    got = _fmu_run_at(ncl_fmu.path, FLIGHT, w_f, a_n, n)
-    moved = time >= 0.1 - 1e-9
+    got = _fmu_run_at(ncl_fmu.path, FLIGHT, time, w_f, a_n)
     for j, name in enumerate(["n_HC", "n_LC", "EPR", "F_n", "T_t4"]):
-        # Bit-equal at 9 km / Ma 0.7 / ISA and in the climb test below; at this ISA+5 K
-        # condition (since the corrected fuel-flow factor became the perfect-gas similarity
-        # rule, data.flight) the start is bit-equal but the transient after the input change
-        # drifts apart (measured: n_LC 1.0e-12, EPR 4.8e-11 relative): the FMU solves the
-        # match at the new inputs when they are read before the step, the in-process run
-        # does not, so the two Broyden warm starts differ and both land within the solver's
-        # tolerance (1e-9 normalised residual), the bound used here.
-        scale = np.max(np.abs(expected[name][moved]))
-        assert np.max(np.abs(got[moved, j] - expected[name][moved])) <= 1e-9 * scale, name
+        # bit for bit: the same start, the same matches and warm starts, the same steps
+        assert np.array_equal(got[:, j], expected[name]), name
+    assert np.ptp(got[:, 0]) > 100.0        # the fuel step at 0.1 s moved the HP spool
     # and it is not the SLS engine
     assert got[-1, 3] < 0.5 * load_turbofan().steady_state(2.2, 0.29)["F_n"]
 
@@ -247,7 +244,7 @@ def test_ncl_fmu_input_guard_follows_the_flight_condition(ncl_fmu):
     n = 30
     time = np.arange(n) * 0.01
     w_f = np.where(time < 0.1, 0.30, 0.25)
-    got = _fmu_run_at(ncl_fmu.path, flight, w_f, np.full(n, 0.29), n)
+    got = _fmu_run_at(ncl_fmu.path, flight, time, w_f, np.full(n, 0.29))
     expected = eng.simulate(time, w_f, np.full(n, 0.29), dt_max_s=0.01)
     assert np.array_equal(got[:, 0], expected["n_HC"])
     with FmuRunner(ncl_fmu.path, logging_on=True) as runner:
