@@ -29,18 +29,21 @@ Behaviour (docs/fmu.md):
   simulator has no side effects, so the importer may read whenever and as often as it
   likes, also at inputs it then changes, without changing the results;
 - before fmi2ExitInitializationMode the outputs are those of the steady state of the inputs
-  set so far (what the end of initialisation settles on; solved once per input change);
+  and flight condition set so far (what the end of initialisation settles on; solved once per
+  change); the held initial outputs are reported while both keep their initial values;
 - bad inputs (not finite, negative, outside the engine's hard input limits), a step needing
   more than ``fmu_runtime.MAX_SUBSTEPS`` internal steps, bad parameter values and solver
   failures are logged as errors (never raised); the guard layer (``native/pythonfmu_shim.c``)
   turns such a call into fmi2Error (docs/fmu.md, "FMU error policy"); the state is restored to the
   start of the step, so fmi2SetFMUstate or fmi2Reset can continue;
 - flight condition ``H`` [m], ``Ma``, ``dT_ISA`` [K]: fixed parameters (default 0, SLS) set
-  before initialisation, or, in an FMU exported with ``--flight-inputs``, inputs read at the
-  start of every step and held over it (the outputs reflect a new condition from the next
-  fmi2DoStep on, so reads keep having no side effects); a non-finite value is refused when
-  set, a condition outside the envelope (``engine.ambient``: box, ceiling and floor lines,
-  cold-day limit) at initialisation or at the step: fmi2Error, state unchanged;
+  before initialisation, or, in an FMU exported with ``--flight-inputs``, inputs held over
+  each step and, as W_f and A_n, reflected by the outputs read after they are set (a read
+  gives the simulator the new condition and keeps its state from before, which the step
+  restores unless it runs at that condition: reads keep having no side effects, see
+  ``_apply_flight``); a non-finite value is refused when set, a condition outside the
+  envelope (``engine.ambient``: box, ceiling and floor lines, cold-day limit) at
+  initialisation or at the step: fmi2Error, state unchanged;
 - fmi2GetFMUstate/SetFMUstate save and restore the whole simulator state, including the
   solver's warm start, so a rolled-back run repeats exactly; states are plain JSON-able
   data, so pythonfmu's fmi2SerializeFMUstate works too; a state of another FMU is refused.
@@ -94,7 +97,9 @@ class NclSlave(Fmi2Slave):
         self._values = {v["source"]: 0.0 for v in variables if v["role"] == "output"}
         self._time = 0.0
         self._dirty = False
-        self._rest_inputs = None  # inputs of the held initial steady state
+        self._rest_key = None  # inputs + flight condition of the held initial steady state
+        # the simulator state before a read applied a new flight condition (see _apply_flight)
+        self._before_flight = None
         self._held = dict(self._values)  # its outputs
         self._reported = self._values  # what the output getters returned last
         self._init_point = (None, None, None)  # (inputs, dt_max, simulator) in init mode
@@ -195,19 +200,57 @@ class NclSlave(Fmi2Slave):
         u = self._u_raw
         if self._sim is None:
             return self._initial_outputs()
-        if self._rest_inputs is not None and u == self._rest_inputs:
+        if self._rest_key is not None and self._key() == self._rest_key:
             self._reported = self._held
         elif self._dirty and self._sim is not None and not self._guard.problems(u):
             # not dirty means this state and these inputs were tried: _reported holds the
             # outcome (so a failing match is not retried by every getter)
             self._dirty = False
             try:
-                self._sim.set_inputs(u[0], u[1])
+                if not self._apply_flight():
+                    self._sim.set_inputs(u[0], u[1])
                 self._record()
                 self._reported = self._values
             except Exception:  # noqa: BLE001 - reported by the next step, which re-solves
                 pass
         return self._reported
+
+    def _key(self):
+        """The inputs and the flight condition now set, as one list."""
+        return list(self._u_raw) + list(self._flight)
+
+    def _apply_flight(self):
+        """Give the simulator the flight condition (flight inputs) and the inputs now set.
+
+        A direct-feedthrough output (EPR, F_n, T_t4...) read after the inputs of a point are
+        set reflects all of them, the condition too, as the in-process simulator read after
+        ``set_flight_condition`` and ``set_inputs``. The condition changes the simulator
+        (its caches and the Jacobian are dropped, the multistep method restarts), so the
+        state before the first such read is kept: the step restores it unless it runs at
+        the condition the read applied, so a condition tried and replaced before the step
+        changes nothing (reads have no side effects).
+
+        Returns
+        -------
+        bool
+            Whether the condition changed (the inputs were then set with it); raises
+            OutOfDomainError for a condition outside the envelope or inputs outside the
+            limits at the condition.
+        """
+        if not self._flight_inputs:
+            return False
+        flight = self._flight_condition()
+        before = self._before_flight
+        if before is not None and flight.as_dict() == before["flight"]:
+            # the condition is set back to the simulator's own before the step: its state
+            self._sim.set_state(before)
+            self._before_flight = None
+        if flight == self._sim.flight:
+            return False
+        if self._before_flight is None:
+            self._before_flight = self._sim.get_state()
+        self._sim.set_flight_condition(flight, self._u_raw[0], self._u_raw[1])
+        return True
 
     def _flight_condition(self):
         """The flight condition now set (an OutOfDomainError names what is wrong)."""
@@ -273,7 +316,8 @@ class NclSlave(Fmi2Slave):
             self._sim = sim if sim is not None else self._engine.transient(
                 u[0], u[1], dt_max_s=self._dt_max, flight=flight)
             self._record()
-            self._rest_inputs = list(u) if not problems else None
+            self._rest_key = self._key() if not problems else None
+            self._before_flight = None
             self._held = dict(self._values)
             self._reported = self._held
         except Exception as exc:  # noqa: BLE001 - never let an exception reach pythonfmu
@@ -295,12 +339,15 @@ class NclSlave(Fmi2Slave):
             except Exception as exc:  # noqa: BLE001 - OutOfDomainError: reported, state kept
                 return self._refuse_step(current_time, [f"{exc}; state unchanged"])
         self._warn_step(current_time, self._guard.new_warnings(self._u_raw))
+        if flight is not None and flight != self._sim.flight and self._before_flight is not None:
+            # a read applied another condition: undo it, as if that read never happened
+            self._sim.set_state(self._before_flight)
+        self._before_flight = None
         saved = self._sim.get_state()  # fresh copies, not shared with the simulator
         try:
             if flight is not None and flight != self._sim.flight:
                 # a new condition takes effect at the start of the step (held over it)
-                self._sim.set_flight_condition(flight)
-                self._rest_inputs = None
+                self._sim.set_flight_condition(flight, self._u_raw[0], self._u_raw[1])
             self._sim.step(self._u_raw[0], self._u_raw[1], step_size)
             bad = [v for v in self._sim.n if not math.isfinite(v)]
             if bad:
@@ -311,8 +358,8 @@ class NclSlave(Fmi2Slave):
                 f"the engine solver failed for W_f = {self._u_raw[0]!r} kg/s, A_n = "
                 f"{self._u_raw[1]!r} m2 at {self._sim.flight!r}: {exc}; state restored to the "
                 f"start of the step"])
-        if self._rest_inputs is not None and list(self._u_raw) != self._rest_inputs:
-            self._rest_inputs = None  # the inputs moved: report the integration from now on
+        if self._rest_key is not None and self._key() != self._rest_key:
+            self._rest_key = None  # the inputs moved: report the integration from now on
         self._time = current_time + step_size
         self._dirty = True  # outputs are evaluated when read (see _current)
         return True
@@ -325,7 +372,9 @@ class NclSlave(Fmi2Slave):
                 "u_raw": list(self._u_raw), "values": dict(self._values),
                 "flight": list(self._flight),
                 "dt_max": self._dt_max, "time": self._time, "warned": sorted(self._guard.warned),
-                "rest_inputs": None if self._rest_inputs is None else list(self._rest_inputs),
+                "rest_key": None if self._rest_key is None else list(self._rest_key),
+                "before_flight": None if self._before_flight is None
+                else _plain(self._before_flight),
                 "held": dict(self._held), "reported": dict(self._reported)}
 
     def _restore(self, state):
@@ -341,8 +390,10 @@ class NclSlave(Fmi2Slave):
         self._dt_max = state["dt_max"]
         self._time = state["time"]
         self._guard.warned = set(state["warned"])
-        rest = state["rest_inputs"]
-        self._rest_inputs = None if rest is None else list(rest)
+        rest = state["rest_key"]
+        self._rest_key = None if rest is None else list(rest)
+        before = state["before_flight"]
+        self._before_flight = None if before is None else _from_plain(before)
         self._held = dict(state["held"])
         self._reported = dict(state["reported"])
         self._dirty = True

@@ -387,7 +387,7 @@ class TransientSimulator:
         """The flight condition (:class:`~.ambient.FlightCondition`) of the engine now."""
         return self.engine.flight
 
-    def set_flight_condition(self, flight):
+    def set_flight_condition(self, flight, W_f=None, A_n=None):
         """Change the flight condition at the current instant (speeds continuous).
 
         Everything cached for the old condition is dropped and the multistep method restarts
@@ -398,19 +398,25 @@ class TransientSimulator:
         ----------
         flight : FlightCondition or dict
             The new condition (see :meth:`Turbofan.set_flight_condition`).
+        W_f, A_n : float, optional
+            Inputs set at the same instant (as :meth:`set_inputs`, but checked at the new
+            condition only: a fuel flow valid at the new condition may lie outside the old
+            one's limits, and the old one inside the new one's). Default: keep the inputs.
         """
         eng = self.engine
         before = eng.flight
         fc = eng.set_flight_condition(flight)
-        if fc != before:
+        if fc != before or W_f is not None:
             try:
-                eng.check_inputs(*self.u)
+                u = list(eng.check_inputs(*(self.u if W_f is None else (W_f, A_n))))
             except Exception:
                 eng.set_flight_condition(before)
                 raise
-            self._k = self._pending = self._outputs = None
-            self._k_prev = self._h_prev = self._u_end = None
-            self.solver.jinv = None
+            if fc != before:
+                self._k = self._pending = self._outputs = None
+                self._k_prev = self._h_prev = self._u_end = None
+                self.solver.jinv = None
+            self.u = u
         return fc
 
     def step(self, W_f, A_n, dt_s):

@@ -289,7 +289,8 @@ def climb_profile(duration_s=300.0, dt_s=0.05):
 
 def ncl_climb(engine, table, progress=None):
     """The NCL's response to a table with flight columns: the transient simulator, its flight
-    condition changed at every row (held over the row, as the FMU with ``--flight-inputs``).
+    condition and inputs changed at every row and held over the row, each row's outputs read
+    after both are set (the FMU with ``--flight-inputs`` driven by the harness, docs/fmu.md).
 
     Parameters
     ----------
@@ -315,7 +316,7 @@ def ncl_climb(engine, table, progress=None):
                 engine.set_flight_condition(fc)
                 sim = engine.transient(w, a)
             else:
-                sim.set_flight_condition(fc)
+                sim.set_flight_condition(fc, w, a)
             out = sim.outputs
             for n in rows:
                 rows[n].append(out[n])

@@ -206,6 +206,30 @@ def test_transient_follows_a_flight_change_and_state_round_trips():
     assert sim.outputs == moved                  # bit for bit
 
 
+def test_transient_sets_a_flight_condition_and_inputs_together():
+    """Inputs given with the condition are checked at the new condition only: 0.4 kg/s at
+    12 km, Ma 0.5 is a corrected 1.9 kg/s (valid), while the old 2.0 kg/s there would be a
+    corrected 9.6 kg/s (refused alone); given inputs equal set_flight_condition + set_inputs
+    bit for bit; a refused call leaves condition and inputs as they were."""
+    eng = load_turbofan()
+    sim = eng.transient(2.0, 0.29)
+    high = {"H": 12000.0, "Ma": 0.5}
+    with pytest.raises(OutOfDomainError, match="W_f"):
+        sim.set_flight_condition(high)
+    assert sim.flight == SLS and sim.u == [2.0, 0.29]
+    sim.set_flight_condition(high, 0.4, 0.3)
+    assert sim.flight.H == 12000.0 and sim.u == [0.4, 0.3]
+    with pytest.raises(OutOfDomainError, match="W_f"):
+        sim.set_flight_condition(SLS, 0.2, 0.3)          # below the SLS limit 0.3 kg/s
+    assert sim.flight.H == 12000.0 and sim.u == [0.4, 0.3]
+    a = load_turbofan().transient(2.0, 0.29)
+    a.set_flight_condition({"H": 500.0, "Ma": 0.2}, 2.1, 0.3)
+    b = load_turbofan().transient(2.0, 0.29)
+    b.set_flight_condition({"H": 500.0, "Ma": 0.2})
+    b.set_inputs(2.1, 0.3)
+    assert a.outputs == b.outputs and a.get_state() == b.get_state()
+
+
 @pytest.mark.parametrize("cond, word", [
     ((float("nan"), 0.0, 0.0), "H"), ((0.0, -0.1, 0.0), "Ma"), ((25000.0, 0.8, 0.0), "H"),
     ((0.0, float("inf"), 0.0), "Ma"), ((0.0, 0.0, "hot"), "dT_ISA"), ((0.0, True, 0.0), "Ma"),

@@ -325,3 +325,99 @@ def test_ncl_fmu_flight_inputs_follow_a_climb(ncl_flight_fmu):
         runner.step(0.4, 0.01)
         sim.step(fuel[-1], 0.29, 0.01)
         assert runner.get(["F_n"]) == [sim.outputs["F_n"]]
+
+
+def _climb_rows(n=30):
+    """A short climb with a fuel step: H, Ma, W_f per communication point (0.01 s)."""
+    heights = np.linspace(3000.0, 3600.0, n)
+    machs = np.linspace(0.5, 0.56, n)
+    fuel = np.where(np.arange(n) < 10, 1.4, 1.55)
+    return heights, machs, fuel
+
+
+def _in_process_climb(heights, machs, fuel, reads=True):
+    """The in-process simulator on the FMU's convention: at every point the condition and
+    the inputs are set, the outputs read, then the step taken with both held."""
+    sim = load_turbofan().transient(fuel[0], 0.29, flight={"H": heights[0], "Ma": machs[0]})
+    rows = []
+    for k in range(len(heights)):
+        sim.set_flight_condition({"H": heights[k], "Ma": machs[k]})
+        sim.set_inputs(fuel[k], 0.29)
+        out = sim.outputs
+        rows.append([out[n] for n in ("n_HC", "n_LC", "EPR", "F_n", "T_t4")])
+        sim.step(fuel[k], 0.29, 0.01)
+    return np.array(rows)
+
+
+def test_ncl_fmu_outputs_read_after_setting_a_flight_condition_reflect_it(ncl_flight_fmu):
+    """Direct feedthrough: outputs read after the inputs of a point are set reflect ALL of
+    them, the flight condition as W_f and A_n (issue 11: the FMU read EPR at the new inputs
+    and the condition of the previous step, up to 0.18 off on a 20-s climb)."""
+    heights, machs, fuel = _climb_rows()
+    expected = _in_process_climb(heights, machs, fuel)
+    with FmuRunner(ncl_flight_fmu.path, logging_on=True) as runner:
+        runner.initialize({"W_f": fuel[0], "A_n": 0.29, "H": heights[0], "Ma": machs[0]})
+        rows = []
+        for k in range(len(heights)):
+            runner.set({"H": heights[k], "Ma": machs[k], "W_f": fuel[k]})
+            rows.append(runner.get(["n_HC", "n_LC", "EPR", "F_n", "T_t4"]))
+            runner.step(0.01 * k, 0.01)
+        assert not [m for m in runner.messages if m[0] >= 2], runner.messages
+    got = np.array(rows)
+    for j, name in enumerate(["n_HC", "n_LC", "EPR", "F_n", "T_t4"]):
+        assert np.array_equal(got[:, j], expected[:, j]), name
+    assert got[9, 3] < got[0, 3] and np.ptp(got[:, 0]) > 50.0   # climbed, then the fuel step
+
+
+def test_ncl_fmu_flight_reads_have_no_side_effects_and_states_repeat(ncl_flight_fmu):
+    """A condition tried, read and set back before the step changes nothing; a state saved
+    between a read at a new condition and the step repeats exactly."""
+    heights, machs, fuel = _climb_rows()
+    expected = _in_process_climb(heights, machs, fuel)
+    names = ["n_HC", "n_LC", "EPR", "F_n", "T_t4"]
+    with FmuRunner(ncl_flight_fmu.path, logging_on=True) as runner:
+        runner.initialize({"W_f": fuel[0], "A_n": 0.29, "H": heights[0], "Ma": machs[0]})
+        rows = []
+        for k in range(len(heights)):
+            runner.set({"H": heights[k] + 800.0, "Ma": machs[k] + 0.05, "W_f": fuel[k] * 0.9})
+            runner.get(names)                           # a condition tried and replaced
+            runner.set({"H": heights[k - 1] if k else heights[0],
+                        "Ma": machs[k - 1] if k else machs[0], "W_f": fuel[k]})
+            runner.get(names)                           # back at the old condition
+            runner.set({"H": heights[k], "Ma": machs[k]})
+            rows.append(runner.get(names))
+            if k == 20:
+                saved = runner.get_state()
+                repeats = []
+                for _ in range(2):
+                    runner.set_state(saved)
+                    runner.step(0.01 * k, 0.01)
+                    repeats.append(runner.get(names))
+                runner.free_state(saved)
+                assert repeats[0] == repeats[1]
+                continue
+            runner.step(0.01 * k, 0.01)
+            runner.get(names)                           # after the step
+    assert np.array_equal(np.array(rows), expected)
+
+
+def test_ncl_fmu_initialisation_mode_outputs_follow_the_flight_inputs(ncl_flight_fmu):
+    """In initialization mode the outputs are the steady state of the inputs and flight
+    condition set so far, also after the condition changes there; after it, the first read
+    at a new condition is that condition's, not the held initial outputs."""
+    eng = load_turbofan()
+    names = ["n_HC", "EPR", "F_n"]
+    with FmuRunner(ncl_flight_fmu.path, logging_on=True) as runner:
+        runner._call("fmi2SetupExperiment", lambda: runner.fmu.setupExperiment(startTime=0.0))
+        runner._call("fmi2EnterInitializationMode", runner.fmu.enterInitializationMode)
+        for h in (3000.0, 5000.0):   # the FMU's engine and this one solve the same sequence
+            runner.set({"W_f": 1.2, "A_n": 0.29, "H": h, "Ma": 0.5})
+            sim = eng.transient(1.2, 0.29, flight={"H": h, "Ma": 0.5})
+            assert runner.get(names) == [sim.outputs[n] for n in names], h
+        runner._call("fmi2ExitInitializationMode", runner.fmu.exitInitializationMode)
+        held = runner.get(names)
+        runner.set({"H": 5200.0})
+        moved = runner.get(names)
+    assert held == [sim.outputs[n] for n in names]
+    sim.set_flight_condition({"H": 5200.0, "Ma": 0.5})
+    assert moved == [sim.outputs[n] for n in names] and moved[2] != held[2]

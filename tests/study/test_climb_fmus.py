@@ -13,7 +13,7 @@ from eme_cosim.study.family import OUTPUTS, climb_profile, ncl_climb
 def test_climb_as_fmus_equals_the_in_process_runs():
     """NCL (exported with flight inputs), family and corrected FMUs through the harness: the
     EME FMUs give their models' simulate to 1e-12; the NCL FMU the in-process simulator's
-    spool speeds (its EPR is read at the new inputs, see docs/envelope.md)."""
+    outputs, EPR (direct feedthrough of the inputs and the flight condition) included."""
     folder = models_dir() / "envelope"
     family = EMEFamily.load(folder / "ncl_wf_an_family.json")
     corrected = EMEModel.load(folder / "ncl_wf_an_corrected.json")
@@ -26,5 +26,8 @@ def test_climb_as_fmus_equals_the_in_process_runs():
         for n in OUTPUTS:
             assert np.max(np.abs(got[n] - want[n]) / np.abs(want[n])) < 1e-12, n
     ref = ncl_climb(load_turbofan(), grid)
-    for n in ("n_HC", "n_LC"):
-        assert np.max(np.abs(ncl[n] - ref[n]) / np.abs(ref[n])) < 1e-9, n
+    # not bit for bit: the harness steps by exactly 0.1 s, ncl_climb by the differences of
+    # the grid's times, which differ from 0.1 s by ulps (measured 2.6e-13 relative at most;
+    # before issue 11 the FMU read EPR at the previous step's condition, 0.18 apart)
+    for n in OUTPUTS:
+        assert np.max(np.abs(ncl[n] - ref[n]) / np.abs(ref[n])) < 1e-11, n
