@@ -7,7 +7,9 @@ shared machine distorts less than wall time; wall time is printed too. Targets (
 path12 >= 100x, path12-noise >= 40x (every input sample a jump: two matches per step).
 The last block repeats path12 and the steady grid at a flight condition (``--altitude``,
 ``--mach``; default 9 km, Ma 0.7) with the inputs scaled to it (corrected fuel flow) and
-prints the ratio to SLS (target: within 20 %), then times the 5 x 5 x 10 x 10 envelope map
+prints the ratio to SLS (target: within 20 %) in CPU time (best of 3) and in residual
+evaluations (independent of the load), with the counts that explain it (``--flight-only``
+runs this block alone), then times the 5 x 5 x 10 x 10 envelope map
 (target: under 2 minutes on one core).
 """
 
@@ -31,9 +33,14 @@ def main():
     parser.add_argument("--altitude", type=float, default=9000.0, help="altitude [m]")
     parser.add_argument("--mach", type=float, default=0.7, help="flight Mach number")
     parser.add_argument("--repeat", type=int, default=2, help="runs per path (best is kept)")
+    parser.add_argument("--flight-only", action="store_true",
+                        help="only the last block (flight condition vs SLS, envelope map)")
     args = parser.parse_args()
     engine = load_turbofan()
     path = standard_path("path12")
+    if args.flight_only:
+        flight_speed(engine, path, args)
+        return
     for name in ("path12", "path12-noise"):
         real_time_factor(engine, name, args)
 
@@ -89,30 +96,82 @@ def real_time_factor(engine, name, args):
           f"({1e6 * cpu / steps:.0f} us CPU per {args.dt} s step)")
 
 
+def _path12_run(engine, time_s, w_f, a_n, dt):
+    """One ``engine.simulate`` with the simulator's counters: ``(cpu_s, wall_s, counts)``,
+    counts = (internal steps, matches, residual evaluations, fresh Jacobians)."""
+    from eme_cosim.engine import transient
+    made = []
+    init = transient.TransientSimulator.__init__
+
+    def keep(self, *a, **k):
+        init(self, *a, **k)
+        made.append(self)
+    transient.TransientSimulator.__init__ = keep
+    try:
+        t0, c0 = time.perf_counter(), time.process_time()
+        engine.simulate(time_s, w_f, a_n, dt_max_s=dt)
+        cpu, wall = time.process_time() - c0, time.perf_counter() - t0
+    finally:
+        transient.TransientSimulator.__init__ = init
+    sim = made[-1]
+    steps = int(round(sim.time_s / dt))
+    return cpu, wall, (steps, sim.matches, sim.solver.evaluations, sim.solver.jacobians)
+
+
 def flight_speed(engine, path, args):
-    """path12 and the steady grid at SLS and at the flight condition; the envelope map."""
+    """path12 and the steady grid at SLS and at the flight condition; the envelope map.
+
+    path12 at the condition is the SLS path with the fuel flow scaled to the same corrected
+    value. Its cost ratio is printed from CPU time (best of 3) and from the load-independent
+    count of residual evaluations (the cost per evaluation is the same at every condition),
+    with the counts that explain it: matches per step, evaluations per match, Jacobians, and
+    the evaluations per match of the same path stretched to corrected time (t sqrt(theta) /
+    delta): the spools are that much slower at altitude in physical time, so the 10-s
+    plateaus hold more transient motion, and a moving step needs the Newton iteration more
+    often than a settled one (docs/engine.md, "Speed at altitude").
+    """
+    from eme_cosim.data.flight import similarity
     from eme_cosim.engine.envelope import envelope_map, flight_grid
-    results = {}
-    for label, flight in (("SLS", None), ("flight", {"H": args.altitude, "Ma": args.mach})):
-        engine.set_flight_condition(flight)
-        f = engine.corrected_fuel_factor()
-        walls = []
-        for _ in range(3):       # best of 3: the machine is shared
-            t0 = time.perf_counter()
-            engine.simulate(path["time"], np.asarray(path["W_f"]) * f, path["A_n"],
-                            dt_max_s=args.dt)
-            walls.append(time.perf_counter() - t0)
-        ranges = engine.input_ranges()
-        t0 = time.perf_counter()
-        for w in np.linspace(*ranges["W_f"], 10):
-            for a in np.linspace(*ranges["A_n"], 10):
-                engine.steady_state(float(w), float(a))
-        results[label] = (min(walls), (time.perf_counter() - t0) / 100)
+    conditions = (("SLS", None), ("flight", {"H": args.altitude, "Ma": args.mach}))
+    runs = {label: [] for label, _ in conditions}
+    steady = {label: [] for label, _ in conditions}
+    # interleaved, best of 3 each: on the shared machine the load (and with it even the CPU
+    # time of a run) drifts within a minute, which a block of SLS runs followed by a block
+    # of altitude runs turns into a ratio error
+    for _ in range(max(3, args.repeat)):
+        for label, flight in conditions:
+            engine.set_flight_condition(flight)
+            f = engine.corrected_fuel_factor()
+            runs[label].append(_path12_run(engine, path["time"], np.asarray(path["W_f"]) * f,
+                                           path["A_n"], args.dt))
+            ranges = engine.input_ranges()
+            t0 = time.process_time()
+            for w in np.linspace(*ranges["W_f"], 10):
+                for a in np.linspace(*ranges["A_n"], 10):
+                    engine.steady_state(float(w), float(a))
+            steady[label].append((time.process_time() - t0) / 100)
+    results = {label: (min(r[0] for r in runs[label]), min(r[1] for r in runs[label]),
+                       runs[label][0][2], min(steady[label])) for label, _ in conditions}
+    (cs, ws, ns, ss), (cf, wf, nf, sf) = results["SLS"], results["flight"]
+    for label, (steps, matches, evals, jac) in (("SLS", ns), ("flight", nf)):
+        print(f"  path12 {label}: {matches / steps:.3f} matches per step, "
+              f"{evals / matches:.3f} residual evaluations per match, {jac} fresh Jacobian(s)")
+    theta, delta = similarity(args.altitude, args.mach, 0.0)
+    stretch = np.sqrt(theta) / delta
+    t = np.asarray(path["time"])
+    tt = np.arange(0.0, t[-1] * stretch + 1e-9, args.dt)
+    row = np.searchsorted(t * stretch, tt + 1e-9, side="right") - 1
+    _, _, (steps, matches, evals, _) = _path12_run(
+        engine, tt, np.asarray(path["W_f"])[row] * engine.corrected_fuel_factor(),
+        np.asarray(path["A_n"])[row], args.dt)
+    print(f"  path12 flight, stretched to corrected time (x {stretch:.3f}): "
+          f"{evals / matches:.3f} residual evaluations per match")
     engine.set_flight_condition(None)
-    (ws, ss), (wf, sf) = results["SLS"], results["flight"]
-    print(f"flight H={args.altitude:g} m Ma={args.mach:g}: path12 {wf:.2f} s vs SLS {ws:.2f} s "
-          f"({100 * (wf / ws - 1):+.1f} %), steady {1e3 * sf:.2f} vs {1e3 * ss:.2f} ms per point "
-          f"({100 * (sf / ss - 1):+.1f} %)")
+    print(f"flight H={args.altitude:g} m Ma={args.mach:g}: path12 {cf:.2f} s CPU vs SLS "
+          f"{cs:.2f} s ({100 * (cf / cs - 1):+.1f} % CPU, best of 3 interleaved; wall {wf:.2f} vs "
+          f"{ws:.2f} s, {100 * (wf / ws - 1):+.1f} %; residual evaluations "
+          f"{100 * (nf[2] / ns[2] - 1):+.1f} %), steady {1e3 * sf:.2f} vs {1e3 * ss:.2f} ms CPU "
+          f"per point ({100 * (sf / ss - 1):+.1f} %)")
     t0 = time.perf_counter()
     conditions, _ = flight_grid(5, 5)
     table, _ = envelope_map(engine, conditions, 10, 10)
