@@ -371,7 +371,7 @@ def test_ncl_fmu_outputs_read_after_setting_a_flight_condition_reflect_it(ncl_fl
 
 def test_ncl_fmu_flight_reads_have_no_side_effects_and_states_repeat(ncl_flight_fmu):
     """A condition tried, read and set back before the step changes nothing; a state saved
-    between a read at a new condition and the step repeats exactly."""
+    between a read at a new condition and the step (also serialised) repeats exactly."""
     heights, machs, fuel = _climb_rows()
     expected = _in_process_climb(heights, machs, fuel)
     names = ["n_HC", "n_LC", "EPR", "F_n", "T_t4"]
@@ -386,15 +386,16 @@ def test_ncl_fmu_flight_reads_have_no_side_effects_and_states_repeat(ncl_flight_
             runner.get(names)                           # back at the old condition
             runner.set({"H": heights[k], "Ma": machs[k]})
             rows.append(runner.get(names))
-            if k == 20:
+            if k == 20:     # saved with the read's condition applied, once serialised
                 saved = runner.get_state()
+                data = runner.fmu.serializeFMUstate(saved)
                 repeats = []
-                for _ in range(2):
-                    runner.set_state(saved)
+                for state in (saved, runner.fmu.deSerializeFMUstate(data), saved):
+                    runner.set_state(state)
                     runner.step(0.01 * k, 0.01)
                     repeats.append(runner.get(names))
                 runner.free_state(saved)
-                assert repeats[0] == repeats[1]
+                assert repeats[0] == repeats[1] == repeats[2]
                 continue
             runner.step(0.01 * k, 0.01)
             runner.get(names)                           # after the step
