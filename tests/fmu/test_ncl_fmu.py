@@ -194,15 +194,19 @@ def test_ncl_fmu_flight_parameters_in_the_interface(ncl_fmu):
     assert [v.name for v in itf.variables[-3:]] == ["H", "Ma", "dT_ISA"]
 
 
-def _fmu_run_at(path, flight, w_f, a_n, n_steps=60, extra_sets=()):
-    from eme_cosim.cosim.runner import FmuRunner
+def _fmu_run_at(path, flight, time, w_f, a_n):
+    """The FMU at *flight* over the table: set, read, then step by ``time[k + 1] - time[k]``,
+    the very steps ``engine.simulate`` integrates (``np.arange(n) * 0.01`` has steps that
+    differ from 0.01 by a few ulps, and an ulp of step size shows at 1e-11 after an input
+    jump)."""
     rows = []
     with FmuRunner(path, logging_on=True) as runner:
         runner.initialize({"W_f": w_f[0], "A_n": a_n[0], **flight})
-        for k in range(n_steps):
+        for k in range(len(time)):
             runner.set({"W_f": w_f[k], "A_n": a_n[k]})
             rows.append(runner.get(["n_HC", "n_LC", "EPR", "F_n", "T_t4"]))
-            runner.step(0.01 * k, 0.01)
+            if k + 1 < len(time):
+                runner.step(time[k], time[k + 1] - time[k])
         assert not [m for m in runner.messages if m[0] >= 2], runner.messages
     return np.array(rows)
 
@@ -216,18 +220,11 @@ def test_ncl_fmu_at_a_flight_condition_equals_engine_simulate(ncl_fmu):
     w_f = np.where(time < 0.1, 1.9, 2.2) * f
     a_n = np.full(n, 0.29)
     expected = eng.simulate(time, w_f, a_n, dt_max_s=0.01)
-    got = _fmu_run_at(ncl_fmu.path, FLIGHT, w_f, a_n, n)
-    moved = time >= 0.1 - 1e-9
+    got = _fmu_run_at(ncl_fmu.path, FLIGHT, time, w_f, a_n)
     for j, name in enumerate(["n_HC", "n_LC", "EPR", "F_n", "T_t4"]):
-        # Bit-equal at 9 km / Ma 0.7 / ISA and in the climb test below; at this ISA+5 K
-        # condition (since the corrected fuel-flow factor became the perfect-gas similarity
-        # rule, data.flight) the start is bit-equal but the transient after the input change
-        # drifts apart (measured: n_LC 1.0e-12, EPR 4.8e-11 relative): the FMU solves the
-        # match at the new inputs when they are read before the step, the in-process run
-        # does not, so the two Broyden warm starts differ and both land within the solver's
-        # tolerance (1e-9 normalised residual), the bound used here.
-        scale = np.max(np.abs(expected[name][moved]))
-        assert np.max(np.abs(got[moved, j] - expected[name][moved])) <= 1e-9 * scale, name
+        # bit for bit: the same start, the same matches and warm starts, the same steps
+        assert np.array_equal(got[:, j], expected[name]), name
+    assert np.ptp(got[:, 0]) > 100.0        # the fuel step at 0.1 s moved the HP spool
     # and it is not the SLS engine
     assert got[-1, 3] < 0.5 * load_turbofan().steady_state(2.2, 0.29)["F_n"]
 
@@ -247,7 +244,7 @@ def test_ncl_fmu_input_guard_follows_the_flight_condition(ncl_fmu):
     n = 30
     time = np.arange(n) * 0.01
     w_f = np.where(time < 0.1, 0.30, 0.25)
-    got = _fmu_run_at(ncl_fmu.path, flight, w_f, np.full(n, 0.29), n)
+    got = _fmu_run_at(ncl_fmu.path, flight, time, w_f, np.full(n, 0.29))
     expected = eng.simulate(time, w_f, np.full(n, 0.29), dt_max_s=0.01)
     assert np.array_equal(got[:, 0], expected["n_HC"])
     with FmuRunner(ncl_fmu.path, logging_on=True) as runner:
@@ -328,3 +325,100 @@ def test_ncl_fmu_flight_inputs_follow_a_climb(ncl_flight_fmu):
         runner.step(0.4, 0.01)
         sim.step(fuel[-1], 0.29, 0.01)
         assert runner.get(["F_n"]) == [sim.outputs["F_n"]]
+
+
+def _climb_rows(n=30):
+    """A short climb with a fuel step: H, Ma, W_f per communication point (0.01 s)."""
+    heights = np.linspace(3000.0, 3600.0, n)
+    machs = np.linspace(0.5, 0.56, n)
+    fuel = np.where(np.arange(n) < 10, 1.4, 1.55)
+    return heights, machs, fuel
+
+
+def _in_process_climb(heights, machs, fuel, reads=True):
+    """The in-process simulator on the FMU's convention: at every point the condition and
+    the inputs are set, the outputs read, then the step taken with both held."""
+    sim = load_turbofan().transient(fuel[0], 0.29, flight={"H": heights[0], "Ma": machs[0]})
+    rows = []
+    for k in range(len(heights)):
+        sim.set_flight_condition({"H": heights[k], "Ma": machs[k]})
+        sim.set_inputs(fuel[k], 0.29)
+        out = sim.outputs
+        rows.append([out[n] for n in ("n_HC", "n_LC", "EPR", "F_n", "T_t4")])
+        sim.step(fuel[k], 0.29, 0.01)
+    return np.array(rows)
+
+
+def test_ncl_fmu_outputs_read_after_setting_a_flight_condition_reflect_it(ncl_flight_fmu):
+    """Direct feedthrough: outputs read after the inputs of a point are set reflect ALL of
+    them, the flight condition as W_f and A_n (issue 11: the FMU read EPR at the new inputs
+    and the condition of the previous step, up to 0.18 off on a 20-s climb)."""
+    heights, machs, fuel = _climb_rows()
+    expected = _in_process_climb(heights, machs, fuel)
+    with FmuRunner(ncl_flight_fmu.path, logging_on=True) as runner:
+        runner.initialize({"W_f": fuel[0], "A_n": 0.29, "H": heights[0], "Ma": machs[0]})
+        rows = []
+        for k in range(len(heights)):
+            runner.set({"H": heights[k], "Ma": machs[k], "W_f": fuel[k]})
+            rows.append(runner.get(["n_HC", "n_LC", "EPR", "F_n", "T_t4"]))
+            runner.step(0.01 * k, 0.01)
+        assert not [m for m in runner.messages if m[0] >= 2], runner.messages
+    got = np.array(rows)
+    for j, name in enumerate(["n_HC", "n_LC", "EPR", "F_n", "T_t4"]):
+        assert np.array_equal(got[:, j], expected[:, j]), name
+    assert got[9, 3] < got[0, 3] and np.ptp(got[:, 0]) > 50.0   # climbed, then the fuel step
+
+
+def test_ncl_fmu_flight_reads_have_no_side_effects_and_states_repeat(ncl_flight_fmu):
+    """A condition tried, read and set back before the step changes nothing; a state saved
+    between a read at a new condition and the step (also serialised) repeats exactly."""
+    heights, machs, fuel = _climb_rows()
+    expected = _in_process_climb(heights, machs, fuel)
+    names = ["n_HC", "n_LC", "EPR", "F_n", "T_t4"]
+    with FmuRunner(ncl_flight_fmu.path, logging_on=True) as runner:
+        runner.initialize({"W_f": fuel[0], "A_n": 0.29, "H": heights[0], "Ma": machs[0]})
+        rows = []
+        for k in range(len(heights)):
+            runner.set({"H": heights[k] + 800.0, "Ma": machs[k] + 0.05, "W_f": fuel[k] * 0.9})
+            runner.get(names)                           # a condition tried and replaced
+            runner.set({"H": heights[k - 1] if k else heights[0],
+                        "Ma": machs[k - 1] if k else machs[0], "W_f": fuel[k]})
+            runner.get(names)                           # back at the old condition
+            runner.set({"H": heights[k], "Ma": machs[k]})
+            rows.append(runner.get(names))
+            if k == 20:     # saved with the read's condition applied, once serialised
+                saved = runner.get_state()
+                data = runner.fmu.serializeFMUstate(saved)
+                repeats = []
+                for state in (saved, runner.fmu.deSerializeFMUstate(data), saved):
+                    runner.set_state(state)
+                    runner.step(0.01 * k, 0.01)
+                    repeats.append(runner.get(names))
+                runner.free_state(saved)
+                assert repeats[0] == repeats[1] == repeats[2]
+                continue
+            runner.step(0.01 * k, 0.01)
+            runner.get(names)                           # after the step
+    assert np.array_equal(np.array(rows), expected)
+
+
+def test_ncl_fmu_initialisation_mode_outputs_follow_the_flight_inputs(ncl_flight_fmu):
+    """In initialization mode the outputs are the steady state of the inputs and flight
+    condition set so far, also after the condition changes there; after it, the first read
+    at a new condition is that condition's, not the held initial outputs."""
+    eng = load_turbofan()
+    names = ["n_HC", "EPR", "F_n"]
+    with FmuRunner(ncl_flight_fmu.path, logging_on=True) as runner:
+        runner._call("fmi2SetupExperiment", lambda: runner.fmu.setupExperiment(startTime=0.0))
+        runner._call("fmi2EnterInitializationMode", runner.fmu.enterInitializationMode)
+        for h in (3000.0, 5000.0):   # the FMU's engine and this one solve the same sequence
+            runner.set({"W_f": 1.2, "A_n": 0.29, "H": h, "Ma": 0.5})
+            sim = eng.transient(1.2, 0.29, flight={"H": h, "Ma": 0.5})
+            assert runner.get(names) == [sim.outputs[n] for n in names], h
+        runner._call("fmi2ExitInitializationMode", runner.fmu.exitInitializationMode)
+        held = runner.get(names)
+        runner.set({"H": 5200.0})
+        moved = runner.get(names)
+    assert held == [sim.outputs[n] for n in names]
+    sim.set_flight_condition({"H": 5200.0, "Ma": 0.5})
+    assert moved == [sim.outputs[n] for n in names] and moved[2] != held[2]
