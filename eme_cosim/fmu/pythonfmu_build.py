@@ -411,8 +411,10 @@ def add_guard_layer(fmu_path, interface, guid, needs_scipy, work_dir):
     inner = f"pythonfmu_{identifier}.so"
     (work_dir / "shim_config.h").write_text(shim_config(interface, guid, inner, needs_scipy))
     shim_binary = work_dir / f"{identifier}.so"
+    # -pthread: the one-time load of pythonfmu's library (pthread_once) on a C library
+    # without the pthread functions (glibc before 2.34)
     run_compiler([vendor.fmu_source(SHIM_SOURCE)], shim_binary,
-                 include_dirs=[work_dir, fmi_header_dir()],
+                 include_dirs=[work_dir, fmi_header_dir()], extra_flags=("-pthread",),
                  label="pythonfmu FMU guard layer")
     fmu_path = str(fmu_path)
     with zipfile.ZipFile(fmu_path) as zf:

@@ -27,6 +27,7 @@
 #define _GNU_SOURCE /* dladdr */
 #include <dlfcn.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -97,6 +98,15 @@ typedef struct {
 /* ------------------------------------------------------------------------------------- */
 /* pythonfmu's library (loaded once per process, never unloaded)                           */
 
+/* Concurrency (docs/fmu.md, "Threads"): as FMI 2.0 allows, instances may be created, used
+ * and freed from different threads at the same time; one instance is used from one thread
+ * at a time. The only state this layer shares between instances is INNER below: it is
+ * written by exactly one call of load_inner_once (pthread_once, whichever thread
+ * instantiates first; the others wait for it and then see every field), and only read
+ * afterwards. Every other datum belongs to one Shim. pythonfmu serialises the creation of
+ * its interpreter and takes the GIL in every call, so two instances step in parallel threads
+ * safely, one at a time inside Python. */
+
 typedef struct {
     void *handle;
     fmi2InstantiateTYPE *instantiate;
@@ -118,7 +128,9 @@ typedef struct {
     void (*finalize)(void); /* finalizePythonInterpreter */
 } Inner;
 
-static Inner INNER; /* filled once by load_inner; read-only afterwards */
+static Inner INNER; /* filled once by load_inner_once; read-only afterwards */
+static pthread_once_t INNER_ONCE = PTHREAD_ONCE_INIT;
+static char INNER_ERROR[4400]; /* why the load failed; empty once INNER is usable */
 
 
 static void *symbol(void *handle, const char *name, int *missing)
@@ -145,33 +157,34 @@ static void release_interpreter(void)
     }
 }
 
-/* Load pythonfmu's library from the folder of this one; NULL on success, else a message. */
-static const char *load_inner(char *error, size_t capacity)
+/* Load pythonfmu's library from the folder of this one into INNER, or say why not in
+ * INNER_ERROR. Run once per process through pthread_once (see load_inner): a failure is
+ * final, as it would be on a retry (the library file does not appear later). */
+static void load_inner_once(void)
 {
+    char *error = INNER_ERROR;
+    size_t capacity = sizeof INNER_ERROR;
     Dl_info info;
     char path[4096];
     const char *slash;
     void *handle;
     int missing = 0;
-    if (INNER.handle != NULL) {
-        return NULL;
-    }
     if (dladdr((void *)&INNER, &info) == 0 || info.dli_fname == NULL) {
         snprintf(error, capacity, "cannot find the folder of this library");
-        return error;
+        return;
     }
     slash = strrchr(info.dli_fname, '/');
     if (slash == NULL || (size_t)(slash - info.dli_fname) + 2 + strlen(SHIM_INNER_LIBRARY) >=
                              sizeof path) {
         snprintf(error, capacity, "unusable library path '%s'", info.dli_fname);
-        return error;
+        return;
     }
     memcpy(path, info.dli_fname, (size_t)(slash - info.dli_fname) + 1);
     strcpy(path + (slash - info.dli_fname) + 1, SHIM_INNER_LIBRARY);
     handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (handle == NULL) {
         snprintf(error, capacity, "cannot load pythonfmu's library %s: %s", path, dlerror());
-        return error;
+        return;
     }
     /* object-to-function pointer conversion through memcpy: ISO C has no cast for it */
 #define LOAD(field, name)                                                                  \
@@ -198,7 +211,7 @@ static const char *load_inner(char *error, size_t capacity)
 #undef LOAD
     if (missing) {
         snprintf(error, capacity, "pythonfmu's library %s lacks FMI functions", path);
-        return error;
+        return;
     }
     {
         void *address = dlsym(handle, "finalizePythonInterpreter");
@@ -208,7 +221,16 @@ static const char *load_inner(char *error, size_t capacity)
         }
     }
     INNER.handle = handle;
-    return NULL;
+}
+
+/* pythonfmu's library, loaded by the first call in the process (from any thread; a call of
+ * another thread meanwhile waits): NULL once loaded, else why it cannot be. */
+static const char *load_inner(void)
+{
+    if (pthread_once(&INNER_ONCE, load_inner_once) != 0) {
+        return "cannot run the one-time load of pythonfmu's library";
+    }
+    return INNER_ERROR[0] != '\0' ? INNER_ERROR : NULL;
 }
 
 /* ------------------------------------------------------------------------------------- */
@@ -385,7 +407,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     Shim *s;
     const char *name = (instanceName != NULL) ? instanceName : "";
     size_t name_length = strlen(name);
-    char folder[4096], probe[4200], location[4200], error[4600];
+    char folder[4096], probe[4200], location[4200];
     const char *problem;
     FILE *marker;
 
@@ -428,8 +450,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         fmi2FreeInstance(s);
         return NULL;
     }
-    if (load_inner(error, sizeof error) != NULL) {
-        guard_log(s, fmi2Error, "fmi2Instantiate: %s", error);
+    if ((problem = load_inner()) != NULL) {
+        guard_log(s, fmi2Error, "fmi2Instantiate: %s", problem);
         fmi2FreeInstance(s);
         return NULL;
     }

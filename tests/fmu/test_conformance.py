@@ -290,9 +290,13 @@ HOST_SOURCE = pathlib.Path(__file__).with_name("c_driver") / "python_host.c"
 HOST_RUNS = 5  # pythonfmu 0.7 without the guard layer aborted every one of them at exit
 
 
-@pytest.fixture(scope="session")
-def python_host(tmp_path_factory):
-    """The C host ``c_driver/python_host.c``, compiled; skips without a shared libpython."""
+THREAD_HOST_SOURCE = HOST_SOURCE.with_name("thread_host.c")
+THREAD_ROUNDS = 4  # rounds of two threads in one process; the first one loads pythonfmu
+
+
+def compile_host(tmp_path_factory, source, *flags):
+    """*source* compiled into a C host, with the shared libpython it needs preloaded:
+    ``(host, libpython)``; skips without a shared libpython or a C compiler."""
     import shutil
     import sysconfig
 
@@ -303,10 +307,43 @@ def python_host(tmp_path_factory):
     cc = shutil.which("cc") or shutil.which("gcc")
     if not libpython.is_file() or cc is None:
         pytest.skip(f"needs a shared libpython ({libpython}) and a C compiler")
-    out = tmp_path_factory.mktemp("host") / "python_host"
+    out = tmp_path_factory.mktemp("host") / source.stem
     subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{fmi_header_dir()}",
-                    str(HOST_SOURCE), "-o", str(out)], check=True, capture_output=True)
+                    str(source), *flags, "-o", str(out)], check=True, capture_output=True)
     return out, libpython
+
+
+@pytest.fixture(scope="session")
+def python_host(tmp_path_factory):
+    """The C host ``c_driver/python_host.c``, compiled."""
+    return compile_host(tmp_path_factory, HOST_SOURCE)
+
+
+@pytest.fixture(scope="session")
+def thread_host(tmp_path_factory):
+    """The two-thread C host ``c_driver/thread_host.c``, compiled (``-rdynamic``: its own
+    ``dlopen`` counts and delays the guard layer's load of pythonfmu's library)."""
+    return compile_host(tmp_path_factory, THREAD_HOST_SOURCE, "-rdynamic", "-pthread", "-ldl")
+
+
+def extracted_guarded_library(built, folder):
+    """*built* (a BuildResult) extracted into *folder*: the guard layer's library."""
+    import zipfile
+
+    with zipfile.ZipFile(built.path) as zf:
+        zf.extractall(folder)
+    return folder / "binaries" / "linux64" / f"{built.interface.model_identifier}.so"
+
+
+def host_environment(libpython):
+    """The environment of a C host of a pythonfmu FMU: libpython preloaded, numpy's
+    site-packages on PYTHONPATH."""
+    import os
+
+    import numpy
+
+    return dict(os.environ, LD_PRELOAD=str(libpython),
+                PYTHONPATH=str(pathlib.Path(numpy.__file__).resolve().parents[1]))
 
 
 @pytest.mark.parametrize("kind", ["python_eme", "ncl"])
@@ -316,21 +353,34 @@ def test_c_host_with_libpython_exits_cleanly(python_host, kind, request, tmp_pat
     destructor would read freed memory). The NCL FMU crashed in about 6 of 10 runs, in
     scipy's clean-up during Py_Finalize (docs/pythonfmu_defects.md, item 7); its engine
     now needs no scipy (numpy PCHIP slopes), and exits cleanly too."""
-    import os
-    import zipfile
-
-    import numpy
-
     host, libpython = python_host
     built = request.getfixturevalue({"python_eme": "synthetic_fmu", "ncl": "ncl_fmu"}[kind])
-    with zipfile.ZipFile(built.path) as zf:
-        zf.extractall(tmp_path)
-    library = tmp_path / "binaries" / "linux64" / f"{built.interface.model_identifier}.so"
-    env = dict(os.environ, LD_PRELOAD=str(libpython),
-               PYTHONPATH=str(pathlib.Path(numpy.__file__).resolve().parents[1]))
+    library = extracted_guarded_library(built, tmp_path)
+    env = host_environment(libpython)
     for _ in range(HOST_RUNS):
         proc = subprocess.run([str(host), str(library), built.guid,
                                (tmp_path / "resources").as_uri()],
                               capture_output=True, text=True, timeout=CASE_TIMEOUT_S, env=env)
         assert proc.returncode == 0, (proc.returncode, proc.stdout, proc.stderr[-2000:])
         assert "host done ok" in proc.stdout
+
+
+@pytest.mark.parametrize("kind", ["python_eme", pytest.param("ncl", marks=pytest.mark.slow)])
+def test_two_threads_instantiating_at_once_load_pythonfmu_once(thread_host, kind, request,
+                                                               tmp_path):
+    """Two threads of a C host, released by one barrier, instantiate the same pythonfmu FMU
+    at the same moment, then run and free their instances, four rounds per process: the
+    guard layer loads pythonfmu's library once (its one-time load was an unguarded check of
+    a global: with the load held 0.1 s both threads loaded it, registered the exit handler
+    twice and wrote the shared function table at once, "loads 2"), and every call of both
+    threads returns OK."""
+    host, libpython = thread_host
+    built = request.getfixturevalue({"python_eme": "synthetic_fmu", "ncl": "ncl_fmu"}[kind])
+    library = extracted_guarded_library(built, tmp_path)
+    proc = subprocess.run([str(host), str(library), built.guid,
+                           (tmp_path / "resources").as_uri(), str(THREAD_ROUNDS)],
+                          capture_output=True, text=True, timeout=CASE_TIMEOUT_S,
+                          env=host_environment(libpython))
+    assert "loads 1\n" in proc.stdout, (proc.stdout, proc.stderr[-2000:])
+    assert "threads done ok" in proc.stdout, (proc.stdout, proc.stderr[-2000:])
+    assert proc.returncode == 0, (proc.returncode, proc.stdout, proc.stderr[-2000:])
