@@ -29,7 +29,7 @@ from ..data.atomic import atomic_path
 from ..errors import FMUBuildError
 from . import vendor
 from .interface import eme_interface, model_interface, ncl_interface
-from .model_description import replace_in_fmu
+from .model_description import LOG_CATEGORIES, replace_in_fmu
 
 LOG = logging.getLogger(__name__)
 
@@ -370,6 +370,9 @@ def shim_config(interface, guid, inner_library, needs_scipy):
         f"#define SHIM_GUID {c_string(guid)}",
         f"#define SHIM_INNER_LIBRARY {c_string(inner_library)}",
         f"#define SHIM_NEEDS_SCIPY {int(bool(needs_scipy))}",
+        "/* the modelDescription's LogCategories: what fmi2SetDebugLogging accepts */",
+        "static const char *const SHIM_LOG_CATEGORIES[] = {"
+        + "".join(f"{c_string(name)}, " for name in LOG_CATEGORIES) + "NULL};",
         f"#define SHIM_N_VARIABLES {len(interface.variables)}",
         "static const ShimVariable SHIM_VARIABLES[SHIM_N_VARIABLES] = {",
         *rows, "};", ""])

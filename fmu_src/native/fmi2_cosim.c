@@ -98,6 +98,10 @@ typedef EmePhase GuardPhase;
 #define GUARD_LOG_ERROR EME_LOG_ERROR
 #define GUARD_LOG_WARNING EME_LOG_WARNING
 #define GUARD_ACCEPTED(g) ((void)(g))
+/* the LogCategories of the native builders' modelDescription
+ * (eme_cosim.fmu.native_build.NATIVE_LOG_CATEGORIES; tests/fmu/test_conformance.py) */
+static const char *const GUARD_LOG_CATEGORIES[] = {EME_LOG_WARNING, EME_LOG_ERROR, EME_LOG_ALL,
+                                                   NULL};
 #include "fmi2_guard.h"
 
 /* ------------------------------------------------------------------------------------- */
@@ -169,21 +173,11 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
                                const fmi2String categories[])
 {
     Component *comp = (Component *)c;
-    size_t i;
     if (!check_call(comp, "fmi2SetDebugLogging", ANY_PHASE)) {
         return fmi2Error;
     }
-    for (i = 0; i < nCategories; i++) {
-        const char *category = (categories != NULL) ? categories[i] : NULL;
-        if (category == NULL ||
-            (strcmp(category, EME_LOG_WARNING) != 0 && strcmp(category, EME_LOG_ERROR) != 0 &&
-             strcmp(category, EME_LOG_ALL) != 0)) {
-            eme_log(comp, fmi2Error, EME_LOG_ERROR,
-                    "fmi2SetDebugLogging: unknown log category '%s'; expected %s, %s or %s",
-                    category != NULL ? category : "(null)", EME_LOG_WARNING, EME_LOG_ERROR,
-                    EME_LOG_ALL);
-            return fmi2Error;
-        }
+    if (!log_categories_known(comp, nCategories, categories)) {
+        return fmi2Error;
     }
     /* warnings and errors are always logged; the switch controls the debug messages */
     comp->logging_on = loggingOn;

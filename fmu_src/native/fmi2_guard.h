@@ -23,6 +23,9 @@
  *                       GUARD_INITIALIZATION, GUARD_STEPPING, GUARD_TERMINATED, GUARD_ERROR
  *                       (optionally GUARD_FATAL: a phase no call but fmi2FreeInstance leaves);
  *   GUARD_LOG_ERROR, GUARD_LOG_WARNING   the log categories;
+ *   static const char *const GUARD_LOG_CATEGORIES[]   every log category of the FMU (its
+ *                       modelDescription's LogCategories), NULL-terminated: the ones
+ *                       fmi2SetDebugLogging accepts;
  *   GUARD_ACCEPTED(g)   what to do when a call passes the phase check (may be empty);
  *   static void log_message(const GuardInstance *, fmi2Status, const char *category,
  *                           const char *format, va_list);   the layer's logger.
@@ -95,6 +98,40 @@ static int check_call(GuardInstance *g, const char *function, unsigned int allow
         return 0;
     }
     GUARD_ACCEPTED(g);
+    return 1;
+}
+
+/* The categories of fmi2SetDebugLogging: 1 when each is one of GUARD_LOG_CATEGORIES, else 0
+ * after logging the first unknown one and the allowed ones (the phase stays as it is: the
+ * importer's mistake does not spoil the instance; the call returns fmi2Error). */
+static int log_categories_known(const GuardInstance *g, size_t n, const fmi2String categories[])
+{
+    size_t i, k;
+    for (i = 0; i < n; i++) {
+        const char *category = (categories != NULL) ? categories[i] : NULL;
+        char allowed[512];
+        size_t used = 0;
+        for (k = 0; category != NULL && GUARD_LOG_CATEGORIES[k] != NULL; k++) {
+            if (strcmp(category, GUARD_LOG_CATEGORIES[k]) == 0) {
+                break;
+            }
+        }
+        if (category != NULL && GUARD_LOG_CATEGORIES[k] != NULL) {
+            continue;
+        }
+        allowed[0] = '\0';
+        for (k = 0; GUARD_LOG_CATEGORIES[k] != NULL; k++) {
+            int written = snprintf(allowed + used, sizeof allowed - used, "%s%s",
+                                   k > 0 ? ", " : "", GUARD_LOG_CATEGORIES[k]);
+            if (written < 0 || (size_t)written >= sizeof allowed - used) {
+                break;
+            }
+            used += (size_t)written;
+        }
+        guard_log(g, fmi2Error, "fmi2SetDebugLogging: unknown log category '%s'; expected one "
+                  "of %s", category != NULL ? category : "(null)", allowed);
+        return 0;
+    }
     return 1;
 }
 

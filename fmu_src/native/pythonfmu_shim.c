@@ -271,6 +271,7 @@ typedef Phase GuardPhase;
 #define GUARD_LOG_ERROR LOG_ERROR
 #define GUARD_LOG_WARNING LOG_WARNING
 #define GUARD_ACCEPTED(g) ((g)->logged = fmi2OK)
+#define GUARD_LOG_CATEGORIES SHIM_LOG_CATEGORIES
 #include "fmi2_guard.h"
 
 /* The logger pythonfmu calls: records the worst status of the call, then forwards. Its
@@ -494,9 +495,8 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
                                const fmi2String categories[])
 {
     Shim *s = (Shim *)c;
-    (void)nCategories;
-    (void)categories;
-    if (!check_call(s, "fmi2SetDebugLogging", ANY_PHASE)) {
+    if (!check_call(s, "fmi2SetDebugLogging", ANY_PHASE) ||
+        !log_categories_known(s, nCategories, categories)) {
         return fmi2Error;
     }
     /* errors and warnings are always forwarded; the switch controls the rest */

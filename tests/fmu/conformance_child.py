@@ -128,6 +128,20 @@ def case_other_types(path):
     return p.result(alive=p.call("getReal", p.outputs) is not None)
 
 
+def case_debug_categories(path):
+    """fmi2SetDebugLogging with every category the modelDescription declares, then with an
+    unknown one among known ones, then a step (the refusal must not spoil the instance)."""
+    p = Probe(path)
+    p.init()
+    fmu = p.runner.fmu
+    declared = [c.name for c in p.runner.model_description.logCategories]
+    p.call("setDebugLogging", fmu.setDebugLogging, True, declared)
+    p.call("setDebugLogging", fmu.setDebugLogging, True, [declared[0], "logBogus"])
+    p.call("setDebugLogging", fmu.setDebugLogging, False, [])
+    p.call("doStep", fmu.doStep, 0.0, STEP_S)
+    return p.result(declared=declared)
+
+
 def case_deserialize_junk(path):
     p = Probe(path)
     p.init()

@@ -285,6 +285,19 @@ def test_host_python_without_scipy_runs_every_fmu(fmu, tmp_path):
     assert not r["refused"], r
 
 
+# ----------------------------------------------------------------- debug logging
+def test_debug_logging_categories_are_checked(fmu, tmp_path):
+    """fmi2SetDebugLogging accepts exactly the modelDescription's LogCategories (the one
+    check in fmi2_guard.h, for the native FMU and the guard layer of the Python FMUs alike):
+    an unknown category is fmi2Error with a message naming it and every allowed one, and the
+    instance goes on (the phase is unchanged)."""
+    r = run_case(fmu[1], "debug_categories", tmp_path)
+    assert statuses(r, "setDebugLogging") == [OK, ERROR, OK], r
+    assert said(r, "fmi2SetDebugLogging", "unknown log category 'logBogus'",
+                "expected one of " + ", ".join(r["declared"]))[0], r
+    assert statuses(r, "doStep") == [OK], r
+
+
 # ----------------------------------------------------------------- a plain C host
 HOST_SOURCE = pathlib.Path(__file__).with_name("c_driver") / "python_host.c"
 HOST_RUNS = 5  # pythonfmu 0.7 without the guard layer aborted every one of them at exit
