@@ -26,11 +26,10 @@ import json
 import logging
 import pathlib
 import shutil
-import signal
 import tempfile
-import threading
 import time
 
+from .. import interrupts
 from ..data.atomic import OUTPUT_MARKER, OutputRefused, check_output_dir, write_json, write_text
 from ..errors import InputDataError, ValidationError
 from . import results
@@ -73,33 +72,6 @@ class Interrupted(Exception):
                          f"--resume completes the study")
 
 
-#: Set by Ctrl-C while a study runs in this process. A KeyboardInterrupt raised while a ctypes
-#: callback runs (the FMI logger, inside an FMU call) is printed and swallowed by ctypes, so the
-#: interrupt is also kept here and checked between cases: Ctrl-C is never lost.
-INTERRUPTED = threading.Event()
-
-
-@contextlib.contextmanager
-def _sigint_recorded():
-    """Record Ctrl-C in :data:`INTERRUPTED` (and raise KeyboardInterrupt as usual) while the
-    block runs; a no-op outside the main thread, where signals cannot be handled."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum, frame):
-        INTERRUPTED.set()
-        raise KeyboardInterrupt
-
-    INTERRUPTED.clear()
-    previous = signal.signal(signal.SIGINT, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-        INTERRUPTED.clear()
-
-
 # --------------------------------------------------------------------------- schedulers
 def _ignore_sigint():
     """Pool initializer: Ctrl-C goes to the client, which stops the pool (no worker traces)."""
@@ -131,8 +103,8 @@ def run_tasks(func, shared, items, on_result, scheduler="local", workers=2):
         return
     if scheduler == "serial":
         for key, args in items:
-            if INTERRUPTED.is_set():
-                raise KeyboardInterrupt
+            # Ctrl-C swallowed by a ctypes callback of the last case (eme_cosim.interrupts)
+            interrupts.raise_pending()
             on_result(key, func(shared, key, args), None)
     elif scheduler in ("threads", "processes"):
         _run_dask_local(func, shared, items, on_result, scheduler, workers)
@@ -580,10 +552,9 @@ def run_study(study, out_dir, scheduler="local", workers=2, resume=False, quiet=
         bar.update(len(chunk))
 
     try:
-        with _sigint_recorded():
+        with interrupts.recorded():
             run_tasks(run_cases, job, chunks, on_result, scheduler, workers)
-            if INTERRUPTED.is_set():        # swallowed by a ctypes callback in the last case
-                raise KeyboardInterrupt
+            interrupts.raise_pending()      # swallowed by a ctypes callback in the last case
     except KeyboardInterrupt:
         interrupted = True
     finally:

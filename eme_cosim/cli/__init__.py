@@ -12,10 +12,10 @@ import logging
 import sys
 import warnings
 
-from .. import __version__
+from .. import __version__, interrupts
 from ..data.atomic import OutputRefused
 from ..errors import EmeCosimError
-from .arguments import OneLineParser, one_line
+from .arguments import EXIT_INTERRUPTED, OneLineParser, one_line
 
 #: Modules of this package that register subcommands, in the order ``--help`` lists them.
 COMMAND_MODULES = ("ncl", "paths", "eme", "export", "validate", "batch", "demo", "control",
@@ -59,7 +59,7 @@ def main(argv=None):
     Returns
     -------
     int
-        Process exit status: 0 on success, 2 on a usage or data error.
+        Process exit status: 0 on success, 2 on a usage or data error, 130 after Ctrl-C.
     """
     parser = build_parser()
     try:
@@ -74,13 +74,19 @@ def main(argv=None):
     for noisy in ("matplotlib", "PIL"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
     try:
-        with warnings.catch_warnings():
+        # Ctrl-C inside an FMU's callback is kept and raised after the FMI call (interrupts)
+        with warnings.catch_warnings(), interrupts.recorded():
             if not args.debug:
                 # numpy's floating-point warnings ("overflow encountered in matmul") would print
                 # next to the one error line; the checks on every result report the problem
                 warnings.filterwarnings("ignore", message=r".* encountered in ",
                                         category=RuntimeWarning)
             status = args.handler(args)
+    except KeyboardInterrupt:
+        if args.debug:
+            raise
+        print("eme-cosim: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except (EmeCosimError, OutputRefused, OSError) as exc:
         if args.debug:
             raise

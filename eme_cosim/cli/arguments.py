@@ -17,6 +17,9 @@ from ..eme.polynomial import MAX_DYNAMIC_DEGREE, MAX_ORDER
 from ..engine.ambient import ENVELOPE
 from ..errors import MAX_MESSAGE, one_line  # noqa: F401  (the CLI's message rule)
 
+#: Exit status of a command stopped by Ctrl-C (128 + SIGINT, as a shell reports it).
+EXIT_INTERRUPTED = 130
+
 # The accepted range of every bounded option, in one place (inclusive; shown in --help).
 #: Largest internal RK4 step of the EME model [s] (``simulate --dt-max``, ``export --dt``):
 #: below 1e-4 s a path takes minutes, above 1 s the step exceeds the spool time constants.

@@ -1,6 +1,6 @@
 """CLI command ``eme-cosim batch``: a study of many co-simulation cases on Dask."""
 
-from .arguments import bounded
+from .arguments import EXIT_INTERRUPTED, bounded
 
 #: Worker processes or threads of ``batch --workers`` and ``ncl steady --workers``.
 WORKERS = (1, 1024)
@@ -9,7 +9,6 @@ SCHEDULER_HELP = ("where the cases run: local (default: a Dask LocalCluster of -
                   "threads (dask's threaded scheduler, one FMU instance per thread), serial "
                   "(no Dask, in this process), or the address of a running Dask scheduler "
                   "(tcp://host:8786; the FMUs are shipped to its workers)")
-EXIT_INTERRUPTED = 130
 
 
 def add_scheduler_arguments(parser, default="local"):

@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 
+from .. import interrupts
 from .runner import StepRejected
 
 #: Steps of the first block between two checks (timeout, stop request); blocks double while
@@ -164,6 +165,8 @@ def run_grid(driven, inputs, grid, step_s, check=None):
             d.wall_s += time.perf_counter() - t1
             if failure is not None:
                 failures.append((failure[0], index, failure))
+        # Ctrl-C that an FMU's logger callback swallowed during the block (interrupts)
+        interrupts.raise_pending()
         if failures:
             point, index, (_, function, status, messages) = min(failures, key=lambda f: f[:2])
             d = calls[index][0]

@@ -17,6 +17,7 @@ import shutil
 import sys
 import tempfile
 
+from .. import interrupts
 from ..errors import EmeCosimError, InputDataError
 
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
@@ -64,7 +65,8 @@ def _dispatch(environment, _instance, status, _category, message):
 def _shared_logger():
     if "logger" not in _SHARED:
         from fmpy.fmi2 import fmi2CallbackLoggerTYPE
-        _SHARED["logger"] = fmi2CallbackLoggerTYPE(_dispatch)
+        # Ctrl-C inside the callback is recorded, raised after the FMI call (interrupts)
+        _SHARED["logger"] = fmi2CallbackLoggerTYPE(interrupts.callback(_dispatch))
     return _SHARED["logger"]
 
 
@@ -162,6 +164,11 @@ class FmuRunner:
                              instanceName=name)
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
         self._closed = False
+        try:
+            interrupts.raise_pending()
+        except KeyboardInterrupt:
+            self.close()
+            raise
 
     def _make_callbacks(self):
         from fmpy import calloc, free
@@ -204,9 +211,12 @@ class FmuRunner:
 
         before = len(self.messages)
         try:
-            return call()
+            result = call()
         except FMICallException as exc:
+            interrupts.raise_pending()      # Ctrl-C during the call comes first
             raise StepRejected(function, int(exc.status), self.messages[before:]) from None
+        interrupts.raise_pending()
+        return result
 
     def initialize(self, start_values, start_time_s=0.0, stop_time_s=None):
         """Set up, set *start_values* (name -> value) in initialization mode, and exit it.
@@ -275,6 +285,7 @@ class FmuRunner:
         self.fmu.freeInstance()
         _MESSAGES.pop(self._environment, None)
         shutil.rmtree(self._unzip, ignore_errors=True)
+        interrupts.raise_pending()
 
     def __enter__(self):
         return self

@@ -163,15 +163,16 @@ def test_a_case_equals_the_harness_run_and_a_mid_run_rejection_is_its_status(wri
 def _record_then_lose_interrupt(shared, key, args):
     """A task during which Ctrl-C arrives inside a ctypes callback: the handler records it
     but the KeyboardInterrupt is swallowed (as ctypes does), so the task returns normally."""
-    from eme_cosim.batch import runner
+    from eme_cosim import interrupts
     if key == "b":
-        runner.INTERRUPTED.set()
+        interrupts.PENDING.set()
     return key
 
 
 def test_an_interrupt_swallowed_inside_a_case_still_stops_the_serial_run():
     import pytest
 
+    from eme_cosim import interrupts
     from eme_cosim.batch import runner
     seen = []
     try:
@@ -180,7 +181,7 @@ def test_an_interrupt_swallowed_inside_a_case_still_stops_the_serial_run():
                              [("a", 0), ("b", 0), ("c", 0), ("d", 0)],
                              lambda key, result, error: seen.append(result), "serial", 1)
     finally:
-        runner.INTERRUPTED.clear()
+        interrupts.PENDING.clear()
     assert seen == ["a", "b"]          # the case in progress is kept, no further case starts
 
 

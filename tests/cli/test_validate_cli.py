@@ -222,3 +222,43 @@ def test_an_input_csv_with_other_columns_drives_fmus_with_those_names(tmp_path, 
                  str(toy_fmus["toy_rpm"]), "--input", str(bad), "--out", str(tmp_path / "r2"),
                  "--quiet"]) == 2
     assert "column Wf, row 2: value 'oops' is not a number" in capsys.readouterr().err
+
+
+@pytest.mark.slow   # a CLI process of several seconds
+def test_ctrl_c_stops_validate_promptly_with_status_130(tmp_path, synthetic_fmu, preset_fmus):
+    """SIGINT to ``eme-cosim validate`` while the Python FMUs step: the process ends within
+    seconds with exit status 130 and one line, writing no report. Python raises the
+    KeyboardInterrupt in the first Python code after the signal, which is mostly inside an
+    FMU call (the Python slave's step, turned into fmi2Fatal by pythonfmu; the FMI logger
+    callback, swallowed by ctypes): the CLI's SIGINT handler records it and the harness
+    raises it after the call (it used to end in `fmi2DoStep returned Fatal`, status 2)."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    table = standard_path("path12", 0.01)
+    long_input = tmp_path / "long.csv"   # 10 x path12: minutes of stepping
+    n = len(table["time"])
+    write_table(long_input, Table(
+        [("time", np.arange(10 * n) * 0.01)]
+        + [(k, np.tile(np.asarray(v), 10)) for k, v in table.items() if k != "time"]))
+    out = tmp_path / "report"
+    command = [sys.executable, "-m", "eme_cosim", "validate", "--reference",
+               str(synthetic_fmu.path), "--candidate", str(preset_fmus["paper_nhc_an"].path),
+               "--input", str(long_input), "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    try:
+        time.sleep(8.0)                  # imports, FMUs loaded, stepping
+        assert proc.poll() is None, proc.communicate()
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=30)
+        waited = time.monotonic() - sent
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, (proc.returncode, stdout, stderr[-3000:])
+    assert stderr.strip().splitlines()[-1] == "eme-cosim: interrupted", stderr[-3000:]
+    assert waited < 5.0, waited
+    assert not (out / "metrics.json").exists()

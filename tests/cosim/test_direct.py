@@ -97,3 +97,50 @@ def test_check_runs_between_blocks_and_can_stop_the_run(natives):
     assert seen[0] == direct.FIRST_BLOCK
     blocks = np.diff([0] + seen)
     assert all(b in (a, 2 * a) for a, b in zip(blocks, blocks[1:])), seen
+
+
+class _InterruptingLog(list):
+    """A runner's message list whose first message raises KeyboardInterrupt in the FMI
+    logger callback, as Ctrl-C arriving there would (ctypes swallows it)."""
+
+    def append(self, item):
+        raise KeyboardInterrupt
+
+
+def _interrupt_in_logger(runner, on=True):
+    """Route *runner*'s messages to an :class:`_InterruptingLog` (*on*) or back to it."""
+    from eme_cosim.cosim import runner as runner_module
+    runner_module._MESSAGES[runner._environment] = _InterruptingLog() if on else runner.messages
+
+
+def test_ctrl_c_in_the_logger_callback_stops_run_grid_after_the_block(natives):
+    """The refusal at t = 30 s is logged; Ctrl-C inside that logger call would be lost in
+    ctypes (StepRejected, or the run going on): run_grid raises KeyboardInterrupt instead."""
+    table = _table(scale=1.2, stop=40.0)
+    grid, inputs = communication_grid(table, 0.01)
+    d = DrivenFmu(natives["ref"], input_names(table), None, record_linear=False)
+    try:
+        d.initialize(inputs, grid[0], grid[-1])
+        _interrupt_in_logger(d.runner)
+        with pytest.raises(KeyboardInterrupt):
+            direct.run_grid([d], inputs, grid, 0.01)
+    finally:
+        _interrupt_in_logger(d.runner, on=False)   # closing after the error logs again
+        d.runner.close()
+
+
+def test_ctrl_c_in_the_logger_callback_is_raised_after_the_runner_call(natives):
+    """FmuRunner: the refused fmi2DoStep logs an error; Ctrl-C inside that callback is
+    raised as KeyboardInterrupt once the call returns (not StepRejected), and the instance
+    can still be closed."""
+    from eme_cosim.cosim.runner import FmuRunner
+
+    runner = FmuRunner(natives["ref"])
+    try:
+        runner.initialize({})
+        _interrupt_in_logger(runner)
+        with pytest.raises(KeyboardInterrupt):
+            runner.step(0.0, -0.01)
+    finally:
+        _interrupt_in_logger(runner, on=False)
+        runner.close()
