@@ -50,7 +50,6 @@ Both agree to rounding (~1e-16 per step).
 import copy
 import importlib
 import math
-from operator import mul
 
 # the FMU's vendored runtime: the builder names its package after this module
 # (eme_slave_<tag> -> emecosim_eme_<tag>, pythonfmu_build.runtime_package: unique per FMU,
@@ -72,6 +71,8 @@ class EmeSlave(Fmi2Slave):
         config = self._start(("numpy",))
         self._model_file = self._module("eme.model_file")
         self._model_module = self._module("eme.model")
+        # sums left to right, as the vendored model's kernels add (data.summation)
+        self._dot = self._module("data.summation").dot
         self._data = _rt.read_json(resources, config["model_file"])
         self._model = self._model_file.model_from_dict(self._data, source="model.json")
         self._margin = self._model_module.DOMAIN_MARGIN
@@ -299,7 +300,8 @@ class EmeSlave(Fmi2Slave):
             return self._model.output_floats(x, u_n)
         x_e, y_e, c_rows, _, _ = constants
         d = [xi - ei for xi, ei in zip(x, x_e)]
-        y_only = [e + sum(map(mul, row, d)) for e, row in zip(y_e, c_rows)]
+        dot = self._dot
+        y_only = [e + dot(row, d) for e, row in zip(y_e, c_rows)]
         return [x[i] if is_state else y_only[i] for is_state, i in self._out_src]
 
     def _advance(self, x, u_n, h, n_steps):
@@ -309,9 +311,10 @@ class EmeSlave(Fmi2Slave):
             return self._model.step_floats(x, u_n, h, n_steps)
         x_e = constants[0]
         q = self._held_step_matrix(constants, h)
+        dot = self._dot
         for _ in range(n_steps):
             d = [xi - ei for xi, ei in zip(x, x_e)]
-            x = [xi + sum(map(mul, row, d)) for xi, row in zip(x, q)]
+            x = [xi + dot(row, d) for xi, row in zip(x, q)]
         return x
 
     def _evaluate(self):

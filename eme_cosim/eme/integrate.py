@@ -12,13 +12,12 @@ Two exact-equivalent implementations of the same classical RK4 scheme:
   so the matrices are computed for all rows at once with numpy and only a small affine
   recurrence remains in the loop. The result equals step-by-step RK4 to round-off (tested).
 
-Runtime module: numpy and the standard library only.
+Runtime module: numpy, the standard library and ``data.summation`` (sums left to right).
 """
-
-from operator import mul
 
 import numpy as np
 
+from ..data.summation import dot
 from . import polynomial
 
 
@@ -167,7 +166,7 @@ def linear_rk4_path(model, x0, u, dt, n_sub):
     out = [xs]
     for phi_k, xe_k in zip(step.tolist(), x_e[:-1].tolist()):
         d = [a - b for a, b in zip(xs, xe_k)]
-        xs = [e + sum(map(mul, row, d)) for e, row in zip(xe_k, phi_k)]
+        xs = [e + dot(row, d) for e, row in zip(xe_k, phi_k)]
         out.append(xs)
     return np.array(out, dtype=float).reshape(len(u), n)
 
@@ -234,7 +233,7 @@ class Kernel:
                 for t, et in enumerate(e):
                     v *= powers[t][et]
                 mono.append(v)
-        dz = [z[p] - sum(map(mul, coefs, mono))
+        dz = [z[p] - dot(coefs, mono)
               for p, coefs in zip(self.free_pos, self.p_free)]
         if self.dyn_higher:
             # the dynamic basis [alpha, 1, higher terms], each term as polynomial.monomials
@@ -254,13 +253,13 @@ class Kernel:
             for row in rows:
                 acc = 0.0
                 for entry, d in zip(row, dz):
-                    acc += sum(map(mul, entry, phi)) * d
+                    acc += dot(entry, phi) * d
                 out.append(acc)
             return out
         for row in rows:
             acc = 0.0
             for entry, d in zip(row, dz):
-                acc += (sum(map(mul, entry, phi)) + entry[-1]) * d
+                acc += (dot(entry, phi) + entry[-1]) * d
             out.append(acc)
         return out
 
@@ -276,7 +275,7 @@ class Kernel:
         """
         alpha, mono, dz = self._alpha_mono_dz(x + u)
         lin = self._affine_times(self.kh, alpha, dz)
-        y_only = [sum(map(mul, coefs, mono)) + v
+        y_only = [dot(coefs, mono) + v
                   for coefs, v in zip(self.p_out, lin)]
         return [x[i] if kind == "x" else y_only[i] for kind, i in self.out_src]
 

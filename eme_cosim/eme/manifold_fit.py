@@ -11,6 +11,7 @@ import logging
 
 import numpy as np
 
+from ..data.summation import total
 from ..errors import IdentificationError
 from . import polynomial
 
@@ -173,7 +174,7 @@ def select_order(alpha, values, alpha_names, orders=range(1, 8)):
     if not table:
         raise IdentificationError(f"no manifold order among {list(orders)} can be fitted to "
                                   f"the steady data")
-    totals = {o: sum(v.values()) for o, v in table.items()}
+    totals = {o: total(v.values()) for o, v in table.items()}
     best_total = min(totals.values())
     best = min(o for o, t in totals.items() if t <= best_total * (1 + CV_TOLERANCE) + 1e-12)
     return best, table

@@ -14,6 +14,7 @@ names the inputs, the last residuals and the iteration count.
 import math
 from typing import NamedTuple
 
+from ..data.summation import dot
 from ..errors import ConvergenceError, OutOfDomainError
 
 
@@ -39,25 +40,6 @@ class SolveResult(NamedTuple):
     x: list
     residuals: list
     iterations: int
-
-
-def dot(a, b):
-    """``sum(a_i b_i)`` added left to right, as the builtin ``sum`` of Python 3.11 adds (3.12's
-    compensated ``sum`` would round differently), without a generator: a hot path.
-
-    Parameters
-    ----------
-    a, b : sequence of float
-        Equal-length vectors.
-
-    Returns
-    -------
-    float
-    """
-    total = 0.0
-    for p, q in zip(a, b):
-        total += p * q
-    return total
 
 
 def _mat_vec(m, v):

@@ -23,6 +23,7 @@ Everything is scalar ``math`` code on tuples: this module sits in the engine's i
 
 import math
 
+from ..data.summation import total
 from ..errors import OutOfDomainError
 
 #: Universal gas constant [J/(mol K)] (CODATA 2018).
@@ -121,7 +122,7 @@ def _combine(species_mol_kg):
             for k in range(9):
                 coeffs[k] += n * R_UNIVERSAL * a[k]
         ranges.append(tuple(coeffs))
-    gas_const = sum(species_mol_kg.values()) * R_UNIVERSAL
+    gas_const = total(species_mol_kg.values()) * R_UNIVERSAL
     return ranges[0], ranges[1], gas_const
 
 
