@@ -9,8 +9,7 @@ kPa, bar, psi, lb/s, ...). Two units with the same exponents are convertible
 (:func:`conversion`); anything else is refused with :class:`UnitMismatch`.
 """
 
-import math
-
+from ..data.conversions import DEGR_K, FOOT_M, INCH_M, LBF_N, LBM_KG, PSI_PA, RPM_RAD_S
 from ..errors import InputDataError
 
 #: Order of the SI base-unit exponents (FMI 2.0 ``BaseUnit`` attributes).
@@ -27,23 +26,21 @@ _PRESSURE = _dims(kg=1, m=-1, s=-2)
 _FORCE = _dims(kg=1, m=1, s=-2)
 _MASS_FLOW = _dims(kg=1, s=-1)
 _AREA = _dims(m=2)
-_LBM = 0.45359237
-_LBF = _LBM * 9.80665
 
 #: ``unit name -> (exponents, factor, offset)``, ``base = factor * value + offset``.
 UNITS = {
     "1": (_ONE, 1.0, 0.0), "%": (_ONE, 0.01, 0.0), "-": (_ONE, 1.0, 0.0),
     "rad/s": (_SPEED, 1.0, 0.0), "1/s": (_dims(s=-1), 1.0, 0.0),
-    "rpm": (_SPEED, 2.0 * math.pi / 60.0, 0.0), "rev/min": (_SPEED, 2.0 * math.pi / 60.0, 0.0),
+    "rpm": (_SPEED, RPM_RAD_S, 0.0), "rev/min": (_SPEED, RPM_RAD_S, 0.0),
     "K": (_dims(K=1), 1.0, 0.0), "degC": (_dims(K=1), 1.0, 273.15),
-    "degR": (_dims(K=1), 5.0 / 9.0, 0.0), "degF": (_dims(K=1), 5.0 / 9.0, 273.15 - 160.0 / 9.0),
+    "degR": (_dims(K=1), DEGR_K, 0.0), "degF": (_dims(K=1), DEGR_K, 273.15 - 160.0 / 9.0),
     "Pa": (_PRESSURE, 1.0, 0.0), "kPa": (_PRESSURE, 1e3, 0.0), "MPa": (_PRESSURE, 1e6, 0.0),
-    "bar": (_PRESSURE, 1e5, 0.0), "psi": (_PRESSURE, _LBF / 0.0254 ** 2, 0.0),
-    "N": (_FORCE, 1.0, 0.0), "kN": (_FORCE, 1e3, 0.0), "lbf": (_FORCE, _LBF, 0.0),
+    "bar": (_PRESSURE, 1e5, 0.0), "psi": (_PRESSURE, PSI_PA, 0.0),
+    "N": (_FORCE, 1.0, 0.0), "kN": (_FORCE, 1e3, 0.0), "lbf": (_FORCE, LBF_N, 0.0),
     "kg/s": (_MASS_FLOW, 1.0, 0.0), "kg/h": (_MASS_FLOW, 1.0 / 3600.0, 0.0),
-    "lb/s": (_MASS_FLOW, _LBM, 0.0), "lbm/s": (_MASS_FLOW, _LBM, 0.0),
+    "lb/s": (_MASS_FLOW, LBM_KG, 0.0), "lbm/s": (_MASS_FLOW, LBM_KG, 0.0),
     "m2": (_AREA, 1.0, 0.0), "m^2": (_AREA, 1.0, 0.0), "cm2": (_AREA, 1e-4, 0.0),
-    "in2": (_AREA, 0.0254 ** 2, 0.0), "ft2": (_AREA, 0.3048 ** 2, 0.0),
+    "in2": (_AREA, INCH_M ** 2, 0.0), "ft2": (_AREA, FOOT_M ** 2, 0.0),
     "m": (_dims(m=1), 1.0, 0.0), "s": (_dims(s=1), 1.0, 0.0), "kg": (_dims(kg=1), 1.0, 0.0),
     "W": (_dims(kg=1, m=2, s=-3), 1.0, 0.0), "kW": (_dims(kg=1, m=2, s=-3), 1e3, 0.0),
 }

@@ -13,6 +13,8 @@ the rest of ``data/``.
 
 import dataclasses
 
+from .conversions import RPM_RAD_S
+
 
 @dataclasses.dataclass(frozen=True)
 class Variable:
@@ -70,8 +72,7 @@ UNIT_DEFINITIONS = {
     "kg/s": {"kg": "1", "s": "-1"},
     "m": {"m": "1"},
     "m2": {"m": "2"},
-    # rev/min -> rad/s: one revolution is 2 pi rad, one minute 60 s
-    "rpm": {"rad": "1", "s": "-1", "factor": repr(2.0 * 3.141592653589793 / 60.0)},
+    "rpm": {"rad": "1", "s": "-1", "factor": repr(RPM_RAD_S)},
     "K": {"K": "1"},
     "N": {"kg": "1", "m": "1", "s": "-2"},
     "%": {"factor": "0.01"},

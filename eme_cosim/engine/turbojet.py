@@ -19,12 +19,13 @@ shaft without losses.
 The reference values of ``tests/engine/test_turbojet.py`` come from pyCycle itself with the
 same fuel and thermo (``benchmarks/turbojet_pycycle.py``).
 
-Inputs and outputs are SI; :data:`LBF_N`, :data:`LBM_KG`, :data:`DEGR_K` convert pyCycle's
-English units at the edge.
+Inputs and outputs are SI; the factors of :mod:`eme_cosim.data.conversions` (``LBF_N``,
+``LBM_KG``, ``DEGR_K``) convert pyCycle's English units at the edge.
 """
 
 import pathlib
 
+from ..data.conversions import LBF_N, LBM_KG
 from ..data.locations import models_dir as default_models_dir
 from . import thermo
 from .ambient import P0_PA, T0_K, check_flight_condition, isa
@@ -33,9 +34,6 @@ from .components.turbine import pr_for_work
 from .maps import load_map
 from .solver import BroydenNewton
 
-LBF_N = 4.4482216152605
-LBM_KG = 0.45359237
-DEGR_K = 5.0 / 9.0
 T_SLS_K = T0_K
 P_SLS_PA = P0_PA
 

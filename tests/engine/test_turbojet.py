@@ -20,7 +20,8 @@ import pathlib
 
 import pytest
 
-from eme_cosim.engine.turbojet import DEGR_K, LBF_N, LBM_KG, Turbojet
+from eme_cosim.data.conversions import DEGR_K, FOOT_M, LBF_N, LBM_KG
+from eme_cosim.engine.turbojet import Turbojet
 
 TOL = 0.007
 REFERENCE = json.loads((pathlib.Path(__file__).resolve().parents[2] / "benchmarks"
@@ -28,7 +29,6 @@ REFERENCE = json.loads((pathlib.Path(__file__).resolve().parents[2] / "benchmark
 POINTS = REFERENCE["points"]
 QUANTITIES = ("W_lbm_s", "FAR", "PR_turbine", "OPR", "TSFC_lbm_lbf_h", "Tt3_degR", "Tt4_degR",
               "N_rpm")
-FT_M = 0.3048
 
 
 def _ours(summary):
@@ -51,7 +51,7 @@ def results(turbojet):
     out = {"DESIGN": dict(turbojet.design_point)}
     for name, ref in POINTS.items():
         if name != "DESIGN":
-            out[name] = turbojet.off_design(ref["Fn_target_lbf"] * LBF_N, ref["alt_ft"] * FT_M,
+            out[name] = turbojet.off_design(ref["Fn_target_lbf"] * LBF_N, ref["alt_ft"] * FOOT_M,
                                             ref["MN"])
     return out
 
@@ -90,7 +90,7 @@ def test_altitude_point_ambient_and_ram_drag(results):
     = gross - ram drag) to within the airflow difference."""
     from eme_cosim.engine.ambient import isa
     ref = POINTS["OD_5000ft_M02_8000"]
-    t, p = isa(5000.0 * FT_M)
+    t, p = isa(5000.0 * FOOT_M)
     assert t / DEGR_K == pytest.approx(ref["Ts0_degR"], rel=1e-5)
     assert p / 6894.757293168 == pytest.approx(ref["Ps0_psia"], rel=1e-5)
     ours = results["OD_5000ft_M02_8000"]

@@ -6,9 +6,7 @@ so with n in rpm (omega = 2 pi n / 60)::
     dn/dt = (P_turb * eta_mech - P_comp) / (J * omega) * 60 / (2 pi)
 """
 
-import math
-
-_RPM_TO_RAD_S = 2.0 * math.pi / 60.0
+from ...data.conversions import RPM_RAD_S as _RPM_TO_RAD_S
 
 
 class Shaft:
