@@ -115,7 +115,10 @@ def test_wheel_contents_and_metadata(dists):
     assert {r.split(">")[0] for r in base} >= {"numpy", "scipy", "matplotlib", "fmpy",
                                                 "pythonfmu"}
     assert "eme-cosim = eme_cosim.cli:console_main" in entry_points
-    assert metadata.split("\n\n", 1)[1].strip().startswith("# eme-cosim")   # the README
+    description = metadata.split("\n\n", 1)[1]
+    assert description.strip().startswith("# eme-cosim")   # the README
+    # ... with no relative link, which would lead nowhere on an index page (tests/test_readme)
+    assert "](docs/" not in description and "`docs/cli.md`" in description
 
     with tarfile.open(sdist) as tf:
         members = {m.split("/", 1)[1] for m in tf.getnames() if "/" in m}

@@ -327,3 +327,54 @@ def test_python_examples_parse_and_import_what_exists():
                             f"{page.name}:{line}: {node.module} has no {alias.name}")
                         checked += 1
     assert checked >= 3
+
+
+def _setup_module():
+    """setup.py as a module (its ``setup()`` runs only as ``__main__``)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("eme_cosim_setup", ROOT / "setup.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _relative_targets(text):
+    return [t.split("#", 1)[0] for t in re.findall(r"\]\(([^)\s]+)\)", text)
+            if not re.match(r"^[a-z][a-z0-9+.-]*:", t)]
+
+
+def test_every_readme_link_target_is_in_the_sdist():
+    """Each file README.md links to is in the source distribution: MANIFEST.in includes it
+    or grafts a folder above it (the links resolve in an unpacked sdist)."""
+    included, grafted = set(), set()
+    for line in (ROOT / "MANIFEST.in").read_text().splitlines():
+        words = line.split()
+        if words and words[0] == "include":
+            included.update(words[1:])
+        elif words and words[0] == "graft":
+            grafted.update(words[1:])
+    targets = _relative_targets((ROOT / "README.md").read_text(encoding="utf-8"))
+    assert targets and any(t.startswith("docs/") for t in targets)
+    missing = [t for t in targets
+               if t not in included and not any(t.startswith(g + "/") for g in grafted)]
+    assert missing == []
+
+
+def test_the_index_page_description_has_no_relative_link():
+    """The wheel's long description (a package index shows it, where a relative link leads
+    nowhere) is README.md with every relative link made plain text naming the file."""
+    setup = _setup_module()
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    described = setup.long_description(readme)
+    assert _relative_targets(described) == []
+    assert described.startswith("# eme-cosim\n")          # the title stays first
+    assert setup.SOURCE_NOTE in described
+    for target in set(_relative_targets(readme)):
+        assert f"`{target}`" in described or f"({target})*" in described, target
+    # absolute links are kept as they are
+    assert setup.long_description("# t\n[x](https://e.org/a.md)") == (
+        f"# t\n\n{setup.SOURCE_NOTE}\n[x](https://e.org/a.md)")
+    assert setup.long_description("# t\nsee [the demo](docs/demo.md#run) and "
+                                  "[docs/cli.md](docs/cli.md)").endswith(
+        "see the demo (`docs/demo.md`) and `docs/cli.md`")
