@@ -27,7 +27,7 @@ import numpy as np
 from ..data.paths import PATH_NAMES, read_input_path, standard_path
 from ..data.scaling import PAPER_INPUT_RANGES, Normalisation
 from ..data.table import Table
-from ..data.variables import ENGINE_INPUTS
+from ..data.variables import ENGINE_INPUTS, FLIGHT_COLUMNS as _FLIGHT_NAMES
 from ..errors import EmeCosimError, InputDataError
 
 
@@ -142,7 +142,7 @@ class CsvScenario:
 
 #: The flight variables of an NCL FMU exported with ``--flight-inputs`` and their value when
 #: a flight profile leaves one out (sea-level static, ISA day).
-FLIGHT_COLUMNS = {"H": 0.0, "Ma": 0.0, "dT_ISA": 0.0}
+FLIGHT_COLUMNS = dict.fromkeys(_FLIGHT_NAMES, 0.0)
 
 
 class FlightProfileScenario:

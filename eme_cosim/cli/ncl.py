@@ -7,14 +7,13 @@ corrected identification or a climb profile read them), JSON files a ``flight_co
 field.
 """
 
-from ..data.variables import ENGINE_INPUTS
+from ..data.variables import ENGINE_INPUTS, FLIGHT_COLUMNS, VARIABLES
 from .arguments import (ALTITUDE_M, DT_ISA_K, ENVELOPE_LEVELS, GRID_LEVELS, MACH, NCL_STEP_S,
                         bounded, check_outputs)
 from .batch import add_scheduler_arguments
 
 STEADY_COLUMNS = ("W_f", "A_n", "n_HC", "n_LC", "EPR", "PR_C", "T_t4", "F_n", "SM_fan", "SM_HPC")
 SIM_COLUMNS = ("time",) + STEADY_COLUMNS
-FLIGHT_COLUMNS = ("H", "Ma", "dT_ISA")
 
 
 def envelope_grid_options(parser):
@@ -30,11 +29,13 @@ def envelope_grid_options(parser):
 def flight_options(parser):
     """Add ``--altitude``, ``--mach`` and ``--dt-isa`` (the envelope box's bounds) to *parser*
     (every ``ncl`` command, and ``linearize`` of corrected models and families)."""
-    bounded(parser, "--altitude", float, *ALTITUDE_M, 0.0,
-            "geopotential (pressure) altitude H [m] (default 0)", "m")
-    bounded(parser, "--mach", float, *MACH, 0.0, "flight Mach number Ma (default 0)")
-    bounded(parser, "--dt-isa", float, *DT_ISA_K, 0.0,
-            "ambient temperature offset from ISA dT_ISA [K] (default 0)", "K")
+    for option, name, bounds in (("--altitude", "H", ALTITUDE_M), ("--mach", "Ma", MACH),
+                                 ("--dt-isa", "dT_ISA", DT_ISA_K)):
+        var = VARIABLES[name]    # the registry's unit and description
+        unit = "" if var.unit == "1" else var.unit
+        shown_unit = f" [{unit}]" if unit else ""
+        bounded(parser, option, float, *bounds, 0.0,
+                f"{var.description}, {name}{shown_unit} (default 0)", unit)
 
 
 def register(subparsers):

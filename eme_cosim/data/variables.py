@@ -42,7 +42,8 @@ class Variable:
     station: object = None
 
 
-#: The registry, by name (engine inputs, engine outputs, then controller commands).
+#: The registry, by name (engine inputs, engine outputs, controller commands, then the flight
+#: condition).
 VARIABLES = {v.name: v for v in (
     Variable("W_f", "kg/s", "fuel mass flow into the combustor", "$W_f$", "3-4"),
     Variable("A_n", "m2", "nozzle throat area (station 8)", "$A_n$", "8"),
@@ -57,10 +58,19 @@ VARIABLES = {v.name: v for v in (
     Variable("PLA", "1", "power lever angle, 0..1 (clamped)", "PLA"),
     Variable("EPR_offset", "1", "offset added to the scheduled EPR set point",
              "$\\Delta$EPR"),
+    # the flight condition (station 0: free stream), ICAO standard atmosphere (data.flight)
+    Variable("H", "m", "geopotential (pressure) altitude of the flight condition (ICAO ISA)",
+             "$H$", "0"),
+    Variable("Ma", "1", "flight Mach number", "$Ma$", "0"),
+    Variable("dT_ISA", "K", "ambient temperature offset from the ISA standard day",
+             "$\\Delta T_{ISA}$", "0"),
 )}
 
 #: The engine's inputs (the paper's u = [W_f, A_n]), in this order everywhere.
 ENGINE_INPUTS = ("W_f", "A_n")
+#: The flight condition, in this order everywhere (CSV columns, FMU variables, flight
+#: profiles): altitude [m], Mach number, ISA temperature offset [K].
+FLIGHT_COLUMNS = ("H", "Ma", "dT_ISA")
 #: The engine's states (spool speeds).
 ENGINE_STATES = ("n_HC", "n_LC")
 #: The NCL engine's outputs, in this order everywhere.

@@ -16,11 +16,11 @@ import numpy as np
 
 from ..data.scaling import PAPER_INPUT_RANGES
 from ..data.table import Table
+from ..data.variables import FLIGHT_COLUMNS
 from ..errors import ConvergenceError, InputDataError, OutOfDomainError
 from .ambient import ENVELOPE, FlightCondition, mach_limits
 from .turbofan import INPUTS, OUTPUTS
 
-FLIGHT_COLUMNS = ("H", "Ma", "dT_ISA")
 ENVELOPE_COLUMNS = FLIGHT_COLUMNS + INPUTS + ("W_f_corrected", "converged") + OUTPUTS
 
 

@@ -44,7 +44,7 @@ import re
 
 from ..data.names import MAX_DERIVED_NAME_LENGTH, MAX_NAME_LENGTH, name_problem, shown, \
     text_problem
-from ..data.variables import DESCRIPTIONS, ENGINE_INPUTS, KNOWN_UNITS
+from ..data.variables import DESCRIPTIONS, ENGINE_INPUTS, FLIGHT_COLUMNS, KNOWN_UNITS, VARIABLES
 from ..errors import FMUBuildError
 
 # KNOWN_UNITS (units with a modelDescription UnitDefinition) and DESCRIPTIONS (of the
@@ -527,17 +527,11 @@ def eme_interface(inputs, outputs, alpha, units, scaling, coefficients, model_id
         step_size_s=step_size_s, normalised_only=normalised_only)
 
 
-#: The flight variables of the NCL FMU: name -> (unit, description).
-FLIGHT_VARIABLES = {
-    "H": ("m", "geopotential (pressure) altitude of the flight condition (ICAO ISA)"),
-    "Ma": ("1", "flight Mach number"),
-    "dT_ISA": ("K", "ambient temperature offset from the ISA standard day"),
-}
-
-
 def _add_flight(b, limits, as_inputs):
-    """Flight variables (role ``flight``): fixed parameters, or continuous inputs."""
-    for name, (unit, text) in FLIGHT_VARIABLES.items():
+    """Flight variables (role ``flight``; units and descriptions from the registry): fixed
+    parameters, or continuous inputs."""
+    for name in FLIGHT_COLUMNS:
+        unit, text = VARIABLES[name].unit, VARIABLES[name].description
         low, high = limits[name]
         start = min(max(0.0, low), high)
         if as_inputs:

@@ -36,3 +36,28 @@ def test_fmu_interface_and_model_description_take_the_registry(monkeypatch):
     root = ET.fromstring(model_description_xml(itf).encode())
     newton = [u for u in root.iter("Unit") if u.get("name") == "N"]
     assert newton[0].find("BaseUnit").get("factor") == "1000"
+
+
+def test_flight_variables_come_from_the_registry(monkeypatch):
+    """H, Ma, dT_ISA are registered (unit, description, station 0) and the NCL FMU's flight
+    parameters and inputs, and the EME FMU's flight inputs, take them from there."""
+    from eme_cosim.data.flight import FLIGHT_COLUMNS
+    from eme_cosim.fmu.interface import eme_interface
+
+    assert FLIGHT_COLUMNS == variables.FLIGHT_COLUMNS == ("H", "Ma", "dT_ISA")
+    assert units_of(FLIGHT_COLUMNS) == {"H": "m", "Ma": "1", "dT_ISA": "K"}
+    assert {VARIABLES[n].station for n in FLIGHT_COLUMNS} == {"0"}
+    monkeypatch.setitem(VARIABLES, "Ma", variables.Variable("Ma", "1", "Mach, from the "
+                                                            "registry", "Ma", "0"))
+    limits = {"H": (0.0, 12000.0), "Ma": (0.0, 0.8), "dT_ISA": (-30.0, 30.0)}
+    scaling = Normalisation({n: (1.0, 2.0) for n in ENGINE_INPUTS + ENGINE_OUTPUTS})
+    for itf in (ncl_interface(ENGINE_OUTPUTS, variables.ENGINE_UNITS, scaling, 0.01, "NCL_f",
+                              flight_limits=limits),
+                ncl_interface(ENGINE_OUTPUTS, variables.ENGINE_UNITS, scaling, 0.01, "NCL_g",
+                              flight_limits=limits, flight_inputs=True),
+                eme_interface(ENGINE_INPUTS, ["n_HC"], ["n_HC"], variables.ENGINE_UNITS,
+                              scaling, {}, "EME_f", n_states=1, linear_outputs=False,
+                              flight_limits=limits)):
+        for name in FLIGHT_COLUMNS:
+            assert itf.by_name(name).unit == VARIABLES[name].unit, (itf.kind, name)
+        assert itf.by_name("Ma").description.startswith("Mach, from the registry")
