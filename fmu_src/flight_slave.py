@@ -18,14 +18,9 @@ atmosphere model or the family's grid, corrected inputs outside the model's doma
 ``eme.domain``) are logged as errors and the guard layer returns fmi2Error; the state is kept.
 """
 
-import importlib
 import math
 
-# the FMU's vendored runtime, named after this module (flight_slave_<tag> ->
-# emecosim_flight_<tag>, pythonfmu_build.runtime_package)
-_rt = importlib.import_module(
-    "emecosim_" + __name__.replace("_slave_", "_", 1) + ".fmu_runtime")
-Fmi2Slave = _rt.slave_base()
+# {{SLAVE_HEAD}} (the builder writes the bootstrap here: fmu_src/slave_head.py.in)
 
 
 class FlightSlave(Fmi2Slave):

@@ -47,19 +47,10 @@ Behaviour (docs/fmu.md):
 """
 
 import copy
-import importlib
 import math
 import os
 
-# the FMU's vendored runtime: the builder names its package after this module
-# (ncl_slave_<tag> -> emecosim_ncl_<tag>, pythonfmu_build.runtime_package: unique per FMU,
-# so two FMUs in one process keep separate modules). Nothing is read from a file: pythonfmu's
-# loader runs this script again at every fmi2Instantiate, with the __file__ of the first load
-_rt = importlib.import_module(
-    "emecosim_" + __name__.replace("_slave_", "_", 1) + ".fmu_runtime")
-# pythonfmu's Fmi2Slave with the shared skeleton; the name stays, since pythonfmu's loader
-# finds the slave class by the text "class <name>(Fmi2Slave):"
-Fmi2Slave = _rt.slave_base()
+# {{SLAVE_HEAD}} (the builder writes the bootstrap here: fmu_src/slave_head.py.in)
 
 
 class NclSlave(Fmi2Slave):

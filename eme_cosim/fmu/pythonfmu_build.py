@@ -20,6 +20,7 @@ import io
 import json
 import logging
 import pathlib
+import re
 import shutil
 import sys
 import tempfile
@@ -38,6 +39,12 @@ BUILD_LAYOUT = "pythonfmu-2"
 
 #: The guard layer's C source (in ``fmu_src/``).
 SHIM_SOURCE = "native/pythonfmu_shim.c"
+
+#: The bootstrap every slave script starts with (in ``fmu_src/``), written into the script at
+#: the line :data:`SLAVE_HEAD_MARK` by :func:`slave_script`.
+SLAVE_HEAD = "slave_head.py.in"
+SLAVE_HEAD_MARK = re.compile(r"^# \{\{SLAVE_HEAD\}\}.*\n", re.M)
+_HEAD_PLACEHOLDER = re.compile(r"\{\{([A-Z][A-Z0-9_]*)\}\}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -99,7 +106,7 @@ def build_eme_fmu(model_path, out_path, dt_max_s=0.01, linear_outputs=True):
     options = json.dumps({"layout": BUILD_LAYOUT, "dt_max_s": dt_max_s,
                           "linear_outputs": linear_outputs}, sort_keys=True)
     shim = vendor.fmu_source(SHIM_SOURCE)
-    content = vendor.digest([*files, ("model.json", model_path), ("slave.py", script),
+    content = vendor.digest([*files, ("model.json", model_path), *_script_entries(script),
                              ("shim.c", shim)], options)
     tag = content[:10]
     interface = model_interface(model, f"EME_{vendor.c_identifier(model.name, 24)}_{tag}",
@@ -157,7 +164,7 @@ def build_flight_fmu(model_path, out_path, dt_max_s=0.01):
     script = vendor.fmu_source("flight_slave.py")
     options = json.dumps({"layout": BUILD_LAYOUT, "dt_max_s": dt_max_s}, sort_keys=True)
     shim = vendor.fmu_source(SHIM_SOURCE)
-    content = vendor.digest([*files, ("model.json", model_path), ("slave.py", script),
+    content = vendor.digest([*files, ("model.json", model_path), *_script_entries(script),
                              ("shim.c", shim)], options)
     tag = content[:10]
     kind = "family" if isinstance(loaded, EMEFamily) else "corrected"
@@ -213,7 +220,7 @@ def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None, flight_inputs=False):
         options["flight_inputs"] = True     # only then: the default export keeps its digest
     options = json.dumps(options, sort_keys=True)
     shim = vendor.fmu_source(SHIM_SOURCE)
-    content = vendor.digest([*files, *data, ("slave.py", script), ("shim.c", shim)], options)
+    content = vendor.digest([*files, *data, *_script_entries(script), ("shim.c", shim)], options)
     tag = content[:10]
     flight_limits = {"H": ENVELOPE["H_m"], "Ma": ENVELOPE["Ma"], "dT_ISA": ENVELOPE["dT_ISA_K"]}
     interface = ncl_interface(engine.OUTPUTS, engine.UNITS, engine.scaling, dt_s,
@@ -226,9 +233,8 @@ def build_ncl_fmu(out_path, dt_s=0.01, models_dir=None, flight_inputs=False):
 def runtime_package(module_name):
     """Name of the vendored package of the slave module *module_name*.
 
-    ``eme_slave_<tag>`` -> ``emecosim_eme_<tag>``: the slave script derives it from its own
-    ``__name__`` the same way (``fmu_src/eme_slave.py``), since pythonfmu's loader runs the
-    script again at every fmi2Instantiate, where a file beside it may be gone.
+    ``eme_slave_<tag>`` -> ``emecosim_eme_<tag>`` (unique per FMU: two FMUs in one process
+    keep separate modules); :func:`slave_script` writes it into the script's head.
 
     Parameters
     ----------
@@ -236,6 +242,52 @@ def runtime_package(module_name):
         The slave script's module name in the FMU.
     """
     return "emecosim_" + module_name.replace("_slave_", "_", 1)
+
+
+def _script_entries(script):
+    """Digest entries of a slave *script* as built: the script and the head written into it."""
+    return [("slave.py", script), ("slave_head", vendor.fmu_source(SLAVE_HEAD))]
+
+
+def slave_script(script, package_name):
+    """The text of slave *script* as the FMU carries it: its ``# {{SLAVE_HEAD}}`` line
+    replaced by ``fmu_src/slave_head.py.in`` (the bootstrap every slave needs: import the
+    FMU's vendored runtime *package_name*, bind ``Fmi2Slave``), written once for all slaves.
+
+    pythonfmu 0.7 takes the script as it is: its builder imports it to find the class and its
+    loader runs it again at every fmi2Instantiate (with the ``__file__`` of the first load), so
+    the bootstrap cannot be imported from a shared module beside it (docs/pythonfmu_defects.md
+    item 9); it is written into each script at build time instead.
+
+    Parameters
+    ----------
+    script : path-like
+        A slave script of ``fmu_src/`` holding exactly one ``# {{SLAVE_HEAD}}`` line.
+    package_name : str
+        The vendored package (:func:`runtime_package`).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    FMUBuildError
+        If the script has no or several head lines, or the head an unknown placeholder.
+    """
+    text = pathlib.Path(script).read_text(encoding="utf-8")
+    marks = SLAVE_HEAD_MARK.findall(text)
+    if len(marks) != 1:
+        raise FMUBuildError(f"{script}: {len(marks)} '# {{{{SLAVE_HEAD}}}}' lines; expected one "
+                            f"where the slave head goes")
+    head_path = vendor.fmu_source(SLAVE_HEAD)
+    head = pathlib.Path(head_path).read_text(encoding="utf-8")
+    fill = {"PACKAGE": package_name}
+    unknown = sorted(set(_HEAD_PLACEHOLDER.findall(head)) - set(fill))
+    if unknown:
+        raise FMUBuildError(f"slave head {head_path} has unknown placeholder(s) {unknown}")
+    head = _HEAD_PLACEHOLDER.sub(lambda m: fill[m.group(1)], head)
+    return SLAVE_HEAD_MARK.sub(lambda m: head, text)
 
 
 def _build(script, module_name, package_entries, data_entries, interface,
@@ -259,10 +311,10 @@ def _build(script, module_name, package_entries, data_entries, interface,
         project = sorted(stage.iterdir())
         # the script beside the package, as in the FMU's resources: it imports the
         # vendored fmu_runtime when pythonfmu's builder imports it to find the class
-        slave_script = stage / f"{module_name}.py"
-        shutil.copyfile(script, slave_script)
+        staged = stage / f"{module_name}.py"
+        staged.write_text(slave_script(script, package_name), encoding="utf-8")
         with _isolated_import(module_name, package_name):
-            built = _pythonfmu_build(slave_script, tmp / "out", project)
+            built = _pythonfmu_build(staged, tmp / "out", project)
         guid = replace_in_fmu(built, interface, content_digest=content)
         add_guard_layer(built, interface, guid, needs_scipy, tmp / "shim")
         shutil.move(str(built), partial)

@@ -11,25 +11,13 @@
 #define _POSIX_C_SOURCE 200809L
 
 #include <dlfcn.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "host_logger.h"
 
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                   fmi2String category, fmi2String message, ...)
-{
-    va_list args;
-    (void)env;
-    (void)category;
-    va_start(args, message);
-    fprintf(stderr, "[%d] %s: ", (int)status, name);
-    vfprintf(stderr, message, args);
-    fputc('\n', stderr);
-    va_end(args);
-}
 
 #define LOAD(type, name) type *name##_ = NULL; { void *a = dlsym(lib, #name); \
     if (a == NULL) { fprintf(stderr, "missing %s\n", #name); return 2; } \

@@ -18,13 +18,13 @@
 
 #include <dlfcn.h>
 #include <pthread.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
 #include "fmi2Functions.h"
+#include "host_logger.h"
 
 #define THREADS 2
 #define STEPS 5
@@ -48,18 +48,6 @@ void *dlopen(const char *file, int mode)
     return real(file, mode);
 }
 
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                   fmi2String category, fmi2String message, ...)
-{
-    va_list args;
-    (void)env;
-    (void)category;
-    va_start(args, message);
-    fprintf(stderr, "[%d] %s: ", (int)status, name);
-    vfprintf(stderr, message, args);
-    fputc('\n', stderr);
-    va_end(args);
-}
 
 typedef struct {
     fmi2InstantiateTYPE *instantiate;
