@@ -26,8 +26,6 @@ box (12 km, Ma 0.8), which is immaterial because every user applies this one def
 
 import math
 
-from .variables import FLIGHT_COLUMNS  # noqa: F401  (the registry's; imported from here too)
-
 #: ICAO standard sea-level values and constants (Doc 7488/3, 1993).
 T0_K = 288.15
 P0_PA = 101325.0
@@ -45,6 +43,7 @@ H_MAX_MODEL_M = 20000.0
 GAMMA_SIMILARITY = 1.4
 
 #: Names and units of the flight-condition columns of tables and FMU variables.
+FLIGHT_COLUMNS = ("H", "Ma", "dT_ISA")
 FLIGHT_UNITS = {"H": "m", "Ma": "1", "dT_ISA": "K"}
 
 

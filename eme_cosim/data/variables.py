@@ -14,6 +14,10 @@ the rest of ``data/``.
 import dataclasses
 
 from .conversions import RPM_RAD_S
+# the flight condition, in this order everywhere (CSV columns, FMU variables, flight profiles):
+# altitude [m], Mach number, ISA temperature offset [K]; data.flight keeps the tuple (the
+# committed envelope models' provenance digests that file), registered below
+from .flight import FLIGHT_COLUMNS  # noqa: F401
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,9 +72,6 @@ VARIABLES = {v.name: v for v in (
 
 #: The engine's inputs (the paper's u = [W_f, A_n]), in this order everywhere.
 ENGINE_INPUTS = ("W_f", "A_n")
-#: The flight condition, in this order everywhere (CSV columns, FMU variables, flight
-#: profiles): altitude [m], Mach number, ISA temperature offset [K].
-FLIGHT_COLUMNS = ("H", "Ma", "dT_ISA")
 #: The engine's states (spool speeds).
 ENGINE_STATES = ("n_HC", "n_LC")
 #: The NCL engine's outputs, in this order everywhere.
