@@ -48,19 +48,9 @@ Both agree to rounding (~1e-16 per step).
 """
 
 import copy
-import importlib
 import math
-from operator import mul
 
-# the FMU's vendored runtime: the builder names its package after this module
-# (eme_slave_<tag> -> emecosim_eme_<tag>, pythonfmu_build.runtime_package: unique per FMU,
-# so two FMUs in one process keep separate modules). Nothing is read from a file: pythonfmu's
-# loader runs this script again at every fmi2Instantiate, with the __file__ of the first load
-_rt = importlib.import_module(
-    "emecosim_" + __name__.replace("_slave_", "_", 1) + ".fmu_runtime")
-# pythonfmu's Fmi2Slave with the shared skeleton; the name stays, since pythonfmu's loader
-# finds the slave class by the text "class <name>(Fmi2Slave):"
-Fmi2Slave = _rt.slave_base()
+# {{SLAVE_HEAD}} (the builder writes the bootstrap here: fmu_src/slave_head.py.in)
 
 
 class EmeSlave(Fmi2Slave):
@@ -72,6 +62,8 @@ class EmeSlave(Fmi2Slave):
         config = self._start(("numpy",))
         self._model_file = self._module("eme.model_file")
         self._model_module = self._module("eme.model")
+        # sums left to right, as the vendored model's kernels add (data.summation)
+        self._dot = self._module("data.summation").dot
         self._data = _rt.read_json(resources, config["model_file"])
         self._model = self._model_file.model_from_dict(self._data, source="model.json")
         self._margin = self._model_module.DOMAIN_MARGIN
@@ -299,7 +291,8 @@ class EmeSlave(Fmi2Slave):
             return self._model.output_floats(x, u_n)
         x_e, y_e, c_rows, _, _ = constants
         d = [xi - ei for xi, ei in zip(x, x_e)]
-        y_only = [e + sum(map(mul, row, d)) for e, row in zip(y_e, c_rows)]
+        dot = self._dot
+        y_only = [e + dot(row, d) for e, row in zip(y_e, c_rows)]
         return [x[i] if is_state else y_only[i] for is_state, i in self._out_src]
 
     def _advance(self, x, u_n, h, n_steps):
@@ -309,9 +302,10 @@ class EmeSlave(Fmi2Slave):
             return self._model.step_floats(x, u_n, h, n_steps)
         x_e = constants[0]
         q = self._held_step_matrix(constants, h)
+        dot = self._dot
         for _ in range(n_steps):
             d = [xi - ei for xi, ei in zip(x, x_e)]
-            x = [xi + sum(map(mul, row, d)) for xi, row in zip(x, q)]
+            x = [xi + dot(row, d) for xi, row in zip(x, q)]
         return x
 
     def _evaluate(self):

@@ -13,6 +13,12 @@ the rest of ``data/``.
 
 import dataclasses
 
+from .conversions import RPM_RAD_S
+# the flight condition, in this order everywhere (CSV columns, FMU variables, flight profiles):
+# altitude [m], Mach number, ISA temperature offset [K]; data.flight keeps the tuple (the
+# committed envelope models' provenance digests that file), registered below
+from .flight import FLIGHT_COLUMNS  # noqa: F401
+
 
 @dataclasses.dataclass(frozen=True)
 class Variable:
@@ -40,7 +46,8 @@ class Variable:
     station: object = None
 
 
-#: The registry, by name (engine inputs, engine outputs, then controller commands).
+#: The registry, by name (engine inputs, engine outputs, controller commands, then the flight
+#: condition).
 VARIABLES = {v.name: v for v in (
     Variable("W_f", "kg/s", "fuel mass flow into the combustor", "$W_f$", "3-4"),
     Variable("A_n", "m2", "nozzle throat area (station 8)", "$A_n$", "8"),
@@ -55,6 +62,12 @@ VARIABLES = {v.name: v for v in (
     Variable("PLA", "1", "power lever angle, 0..1 (clamped)", "PLA"),
     Variable("EPR_offset", "1", "offset added to the scheduled EPR set point",
              "$\\Delta$EPR"),
+    # the flight condition (station 0: free stream), ICAO standard atmosphere (data.flight)
+    Variable("H", "m", "geopotential (pressure) altitude of the flight condition (ICAO ISA)",
+             "$H$", "0"),
+    Variable("Ma", "1", "flight Mach number", "$Ma$", "0"),
+    Variable("dT_ISA", "K", "ambient temperature offset from the ISA standard day",
+             "$\\Delta T_{ISA}$", "0"),
 )}
 
 #: The engine's inputs (the paper's u = [W_f, A_n]), in this order everywhere.
@@ -70,8 +83,7 @@ UNIT_DEFINITIONS = {
     "kg/s": {"kg": "1", "s": "-1"},
     "m": {"m": "1"},
     "m2": {"m": "2"},
-    # rev/min -> rad/s: one revolution is 2 pi rad, one minute 60 s
-    "rpm": {"rad": "1", "s": "-1", "factor": repr(2.0 * 3.141592653589793 / 60.0)},
+    "rpm": {"rad": "1", "s": "-1", "factor": repr(RPM_RAD_S)},
     "K": {"K": "1"},
     "N": {"kg": "1", "m": "1", "s": "-2"},
     "%": {"factor": "0.01"},
