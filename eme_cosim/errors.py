@@ -65,6 +65,13 @@ class IdentificationError(EmeCosimError, ValueError):
     """Identification cannot proceed: too few points, rank deficiency, bad roles."""
 
 
+class CompilerError(EmeCosimError, RuntimeError):
+    """No C compiler was found, or compiling a shared library failed (:mod:`eme_cosim.cbuild`).
+
+    The message names the compilers tried, or the command and what the compiler printed.
+    """
+
+
 class FMUBuildError(EmeCosimError, RuntimeError):
     """Building, compiling or post-processing an FMU failed."""
 

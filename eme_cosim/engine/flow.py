@@ -7,6 +7,14 @@ accurate to well under 0.1 % in flow and static pressure over these temperature 
 
 import math
 
+#: The Mach-number Newton iterations (:func:`mach_from_flow`, :func:`mach_from_impulse`) stop
+#: once a step is below MACH_TOL (quadratic: the remaining error is then ~1e-16) and after
+#: at most MACH_FLOW_MAX_ITER and MACH_IMPULSE_MAX_ITER steps (the compiled cycle takes them
+#: from here).
+MACH_TOL = 1e-8
+MACH_FLOW_MAX_ITER = 50
+MACH_IMPULSE_MAX_ITER = 60
+
 
 def flow_function(mach, g):
     """Corrected flow per area ``W sqrt(R Tt) / (Pt A sqrt(g))`` at Mach *mach*, gamma *g*.
@@ -43,13 +51,14 @@ def mach_from_flow(q, g):
     expo = -0.5 * (g + 1.0) / (g - 1.0)
     # Newton, inlined (a closure called per step cost a third of this hot path, run twice
     # in the mixer of every cycle evaluation)
-    for _ in range(50):
+    tol = MACH_TOL
+    for _ in range(MACH_FLOW_MAX_ITER):
         m = mach
         base = 1.0 + gm * m * m
         # d/dM [M base^e] = base^(e-1) (base + 2 e gm M^2)
         f, df = m * base ** expo - q, base ** (expo - 1.0) * (base + 2.0 * expo * gm * m * m)
         new = _bounded_subsonic(mach, mach - f / df)
-        if abs(new - mach) < 1e-8:   # quadratic: remaining error ~1e-16
+        if abs(new - mach) < tol:   # quadratic: remaining error ~1e-16
             return new, False
         mach = new
     return mach, False
@@ -76,14 +85,15 @@ def mach_from_impulse(phi, g):
     sqrt = math.sqrt
     # Newton, inlined: 9-10 steps from this start, in the mixer of every cycle evaluation
     mach = min(0.9, 1.0 / phi * 2.0)
-    for _ in range(60):
+    tol = MACH_TOL
+    for _ in range(MACH_IMPULSE_MAX_ITER):
         m = mach
         b = 1.0 + gm * m * m
         sb = sqrt(b)
         f = (1.0 + g * m * m) / (m * sb)
         df = (2.0 * g * m * m * sb - (1.0 + g * m * m) * (sb + m * m * gm / sb)) / (m * m * b)
         new = _bounded_subsonic(mach, mach - (f - phi) / df)
-        if abs(new - mach) < 1e-8:
+        if abs(new - mach) < tol:
             return new, False
         mach = new
     return mach, False

@@ -60,6 +60,12 @@ T_SWITCH_K = 1000.0
 T_MIN_K = 200.0
 T_MAX_K = 3000.0
 
+#: Newton iterations of :func:`t_from_h` and :func:`t_isentropic`: converged once a
+#: correction is below THERMO_TOL_K (quadratic convergence: the remaining error is then
+#: < 1e-11 K), given up after THERMO_MAX_ITER (the compiled cycle takes both from here).
+THERMO_TOL_K = 1e-6
+THERMO_MAX_ITER = 30
+
 #: Element moles per kg of dry air (pyCycle CEA_AIR_COMPOSITION, per gram x 1000).
 _AIR_ELEMENTS_MOL_KG = {"N": 53.9157698, "O": 14.4860137, "Ar": 0.323319235, "C": 0.0110132233}
 
@@ -313,8 +319,9 @@ def t_from_h(h_j_kg, mix, t_guess_k=1000.0):
     # h_cp inlined (same operations in the same order): the inner loop of every component
     low, high = mix.low, mix.high
     log = math.log
+    tol, ntol = THERMO_TOL_K, -THERMO_TOL_K
     t = t_guess_k
-    for _ in range(30):
+    for _ in range(THERMO_MAX_ITER):
         a0, a1, a2, a3, a4, a5, a6, a7, _ = low if t < T_SWITCH_K else high
         ti = 1.0 / t
         h = (-a0 * ti + a1 * log(t) + a7
@@ -324,7 +331,7 @@ def t_from_h(h_j_kg, mix, t_guess_k=1000.0):
         t += dt
         if t < T_MIN_K or t > T_MAX_K:
             _check_t(t, "t_from_h")
-        if -1e-6 < dt < 1e-6:     # quadratic convergence: remaining error < 1e-11 K
+        if ntol < dt < tol:     # quadratic convergence: remaining error < 1e-11 K
             return t
     raise OutOfDomainError(f"t_from_h: no temperature for h = {h_j_kg!r} J/kg")
 
@@ -379,7 +386,8 @@ def t_isentropic(t1_k, pressure_ratio, mix, t_guess_k=None):
         t = t1_k * pressure_ratio ** ((g - 1.0) / g)
     else:
         t = t_guess_k
-    for _ in range(30):
+    tol, ntol = THERMO_TOL_K, -THERMO_TOL_K
+    for _ in range(THERMO_MAX_ITER):
         a0, a1, a2, a3, a4, a5, a6, _, a8 = low if t < T_SWITCH_K else high
         ti = 1.0 / t
         s = (-0.5 * a0 * ti * ti - a1 * ti + a2 * log(t) + a8
@@ -389,6 +397,6 @@ def t_isentropic(t1_k, pressure_ratio, mix, t_guess_k=None):
         t += dt
         if t < T_MIN_K or t > T_MAX_K:
             _check_t(t, "t_isentropic")
-        if -1e-6 < dt < 1e-6:
+        if ntol < dt < tol:
             return t
     raise OutOfDomainError(f"t_isentropic: no solution from {t1_k!r} K, PR {pressure_ratio!r}")

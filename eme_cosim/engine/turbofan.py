@@ -41,7 +41,7 @@ from ..data.names import name_problem, shown
 from ..data.scaling import Normalisation, PAPER_INPUT_RANGES
 from ..data.variables import ENGINE_INPUTS, ENGINE_OUTPUTS, ENGINE_STATES, ENGINE_UNITS
 from ..errors import ConvergenceError, ModelFileError, OutOfDomainError
-from . import thermo
+from . import compiled_cycle, thermo
 from .ambient import P0_PA, SLS, T0_K, FlightCondition, similarity
 from .components import Combustor, Compressor, Duct, Inlet, Mixer, Nozzle, Shaft, Turbine
 from .components.compressor import CompressorResult
@@ -63,6 +63,12 @@ STATES = ENGINE_STATES
 MATCH_UNKNOWNS = ("Rline_fan", "Rline_HPC", "PR_HPT/des", "PR_LPT/des")
 STEADY_UNKNOWNS = MATCH_UNKNOWNS + ("n_HC/des", "n_LC/des")
 _MAX_STEP = (0.25, 0.25, 0.08, 0.08, 0.05, 0.05)
+
+#: An iterate is infeasible (:class:`~.solver.InfeasibleIterate`) when the bypass flow is not
+#: above this fraction of the fan flow, or a normalised turbine pressure ratio is not above
+#: MIN_PR_NORMALISED (the compiled cycle takes both from here).
+MIN_BYPASS_FRACTION = 1e-3
+MIN_PR_NORMALISED = 0.2
 
 #: Hard physical limits on inputs (beyond them no engine point exists or makes sense).
 INPUT_LIMITS = {"W_f": (0.3, 4.0), "A_n": (0.10, 0.60)}
@@ -307,12 +313,23 @@ class Turbofan:
         Input/output normalisation (``turbofan_scaling.json``).
     source : str
         Where *definition* came from, for messages.
+    cycle : {"auto", "python", "c"}
+        Backend of :meth:`evaluate` (:mod:`.compiled_cycle`): ``"python"`` the reference,
+        ``"c"`` the compiled transcription (bit-identical results; an error without a
+        compiler), ``"auto"`` compiled when a C compiler is available, else Python.
+
+    Attributes
+    ----------
+    cycle : str
+        The backend in use, ``"python"`` or ``"c"``.
 
     Raises
     ------
     ModelFileError
         Listing every problem of the definition (:func:`definition_problems`) or of a map
         file, or when the design cycle is infeasible.
+    CompilerError
+        With ``cycle="c"``, if the compiled evaluation cannot be built or loaded.
     """
 
     OUTPUTS = OUTPUTS
@@ -320,7 +337,8 @@ class Turbofan:
     INPUTS = INPUTS
     STATES = STATES
 
-    def __init__(self, definition, maps_dir, scaling=None, source="turbofan.json"):
+    def __init__(self, definition, maps_dir, scaling=None, source="turbofan.json",
+                 cycle="auto"):
         problems = definition_problems(definition)
         if problems:
             raise data_file_error("engine definition", source, problems)
@@ -363,6 +381,8 @@ class Turbofan:
         # the last cycle evaluation: its parts, and the CycleState made of them on demand
         self._last_parts = None
         self._last_cycle = None
+        # the compiled evaluation (:mod:`.compiled_cycle`), attached once the design is done
+        self._compiled = None
         #: Operating flight condition (:class:`~.ambient.FlightCondition`).
         self.flight = SLS
         #: (theta, delta) of the engine face relative to the design ambient.
@@ -378,6 +398,8 @@ class Turbofan:
         self.scaling = scaling if scaling is not None else Normalisation(PAPER_INPUT_RANGES)
         self._steady_solver = BroydenNewton(6, tol=1e-9, max_step=_MAX_STEP,
                                             names=STEADY_UNKNOWNS)
+        self._compiled = compiled_cycle.attach(self, cycle)
+        self.cycle = "python" if self._compiled is None else "c"
 
     # ------------------------------------------------------------------------------------
     # design point
@@ -471,6 +493,27 @@ class Turbofan:
             ``(residuals[4], net_power_hp_W, net_power_lp_W, info)``; *info* is ``None``
             unless *full*.
         """
+        compiled = self._compiled
+        if compiled is not None:
+            buf = compiled.spare
+            x0, x1, x2, x3 = x
+            if not compiled.fn(compiled.address, x0, x1, x2, x3, w_f, a_n, n_hc, n_lc, buf):
+                compiled.spare = compiled.last
+                compiled.last = buf
+                # a 2-tuple marks a compiled evaluation (see :attr:`last_cycle`)
+                self._last_parts = ((tuple(x), w_f, a_n, n_hc, n_lc), buf)
+                self._last_cycle = None
+                res = buf[0:4]
+                if not full:
+                    return _new(MatchEvaluation, (res, buf[4], buf[5], None))
+                return _new(MatchEvaluation, (res, buf[4], buf[5],
+                                              self._info(self.last_cycle, a_n, n_hc, n_lc)))
+            # the C refused the point (an infeasible iterate, a domain or IEEE error): the
+            # Python reference evaluates it and raises what the solver expects
+        return self._evaluate_python(x, w_f, a_n, n_hc, n_lc, full)
+
+    def _evaluate_python(self, x, w_f, a_n, n_hc, n_lc, full=False):
+        """The Python reference of :meth:`evaluate` (same parameters and result)."""
         rl_fan, rl_hpc, pr_hpt_n, pr_lpt_n = x
         ref = self._ref
         st2 = self.st2_ref
@@ -480,9 +523,9 @@ class Turbofan:
         hpc = self.hpc.run(st25, n_hc, rl_hpc, False)
         st3 = hpc.station
         w_bypass = st13.W - st3.W
-        if w_bypass <= 1e-3 * st13.W or st3.W <= 0.0:
+        if w_bypass <= MIN_BYPASS_FRACTION * st13.W or st3.W <= 0.0:
             raise InfeasibleIterate(f"bypass flow {w_bypass:.4g} kg/s not positive")
-        if pr_hpt_n <= 0.2 or pr_lpt_n <= 0.2:
+        if pr_hpt_n <= MIN_PR_NORMALISED or pr_lpt_n <= MIN_PR_NORMALISED:
             raise InfeasibleIterate("turbine pressure ratio out of range")
         st4 = self.burner.run(st3, w_f)
         # PR unknowns are normalised as (PR - 1)/(PR_des - 1)
@@ -515,8 +558,13 @@ class Turbofan:
     def last_cycle(self):
         """The last cycle evaluation (:class:`CycleState`), ``None`` before the first (and
         after a change of flight condition)."""
-        if self._last_cycle is None and self._last_parts is not None:
-            self._last_cycle = CycleState(*self._last_parts)
+        parts = self._last_parts
+        if self._last_cycle is None and parts is not None:
+            if len(parts) == 2:     # (key, output buffer) of a compiled evaluation
+                self._last_cycle = self._compiled.cycle_state(CycleState, parts[0],
+                                                              self.st2_ref, parts[1])
+            else:
+                self._last_cycle = CycleState(*parts)
         return self._last_cycle
 
     def last_info(self, x, w_f, a_n, n_hc, n_lc):
@@ -732,6 +780,8 @@ class Turbofan:
         # a Jacobian of another condition would mislead the next solve
         self._steady_solver.jinv = None
         self._last_parts = self._last_cycle = None
+        if self._compiled is not None:
+            self._compiled.set_flight(self)
         return flight
 
     def pycycle_margins(self, op):
@@ -978,7 +1028,7 @@ def _output_dict(n_hc, n_lc, pt2, pt3, tt4, pt7, f_g, ram_drag, sm_fan, sm_hpc):
             "F_n": f_g - ram_drag, "SM_fan": sm_fan, "SM_HPC": sm_hpc}
 
 
-def load_turbofan(models_dir=None):
+def load_turbofan(models_dir=None, cycle="auto"):
     """Load the reference turbofan from ``<models_dir>/engine/turbofan.json`` and the maps.
 
     Parameters
@@ -986,6 +1036,8 @@ def load_turbofan(models_dir=None):
     models_dir : path-like, optional
         Folder holding ``engine/`` and ``maps/`` (default
         :func:`eme_cosim.data.locations.models_dir`).
+    cycle : {"auto", "python", "c"}
+        Backend of the cycle evaluation (see :class:`Turbofan`); results are the same bits.
 
     Returns
     -------
@@ -998,7 +1050,7 @@ def load_turbofan(models_dir=None):
     scale_path = root / "engine" / "turbofan_scaling.json"
     if scale_path.is_file():
         scaling = _read_scaling(scale_path)
-    return Turbofan(definition, root / "maps", scaling, source=str(path))
+    return Turbofan(definition, root / "maps", scaling, source=str(path), cycle=cycle)
 
 
 def _read_scaling(path):

@@ -21,16 +21,15 @@ import dataclasses
 import hashlib
 import json
 import logging
-import os
 import pathlib
 import shutil
-import subprocess
 import sys
 import tempfile
 import zipfile
 
 from ..data.atomic import atomic_path
-from ..errors import FMUBuildError
+from .. import cbuild
+from ..errors import CompilerError, FMUBuildError
 from . import native_codegen
 from .interface import model_interface
 from .model_description import model_description_xml
@@ -64,11 +63,10 @@ NATIVE_LOG_CATEGORIES = {
 #: FMI 2.0 headers copied from fmpy into ``sources/``.
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
-#: Compiler flags: warnings are errors; no FMA contraction (results equal the Python model
-#: to rounding); only FMI symbols exported.
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
-          "-ffp-contract=off", "-fvisibility=hidden")
-LDFLAGS = ("-shared", "-Wl,-z,defs")
+#: Compiler and linker flags: the one rule of :mod:`eme_cosim.cbuild` (warnings are errors; no
+#: FMA contraction; only FMI symbols exported).
+CFLAGS = cbuild.CFLAGS
+LDFLAGS = cbuild.LDFLAGS
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,7 +113,8 @@ def platform_dir():
 
 
 def find_compiler(cc=None, label="native FMU"):
-    """Path of the C compiler: *cc*, else ``$CC``, else ``cc``, else ``gcc``.
+    """Path of the C compiler (:func:`eme_cosim.cbuild.find_compiler`: *cc*, else ``$CC``,
+    else ``cc``, else ``gcc``).
 
     Parameters
     ----------
@@ -134,15 +133,10 @@ def find_compiler(cc=None, label="native FMU"):
     FMUBuildError
         If none is found.
     """
-    candidates = [cc] if cc else [os.environ.get("CC"), "cc", "gcc"]
-    for name in candidates:
-        if name:
-            path = shutil.which(name)
-            if path:
-                return path
-    tried = ", ".join(c for c in candidates if c)
-    raise FMUBuildError(f"{label}: no C compiler found (tried {tried}); install gcc or "
-                        f"set CC")
+    try:
+        return cbuild.find_compiler(cc, label=label)
+    except CompilerError as exc:
+        raise FMUBuildError(str(exc)) from None
 
 
 def fmi_header_dir():
@@ -286,24 +280,11 @@ def run_compiler(sources, out_file, include_dirs=(), cc=None, extra_flags=(),
         If no compiler is found, the compiler fails or it prints anything (``-Werror``
         makes warnings fatal); the message holds the command and the compiler's output.
     """
-    out_file = pathlib.Path(out_file)
-    out_file.parent.mkdir(parents=True, exist_ok=True)
-    command = [find_compiler(cc, label=label), *CFLAGS, *extra_flags,
-               *[f"-I{folder}" for folder in include_dirs],
-               *[str(source) for source in sources], *LDFLAGS, "-o", str(out_file)]
     try:
-        proc = subprocess.run(command, capture_output=True, text=True, timeout=300)
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        raise FMUBuildError(f"{label}: running the C compiler failed: {exc}") from None
-    output = (proc.stdout + proc.stderr).strip()
-    if proc.returncode != 0 or not out_file.is_file():
-        raise FMUBuildError(f"{label}: the C compiler failed (exit status "
-                            f"{proc.returncode}) for {' '.join(command)}:\n{output}")
-    if output:
-        # -Werror makes warnings fatal; anything else printed is still unexpected
-        raise FMUBuildError(f"{label}: the C compiler printed messages for "
-                            f"{' '.join(command)}:\n{output}")
-    return tuple(command), output
+        return cbuild.run_compiler(sources, out_file, include_dirs=include_dirs, cc=cc,
+                                   extra_flags=extra_flags, label=label)
+    except CompilerError as exc:
+        raise FMUBuildError(str(exc)) from None
 
 
 def _write_zip(stage, out_path):

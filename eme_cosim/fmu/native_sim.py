@@ -38,24 +38,25 @@ is available, else Python".
 import ctypes
 import hashlib
 import logging
-import os
 import pathlib
 import shutil
-import tempfile
 import threading
 
 import numpy as np
 
+from .. import cbuild
 from ..eme.model import python_integrator
-from ..errors import FMUBuildError, InputDataError, NativeBackendError
+from ..errors import CompilerError, FMUBuildError, InputDataError, NativeBackendError
 from . import native_build, native_codegen
 from .backends import BACKENDS
 from .interface import model_interface
 
 LOG = logging.getLogger(__name__)
 
-#: Environment variable overriding the cache folder.
-CACHE_ENV = "EME_COSIM_CACHE"
+#: Environment variable overriding the cache folder (:mod:`eme_cosim.cbuild`'s).
+CACHE_ENV = cbuild.CACHE_ENV
+#: Folder of the compiled-library cache (:func:`eme_cosim.cbuild.cache_dir`).
+cache_dir = cbuild.cache_dir
 #: Sub-folder of the cache holding the compiled simulation libraries.
 CACHE_SUBDIR = "native-sim"
 #: Hand-written batch entry point (in :data:`native_codegen.NATIVE_SOURCE_DIR`).
@@ -74,23 +75,6 @@ _RETURN_CODES = {-1: "wrong number of coefficients", -2: "no rows",
 _LOCK = threading.Lock()
 _LOADED = {}      # (structure, compiler, cache folder) -> CompiledSimulator
 _FAILED = {}      # the same key -> message of the build failure (not retried in-process)
-
-
-def cache_dir():
-    """Folder of the compiled-library cache (created on first use).
-
-    Returns
-    -------
-    pathlib.Path
-        ``$EME_COSIM_CACHE`` if set, else ``$XDG_CACHE_HOME/eme-cosim``, else
-        ``~/.cache/eme-cosim``.
-    """
-    override = os.environ.get(CACHE_ENV)
-    if override:
-        return pathlib.Path(override).expanduser()
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    base = pathlib.Path(xdg).expanduser() if xdg else pathlib.Path.home() / ".cache"
-    return base / "eme-cosim"
 
 
 def structure_key(model):
@@ -415,31 +399,19 @@ def _platform_suffix():
 
 
 def _compile(c_source, fmi_headers, compiler, path):
-    """Compile into a unique temporary file next to *path*, then rename it into place."""
+    """Compile into the cache (:func:`eme_cosim.cbuild.compile_into_place`: a unique temporary
+    file next to *path*, renamed into place)."""
+    def compile_fn(partial, stage):
+        (stage / "eme_model.c").write_text(c_source)
+        for name in (BATCH_SOURCE, "eme_model.h"):
+            shutil.copyfile(native_codegen.NATIVE_SOURCE_DIR / name, stage / name)
+        # eme_batch.c includes eme_model.c: compiling it alone builds the whole model
+        native_build.run_compiler([stage / BATCH_SOURCE], partial,
+                                  include_dirs=[stage, fmi_headers], cc=compiler, label=LABEL)
+
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, partial = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".part",
-                                           dir=path.parent)
-        os.close(handle)
-    except OSError as exc:
-        raise NativeBackendError(f"{LABEL}: cannot write to the cache folder "
-                                 f"{path.parent}: {exc}; set {CACHE_ENV} to a writable "
-                                 f"folder") from None
-    partial = pathlib.Path(partial)
-    try:
-        with tempfile.TemporaryDirectory(prefix="emecosim_batch_") as tmp:
-            stage = pathlib.Path(tmp)
-            (stage / "eme_model.c").write_text(c_source)
-            for name in (BATCH_SOURCE, "eme_model.h"):
-                shutil.copyfile(native_codegen.NATIVE_SOURCE_DIR / name, stage / name)
-            # eme_batch.c includes eme_model.c: compiling it alone builds the whole model
-            native_build.run_compiler([stage / BATCH_SOURCE], partial,
-                                      include_dirs=[stage, fmi_headers], cc=compiler,
-                                      label=LABEL)
-        os.replace(partial, path)
-    except FMUBuildError as exc:
+        cbuild.compile_into_place(compile_fn, path, label=LABEL)
+    except (FMUBuildError, CompilerError) as exc:
         raise NativeBackendError(str(exc)) from None
     except OSError as exc:
         raise NativeBackendError(f"{LABEL}: writing {path} failed: {exc}") from None
-    finally:
-        partial.unlink(missing_ok=True)
