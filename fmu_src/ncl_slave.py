@@ -72,8 +72,10 @@ class NclSlave(Fmi2Slave):
         engine_pkg = self._module("engine")
         self._turbofan_module = self._module("engine.turbofan")
         self._ambient = self._module("engine.ambient")
+        # the pure-Python cycle: an FMU needs no C compiler and writes no cache (the vendored
+        # engine carries neither eme_cosim.cbuild nor the C template)
         self._engine = engine_pkg.load_turbofan(
-            models_dir=os.path.join(resources, config["models_dir"]))
+            models_dir=os.path.join(resources, config["models_dir"]), cycle="python")
         variables = self._itf["variables"]
         self._inputs = [v for v in variables if v["role"] == "input"]
         self._u_raw = [float(v["start"]) for v in self._inputs]

@@ -9,7 +9,7 @@ import sys
 PKG = pathlib.Path(__file__).resolve().parents[2] / "eme_cosim"
 ALLOWED_TOP = {"numpy", "scipy", "math", "bisect", "json", "pathlib", "os", "cProfile",
                "pstats", "time", "argparse", "collections", "csv", "dataclasses", "typing",
-               "importlib"}
+               "importlib", "ctypes", "logging", "threading"}
 
 
 def test_engine_imports_only_relative_numpy_scipy_stdlib():

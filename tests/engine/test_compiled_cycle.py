@@ -1,0 +1,313 @@
+"""The compiled cycle evaluation (engine/compiled_cycle.py + cycle.c.in) gives the Python
+reference's results bit for bit: single evaluations (random points over the unknowns, speeds,
+inputs and flight conditions, on and off the maps, infeasible ones), whole simulations and the
+steady grid; plus its build, cache and fall-back rules."""
+
+import dataclasses
+import logging
+import os
+import shutil
+
+import numpy as np
+import pytest
+
+from eme_cosim import cbuild
+from eme_cosim.data.paths import standard_path
+from eme_cosim.engine import compiled_cycle, load_turbofan
+from eme_cosim.engine.solver import InfeasibleIterate
+from eme_cosim.engine.turbofan import OUTPUTS, CycleState
+from eme_cosim.errors import CompilerError, OutOfDomainError
+
+needs_cc = pytest.mark.skipif(not (os.environ.get("CC") or shutil.which("cc")
+                                   or shutil.which("gcc")), reason="no C compiler")
+
+FLIGHTS = (None, {"H": 9000.0, "Ma": 0.7}, {"H": 3000.0, "Ma": 0.3, "dT_ISA": 20.0},
+           {"H": 11000.0, "Ma": 0.75, "dT_ISA": -15.0})
+
+
+def _load_pair():
+    c = load_turbofan(cycle="c")
+    p = load_turbofan(cycle="python")
+    assert (c.cycle, p.cycle) == ("c", "python")
+    return c, p
+
+
+@pytest.fixture(scope="module")
+def pair():
+    """The same engine twice: compiled and Python (for single evaluations)."""
+    return _load_pair()
+
+
+@pytest.fixture
+def fresh_pair():
+    """Both engines new: a steady solve warm-starts from the engine's last one, so whole runs
+    compare engines with the same history."""
+    return _load_pair()
+
+
+def _bits(value):
+    """A comparable form of a float, station, result tuple or mixture (exact values)."""
+    if hasattr(value, "__slots__") and hasattr(value, "mix"):
+        return (value.W, value.Tt, value.Pt, value.ht, _bits(value.mix))
+    if hasattr(value, "__slots__") and hasattr(value, "low"):
+        return (value.far, tuple(value.low), tuple(value.high), value.R)
+    if isinstance(value, tuple):
+        return tuple(_bits(v) for v in value)
+    if isinstance(value, float):
+        return float(value).hex()
+    return value
+
+
+def _outcome(engine, args):
+    """Everything an evaluation yields: residuals, powers, the whole CycleState, or the
+    exception's type and message."""
+    try:
+        res, net_hp, net_lp, _ = engine.evaluate(*args)
+    except Exception as exc:        # noqa: BLE001 - the comparison is the point
+        return ("error", type(exc), str(exc))
+    cyc = engine.last_cycle
+    fields = tuple(_bits(getattr(cyc, f.name)) for f in dataclasses.fields(CycleState))
+    return ("ok", tuple(map(_bits, res)), _bits(net_hp), _bits(net_lp), fields)
+
+
+def _random_args(engine, rng, steady):
+    """A point near a steady solution: R-lines across (and 10 % beyond) the maps, pressure
+    ratios and speeds around the solution, inputs across the condition's rectangle."""
+    g = engine.fan.map.grid
+    span = g.y[-1] - g.y[0]
+    x = [rng.uniform(g.y[0] - 0.1 * span, g.y[-1] + 0.1 * span),
+         rng.uniform(g.y[0] - 0.1 * span, g.y[-1] + 0.1 * span),
+         steady.unknowns[2] * rng.uniform(0.7, 1.3), steady.unknowns[3] * rng.uniform(0.7, 1.3)]
+    ranges = engine.input_ranges()
+    return (x, rng.uniform(*ranges["W_f"]), rng.uniform(*ranges["A_n"]),
+            steady["n_HC"] * rng.uniform(0.85, 1.15), steady["n_LC"] * rng.uniform(0.85, 1.15))
+
+
+@needs_cc
+@pytest.mark.parametrize("flight", FLIGHTS, ids=["SLS", "9km", "3km_hot", "11km_cold"])
+def test_random_points_bit_equal(pair, flight):
+    c, p = pair
+    c.set_flight_condition(flight)
+    p.set_flight_condition(flight)
+    rng = np.random.default_rng(17)
+    steady = p.steady_state(*(np.mean(r) for r in p.input_ranges().values()))
+    kinds = {}
+    for _ in range(1500):
+        args = _random_args(p, rng, steady)
+        a, b = _outcome(c, args), _outcome(p, args)
+        assert a == b, args
+        if a[0] == "error":
+            kind = a[1].__name__
+        else:
+            kind = "off map" if any(c.last_cycle.off_map) else "ok"
+        kinds[kind] = kinds.get(kind, 0) + 1
+    # the sample reaches inside and beyond the maps, and failing points
+    assert kinds.get("ok", 0) > 300 and kinds.get("off map", 0) > 100, kinds
+    assert sum(v for k, v in kinds.items() if k not in ("ok", "off map")) > 20, kinds
+
+
+@needs_cc
+def test_steady_unknowns_and_map_edges_bit_equal(pair):
+    """On every steady point of the 10 x 10 grid, and there with R-lines at and just beyond
+    each map edge (the bounded extrapolation)."""
+    c, p = pair
+    c.set_flight_condition(None)
+    p.set_flight_condition(None)
+    y = p.fan.map.grid.y
+    for w in np.linspace(*p.input_ranges()["W_f"], 10):
+        for a in np.linspace(*p.input_ranges()["A_n"], 10):
+            op = p.steady_state(float(w), float(a))
+            base = (list(op.unknowns[:4]), float(w), float(a), op["n_HC"], op["n_LC"])
+            assert _outcome(c, base) == _outcome(p, base)
+            for rl in (y[0], y[-1], y[0] - 1e-9, y[-1] + 1e-9, y[0] - 0.3, y[-1] + 0.3):
+                for k in (0, 1):
+                    x = list(base[0])
+                    x[k] = rl
+                    args = (x,) + base[1:]
+                    assert _outcome(c, args) == _outcome(p, args), args
+
+
+@needs_cc
+def test_infeasible_iterates_raise_the_python_exception(pair):
+    """The C refuses the point (non-zero status) and the engine raises what the Python raises:
+    InfeasibleIterate for a non-positive bypass flow or turbine PR, OutOfDomainError for a
+    temperature beyond the gas tables, ValueError/ZeroDivisionError for IEEE trouble."""
+    c, p = pair
+    c.set_flight_condition(None)
+    p.set_flight_condition(None)
+    op = p.steady_state(2.0, 0.29)
+    x = list(op.unknowns[:4])
+    n = (op["n_HC"], op["n_LC"])
+    cases = {
+        "bypass": ([0.9, 2.6, x[2], x[3]], 2.0, 0.29, n[0] * 1.2, n[1] * 0.8),
+        "pr": ([x[0], x[1], 0.1, x[3]], 2.0, 0.29, *n),
+        "temperature": (x, 40.0, 0.29, *n),
+        "zero speed": (x, 2.0, 0.29, 0.0, n[1]),
+        "nan": ([float("nan")] + x[1:], 2.0, 0.29, *n),
+        "zero area": (x, 2.0, 0.0, *n),
+    }
+    raised = {}
+    for name, args in cases.items():
+        a, b = _outcome(c, args), _outcome(p, args)
+        assert a == b, name
+        status = c._compiled.fn(c._compiled.address, *args[0], *args[1:], c._compiled.spare)
+        if a[0] == "error":
+            assert status != 0, name
+            raised[name] = a[1]
+    assert raised["bypass"] is InfeasibleIterate and raised["pr"] is InfeasibleIterate
+    assert issubclass(raised["temperature"], OutOfDomainError)
+    assert len(raised) >= 4, raised
+
+
+def _sim_equal(c, p, name, rows=None):
+    path = standard_path(name)
+    cols = [np.asarray(path[k][:rows]) for k in ("time", "W_f", "A_n")]
+    a, b = c.simulate(*cols), p.simulate(*cols)
+    assert list(a) == list(b)
+    for k in a:
+        assert np.array_equal(np.asarray(a[k]), np.asarray(b[k])), (name, k)
+    return a
+
+
+@needs_cc
+def test_path12_bit_equal(fresh_pair):
+    table = _sim_equal(*fresh_pair, "path12")
+    assert len(table["time"]) == 18001
+
+
+@needs_cc
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["path12-noise", "path3"])
+def test_whole_paths_bit_equal(fresh_pair, name):
+    _sim_equal(*fresh_pair, name)
+
+
+@needs_cc
+def test_flight_condition_path_and_steady_grid_bit_equal(fresh_pair):
+    c, p = fresh_pair
+    for eng in fresh_pair:
+        eng.set_flight_condition({"H": 9000.0, "Ma": 0.7})
+    path = standard_path("path12")
+    f = p.corrected_fuel_factor()
+    rows = slice(0, 3001)
+    cols = (path["time"][rows], np.asarray(path["W_f"][rows]) * f, path["A_n"][rows])
+    a, b = c.simulate(*cols), p.simulate(*cols)
+    for k in a:
+        assert np.array_equal(np.asarray(a[k]), np.asarray(b[k])), k
+    for w in np.linspace(*p.input_ranges()["W_f"], 5):
+        for an in np.linspace(*p.input_ranges()["A_n"], 5):
+            oc, op = c.steady_state(float(w), float(an)), p.steady_state(float(w), float(an))
+            assert [oc[k] for k in OUTPUTS] == [op[k] for k in OUTPUTS]
+            assert oc.unknowns == op.unknowns and oc.iterations == op.iterations
+
+
+@needs_cc
+def test_state_get_set_repeats_exactly(fresh_pair):
+    c, _ = fresh_pair
+    sim = c.transient(2.0, 0.29)
+    for k in range(50):
+        sim.step(2.0 + 0.01 * k, 0.29, 0.01)
+    state = sim.get_state()
+    first = []
+    for k in range(40):
+        sim.step(2.5 - 0.02 * k, 0.29 + 0.001 * k, 0.01)
+        first.append(sim.outputs)
+    sim.set_state(state)
+    again = []
+    for k in range(40):
+        sim.step(2.5 - 0.02 * k, 0.29 + 0.001 * k, 0.01)
+        again.append(sim.outputs)
+    assert first == again
+
+
+# ------------------------------------------------------------------ build, cache, fall-back
+@pytest.fixture
+def no_compiler(monkeypatch, tmp_path):
+    """No compiler anywhere: CC names a missing program and PATH holds none."""
+    empty = tmp_path / "empty-bin"
+    empty.mkdir()
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    monkeypatch.setenv("PATH", str(empty))
+    compiled_cycle.clear_loaded()
+    yield
+    compiled_cycle.clear_loaded()
+
+
+def test_auto_falls_back_to_python_without_a_compiler(no_compiler, caplog):
+    with caplog.at_level(logging.DEBUG, logger="eme_cosim.engine.compiled_cycle"):
+        engine = load_turbofan()
+    assert engine.cycle == "python"
+    assert any("no C compiler found" in r.getMessage() for r in caplog.records)
+    op = engine.steady_state(2.0, 0.29)
+    assert 12000 < op["n_HC"] < 14000
+
+
+def test_c_without_a_compiler_names_the_compilers_tried(no_compiler, tmp_path):
+    with pytest.raises(CompilerError, match="no C compiler found") as info:
+        load_turbofan(cycle="c")
+    assert str(tmp_path / "no-such-cc") in str(info.value)
+
+
+def test_unknown_backend_is_refused():
+    with pytest.raises(OutOfDomainError, match="cycle backend is 'fortran'"):
+        load_turbofan(cycle="fortran")
+
+
+@needs_cc
+def test_compile_failure_is_an_error_under_c_and_a_fall_back_under_auto(monkeypatch, tmp_path):
+    fake = tmp_path / "broken-cc"
+    fake.write_text("#!/bin/sh\necho 'broken-cc: internal error 42' >&2\nexit 3\n")
+    fake.chmod(0o755)
+    monkeypatch.setenv("CC", str(fake))
+    monkeypatch.setenv(cbuild.CACHE_ENV, str(tmp_path / "cache"))
+    compiled_cycle.clear_loaded()
+    try:
+        with pytest.raises(CompilerError, match="exit status 3") as info:
+            load_turbofan(cycle="c")
+        assert "internal error 42" in str(info.value) and str(fake) in str(info.value)
+        assert load_turbofan().cycle == "python"
+        assert not list((tmp_path / "cache").rglob("*.so"))
+        assert not list((tmp_path / "cache").rglob("*.part"))
+    finally:
+        compiled_cycle.clear_loaded()
+
+
+@needs_cc
+def test_cache_is_reused_and_rebuilt_when_the_source_changes(monkeypatch, tmp_path):
+    cache = tmp_path / "cache"
+    monkeypatch.setenv(cbuild.CACHE_ENV, str(cache))
+    compiled_cycle.clear_loaded()
+    try:
+        compiled_cycle.load_library()
+        libs = sorted((cache / compiled_cycle.CACHE_SUBDIR).glob("ncl_cycle_*.so"))
+        assert len(libs) == 1
+        # a new process (forgetting what is loaded) loads the cached file, compiling nothing
+        compiled_cycle.clear_loaded()
+
+        def no_compile(*args, **kwargs):
+            raise AssertionError("compiled again")
+        monkeypatch.setattr(cbuild, "run_compiler", no_compile)
+        compiled_cycle.load_library()
+        monkeypatch.undo()
+        monkeypatch.setenv(cbuild.CACHE_ENV, str(cache))
+        # a changed template (here: one comment more) is a new library
+        changed = tmp_path / "cycle.c.in"
+        changed.write_text(compiled_cycle.SOURCE.read_text() + "\n/* changed */\n")
+        monkeypatch.setattr(compiled_cycle, "SOURCE", changed)
+        compiled_cycle.clear_loaded()
+        engine = load_turbofan(cycle="c")
+        after = sorted((cache / compiled_cycle.CACHE_SUBDIR).glob("ncl_cycle_*.so"))
+        assert len(after) == 2 and libs[0] in after
+        assert engine.steady_state(2.0, 0.29)["n_HC"] == \
+            load_turbofan(cycle="python").steady_state(2.0, 0.29)["n_HC"]
+    finally:
+        compiled_cycle.clear_loaded()
+
+
+def test_source_holds_no_unfilled_placeholder_and_every_constant():
+    src = compiled_cycle.c_source()
+    assert "@" not in src
+    from eme_cosim.engine import thermo
+    assert f"#define T_MAX_K {thermo.T_MAX_K!r}" in src
+    assert f"#define THERMO_TOL_K {thermo.THERMO_TOL_K!r}" in src
+    assert "typedef struct {" in src and "} cycle_cfg;" in src
