@@ -9,6 +9,13 @@ The last block repeats path12 and the steady grid at a flight condition (``--alt
 ``--mach``; default 9 km, Ma 0.7) with the inputs scaled to it (corrected fuel flow) and
 prints the ratio to SLS (target: within 20 %), then times the 5 x 5 x 10 x 10 envelope map
 (target: under 2 minutes on one core).
+
+Both cycle backends are timed (``load_turbofan(cycle="python")`` and ``cycle="c"``, the
+compiled evaluation of :mod:`eme_cosim.engine.compiled_cycle`, bit-identical results) and
+their ratio printed; the rest of the blocks use the compiled engine when a C compiler is
+available (``--cycle`` to choose). ``--profile`` prints, per backend, the split of a 30-s
+path12 run into cycle evaluation, solver (``engine/solver.py``) and the rest (transient,
+outputs, input checks), from cProfile (which inflates small functions), and the top functions.
 """
 
 import argparse
@@ -31,11 +38,24 @@ def main():
     parser.add_argument("--altitude", type=float, default=9000.0, help="altitude [m]")
     parser.add_argument("--mach", type=float, default=0.7, help="flight Mach number")
     parser.add_argument("--repeat", type=int, default=2, help="runs per path (best is kept)")
+    parser.add_argument("--cycle", choices=("auto", "python", "c"), default="auto",
+                        help="cycle backend of the blocks after the backend comparison")
     args = parser.parse_args()
-    engine = load_turbofan()
+    engines = {"python": load_turbofan(cycle="python"), "c": load_turbofan(cycle="auto")}
+    if engines["c"].cycle != "c":
+        print("no C compiler: the compiled cycle is not available, Python only")
+        del engines["c"]
     path = standard_path("path12")
     for name in ("path12", "path12-noise"):
-        real_time_factor(engine, name, args)
+        cpus = {cycle: real_time_factor(eng, name, args, cycle)
+                for cycle, eng in engines.items()}
+        if len(cpus) == 2:
+            print(f"{name}: compiled cycle {cpus['python'] / cpus['c']:.2f}x faster than Python")
+    if args.profile:
+        for cycle, eng in engines.items():
+            profile_split(eng, path, cycle)
+    engine = load_turbofan(cycle=args.cycle)
+    print(f"blocks below: cycle backend {engine.cycle!r}")
 
     sim = engine.transient(2.0, 0.29)
     solver = sim.solver
@@ -55,25 +75,39 @@ def main():
     per = (time.process_time() - t0) / 100
     print(f"steady state: {1e3 * per:.2f} ms CPU per point (10 x 10 grid, warm-started)")
 
-    x = engine.steady_state(2.0, 0.29).unknowns[:4]
-    n = 5000
-    t0 = time.process_time()
-    for _ in range(n):
-        engine.evaluate(x, 2.0, 0.29, 13000.0, 9000.0)
-    print(f"one cycle evaluation (residuals): {1e6 * (time.process_time() - t0) / n:.1f} us CPU")
+    for cycle, eng in engines.items():
+        x = eng.steady_state(2.0, 0.29).unknowns[:4]
+        n = 5000
+        t0 = time.process_time()
+        for _ in range(n):
+            eng.evaluate(x, 2.0, 0.29, 13000.0, 9000.0)
+        print(f"one cycle evaluation (residuals), {cycle}: "
+              f"{1e6 * (time.process_time() - t0) / n:.1f} us CPU")
 
     flight_speed(engine, path, args)
 
-    if args.profile:
-        prof = cProfile.Profile()
-        prof.enable()
-        engine.simulate(path["time"][:3001], path["W_f"][:3001], path["A_n"][:3001])
-        prof.disable()
-        pstats.Stats(prof).sort_stats("tottime").print_stats(18)
+
+def profile_split(engine, path, label):
+    """Profile 30 s of path12 and print evaluation / solver / rest and the top functions."""
+    prof = cProfile.Profile()
+    prof.enable()
+    engine.simulate(path["time"][:3001], path["W_f"][:3001], path["A_n"][:3001])
+    prof.disable()
+    stats = pstats.Stats(prof)
+    total = max(ct for _, _, _, ct, _ in stats.stats.values())
+    evaluation = sum(ct for (file, _, func), (_, _, _, ct, _) in stats.stats.items()
+                     if file.endswith("turbofan.py") and func == "evaluate")
+    solver = sum(tt for (file, _, _), (_, _, tt, _, _) in stats.stats.items()
+                 if file.endswith("solver.py"))
+    print(f"profile ({label} cycle, 30 s of path12, cProfile): total {total:.2f} s = cycle "
+          f"evaluation {100 * evaluation / total:.0f} % + solver {100 * solver / total:.0f} % + "
+          f"transient, outputs, checks {100 * (total - evaluation - solver) / total:.0f} %")
+    stats.sort_stats("tottime").print_stats(12)
 
 
-def real_time_factor(engine, name, args):
-    """Simulate the standard path *name* and print its real-time factor (CPU and wall)."""
+def real_time_factor(engine, name, args, label=""):
+    """Simulate the standard path *name* and print its real-time factor (CPU and wall);
+    returns the CPU time."""
     path = standard_path(name)
     duration = float(path["time"][-1])
     cpus, walls = [], []
@@ -84,9 +118,11 @@ def real_time_factor(engine, name, args):
         walls.append(time.perf_counter() - t0)
     cpu, wall = min(cpus), min(walls)
     steps = (path.n_rows - 1) * max(1, int(round(0.01 / args.dt)))
-    print(f"{name}: {duration:.0f} s simulated in {cpu:.2f} s CPU ({wall:.2f} s wall) -> "
+    print(f"{name} ({label} cycle): {duration:.0f} s simulated in {cpu:.2f} s CPU "
+          f"({wall:.2f} s wall) -> "
           f"real-time factor {duration / cpu:.1f}x CPU, {duration / wall:.1f}x wall "
           f"({1e6 * cpu / steps:.0f} us CPU per {args.dt} s step)")
+    return cpu
 
 
 def flight_speed(engine, path, args):

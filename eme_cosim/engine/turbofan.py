@@ -383,6 +383,8 @@ class Turbofan:
         self._last_cycle = None
         # the compiled evaluation (:mod:`.compiled_cycle`), attached once the design is done
         self._compiled = None
+        # (flight condition, input limits there, corrected-fuel factors) of check_inputs
+        self._input_limits = None
         #: Operating flight condition (:class:`~.ambient.FlightCondition`).
         self.flight = SLS
         #: (theta, delta) of the engine face relative to the design ambient.
@@ -834,8 +836,12 @@ class Turbofan:
         a_n : float
             Nozzle area [m²].
         """
-        factor = {"W_f": self.corrected_fuel_factor(), "A_n": 1.0}
-        limits = input_limits_at(self.flight)
+        cached = self._input_limits
+        if cached is None or cached[0] is not self.flight:
+            # once per flight condition: the transient checks every step's inputs
+            cached = self._input_limits = (self.flight, input_limits_at(self.flight),
+                                           {"W_f": self.corrected_fuel_factor(), "A_n": 1.0})
+        _, limits, factor = cached
         for name, value in (("W_f", w_f), ("A_n", a_n)):
             try:
                 v = float(value)

@@ -12,8 +12,10 @@ of results (and say so).
 
 import json
 import math
+import os
 import pathlib
 import random
+import shutil
 
 import numpy as np
 import pytest
@@ -29,9 +31,9 @@ NOISE_ROWS = 201
 STEADY_POINTS = ((1.6, 0.26), (2.0, 0.29), (2.4, 0.314))
 
 
-def _reference_outputs():
-    """The recorded quantities, computed by the engine as it is now."""
-    engine = load_turbofan()
+def _reference_outputs(cycle="python"):
+    """The recorded quantities, computed by the engine as it is now (cycle backend *cycle*)."""
+    engine = load_turbofan(cycle=cycle)
     path = standard_path("path12-noise")
     table = engine.simulate(path["time"][:NOISE_ROWS], path["W_f"][:NOISE_ROWS],
                             path["A_n"][:NOISE_ROWS])
@@ -43,9 +45,12 @@ def _reference_outputs():
             "design": {k: v for k, v in engine.design_point.items() if isinstance(v, float)}}
 
 
-@pytest.fixture(scope="module")
-def now():
-    return _reference_outputs()
+@pytest.fixture(scope="module", params=["python", pytest.param("c", marks=pytest.mark.skipif(
+    not (os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")),
+    reason="no C compiler"))])
+def now(request):
+    """Under both cycle backends: the compiled one must reproduce the reference too."""
+    return _reference_outputs(request.param)
 
 
 @pytest.fixture(scope="module")
