@@ -84,7 +84,8 @@ CONFIG_FIELDS = [
     *[(n, ctypes.c_double) for n in ("duct25_dp", "bypass_dp", "jetpipe_dp", "area_core",
                                      "area_bypass", "nozzle_cd", "p_amb", "ref_w4", "ref_w45",
                                      "ref_ps5", "ref_w7", "ref_pr_hpt", "ref_pr_lpt",
-                                     "eta_hp", "eta_lp")],
+                                     "eta_hp", "eta_lp", "fan_rline_stall", "hpc_rline_stall",
+                                     "nozzle_cv", "nozzle_convergent")],
 ]
 
 
@@ -162,7 +163,9 @@ def load_library(cc=None):
     Returns
     -------
     ctypes function
-        ``eme_cycle_evaluate(cfg_address, x0, x1, x2, x3, w_f, a_n, n_hc, n_lc, out)``.
+        ``eme_cycle_evaluate(cfg_address, x0, x1, x2, x3, w_f, a_n, n_hc, n_lc, out)``, with
+        ``eme_cycle_outputs(cfg_address, evaluation, a_n, n_hc, n_lc, out)`` as its
+        ``outputs`` attribute.
 
     Raises
     ------
@@ -188,6 +191,7 @@ def load_library(cc=None):
             try:
                 lib = ctypes.CDLL(str(path))
                 fn = lib.eme_cycle_evaluate
+                lib.eme_cycle_outputs
             except (OSError, AttributeError) as exc:
                 raise CompilerError(f"{LABEL}: cannot load {path}: {exc}") from None
         except CompilerError as exc:
@@ -197,6 +201,9 @@ def load_library(cc=None):
         fn.restype = ctypes.c_int
         fn.argtypes = [ctypes.c_void_p] + [ctypes.c_double] * 8 + [_DPTR]
         fn.library = lib        # keeps the library loaded as long as the function lives
+        fn.outputs = lib.eme_cycle_outputs
+        fn.outputs.restype = ctypes.c_int
+        fn.outputs.argtypes = [ctypes.c_void_p, _DPTR] + [ctypes.c_double] * 3 + [_DPTR]
         _LOADED[key] = fn
         return fn
 
@@ -270,11 +277,34 @@ class CompiledCycle:
         cfg.ref_pr_hpt, cfg.ref_pr_lpt = ref.pr_hpt, ref.pr_lpt
         cfg.eta_hp = engine.hp_shaft.eta_mech
         cfg.eta_lp = engine.lp_shaft.eta_mech
+        cfg.fan_rline_stall = engine.fan.map.rline_stall
+        cfg.hpc_rline_stall = engine.hpc.map.rline_stall
+        cfg.nozzle_cv = engine.nozzle.cv
+        cfg.nozzle_convergent = 1.0 if engine.nozzle.kind == "convergent" else 0.0
         self.set_flight(engine)
         self.address = ctypes.addressof(cfg)
         self.last = (ctypes.c_double * N_OUT)()
         self.spare = (ctypes.c_double * N_OUT)()
         self.fuel = fuel
+        self.outputs_fn = fn.outputs
+        self.parts_out = (ctypes.c_double * 3)()
+
+    def outputs(self, buf, a_n, n_hc, n_lc):
+        """Fan and HPC surge margins [%] and gross thrust [N] of the evaluation in *buf*
+        (:meth:`Turbofan.last_outputs <.turbofan.Turbofan.last_outputs>`), or ``None`` where
+        the C refused (the caller then takes the Python path).
+
+        Parameters
+        ----------
+        buf : ctypes array
+            A successful evaluation's outputs.
+        a_n, n_hc, n_lc : float
+            Its nozzle area and speeds.
+        """
+        out = self.parts_out
+        if self.outputs_fn(self.address, buf, a_n, n_hc, n_lc, out):
+            return None
+        return out[0], out[1], out[2]
 
     def _fill_grid(self, g, grid):
         cells = _array([v for row in grid._cell_tables for cell in row for tab in cell

@@ -244,8 +244,7 @@ class TransientSimulator:
 
     def _check_on_map(self, inputs):
         """Refuse a match that used bounded extrapolation beyond a map (or a choked mixer)."""
-        cyc = self.engine.last_cycle
-        offs, mixer_sup = cyc.off_map, cyc.mixer.supercritical
+        offs, mixer_sup = self.engine.last_off_map()
         if any(offs) or mixer_sup:
             names = [n for n, f in zip(("fan", "HPC", "HPT", "LPT"), offs) if f]
             if mixer_sup:

@@ -591,10 +591,35 @@ class Turbofan:
         x, w_f, a_n, n_hc, n_lc
             The point, as for :meth:`last_info`.
         """
+        compiled = self._compiled
+        if compiled is not None:
+            key = (tuple(x), w_f, a_n, n_hc, n_lc)
+            parts = self._last_parts
+            if parts is None or len(parts) != 2 or parts[0] != key:
+                self.evaluate(x, w_f, a_n, n_hc, n_lc)
+                parts = self._last_parts
+            if len(parts) == 2:
+                buf = parts[1]
+                got = compiled.outputs(buf, a_n, n_hc, n_lc)
+                if got is not None:
+                    return _output_dict(n_hc, n_lc, self.st2_ref.Pt, buf[16], buf[19], buf[40],
+                                        got[2], buf[6] * self._v0, got[0], got[1])
+            # the C refused the point: the Python reference below raises or returns
         cyc = self._cycle_at(x, w_f, a_n, n_hc, n_lc)
         (sm_fan, _), (sm_hpc, _), exit_ = self._margins_and_exit(cyc, a_n, n_hc, n_lc)
         return _output_dict(n_hc, n_lc, cyc.st2.Pt, cyc.st3.Pt, cyc.st4.Tt, cyc.st7.Pt,
                             exit_.F_g, cyc.st13.W * self._v0, sm_fan, sm_hpc)
+
+    def last_off_map(self):
+        """``(off-map flags of fan, HPC, HPT, LPT, mixer supercritical)`` of the last evaluation
+        (:attr:`CycleState.off_map` and the mixer's flag, without building the CycleState
+        of a compiled evaluation)."""
+        parts = self._last_parts
+        if parts is not None and len(parts) == 2:
+            b = parts[1]
+            return (b[58] != 0.0, b[59] != 0.0, b[60] != 0.0, b[61] != 0.0), b[62] != 0.0
+        cyc = self.last_cycle
+        return cyc.off_map, cyc.mixer.supercritical
 
     def _cycle_at(self, x, w_f, a_n, n_hc, n_lc):
         """The :class:`CycleState` of the point: the last evaluation if it was this point."""

@@ -65,9 +65,15 @@ def _outcome(engine, args):
         res, net_hp, net_lp, _ = engine.evaluate(*args)
     except Exception as exc:        # noqa: BLE001 - the comparison is the point
         return ("error", type(exc), str(exc))
+    off = engine.last_off_map()
+    try:    # the outputs of the point (compiled: eme_cycle_outputs), before last_cycle
+        outputs = {k: _bits(v) for k, v in engine.last_outputs(*args).items()}
+    except Exception as exc:        # noqa: BLE001
+        outputs = (type(exc), str(exc))
     cyc = engine.last_cycle
     fields = tuple(_bits(getattr(cyc, f.name)) for f in dataclasses.fields(CycleState))
-    return ("ok", tuple(map(_bits, res)), _bits(net_hp), _bits(net_lp), fields)
+    assert off == (cyc.off_map, cyc.mixer.supercritical)
+    return ("ok", tuple(map(_bits, res)), _bits(net_hp), _bits(net_lp), fields, outputs)
 
 
 def _random_args(engine, rng, steady):
