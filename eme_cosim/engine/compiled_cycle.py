@@ -326,7 +326,9 @@ class CompiledCycle:
             The engine this evaluation belongs to.
         """
         st2 = engine.st2_ref
-        if st2.mix is not thermo.AIR:
+        mix = st2.mix     # thermo.AIR, or an equal copy in a deep-copied engine
+        if (mix.far, mix.low, mix.high, mix.R) != (0.0, thermo.AIR_LOW, thermo.AIR_HIGH,
+                                                    thermo.AIR_R):
             raise ValueError("compiled cycle: the engine face must carry dry air")
         cfg = self.config
         cfg.st2_w, cfg.st2_tt, cfg.st2_pt, cfg.st2_ht = st2.W, st2.Tt, st2.Pt, st2.ht

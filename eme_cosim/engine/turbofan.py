@@ -403,6 +403,28 @@ class Turbofan:
         self._compiled = compiled_cycle.attach(self, cycle)
         self.cycle = "python" if self._compiled is None else "c"
 
+    def __getstate__(self):
+        """Picklable state (copy, deepcopy, pickle): the compiled evaluation holds ctypes
+        pointers, so it is left out and attached again on unpickling; a compiled last
+        evaluation is kept as the equivalent Python parts."""
+        state = self.__dict__.copy()
+        if self._compiled is not None:
+            parts = self._last_parts
+            if parts is not None and len(parts) == 2:
+                cyc = self.last_cycle
+                state["_last_parts"] = tuple(getattr(cyc, f) for f in cyc.__slots__)
+                state["_last_cycle"] = cyc
+            state["_compiled"] = None
+        return state
+
+    def __setstate__(self, state):
+        """Restore :meth:`__getstate__`'s state; a compiled engine gets its compiled
+        evaluation again (the Python one if that cannot be loaded here)."""
+        self.__dict__.update(state)
+        if self.cycle == "c":
+            self._compiled = compiled_cycle.attach(self, "auto")
+            self.cycle = "python" if self._compiled is None else "c"
+
     # ------------------------------------------------------------------------------------
     # design point
     # ------------------------------------------------------------------------------------

@@ -317,3 +317,23 @@ def test_source_holds_no_unfilled_placeholder_and_every_constant():
     assert f"#define T_MAX_K {thermo.T_MAX_K!r}" in src
     assert f"#define THERMO_TOL_K {thermo.THERMO_TOL_K!r}" in src
     assert "typedef struct {" in src and "} cycle_cfg;" in src
+
+
+@needs_cc
+def test_copies_and_pickles_keep_the_compiled_cycle(fresh_pair):
+    """A Turbofan deep-copies and pickles (the batch steady grid copies a pristine engine);
+    the copy has its own compiled evaluation and buffers and gives the same bits."""
+    import copy
+    import pickle
+
+    c, p = fresh_pair
+    op = c.steady_state(2.0, 0.29)
+    assert p.steady_state(2.0, 0.29).unknowns == op.unknowns    # the same history
+    args = (list(op.unknowns[:4]), 2.0, 0.29, op["n_HC"], op["n_LC"])
+    for clone in (copy.deepcopy(c), pickle.loads(pickle.dumps(c))):
+        assert clone.cycle == "c" and clone._compiled is not c._compiled
+        assert clone._compiled.last is not c._compiled.last
+        assert clone.last_cycle.key == c.last_cycle.key
+        reference = copy.deepcopy(p)
+        assert clone.steady_state(2.2, 0.3).unknowns == reference.steady_state(2.2, 0.3).unknowns
+        assert _outcome(clone, args) == _outcome(reference, args)
