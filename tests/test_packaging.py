@@ -60,6 +60,10 @@ def dists(tmp_path_factory):
     return wheels[0], sdists[0], source
 
 
+#: Files inside the package that are not Python modules (pyproject package-data).
+PACKAGE_DATA = ("eme_cosim/engine/cycle.c.in",)
+
+
 def _shipped_data(source):
     """Paths inside the wheel of every run-time file of models/ and fmu_src/ in *source*: all
     files but the generator scripts of models/ (which need the repository)."""
@@ -86,6 +90,7 @@ def test_wheel_contents_and_metadata(dists):
         assert not parts[-1].startswith("test_"), name
     package = {f"eme_cosim/{p.relative_to(source / 'eme_cosim').as_posix()}"
                for p in (source / "eme_cosim").rglob("*.py")}
+    package |= set(PACKAGE_DATA)          # the package's non-Python files
     assert package <= names
     for must in ("models/engine/turbofan.json", "models/maps/FanMap.json",
                  "models/maps/PROVENANCE.md", "models/presets/paper_wf_an.json",
@@ -121,7 +126,7 @@ def test_wheel_contents_and_metadata(dists):
         members = {m.split("/", 1)[1] for m in tf.getnames() if "/" in m}
     for must in ("LICENSE", "README.md", "setup.py", "pyproject.toml", "MANIFEST.in",
                  "models/maps/PROVENANCE.md", "models/maps/extract_pycycle_maps.py",
-                 "fmu_src/native/eme_model.c.in", "tests/test_packaging.py",
+                 "fmu_src/native/eme_model.c.in", "tests/test_packaging.py", *PACKAGE_DATA,
                  "eme_cosim/cli/__init__.py"):
         assert must in members, must
     assert not [m for m in members if "__pycache__" in m or m.endswith(".pyc")]

@@ -140,7 +140,7 @@ def c_source():
     except OSError as exc:
         raise CompilerError(f"{LABEL}: the C template is missing: {exc}") from None
     constants = dict(TEMPLATE_CONSTANTS, MIN_BYPASS_FRACTION=MIN_BYPASS_FRACTION,
-                     MIN_PR_NORMALISED=MIN_PR_NORMALISED)
+                     MIN_PR_NORMALISED=MIN_PR_NORMALISED, N_OUT=N_OUT)
     for name, value in constants.items():
         text = text.replace(f"@{name}@", repr(value))
     structs = _c_struct("grid_t", Grid._fields_) + "\n\n" + _c_struct("cycle_cfg", CONFIG_FIELDS)

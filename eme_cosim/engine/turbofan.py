@@ -30,6 +30,7 @@ fuel-flow limits and the paper's input rectangle apply to the corrected fuel flo
 ``W_f / (delta sqrt(theta))`` (:meth:`Turbofan.corrected_fuel_factor`).
 """
 
+import ctypes
 import math
 import pathlib
 from dataclasses import dataclass
@@ -498,7 +499,10 @@ class Turbofan:
     def evaluate(self, x, w_f, a_n, n_hc, n_lc, full=False):
         """Residuals of the match at unknowns *x* (4 match unknowns), inputs and speeds.
 
-        The evaluation is kept as :attr:`last_cycle` (a :class:`CycleState`).
+        The evaluation is kept as :attr:`last_cycle` (a :class:`CycleState`). With the
+        compiled backend (:attr:`cycle` ``"c"``, :mod:`.compiled_cycle`) the C computes it
+        (the same bits); a point the C refuses is evaluated by the Python reference
+        (:meth:`_evaluate_python`), which raises what the solver expects.
 
         Parameters
         ----------
@@ -521,7 +525,12 @@ class Turbofan:
         if compiled is not None:
             buf = compiled.spare
             x0, x1, x2, x3 = x
-            if not compiled.fn(compiled.address, x0, x1, x2, x3, w_f, a_n, n_hc, n_lc, buf):
+            try:
+                status = compiled.fn(compiled.address, x0, x1, x2, x3, w_f, a_n, n_hc, n_lc,
+                                     buf)
+            except ctypes.ArgumentError:    # not a float for ctypes (e.g. a numpy integer)
+                status = -1
+            if not status:
                 compiled.spare = compiled.last
                 compiled.last = buf
                 # a 2-tuple marks a compiled evaluation (see :attr:`last_cycle`)

@@ -337,3 +337,14 @@ def test_copies_and_pickles_keep_the_compiled_cycle(fresh_pair):
         reference = copy.deepcopy(p)
         assert clone.steady_state(2.2, 0.3).unknowns == reference.steady_state(2.2, 0.3).unknowns
         assert _outcome(clone, args) == _outcome(reference, args)
+
+
+@needs_cc
+def test_inputs_ctypes_cannot_take_go_to_the_python_reference(pair):
+    """numpy integers are no floats for ctypes: the Python reference evaluates them."""
+    c, p = pair
+    c.set_flight_condition(None)
+    p.set_flight_condition(None)
+    x = list(p.steady_state(2.0, 0.29).unknowns[:4])
+    args = (x, np.int64(2), 0.29, 13000, np.int64(9000))
+    assert _outcome(c, args) == _outcome(p, args)
