@@ -287,7 +287,7 @@ class CompiledCycle:
         self.spare = (ctypes.c_double * N_OUT)()
         self.fuel = fuel
         self.outputs_fn = fn.outputs
-        self.parts_out = (ctypes.c_double * 3)()
+        self.parts_out = (ctypes.c_double * 4)()
 
     def outputs(self, buf, a_n, n_hc, n_lc):
         """Fan and HPC surge margins [%] and gross thrust [N] of the evaluation in *buf*
