@@ -34,27 +34,17 @@ def main():
     """Measure and print the real-time factor and the steady-point time."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--profile", action="store_true", help="print the top functions")
+    parser.add_argument("--cycle", choices=("auto", "python", "c"), default="auto",
+                        help="cycle backend of the blocks after the backend comparison")
     parser.add_argument("--dt", type=float, default=0.01, help="internal step [s]")
     parser.add_argument("--altitude", type=float, default=9000.0, help="altitude [m]")
     parser.add_argument("--mach", type=float, default=0.7, help="flight Mach number")
     parser.add_argument("--repeat", type=int, default=2, help="runs per path (best is kept)")
-    parser.add_argument("--cycle", choices=("auto", "python", "c"), default="auto",
-                        help="cycle backend of the blocks after the backend comparison")
     args = parser.parse_args()
-    engines = {"python": load_turbofan(cycle="python"), "c": load_turbofan(cycle="auto")}
-    if engines["c"].cycle != "c":
-        print("no C compiler: the compiled cycle is not available, Python only")
-        del engines["c"]
+    engine = load_turbofan(cycle=args.cycle)
     path = standard_path("path12")
     for name in ("path12", "path12-noise"):
-        cpus = {cycle: real_time_factor(eng, name, args, cycle)
-                for cycle, eng in engines.items()}
-        if len(cpus) == 2:
-            print(f"{name}: compiled cycle {cpus['python'] / cpus['c']:.2f}x faster than Python")
-    if args.profile:
-        for cycle, eng in engines.items():
-            profile_split(eng, path, cycle)
-    engine = load_turbofan(cycle=args.cycle)
+        compare_backends(name, args)
     print(f"blocks below: cycle backend {engine.cycle!r}")
 
     sim = engine.transient(2.0, 0.29)
@@ -75,7 +65,7 @@ def main():
     per = (time.process_time() - t0) / 100
     print(f"steady state: {1e3 * per:.2f} ms CPU per point (10 x 10 grid, warm-started)")
 
-    for cycle, eng in engines.items():
+    for cycle, eng in backends().items():
         x = eng.steady_state(2.0, 0.29).unknowns[:4]
         n = 5000
         t0 = time.process_time()
@@ -85,6 +75,32 @@ def main():
               f"{1e6 * (time.process_time() - t0) / n:.1f} us CPU")
 
     flight_speed(engine, path, args)
+
+    if args.profile:
+        for cycle, eng in backends().items():
+            profile_split(eng, path, cycle)
+
+
+_BACKENDS = {}
+
+
+def backends():
+    """``{"python": engine, "c": engine}`` (only Python without a C compiler), loaded once."""
+    if not _BACKENDS:
+        _BACKENDS["python"] = load_turbofan(cycle="python")
+        compiled = load_turbofan(cycle="auto")
+        if compiled.cycle == "c":
+            _BACKENDS["c"] = compiled
+        else:
+            print("no C compiler: the compiled cycle is not available, Python only")
+    return _BACKENDS
+
+
+def compare_backends(name, args):
+    """Real-time factor of the standard path *name* with each cycle backend, and their ratio."""
+    cpus = {cycle: real_time_factor(eng, name, args, cycle) for cycle, eng in backends().items()}
+    if len(cpus) == 2:
+        print(f"{name}: compiled cycle {cpus['python'] / cpus['c']:.2f}x faster than Python")
 
 
 def profile_split(engine, path, label):
