@@ -30,6 +30,7 @@ fuel-flow limits and the paper's input rectangle apply to the corrected fuel flo
 ``W_f / (delta sqrt(theta))`` (:meth:`Turbofan.corrected_fuel_factor`).
 """
 
+import ctypes
 import math
 import pathlib
 from dataclasses import dataclass
@@ -41,7 +42,7 @@ from ..data.names import name_problem, shown
 from ..data.scaling import Normalisation, PAPER_INPUT_RANGES
 from ..data.variables import ENGINE_INPUTS, ENGINE_OUTPUTS, ENGINE_STATES, ENGINE_UNITS
 from ..errors import ConvergenceError, ModelFileError, OutOfDomainError
-from . import thermo
+from . import compiled_cycle, thermo
 from .ambient import P0_PA, SLS, T0_K, FlightCondition, similarity
 from .components import Combustor, Compressor, Duct, Inlet, Mixer, Nozzle, Shaft, Turbine
 from .components.compressor import CompressorResult
@@ -63,6 +64,12 @@ STATES = ENGINE_STATES
 MATCH_UNKNOWNS = ("Rline_fan", "Rline_HPC", "PR_HPT/des", "PR_LPT/des")
 STEADY_UNKNOWNS = MATCH_UNKNOWNS + ("n_HC/des", "n_LC/des")
 _MAX_STEP = (0.25, 0.25, 0.08, 0.08, 0.05, 0.05)
+
+#: An iterate is infeasible (:class:`~.solver.InfeasibleIterate`) when the bypass flow is not
+#: above this fraction of the fan flow, or a normalised turbine pressure ratio is not above
+#: MIN_PR_NORMALISED (the compiled cycle takes both from here).
+MIN_BYPASS_FRACTION = 1e-3
+MIN_PR_NORMALISED = 0.2
 
 #: Hard physical limits on inputs (beyond them no engine point exists or makes sense).
 INPUT_LIMITS = {"W_f": (0.3, 4.0), "A_n": (0.10, 0.60)}
@@ -307,12 +314,23 @@ class Turbofan:
         Input/output normalisation (``turbofan_scaling.json``).
     source : str
         Where *definition* came from, for messages.
+    cycle : {"auto", "python", "c"}
+        Backend of :meth:`evaluate` (:mod:`.compiled_cycle`): ``"python"`` the reference,
+        ``"c"`` the compiled transcription (bit-identical results; an error without a
+        compiler), ``"auto"`` compiled when a C compiler is available, else Python.
+
+    Attributes
+    ----------
+    cycle : str
+        The backend in use, ``"python"`` or ``"c"``.
 
     Raises
     ------
     ModelFileError
         Listing every problem of the definition (:func:`definition_problems`) or of a map
         file, or when the design cycle is infeasible.
+    CompilerError
+        With ``cycle="c"``, if the compiled evaluation cannot be built or loaded.
     """
 
     OUTPUTS = OUTPUTS
@@ -320,7 +338,8 @@ class Turbofan:
     INPUTS = INPUTS
     STATES = STATES
 
-    def __init__(self, definition, maps_dir, scaling=None, source="turbofan.json"):
+    def __init__(self, definition, maps_dir, scaling=None, source="turbofan.json",
+                 cycle="auto"):
         problems = definition_problems(definition)
         if problems:
             raise data_file_error("engine definition", source, problems)
@@ -363,6 +382,10 @@ class Turbofan:
         # the last cycle evaluation: its parts, and the CycleState made of them on demand
         self._last_parts = None
         self._last_cycle = None
+        # the compiled evaluation (:mod:`.compiled_cycle`), attached once the design is done
+        self._compiled = None
+        # (flight condition, input limits there, corrected-fuel factors) of check_inputs
+        self._input_limits = None
         #: Operating flight condition (:class:`~.ambient.FlightCondition`).
         self.flight = SLS
         #: (theta, delta) of the engine face relative to the design ambient.
@@ -378,6 +401,30 @@ class Turbofan:
         self.scaling = scaling if scaling is not None else Normalisation(PAPER_INPUT_RANGES)
         self._steady_solver = BroydenNewton(6, tol=1e-9, max_step=_MAX_STEP,
                                             names=STEADY_UNKNOWNS)
+        self._compiled = compiled_cycle.attach(self, cycle)
+        self.cycle = "python" if self._compiled is None else "c"
+
+    def __getstate__(self):
+        """Picklable state (copy, deepcopy, pickle): the compiled evaluation holds ctypes
+        pointers, so it is left out and attached again on unpickling; a compiled last
+        evaluation is kept as the equivalent Python parts."""
+        state = self.__dict__.copy()
+        if self._compiled is not None:
+            parts = self._last_parts
+            if parts is not None and len(parts) == 2:
+                cyc = self.last_cycle
+                state["_last_parts"] = tuple(getattr(cyc, f) for f in cyc.__slots__)
+                state["_last_cycle"] = cyc
+            state["_compiled"] = None
+        return state
+
+    def __setstate__(self, state):
+        """Restore :meth:`__getstate__`'s state; a compiled engine gets its compiled
+        evaluation again (the Python one if that cannot be loaded here)."""
+        self.__dict__.update(state)
+        if self.cycle == "c":
+            self._compiled = compiled_cycle.attach(self, "auto")
+            self.cycle = "python" if self._compiled is None else "c"
 
     # ------------------------------------------------------------------------------------
     # design point
@@ -452,7 +499,10 @@ class Turbofan:
     def evaluate(self, x, w_f, a_n, n_hc, n_lc, full=False):
         """Residuals of the match at unknowns *x* (4 match unknowns), inputs and speeds.
 
-        The evaluation is kept as :attr:`last_cycle` (a :class:`CycleState`).
+        The evaluation is kept as :attr:`last_cycle` (a :class:`CycleState`). With the
+        compiled backend (:attr:`cycle` ``"c"``, :mod:`.compiled_cycle`) the C computes it
+        (the same bits); a point the C refuses is evaluated by the Python reference
+        (:meth:`_evaluate_python`), which raises what the solver expects.
 
         Parameters
         ----------
@@ -471,6 +521,32 @@ class Turbofan:
             ``(residuals[4], net_power_hp_W, net_power_lp_W, info)``; *info* is ``None``
             unless *full*.
         """
+        compiled = self._compiled
+        if compiled is not None:
+            buf = compiled.spare
+            x0, x1, x2, x3 = x
+            try:
+                status = compiled.fn(compiled.address, x0, x1, x2, x3, w_f, a_n, n_hc, n_lc,
+                                     buf)
+            except ctypes.ArgumentError:    # not a float for ctypes (e.g. a numpy integer)
+                status = -1
+            if not status:
+                compiled.spare = compiled.last
+                compiled.last = buf
+                # a 2-tuple marks a compiled evaluation (see :attr:`last_cycle`)
+                self._last_parts = ((tuple(x), w_f, a_n, n_hc, n_lc), buf)
+                self._last_cycle = None
+                res = buf[0:4]
+                if not full:
+                    return _new(MatchEvaluation, (res, buf[4], buf[5], None))
+                return _new(MatchEvaluation, (res, buf[4], buf[5],
+                                              self._info(self.last_cycle, a_n, n_hc, n_lc)))
+            # the C refused the point (an infeasible iterate, a domain or IEEE error): the
+            # Python reference evaluates it and raises what the solver expects
+        return self._evaluate_python(x, w_f, a_n, n_hc, n_lc, full)
+
+    def _evaluate_python(self, x, w_f, a_n, n_hc, n_lc, full=False):
+        """The Python reference of :meth:`evaluate` (same parameters and result)."""
         rl_fan, rl_hpc, pr_hpt_n, pr_lpt_n = x
         ref = self._ref
         st2 = self.st2_ref
@@ -480,9 +556,9 @@ class Turbofan:
         hpc = self.hpc.run(st25, n_hc, rl_hpc, False)
         st3 = hpc.station
         w_bypass = st13.W - st3.W
-        if w_bypass <= 1e-3 * st13.W or st3.W <= 0.0:
+        if w_bypass <= MIN_BYPASS_FRACTION * st13.W or st3.W <= 0.0:
             raise InfeasibleIterate(f"bypass flow {w_bypass:.4g} kg/s not positive")
-        if pr_hpt_n <= 0.2 or pr_lpt_n <= 0.2:
+        if pr_hpt_n <= MIN_PR_NORMALISED or pr_lpt_n <= MIN_PR_NORMALISED:
             raise InfeasibleIterate("turbine pressure ratio out of range")
         st4 = self.burner.run(st3, w_f)
         # PR unknowns are normalised as (PR - 1)/(PR_des - 1)
@@ -515,8 +591,13 @@ class Turbofan:
     def last_cycle(self):
         """The last cycle evaluation (:class:`CycleState`), ``None`` before the first (and
         after a change of flight condition)."""
-        if self._last_cycle is None and self._last_parts is not None:
-            self._last_cycle = CycleState(*self._last_parts)
+        parts = self._last_parts
+        if self._last_cycle is None and parts is not None:
+            if len(parts) == 2:     # (key, output buffer) of a compiled evaluation
+                self._last_cycle = self._compiled.cycle_state(CycleState, parts[0],
+                                                              self.st2_ref, parts[1])
+            else:
+                self._last_cycle = CycleState(*parts)
         return self._last_cycle
 
     def last_info(self, x, w_f, a_n, n_hc, n_lc):
@@ -541,10 +622,35 @@ class Turbofan:
         x, w_f, a_n, n_hc, n_lc
             The point, as for :meth:`last_info`.
         """
+        compiled = self._compiled
+        if compiled is not None:
+            key = (tuple(x), w_f, a_n, n_hc, n_lc)
+            parts = self._last_parts
+            if parts is None or len(parts) != 2 or parts[0] != key:
+                self.evaluate(x, w_f, a_n, n_hc, n_lc)
+                parts = self._last_parts
+            if len(parts) == 2:
+                buf = parts[1]
+                got = compiled.outputs(buf, a_n, n_hc, n_lc)
+                if got is not None:
+                    return _output_dict(n_hc, n_lc, self.st2_ref.Pt, buf[16], buf[19], buf[40],
+                                        got[2], buf[6] * self._v0, got[0], got[1])
+            # the C refused the point: the Python reference below raises or returns
         cyc = self._cycle_at(x, w_f, a_n, n_hc, n_lc)
         (sm_fan, _), (sm_hpc, _), exit_ = self._margins_and_exit(cyc, a_n, n_hc, n_lc)
         return _output_dict(n_hc, n_lc, cyc.st2.Pt, cyc.st3.Pt, cyc.st4.Tt, cyc.st7.Pt,
                             exit_.F_g, cyc.st13.W * self._v0, sm_fan, sm_hpc)
+
+    def last_off_map(self):
+        """``(off-map flags of fan, HPC, HPT, LPT, mixer supercritical)`` of the last evaluation
+        (:attr:`CycleState.off_map` and the mixer's flag, without building the CycleState
+        of a compiled evaluation)."""
+        parts = self._last_parts
+        if parts is not None and len(parts) == 2:
+            b = parts[1]
+            return (b[58] != 0.0, b[59] != 0.0, b[60] != 0.0, b[61] != 0.0), b[62] != 0.0
+        cyc = self.last_cycle
+        return cyc.off_map, cyc.mixer.supercritical
 
     def _cycle_at(self, x, w_f, a_n, n_hc, n_lc):
         """The :class:`CycleState` of the point: the last evaluation if it was this point."""
@@ -732,6 +838,8 @@ class Turbofan:
         # a Jacobian of another condition would mislead the next solve
         self._steady_solver.jinv = None
         self._last_parts = self._last_cycle = None
+        if self._compiled is not None:
+            self._compiled.set_flight(self)
         return flight
 
     def pycycle_margins(self, op):
@@ -784,8 +892,12 @@ class Turbofan:
         a_n : float
             Nozzle area [m²].
         """
-        factor = {"W_f": self.corrected_fuel_factor(), "A_n": 1.0}
-        limits = input_limits_at(self.flight)
+        cached = self._input_limits
+        if cached is None or cached[0] is not self.flight:
+            # once per flight condition: the transient checks every step's inputs
+            cached = self._input_limits = (self.flight, input_limits_at(self.flight),
+                                           {"W_f": self.corrected_fuel_factor(), "A_n": 1.0})
+        _, limits, factor = cached
         for name, value in (("W_f", w_f), ("A_n", a_n)):
             try:
                 v = float(value)
@@ -978,7 +1090,7 @@ def _output_dict(n_hc, n_lc, pt2, pt3, tt4, pt7, f_g, ram_drag, sm_fan, sm_hpc):
             "F_n": f_g - ram_drag, "SM_fan": sm_fan, "SM_HPC": sm_hpc}
 
 
-def load_turbofan(models_dir=None):
+def load_turbofan(models_dir=None, cycle="auto"):
     """Load the reference turbofan from ``<models_dir>/engine/turbofan.json`` and the maps.
 
     Parameters
@@ -986,6 +1098,8 @@ def load_turbofan(models_dir=None):
     models_dir : path-like, optional
         Folder holding ``engine/`` and ``maps/`` (default
         :func:`eme_cosim.data.locations.models_dir`).
+    cycle : {"auto", "python", "c"}
+        Backend of the cycle evaluation (see :class:`Turbofan`); results are the same bits.
 
     Returns
     -------
@@ -998,7 +1112,7 @@ def load_turbofan(models_dir=None):
     scale_path = root / "engine" / "turbofan_scaling.json"
     if scale_path.is_file():
         scaling = _read_scaling(scale_path)
-    return Turbofan(definition, root / "maps", scaling, source=str(path))
+    return Turbofan(definition, root / "maps", scaling, source=str(path), cycle=cycle)
 
 
 def _read_scaling(path):
