@@ -105,12 +105,21 @@ def state_from_bytes(data):
 
 
 def substeps(step_size_s, dt_max_s):
-    """Number and size [s] of equal sub-steps of at most *dt_max_s* covering *step_size_s*.
+    """Number and size [s] of equal sub-steps of at most *dt_max_s* covering *step_size_s*:
+    the rule of the vendored ``data/stepping.py`` (one copy for the models, the NCL transient
+    and the slaves).
 
-    ``n = ceil(h / dt_max)`` (a relative tolerance of 1e-9 keeps ``h = dt_max`` one step).
+    Parameters
+    ----------
+    step_size_s : float
+        The interval [s].
+    dt_max_s : float
+        The largest internal step [s].
     """
-    n = max(1, int(math.ceil(step_size_s / dt_max_s - 1e-9)))
-    return n, step_size_s / n
+    # imported here, not at module level: the FMU builder also loads this file alone (no
+    # package around it) for step_problem
+    from .data.stepping import substeps as rule
+    return rule(step_size_s, dt_max_s)
 
 
 class InputRule:

@@ -38,6 +38,7 @@ import numpy as np
 
 from ..data.flight import FLIGHT_COLUMNS, atmosphere_problem, similarity
 from ..data.names import shown
+from ..data.stepping import substep_counts, substeps
 from ..data.table import Table
 from ..errors import InputDataError, OutOfDomainError
 from . import domain
@@ -323,7 +324,7 @@ def simulate_corrected(model, table, model_at=None, dt_max_s=None, allow_unstabl
     h_max = model.default_dt_max() if dt_max_s is None else float(dt_max_s)
     tscale = corr.time_factor(theta, delta)
     with np.errstate(over="ignore"):    # an infinite count is refused just below
-        total = float(np.sum(np.maximum(1.0, np.ceil(dt / tscale[:-1] / h_max - 1e-9))))
+        total = float(np.sum(substep_counts(dt / tscale[:-1], h_max)))
     if not total <= MAX_SUBSTEPS:
         raise InputDataError(f"simulate: {total:.3g} RK4 steps of at most {h_max:.3g} s "
                              f"(corrected time) needed; expected at most {MAX_SUBSTEPS} (use "
@@ -356,8 +357,8 @@ def simulate_corrected(model, table, model_at=None, dt_max_s=None, allow_unstabl
         alphas[k] = m.scheduling(x_n, uk)
         if k + 1 < len(time_s):
             dtc = dt[k] / tscale[k]
-            n_sub = max(1, int(math.ceil(dtc / h_max - 1e-9)))
-            x_n = m.step_floats(x_n, uk, dtc / n_sub, n_sub)
+            n_sub, h_sub = substeps(dtc, h_max)
+            x_n = m.step_floats(x_n, uk, h_sub, n_sub)
             if not all(math.isfinite(v) for v in x_n):
                 raise OutOfDomainError(f"simulate: the model diverged in the interval after "
                                        f"row {k + 1} (t={time_s[k]:.6g} s)")

@@ -34,6 +34,7 @@ import numbers
 
 import numpy as np
 
+from ..data.stepping import substep_counts
 from ..data.table import Table
 from ..errors import InputDataError, ModelFileError, OutOfDomainError
 from . import completion, domain, integrate, newton, polynomial, stability
@@ -840,7 +841,7 @@ class EMEModel:
         x0 = self.steady_state(u[0])
         h_max = self.default_dt_max() if dt_max_s is None else float(dt_max_s)
         with np.errstate(over="ignore"):    # an infinite count is refused just below
-            counts = np.maximum(1.0, np.ceil(dt / h_max - 1e-9))    # float: no int overflow
+            counts = substep_counts(dt, h_max)    # float: no int overflow
             total = float(np.sum(counts))
         if not total <= MAX_SUBSTEPS:
             k = int(np.argmax(dt))

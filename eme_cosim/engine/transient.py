@@ -26,6 +26,7 @@ Two properties make the simulator usable behind an FMI interface:
 
 import math
 
+from ..data.stepping import substep_counts, substeps
 from ..data.table import Table
 from ..errors import ConvergenceError, InputDataError, OutOfDomainError
 from .solver import BroydenNewton, InfeasibleIterate, dot, invert
@@ -445,8 +446,7 @@ class TransientSimulator:
         # held inputs (every step of a ZOH run) are checked once
         u1 = u0 if (W_f1 is W_f0 and A_n1 is A_n0) else list(self.engine.check_inputs(W_f1, A_n1))
         self.u = list(u0)       # what set_inputs(*u0) would set, without a third check
-        n_sub = max(1, int(math.ceil(dt_s / self.dt_max_s - 1e-9)))
-        h = dt_s / n_sub
+        n_sub, h = substeps(dt_s, self.dt_max_s)
         for i in range(n_sub):
             f0, f1 = i / n_sub, (i + 1) / n_sub
             ua = [a + f0 * (b - a) for a, b in zip(u0, u1)]
@@ -566,7 +566,7 @@ def simulate(engine, time_s, W_f, A_n, dt_max_s=0.01, interp="zoh", progress=Non
     sim = TransientSimulator(engine, float(wf[0]), float(an[0]), dt_max_s=dt_max_s,
                              method=method)
     with np.errstate(over="ignore"):    # an infinite count is refused just below
-        total = float(np.sum(np.maximum(1.0, np.ceil(steps / sim.dt_max_s - 1e-9))))
+        total = float(np.sum(substep_counts(steps, sim.dt_max_s)))
     if not total <= MAX_TRANSIENT_STEPS:
         k = int(np.argmax(steps))
         raise InputDataError(

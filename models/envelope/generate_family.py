@@ -35,7 +35,8 @@ HERE = pathlib.Path(__file__).resolve().parent
 INPUTS = ("models/engine/turbofan.json", "models/engine/turbofan_scaling.json",
           "models/maps/FanMap.json", "models/maps/HPCMap.json", "models/maps/HPTMap.json",
           "models/maps/LPTMap.json", "models/envelope/generate_family.py",
-          "eme_cosim/study/family.py", "eme_cosim/eme/corrected.py", "eme_cosim/data/flight.py")
+          "eme_cosim/study/family.py", "eme_cosim/eme/corrected.py", "eme_cosim/data/flight.py",
+          "eme_cosim/data/stepping.py")
 
 
 def inputs_digest(root=ROOT):
