@@ -28,17 +28,25 @@ from ..eme.family import EMEFamily
 from ..eme.identify import identify
 from ..engine.ambient import FlightCondition
 from ..engine.grid import steady_grid
+from ..engine.thermo import T_MIN_K
 from ..errors import IdentificationError
 
 #: Variables of the corrected models (as ``models/identified/ncl_wf_an.json``).
 NAMES = ("n_HC", "n_LC", "W_f", "A_n", "EPR")
 OUTPUTS = ("n_HC", "n_LC", "EPR")
 ALPHA = ("W_f", "A_n")
-#: The committed family's grid: T_s from the ISA tropopause (216.65 K, the coldest standard
-#: day) to ISA+30 K at sea level, Ma over the envelope box. Colder corners (200 K at Ma 0) are
-#: refused: path12 there drives the fan off its map (t = 90 s: W_f 0.296 kg/s, A_n 0.3144 m2).
-FAMILY_T_S_K = tuple(float(v) for v in np.linspace(T_TROPOPAUSE_K, T0_K + 30.0, 4))
+#: The committed family's grid in T_s: the envelope's coldest static temperature (200 K, the
+#: lower end of the gas data, :data:`eme_cosim.engine.thermo.T_MIN_K`: ISA-30 K at 8.95 km, the
+#: cold-day limit above), the ISA tropopause (216.65 K) and three more levels evenly up to
+#: ISA+30 K at sea level (318.15 K, the hottest). The cold cell is half as wide as the others:
+#: the engine's corrected behaviour changes fastest there. Mach levels span the envelope box.
+FAMILY_T_S_K = (T_MIN_K,) + tuple(float(v) for v in np.linspace(T_TROPOPAUSE_K, T0_K + 30.0, 4))
 FAMILY_MA = tuple(float(v) for v in np.linspace(0.0, 0.8, 4))
+#: Manifold order of the family's members. At the cold members order 4 left a steady error of
+#: 0.011-0.016 of the SLS ranges (216.65 K and 200 K at Ma 0.4; measured, docs/envelope.md);
+#: order 6 brings it to 0.004 at the same path errors; order 5 leaves 0.005-0.006 and a
+#: slightly larger path3 error.
+FAMILY_EM_ORDER = 6
 #: The standard paths the family's members are identified on. path12 alone leaves the cold
 #: members' off-design error high (path3 RMSE 0.0111 at 216.65 K, Ma 0, against 0.0043 on
 #: path12 itself); pathnew's Halton plateaus excite the coefficients away from the diagonals.
@@ -48,8 +56,12 @@ FAMILY_PATHS = ("path12", "pathnew")
 #: weighted 3 keeps its own fit (0.0053 instead of 0.0061 at 216.65 K, Ma 0, measured; 2 gave
 #: 0.0056) at the same path3 error (0.0050).
 FAMILY_PATH_WEIGHTS = (3, 1)
-
-
+#: Grid points identified on other paths: ``(T_s, Ma) -> (paths, weights)``. At 200 K, Ma 0
+#: (outside the envelope: at 200 K the envelope's lowest Mach is 0.264, but the bilinear cell
+#: needs the corner) path12's jump at t = 90 s from the top of path1 (W_f, A_n high) to the
+#: start of path2 (W_f low) drives the fan off its map; path1 and path2 as two records (same
+#: plateaus, without that jump) run there.
+FAMILY_MEMBER_PATHS = {(T_MIN_K, 0.0): (("path1", "path2", "pathnew"), (3, 3, 1))}
 def condition_for(t_s_k, mach):
     """A flight condition with static temperature *t_s_k* at Mach *mach*: the standard-day
     altitude where there is one, else sea level (hot) or 11 km (cold) with an ISA offset.
@@ -109,7 +121,8 @@ def condition_data(engine, fc, path="path12"):
     return steady, dyn
 
 
-def identify_at(engine, fc, scaling="minmax", name=None, paths=("path12",), weights=None):
+def identify_at(engine, fc, scaling="minmax", name=None, paths=("path12",), weights=None,
+                em_order=4):
     """A corrected EME model identified from the NCL at *fc* (module docstring).
 
     Parameters
@@ -124,6 +137,8 @@ def identify_at(engine, fc, scaling="minmax", name=None, paths=("path12",), weig
         :data:`FAMILY_PATHS`).
     weights : sequence of int, optional
         Least-squares weight of each path (its record repeated that often); default 1 each.
+    em_order : int
+        Manifold order (4, the paper's; the family's members :data:`FAMILY_EM_ORDER`).
 
     Returns
     -------
@@ -140,6 +155,7 @@ def identify_at(engine, fc, scaling="minmax", name=None, paths=("path12",), weig
     corr, steady_c, dyn_c = correct_records(steady, dyns, NAMES, units)
     model = identify(steady_c, dyn_c, alpha=list(ALPHA), states=["n_HC", "n_LC"],
                      inputs=["W_f", "A_n"], outputs=["EPR"], scaling=scaling, units=units,
+                     em_order=em_order,
                      name=name or f"ncl_wf_an_corrected_H{fc.H:.0f}_Ma{fc.Ma:.3f}",
                      provenance={"flight_condition": fc.as_dict(),
                                  "data": f"ncl steady (10 x 10) and {', '.join(paths)} scaled "
@@ -156,8 +172,23 @@ def sls_scaling(engine):
     return Normalisation.from_data(steady, list(NAMES))
 
 
+def member_paths(t_s, mach):
+    """``(paths, weights)`` a family member at grid point (*t_s*, *mach*) is identified on:
+    :data:`FAMILY_PATHS` and their weights, or the point's entry of
+    :data:`FAMILY_MEMBER_PATHS`.
+
+    Parameters
+    ----------
+    t_s : float
+        Static temperature [K] of the grid point.
+    mach : float
+        Its Mach number.
+    """
+    return FAMILY_MEMBER_PATHS.get((float(t_s), float(mach)), (FAMILY_PATHS, FAMILY_PATH_WEIGHTS))
+
+
 def build_family(engine, t_levels=FAMILY_T_S_K, ma_levels=FAMILY_MA, progress=None,
-                 paths=FAMILY_PATHS, weights=FAMILY_PATH_WEIGHTS):
+                 paths=None, weights=None, em_order=FAMILY_EM_ORDER):
     """The envelope family identified on the (T_s, Ma) grid.
 
     Parameters
@@ -167,10 +198,12 @@ def build_family(engine, t_levels=FAMILY_T_S_K, ma_levels=FAMILY_MA, progress=No
         Grid (T_s [K], Ma).
     progress : callable, optional
         Called with a text after each member.
-    paths : sequence of str
-        Standard paths each member is identified on.
-    weights : sequence of int
-        Their least-squares weights (:func:`identify_at`).
+    paths : sequence of str, optional
+        Standard paths each member is identified on (default :func:`member_paths`).
+    weights : sequence of int, optional
+        Their least-squares weights (:func:`identify_at`; with *paths*).
+    em_order : int
+        Manifold order of every member.
 
     Returns
     -------
@@ -181,7 +214,9 @@ def build_family(engine, t_levels=FAMILY_T_S_K, ma_levels=FAMILY_MA, progress=No
     for t_s in t_levels:
         for ma in ma_levels:
             fc = condition_for(t_s, ma)
-            members.append(identify_at(engine, fc, scaling=scaling, paths=paths, weights=weights,
+            p, w = member_paths(t_s, ma) if paths is None else (paths, weights)
+            members.append(identify_at(engine, fc, scaling=scaling, paths=p, weights=w,
+                                       em_order=em_order,
                                        name=f"member T_s={t_s:.2f} K Ma={ma:.3f}"))
             if progress is not None:
                 progress(f"member T_s={t_s:.2f} K, Ma={ma:.3f} ({fc!r})")
@@ -195,7 +230,29 @@ def _corrected_outputs(table, correction, names=OUTPUTS):
             for n in names}
 
 
-def steady_errors(engine, fc, model_at, wf_levels=10, an_levels=10):
+def ncl_steady(engine, fc, wf_levels=10, an_levels=10):
+    """The NCL's steady grid at *fc* over the scaled input rectangle, with flight columns
+    (what :func:`steady_errors` compares with; computed once, it serves several models).
+
+    Parameters
+    ----------
+    engine : Turbofan
+        Left at SLS afterwards.
+    fc : FlightCondition
+    wf_levels, an_levels : int
+        Input levels.
+
+    Returns
+    -------
+    Table
+    """
+    try:
+        return _with_flight(steady_grid(engine, wf_levels, an_levels, flight=fc), fc)
+    finally:
+        engine.set_flight_condition(None)
+
+
+def steady_errors(engine, fc, model_at, wf_levels=10, an_levels=10, steady=None):
     """Steady manifold error of a corrected model at *fc* over the scaled input rectangle.
 
     Parameters
@@ -207,6 +264,8 @@ def steady_errors(engine, fc, model_at, wf_levels=10, an_levels=10):
         ``lambda *c: model`` for one model).
     wf_levels, an_levels : int
         Input levels.
+    steady : Table, optional
+        The NCL's steady grid at *fc* (:func:`ncl_steady`); computed when not given.
 
     Returns
     -------
@@ -214,8 +273,8 @@ def steady_errors(engine, fc, model_at, wf_levels=10, an_levels=10):
         ``output -> max |error|`` normalised by the SLS range, and ``"max"``, ``"rms"``.
     """
     model = model_at(fc.H, fc.Ma, fc.dT_ISA)
-    steady = _with_flight(steady_grid(engine, wf_levels, an_levels, flight=fc), fc)
-    engine.set_flight_condition(None)
+    if steady is None:
+        steady = ncl_steady(engine, fc, wf_levels, an_levels)
     corr = model.correction
     theta, delta = flight_ratios(steady)
     ncl = _corrected_outputs(steady, corr)
@@ -235,7 +294,30 @@ def steady_errors(engine, fc, model_at, wf_levels=10, an_levels=10):
     return out
 
 
-def path_errors(engine, fc, simulate, path="path12"):
+def ncl_path(engine, fc, path="path12"):
+    """The NCL's response to the standard *path* scaled to *fc*, with flight columns.
+
+    Parameters
+    ----------
+    engine : Turbofan
+        Left at SLS afterwards.
+    fc : FlightCondition
+    path : str
+        Standard path name.
+
+    Returns
+    -------
+    Table
+    """
+    try:
+        engine.set_flight_condition(fc)
+        inp = standard_path(path, input_ranges=engine.input_ranges(PAPER_INPUT_RANGES))
+        return _with_flight(engine.simulate(inp["time"], inp["W_f"], inp["A_n"]), fc)
+    finally:
+        engine.set_flight_condition(None)
+
+
+def path_errors(engine, fc, simulate, path="path12", ncl=None):
     """RMSE of a corrected model's response on *path* scaled to *fc*, against the NCL.
 
     Parameters
@@ -246,13 +328,16 @@ def path_errors(engine, fc, simulate, path="path12"):
         ``simulate(table)`` -> output table (``model.simulate`` or ``family.simulate``).
     path : str
         Standard path name.
+    ncl : Table, optional
+        The NCL's response (:func:`ncl_path`); computed when not given.
 
     Returns
     -------
     dict
         ``output -> RMSE`` normalised by the SLS range (corrected units), and ``"max"``.
     """
-    _, ncl = condition_data(engine, fc, path)
+    if ncl is None:
+        ncl = ncl_path(engine, fc, path)
     eme = simulate(Table((c, ncl[c]) for c in ("time", "W_f", "A_n") + FLIGHT_COLUMNS))
     return rmse_normalised(engine, ncl, eme, ncl)
 

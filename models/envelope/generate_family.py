@@ -1,4 +1,4 @@
-"""Generate the envelope models (run from the repository root; ~2 min CPU).
+"""Generate the envelope models (run from the repository root; ~3 min CPU).
 
 ``python models/envelope/generate_family.py`` writes, beside this script:
 
@@ -6,12 +6,14 @@
   (steady 10 x 10 grid, path12), identified in corrected variables, alpha = W_f, A_n (what
   ``eme-cosim ncl steady``, ``ncl simulate`` and ``identify --corrected --alpha W_f,A_n`` give);
 - ``ncl_wf_an_family.json``: the envelope family (:mod:`eme_cosim.eme.family`): the same
-  identification at every point of the grid T_s = 216.65, 250.48, 284.32, 318.15 K x
+  identification, with manifold order 6 (:data:`eme_cosim.study.family.FAMILY_EM_ORDER`), at
+  every point of the grid T_s = 200, 216.65, 250.48, 284.32, 318.15 K x
   Ma = 0, 0.267, 0.533, 0.8 (:data:`eme_cosim.study.family.FAMILY_T_S_K`, ``FAMILY_MA``),
-  with the corrected SLS data's normalisation shared by all 16 members, each identified on the
+  with the corrected SLS data's normalisation shared by all 20 members, each identified on the
   steady grid and the standard paths path12 (weight 3) and pathnew
-  (:data:`eme_cosim.study.family.FAMILY_PATHS`, ``FAMILY_PATH_WEIGHTS``;
-  path3 is left for validation).
+  (:data:`eme_cosim.study.family.FAMILY_PATHS`, ``FAMILY_PATH_WEIGHTS``; the 200 K, Ma 0
+  corner on path1 and path2 instead of path12, ``FAMILY_MEMBER_PATHS``; path3 is left for
+  validation).
 
 Provenance (in both files): the generator, and the SHA-256 of every input that defines the
 result (:data:`INPUTS`: the engine definition and maps, this script, the study and correction
@@ -61,9 +63,12 @@ def main():
     sls.provenance.update(provenance())
     sls.save(HERE / "ncl_wf_an_corrected.json")
     family = F.build_family(engine, progress=print)
-    family.provenance = provenance() | {"grid": "T_s x Ma, bilinear", "members": 16,
-                                         "paths": list(F.FAMILY_PATHS),
-                                         "path_weights": list(F.FAMILY_PATH_WEIGHTS)}
+    family.provenance = provenance() | {
+        "grid": "T_s x Ma, bilinear", "members": len(family.members),
+        "em_order": F.FAMILY_EM_ORDER, "paths": list(F.FAMILY_PATHS),
+        "path_weights": list(F.FAMILY_PATH_WEIGHTS),
+        "member_paths": [{"T_s": t, "Ma": m, "paths": list(p), "path_weights": list(w)}
+                         for (t, m), (p, w) in F.FAMILY_MEMBER_PATHS.items()]}
     family.save(HERE / "ncl_wf_an_family.json")
 
 

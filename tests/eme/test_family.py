@@ -21,6 +21,9 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 FAMILY = ROOT / "models" / "envelope" / "ncl_wf_an_family.json"
 CORRECTED = ROOT / "models" / "envelope" / "ncl_wf_an_corrected.json"
 GRID = {"T_s": [220.0, 260.0, 300.0], "Ma": [0.0, 0.8]}
+#: ISA offset of the coldest day above 11 km (static temperature 200 K, the gas data's limit;
+#: -16.65 K up to rounding, computed so that it is not 1 ulp below)
+COLDEST_DT = 200.0 - isa(12000.0)[0]
 
 
 def _member(scale):
@@ -138,8 +141,45 @@ def test_committed_envelope_models_are_not_stale():
     assert family.provenance["inputs_sha256"] == digest, \
         "run python models/envelope/generate_family.py"
     assert load_model_or_family(CORRECTED).provenance["inputs_sha256"] == digest
-    assert len(family.members) == 16
+    from eme_cosim.study import family as F
+    assert family.t_levels.tolist() == list(F.FAMILY_T_S_K)
+    assert family.ma_levels.tolist() == list(F.FAMILY_MA)
+    assert len(family.members) == len(F.FAMILY_T_S_K) * len(F.FAMILY_MA) == 20
+    assert {m.em_order for m in family.members} == {F.FAMILY_EM_ORDER}
+    assert family.provenance["em_order"] == F.FAMILY_EM_ORDER
     family.check_usable()
+
+
+@pytest.mark.parametrize("h, ma, dt", [
+    (12000.0, 0.4, COLDEST_DT),     # the coldest day at the ceiling: T_s 200 K
+    (12000.0, 0.8, COLDEST_DT),
+    ((288.15 - 30.0 - 200.0) / 0.0065, 0.8, -30.0),       # ISA-30 K reaches 200 K at 8.95 km
+    ((288.15 - 30.0 - 200.0) / 0.0065, 0.265, -30.0),     # there at the ceiling line
+    (4400.0, 0.07, -30.0),      # ISA-30 K below the former grid (216.65 K)
+    (0.0, 0.6, 30.0),           # the hottest: T_s 318.15 K at the floor line
+    (0.0, 0.0, 30.0),
+    (12000.0, 0.4, 0.0),
+    (12000.0, 0.4, 30.0),
+])
+def test_committed_family_covers_the_envelope(h, ma, dt):
+    """Every corner of the envelope (the cold-day limit at 200 K static, ISA+30 K at sea
+    level) is a condition of the committed family, so the family FMU refuses none of the
+    declared envelope."""
+    from eme_cosim.engine.ambient import FlightCondition
+    fc = FlightCondition(h, ma, dt)             # inside the envelope
+    family = EMEFamily.load(FAMILY)
+    assert family.condition_problem(fc.H, fc.Ma, fc.dT_ISA) is None
+    family.model_at(fc.H, fc.Ma, fc.dT_ISA)
+
+
+def test_committed_family_grid_reaches_the_envelope_limits():
+    from eme_cosim.engine.thermo import T_MIN_K
+    family = EMEFamily.load(FAMILY)
+    assert family.t_s_range() == (T_MIN_K, 288.15 + 30.0)
+    assert family.ma_range() == (0.0, 0.8)
+    problem = family.condition_problem(12000.0, 0.5, -17.0)       # 199.65 K
+    assert problem is not None and "static temperature of 199.65 K; expected 200..318.15 K" \
+        in problem
 
 
 def test_committed_family_is_identified_on_its_paths_and_not_on_path3():
@@ -150,28 +190,44 @@ def test_committed_family_is_identified_on_its_paths_and_not_on_path3():
     family = EMEFamily.load(FAMILY)
     assert family.provenance["paths"] == list(F.FAMILY_PATHS)
     assert family.provenance["path_weights"] == list(F.FAMILY_PATH_WEIGHTS)
-    expect = f"ncl steady (10 x 10) and {', '.join(F.FAMILY_PATHS)} scaled"
-    for m in family.members:
+    special = 0
+    for k, m in enumerate(family.members):
+        t_s = family.t_levels[k // len(family.ma_levels)]
+        ma = family.ma_levels[k % len(family.ma_levels)]
+        paths, weights = F.member_paths(t_s, ma)
+        special += paths != F.FAMILY_PATHS
+        assert "path3" not in paths
+        expect = f"ncl steady (10 x 10) and {', '.join(paths)} scaled"
         assert m.provenance["data"].startswith(expect), m.name
-        assert m.provenance["path_weights"] == dict(zip(F.FAMILY_PATHS, F.FAMILY_PATH_WEIGHTS))
+        assert m.provenance["path_weights"] == dict(zip(paths, weights))
+    # the one corner that cannot run path12 (outside the envelope)
+    assert special == 1 == len(F.FAMILY_MEMBER_PATHS)
+    assert F.member_paths(200.0, 0.0)[0] == ("path1", "path2", "pathnew")
+    assert family.provenance["member_paths"] == [
+        {"T_s": 200.0, "Ma": 0.0, "paths": ["path1", "path2", "pathnew"],
+         "path_weights": [3, 3, 1]}]
 
 
 @pytest.mark.slow
 def test_one_committed_member_is_reproduced():
-    """Re-identify the member at T_s = 284.32 K, Ma = 0.533 and compare with the file.
+    """Re-identify the member at T_s = 200 K, Ma = 0 (the cold corner, on its own paths,
+    :data:`FAMILY_MEMBER_PATHS`) and compare with the file.
 
-    Not bit for bit: the generator's engine had solved the other conditions first, and the
-    NCL's steady and transient solves depend on their warm start within the solver tolerance
-    (1e-9 normalised residual); measured 8.1e-9 relative on the dynamic coefficients. A
-    changed identification or engine moves them by orders of magnitude more."""
+    Not bit for bit: the generator's engine had solved the SLS model first, and the NCL's
+    steady and transient solves depend on their warm start within the solver tolerance
+    (1e-9 normalised residual); measured 8.1e-9 relative on the dynamic coefficients of a
+    4 x 4 family member. A changed identification or engine moves them by orders of
+    magnitude more."""
     from eme_cosim.engine import load_turbofan
     from eme_cosim.study import family as F
     family = EMEFamily.load(FAMILY)
     engine = load_turbofan()
-    i, j = 2, 2
-    fc = F.condition_for(family.t_levels[i], family.ma_levels[j])
-    member = F.identify_at(engine, fc, scaling=family.template.scaling, paths=F.FAMILY_PATHS,
-                           weights=F.FAMILY_PATH_WEIGHTS)
+    i, j = 0, 0
+    t_s, ma = family.t_levels[i], family.ma_levels[j]
+    paths, weights = F.member_paths(t_s, ma)
+    member = F.identify_at(engine, F.condition_for(t_s, ma), scaling=family.template.scaling,
+                           paths=paths, weights=weights, em_order=F.FAMILY_EM_ORDER)
     ref = family.members[i * len(family.ma_levels) + j]
+    assert member.em_order == ref.em_order == F.FAMILY_EM_ORDER
     assert np.max(np.abs(member._Kg - ref._Kg)) < 1e-7 * np.max(np.abs(ref._Kg))
     assert np.max(np.abs(member._P - ref._P)) < 1e-7 * np.max(np.abs(ref._P))
