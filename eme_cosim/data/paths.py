@@ -13,6 +13,9 @@ meant to be held between rows (zero-order hold); a step happens exactly at a pla
   (bases 2 and 3) over the input square, preceded by the (0, 0) corner. It moves the two inputs
   independently, up and down, with step sizes of every magnitude, so that every affine
   coefficient of Eq. 13/16 is excited away from the two diagonals.
+- ``pathnew2``: 0-180 s, pathnew continued: the (0, 0) corner, then seventeen 10-s plateaus
+  at the next Halton points (indices 18-34, bases 2 and 3), finer and interleaved with
+  pathnew's (the envelope family's members are identified on it too).
 - ``path3``: 0-100 s, off-design validation: plateaus and linear ramps through interior points
   that lie on neither diagonal nor on the Halton set, including single-input moves.
 - ``path12-noise``: path12 plus seeded Gaussian noise (standard deviation ``noise`` in
@@ -49,7 +52,9 @@ PATH3_SEGMENTS = (
 #: Columns of a path besides ``time``.
 INPUT_NAMES = ENGINE_INPUTS
 
-PATH_NAMES = ("path1", "path2", "path12", "pathnew", "path3", "path12-noise")
+PATH_NAMES = ("path1", "path2", "path12", "pathnew", "pathnew2", "path3", "path12-noise")
+#: Halton indices of pathnew's and pathnew2's plateaus (after the (0, 0) corner).
+HALTON_INDICES = {"pathnew": range(1, 18), "pathnew2": range(18, 35)}
 
 
 def halton(index, base):
@@ -136,9 +141,9 @@ def normalised_path(name, dt_s=0.01, seed=0, noise=0.01):
             rng = np.random.default_rng(seed)
             wf = wf + rng.normal(0.0, noise, wf.size)
             an = an + rng.normal(0.0, noise, an.size)
-    elif name == "pathnew":
-        wf_levels = [0.0] + [halton(i, 2) for i in range(1, 18)]
-        an_levels = [0.0] + [halton(i, 3) for i in range(1, 18)]
+    elif name in HALTON_INDICES:
+        wf_levels = [0.0] + [halton(i, 2) for i in HALTON_INDICES[name]]
+        an_levels = [0.0] + [halton(i, 3) for i in HALTON_INDICES[name]]
         wf, an = _staircase(wf_levels, an_levels, dt_s)
     elif name == "path3":
         wf, an = _segments(PATH3_SEGMENTS, dt_s)

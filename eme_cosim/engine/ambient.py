@@ -21,7 +21,7 @@ AGTF30-like box, H 0-12 km, Ma 0-0.8, dT_ISA -30..+30 K, cut by two lines:
 - floor line (maximum Mach): ``Ma <= 0.6 + 0.2 H / 6 km`` below 6 km (the dynamic-pressure
   limit near the ground: Ma 0.6 at sea level, 0.8 from 6 km);
 - cold-day limit: the static temperature must stay at or above 200 K, the lower end of the
-  gas property data (:data:`.thermo.T_MIN_K`): ISA-30 K is reachable up to 8.7 km, above it
+  gas property data (:data:`.thermo.T_MIN_K`): ISA-30 K is reachable up to 8.95 km, above it
   the coldest day is ``dT_ISA = 200 K - T_ISA(H)`` (-16.65 K from 11 km).
 
 :func:`check_flight_condition` is the one rule for a valid condition (finite, inside the

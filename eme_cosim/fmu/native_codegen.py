@@ -21,6 +21,7 @@ import re
 import textwrap
 
 from ..data.names import shown
+from ..data.stepping import SUBSTEP_SLACK
 from ..errors import FMUBuildError
 from ..eme import domain as eme_domain
 from ..eme import newton
@@ -568,6 +569,7 @@ def generate_model_source(model, interface, guid, template_path=None):
         "HEADER_COMMENT": _header_comment(ctx),
         "SIZES": _sizes(ctx),
         "DOMAIN_MARGIN": c_double(eme_domain.DOMAIN_MARGIN),
+        "SUBSTEP_SLACK": c_double(SUBSTEP_SLACK),
         "STEADY_TOL": c_double(newton.STEADY_TOL),
         "STEADY_ACCEPT": c_double(newton.STEADY_ACCEPT),
         "STEADY_MAX_ITER": str(int(newton.STEADY_MAX_ITER)),

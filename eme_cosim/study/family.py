@@ -2,7 +2,7 @@
 family, and their errors against the NCL engine.
 
 - :func:`identify_at`: the NCL's steady grid and standard paths (``path12``; the family's
-  members also ``pathnew``, :data:`FAMILY_PATHS`), all scaled to
+  members also ``pathnew`` and ``pathnew2``, :data:`FAMILY_PATHS`), all scaled to
   the flight condition (corrected fuel flow), identified in corrected variables
   (:func:`eme_cosim.eme.corrected.correct_records`), W_f, A_n scheduling as
   ``models/identified/ncl_wf_an.json``;
@@ -49,19 +49,21 @@ FAMILY_MA = tuple(float(v) for v in np.linspace(0.0, 0.8, 4))
 FAMILY_EM_ORDER = 6
 #: The standard paths the family's members are identified on. path12 alone leaves the cold
 #: members' off-design error high (path3 RMSE 0.0111 at 216.65 K, Ma 0, against 0.0043 on
-#: path12 itself); pathnew's Halton plateaus excite the coefficients away from the diagonals.
-#: path3 stays out: it is the family's validation path.
-FAMILY_PATHS = ("path12", "pathnew")
+#: path12 itself); pathnew's Halton plateaus excite the coefficients away from the diagonals;
+#: pathnew2 (the next 17 Halton points) brings the cold members' path3 error down once more
+#: (0.0053 -> 0.0048 at 200 K, Ma 0.267; 0.0047 -> 0.0044 at 216.65 K, Ma 0.267; measured,
+#: docs/envelope.md). path3 stays out: it is the family's validation path.
+FAMILY_PATHS = ("path12", "pathnew", "pathnew2")
 #: Least-squares weight of each path's record (an integer: the record is repeated). path12
 #: weighted 3 keeps its own fit (0.0053 instead of 0.0061 at 216.65 K, Ma 0, measured; 2 gave
-#: 0.0056) at the same path3 error (0.0050).
-FAMILY_PATH_WEIGHTS = (3, 1)
+#: 0.0056) at the same path3 error (0.0050); 5 or pathnew weighted 2 gave no better path3.
+FAMILY_PATH_WEIGHTS = (3, 1, 1)
 #: Grid points identified on other paths: ``(T_s, Ma) -> (paths, weights)``. At 200 K, Ma 0
 #: (outside the envelope: at 200 K the envelope's lowest Mach is 0.264, but the bilinear cell
 #: needs the corner) path12's jump at t = 90 s from the top of path1 (W_f, A_n high) to the
-#: start of path2 (W_f low) drives the fan off its map; path1 and path2 as two records (same
-#: plateaus, without that jump) run there.
-FAMILY_MEMBER_PATHS = {(T_MIN_K, 0.0): (("path1", "path2", "pathnew"), (3, 3, 1))}
+#: start of path2 (W_f low) drives the fan off its map; path1 and path2 as two records (the
+#: same plateaus, without that jump) run there.
+FAMILY_MEMBER_PATHS = {(T_MIN_K, 0.0): (("path1", "path2", "pathnew", "pathnew2"), (3, 3, 1, 1))}
 def condition_for(t_s_k, mach):
     """A flight condition with static temperature *t_s_k* at Mach *mach*: the standard-day
     altitude where there is one, else sea level (hot) or 11 km (cold) with an ISA offset.

@@ -1,4 +1,4 @@
-"""Generate the envelope models (run from the repository root; ~3 min CPU).
+"""Generate the envelope models (run from the repository root; ~4 min CPU).
 
 ``python models/envelope/generate_family.py`` writes, beside this script:
 
@@ -10,7 +10,7 @@
   every point of the grid T_s = 200, 216.65, 250.48, 284.32, 318.15 K x
   Ma = 0, 0.267, 0.533, 0.8 (:data:`eme_cosim.study.family.FAMILY_T_S_K`, ``FAMILY_MA``),
   with the corrected SLS data's normalisation shared by all 20 members, each identified on the
-  steady grid and the standard paths path12 (weight 3) and pathnew
+  steady grid and the standard paths path12 (weight 3), pathnew and pathnew2
   (:data:`eme_cosim.study.family.FAMILY_PATHS`, ``FAMILY_PATH_WEIGHTS``; the 200 K, Ma 0
   corner on path1 and path2 instead of path12, ``FAMILY_MEMBER_PATHS``; path3 is left for
   validation).
@@ -38,7 +38,7 @@ INPUTS = ("models/engine/turbofan.json", "models/engine/turbofan_scaling.json",
           "models/maps/FanMap.json", "models/maps/HPCMap.json", "models/maps/HPTMap.json",
           "models/maps/LPTMap.json", "models/envelope/generate_family.py",
           "eme_cosim/study/family.py", "eme_cosim/eme/corrected.py", "eme_cosim/data/flight.py",
-          "eme_cosim/data/stepping.py")
+          "eme_cosim/data/stepping.py", "eme_cosim/data/paths.py")
 
 
 def inputs_digest(root=ROOT):

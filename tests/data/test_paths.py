@@ -10,7 +10,7 @@ from eme_cosim.errors import InputDataError
 
 
 @pytest.mark.parametrize("name,duration", [("path1", 90), ("path2", 90), ("path12", 180),
-                                           ("pathnew", 180), ("path3", 100),
+                                           ("pathnew", 180), ("pathnew2", 180), ("path3", 100),
                                            ("path12-noise", 180)])
 def test_duration_and_sampling(name, duration):
     t, wf, an = normalised_path(name)
@@ -63,11 +63,24 @@ def test_halton_first_terms():
 
 
 def test_pathnew_and_path3_stay_in_the_rectangle_and_differ_from_diagonals():
-    for name in ("pathnew", "path3"):
+    for name in ("pathnew", "pathnew2", "path3"):
         _, wf, an = normalised_path(name)
         assert wf.min() >= 0 and wf.max() <= 1 and an.min() >= 0 and an.max() <= 1
         off_diag = np.minimum(np.abs(wf - an), np.abs(wf + an - 1))
         assert off_diag.max() > 0.2
+
+
+def test_pathnew2_continues_pathnew_and_shares_no_point_with_path3():
+    t, wf, an = normalised_path("pathnew2")
+    ends = plateau_end_indices(t, wf, an)
+    points = {(round(float(wf[k]), 12), round(float(an[k]), 12)) for k in ends}
+    assert len(ends) == 18 and (0.0, 0.0) in points
+    assert (round(halton(18, 2), 12), round(halton(18, 3), 12)) in points
+    _, wf1, an1 = normalised_path("pathnew")
+    first = set(zip(np.round(wf1, 12), np.round(an1, 12)))
+    assert points & first == {(0.0, 0.0)}       # new plateaus, the start corner only shared
+    _, wf3, an3 = normalised_path("path3")      # path3 stays a validation path
+    assert not points & set(zip(np.round(wf3, 12), np.round(an3, 12)))
 
 
 @pytest.mark.parametrize("kwargs", [dict(name="nope"), dict(name="path1", dt_s=0.03),
@@ -78,7 +91,8 @@ def test_bad_arguments_raise(kwargs):
 
 
 def test_all_names_listed():
-    assert set(PATH_NAMES) == {"path1", "path2", "path12", "pathnew", "path3", "path12-noise"}
+    assert set(PATH_NAMES) == {"path1", "path2", "path12", "pathnew", "pathnew2", "path3",
+                               "path12-noise"}
 
 
 def test_read_input_path_reads_what_paths_writes_and_refuses_other_encodings(tmp_path):

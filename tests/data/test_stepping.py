@@ -51,10 +51,20 @@ def test_huge_counts_stay_float():
 def test_no_other_copy_of_the_rule():
     # every integrating module takes the rule from data/stepping.py (docs/CONTRACTS.md,
     # "One source of truth"); a second "ceil(... - 1e-9)" would drift from it
-    pattern = re.compile(r"ceil\([^\n]*-\s*1e-9")
+    # (Python and C: the native template takes SUBSTEP_SLACK from native_codegen)
+    pattern = re.compile(r"ceil\w*\([^\n]*-\s*1e-0?9")
     hits = []
     for folder in ("eme_cosim", "fmu_src"):
-        for path in sorted((ROOT / folder).rglob("*.py")):
-            if path.name != "stepping.py" and pattern.search(path.read_text()):
+        for path in sorted((ROOT / folder).rglob("*")):
+            if (path.suffix in (".py", ".c", ".h", ".in") and path.name != "stepping.py"
+                    and pattern.search(path.read_text())):
                 hits.append(str(path.relative_to(ROOT)))
     assert hits == []
+    assert pattern.search("n_sub = ceiling_int(ratio - 1e-9);")      # the check can fail
+
+
+def test_native_template_takes_the_slack_from_here():
+    from eme_cosim.fmu import native_codegen
+    text = (native_codegen.NATIVE_SOURCE_DIR / native_codegen.TEMPLATE_NAME).read_text()
+    assert "#define SUBSTEP_SLACK {{SUBSTEP_SLACK}}" in text
+    assert "ceiling_int(ratio - SUBSTEP_SLACK)" in text

@@ -202,10 +202,10 @@ def test_committed_family_is_identified_on_its_paths_and_not_on_path3():
         assert m.provenance["path_weights"] == dict(zip(paths, weights))
     # the one corner that cannot run path12 (outside the envelope)
     assert special == 1 == len(F.FAMILY_MEMBER_PATHS)
-    assert F.member_paths(200.0, 0.0)[0] == ("path1", "path2", "pathnew")
+    assert F.member_paths(200.0, 0.0)[0] == ("path1", "path2", "pathnew", "pathnew2")
     assert family.provenance["member_paths"] == [
-        {"T_s": 200.0, "Ma": 0.0, "paths": ["path1", "path2", "pathnew"],
-         "path_weights": [3, 3, 1]}]
+        {"T_s": 200.0, "Ma": 0.0, "paths": ["path1", "path2", "pathnew", "pathnew2"],
+         "path_weights": [3, 3, 1, 1]}]
 
 
 @pytest.mark.slow
