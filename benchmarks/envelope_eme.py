@@ -133,7 +133,8 @@ def main():
         for k, path in enumerate(args.family or [d / "ncl_wf_an_family.json"]):
             fam = EMEFamily.load(path)
             label = "family" if not args.family or len(args.family) == 1 else f"family{k + 1}"
-            print(f"{label}: {path} (T_s {list(fam.t_levels)}, Ma {list(fam.ma_levels)}, "
+            print(f"{label}: {path} (T_s {fam.t_levels.round(2).tolist()}, "
+                  f"Ma {fam.ma_levels.round(3).tolist()}, "
                   f"order {fam.template.em_order}, dynamic degree {fam.template.dynamic_degree})")
             models[label] = (fam.model_at, fam.simulate)
     sets = args.set.split(",")

@@ -48,7 +48,7 @@ from .model_file import file_error, model_from_dict, model_to_dict, read_json_do
 FORMAT = "eme-cosim-family"
 FORMAT_VERSION = 1
 COORDINATES = ("T_s", "Ma")
-#: Largest family file read [bytes] (a 4 x 4 family of paper-size models is ~250 kB).
+#: Largest family file read [bytes] (the committed 5 x 4 family of order-6 members is ~0.5 MB).
 MAX_FILE_BYTES = 64 * 2 ** 20
 #: Most grid points per coordinate.
 MAX_LEVELS = 32

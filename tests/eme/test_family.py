@@ -230,4 +230,13 @@ def test_one_committed_member_is_reproduced():
     ref = family.members[i * len(family.ma_levels) + j]
     assert member.em_order == ref.em_order == F.FAMILY_EM_ORDER
     assert np.max(np.abs(member._Kg - ref._Kg)) < 1e-7 * np.max(np.abs(ref._Kg))
-    assert np.max(np.abs(member._P - ref._P)) < 1e-7 * np.max(np.abs(ref._P))
+    # the order-6 manifold's coefficients are ill-conditioned (a 1e-9 change of the steady
+    # data moves them by ~1e-6 relative), so its VALUES are compared: the steady outputs over
+    # the input square, normalised (measured 9e-9; another manifold order or steady data
+    # moves them by 1e-3: order 5 vs 6 at the cold members)
+    grid = [np.array([a, b]) for a in np.linspace(0.0, 1.0, 11)
+            for b in np.linspace(0.0, 1.0, 11)]
+    diff = max(float(np.max(np.abs(np.asarray(member.output(member.steady_state(u), u))
+                                   - np.asarray(ref.output(ref.steady_state(u), u)))))
+               for u in grid)
+    assert diff < 1e-7
