@@ -12,6 +12,22 @@ def _names(text):
     return [n.strip() for n in text.split(",") if n.strip()]
 
 
+def _gradient_weight(text):
+    """``--gradient-weight``: ``auto`` or a finite number >= 0."""
+    import argparse
+    import math
+
+    if text == "auto":
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"{text!r}; expected 'auto' or a number >= 0")
+    return value
+
+
 def add_allow_unstable(parser):
     """The ``--allow-unstable`` option of the commands that use a model (EMEModel.check_usable)."""
     parser.add_argument("--allow-unstable", action="store_true",
@@ -58,6 +74,16 @@ def register(subparsers):
                    "records of small steps around base equilibria (e.g. `eme-cosim paths "
                    "local-steps`), one intercept per base point, G(alpha), H(alpha) fitted "
                    "jointly")
+    p.add_argument("--gradient-steps", action="append", default=[],
+                   help="CSV of small steps around base equilibria (e.g. `eme-cosim paths "
+                   "local-steps --segment ...` simulated) whose local DC gains the manifold "
+                   "fits as gradients beside the steady values (a Hermite fit; repeat for "
+                   "several records; not used for the dynamics)")
+    p.add_argument("--gradient-weight", type=_gradient_weight, default="auto",
+                   help="with --gradient-steps: 'auto' (default) chooses the manifold order "
+                   "4..8 (instead of --em-order) and the weight by held-out value and "
+                   "gradient errors; a number >= 0 is the weight (a length in normalised "
+                   "alpha: a slope error e costs as much as a value error W e) at --em-order")
     bounded(p, "--dynamic-degree", int, *DYNAMIC_DEGREE, 1,
             "total degree in alpha of every G and H entry (default 1, the paper's affine "
             "Eq. 13/16); higher-degree terms are named k_<entry>_x<exponents>")
@@ -163,7 +189,8 @@ def run_identify(args):
         raise InputDataError(f"--derivative-degree is {degree}; expected at most "
                              f"--derivative-window - 2 = {window - 2}")
     check_outputs([("--out", args.out)], [("--steady", args.steady)]
-                  + [("--dynamic", d) for d in args.dynamic])
+                  + [("--dynamic", d) for d in args.dynamic]
+                  + [("--gradient-steps", d) for d in args.gradient_steps])
     names = list(dict.fromkeys(args.states + args.inputs + args.outputs))
     steady = read_table(args.steady, required=names)
     dynamic = [read_table(d, required=["time"] + names, time_column="time")
@@ -179,6 +206,12 @@ def run_identify(args):
                   "dynamic_degree": args.dynamic_degree, "method": args.method})
     provenance["settings"]["derivatives"] = {"method": "Savitzky-Golay within plateaus",
                                              "window": window, "degree": degree}
+    gradient_steps = [read_table(d, required=["time"] + names, time_column="time")
+                      for d in args.gradient_steps]
+    if gradient_steps:
+        from ..data.provenance import file_record
+        provenance["gradient_steps"] = [file_record(d, str(d)) for d in args.gradient_steps]
+        provenance["settings"]["gradient_weight"] = args.gradient_weight
     correction = None
     if args.corrected:
         from ..eme.corrected import correct_records
@@ -193,7 +226,8 @@ def run_identify(args):
                      name=args.name or pathlib.Path(args.out).stem,
                      derivative_window=window, derivative_degree=degree,
                      settle_correction=not args.no_settle_correction,
-                     dynamic_degree=args.dynamic_degree, method=args.method)
+                     dynamic_degree=args.dynamic_degree, method=args.method,
+                     gradient_steps=gradient_steps, gradient_weight=args.gradient_weight)
     elapsed = time.perf_counter() - start
     model.correction = correction
     model.save(args.out)
@@ -206,8 +240,13 @@ def _print_summary(model, elapsed_s, out):
           f"{model.em_order}, dynamic degree {model.dynamic_degree}, {elapsed_s:.2f} s -> "
           f"{out}")
     for var, rep in fit["manifold"]["variables"].items():
+        grad = (f", gradient RMSE {rep['gradient_rmse']:.4g}" if "gradient_rmse" in rep
+                else "")
         print(f"  EM {var:>6}: error {rep['error_min']:+.4f} .. {rep['error_max']:+.4f}, "
-              f"RMSE {rep['rmse']:.4g}")
+              f"RMSE {rep['rmse']:.4g}{grad}")
+    if "gradient_weight" in fit["manifold"]:
+        print(f"  EM gradients at {fit['manifold']['gradient_points']} base points, weight "
+              f"{fit['manifold']['gradient_weight']:g}")
     settle = fit["dynamics"].get("settle_correction", {})
     corrected = (f", settle correction on {settle['corrected']} of {settle['plateaus']} "
                  f"plateaus" if settle.get("enabled") else "")

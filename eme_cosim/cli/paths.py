@@ -1,6 +1,7 @@
 """CLI command ``eme-cosim paths NAME --out F.csv``: the standard input paths."""
 
-from ..data.paths import LOCAL_AMPLITUDE, LOCAL_BASE, LOCAL_HOLD_S, PATH_NAMES
+from ..data.paths import (LOCAL_AMPLITUDE, LOCAL_BASE, LOCAL_HOLD_S, LOCAL_SEGMENT_POINTS,
+                          PATH_NAMES)
 from .arguments import NOISE, PATH_DT_S, SEED, bounded, check_outputs
 
 
@@ -20,7 +21,26 @@ def register(subparsers):
             "local-steps: step size, fraction of each input's range (default 0.02)")
     bounded(p, "--hold", float, *LOCAL_HOLD_S, 1.5,
             "local-steps: hold of every step [s] (default 1.5; 2x at each base point)", "s")
+    p.add_argument("--segment", type=_segment, default=None,
+                   help="local-steps: base points on the segment W_f0,A_n0,W_f1,A_n1 "
+                   "(normalised inputs, e.g. 0.1,0.6,0.9,0.4: the controller's default "
+                   "operating line) instead of the --base x --base rectangle")
+    bounded(p, "--segment-points", int, *LOCAL_SEGMENT_POINTS, 11,
+            "local-steps --segment: base points on the segment, ends included (default 11)")
     p.set_defaults(handler=run)
+
+
+def _segment(text):
+    """``--segment``: four comma-separated numbers."""
+    import argparse
+
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 4:
+        raise argparse.ArgumentTypeError(f"{text!r}; expected four numbers W_f0,A_n0,W_f1,A_n1")
+    return values
 
 
 def add_noise_arguments(parser):
@@ -39,7 +59,8 @@ def run(args):
     if args.name == "local-steps":
         from ..data.paths import local_steps_path
         table = local_steps_path(base=args.base, amplitude=args.amplitude, hold_s=args.hold,
-                                 dt_s=args.dt)
+                                 dt_s=args.dt, segment=args.segment,
+                                 segment_points=args.segment_points)
     else:
         table = standard_path(args.name, dt_s=args.dt, seed=args.seed, noise=args.noise)
     write_table(args.out, table)

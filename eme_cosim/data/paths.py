@@ -181,9 +181,40 @@ LOCAL_STEP_OFFSETS = ((1, 0), (-1, 0), (0, 0), (0, 1), (0, -1), (0, 0), (1, 1), 
 LOCAL_BASE = (2, 10)
 LOCAL_AMPLITUDE = (0.001, 0.03)
 LOCAL_HOLD_S = (0.5, 60.0)
+#: Bounds of the number of base points on a segment (``paths local-steps --segment``).
+LOCAL_SEGMENT_POINTS = (2, 21)
 
 
-def local_steps_path(base=6, amplitude=0.02, hold_s=1.5, dt_s=0.01, input_ranges=None):
+def segment_base_points(segment, points):
+    """Base points equally spaced on a segment, in the order a local-steps record visits them.
+
+    Consecutive base points are ``s`` or ``points - s`` spacings apart, ``s`` the integer
+    nearest ``points / 2`` that is coprime with *points*, so every move is a large jump:
+    neighbours on the segment are far closer than a local fit's smallest base move (10 % of
+    a range), and a move between them would be refused as neither local nor a base move.
+
+    Parameters
+    ----------
+    segment : sequence of float
+        ``(W_f0, A_n0, W_f1, A_n1)``: the segment's ends, normalised inputs.
+    points : int
+        Number of base points (:data:`LOCAL_SEGMENT_POINTS`), ends included.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(points, 2)`` normalised (W_f, A_n) in visiting order.
+    """
+    ends = np.asarray(segment, dtype=float).reshape(2, 2)
+    stride = min((k for k in range(1, points) if np.gcd(k, points) == 1),
+                 key=lambda k: (abs(k - points / 2), k))
+    order = (np.arange(points) * stride) % points
+    frac = order / (points - 1)
+    return ends[0] + frac[:, None] * (ends[1] - ends[0])
+
+
+def local_steps_path(base=6, amplitude=0.02, hold_s=1.5, dt_s=0.01, input_ranges=None,
+                     segment=None, segment_points=11):
     """Small steps around base x base equilibria of the input rectangle, as a :class:`Table`.
 
     Base points: levels ``amplitude .. 1 - amplitude`` of each normalised input (so every step
@@ -206,6 +237,14 @@ def local_steps_path(base=6, amplitude=0.02, hold_s=1.5, dt_s=0.01, input_ranges
         Sample interval [s]; must divide *hold_s*.
     input_ranges : mapping, optional
         Physical input ranges; the paper's by default.
+    segment : sequence of float, optional
+        ``(W_f0, A_n0, W_f1, A_n1)`` normalised: instead of the base x base rectangle,
+        *segment_points* base points on this segment (:func:`segment_base_points`), e.g. a
+        controller's operating line, where measured DC gains let the manifold follow the
+        engine's slope (``identify --gradient-steps``). Every step must stay inside the
+        rectangle: the ends within ``amplitude .. 1 - amplitude``.
+    segment_points : int
+        Base points on *segment* (:data:`LOCAL_SEGMENT_POINTS`).
 
     Returns
     -------
@@ -218,7 +257,8 @@ def local_steps_path(base=6, amplitude=0.02, hold_s=1.5, dt_s=0.01, input_ranges
         A parameter outside its bounds, or *dt_s* not dividing *hold_s*.
     """
     checks = (("base", base, LOCAL_BASE), ("amplitude", amplitude, LOCAL_AMPLITUDE),
-              ("hold_s", hold_s, LOCAL_HOLD_S))
+              ("hold_s", hold_s, LOCAL_HOLD_S),
+              ("segment_points", segment_points, LOCAL_SEGMENT_POINTS))
     for label, value, (low, high) in checks:
         if isinstance(value, bool) or not (low <= value <= high):
             raise InputDataError(f"{label} is {value!r}; expected {low}..{high}")
@@ -229,15 +269,28 @@ def local_steps_path(base=6, amplitude=0.02, hold_s=1.5, dt_s=0.01, input_ranges
         raise InputDataError(f"dt_s is {dt_s!r}; expected a positive step that divides "
                              f"hold_s = {hold_s} s")
     n_hold = int(round(per))
-    levels = np.linspace(amplitude, 1.0 - amplitude, int(base))
+    if segment is None:
+        levels = np.linspace(amplitude, 1.0 - amplitude, int(base))
+        points = [(w, a) for i, w in enumerate(levels)
+                  for a in (levels if i % 2 == 0 else levels[::-1])]
+    else:
+        ends = np.asarray(segment, dtype=float)
+        if ends.shape != (4,) or not np.all(np.isfinite(ends)) or np.any(
+                ends < amplitude - 1e-12) or np.any(ends > 1 - amplitude + 1e-12):
+            raise InputDataError(f"segment is {list(np.ravel(segment))!r}; expected four "
+                                 f"normalised numbers W_f0, A_n0, W_f1, A_n1 within "
+                                 f"{amplitude:g} .. {1 - amplitude:g} (the amplitude from "
+                                 f"each edge, so every step stays in the rectangle)")
+        if int(segment_points) != segment_points:
+            raise InputDataError(f"segment_points is {segment_points!r}; expected an integer")
+        points = segment_base_points(ends, int(segment_points))
     wf_parts, an_parts = [], []
-    for i, w in enumerate(levels):
-        for a in (levels if i % 2 == 0 else levels[::-1]):
-            wf_parts.append(np.full(2 * n_hold, w))
-            an_parts.append(np.full(2 * n_hold, a))
-            for dw, da in LOCAL_STEP_OFFSETS:
-                wf_parts.append(np.full(n_hold, w + dw * amplitude))
-                an_parts.append(np.full(n_hold, a + da * amplitude))
+    for w, a in points:
+        wf_parts.append(np.full(2 * n_hold, w))
+        an_parts.append(np.full(2 * n_hold, a))
+        for dw, da in LOCAL_STEP_OFFSETS:
+            wf_parts.append(np.full(n_hold, w + dw * amplitude))
+            an_parts.append(np.full(n_hold, a + da * amplitude))
     wf = np.concatenate(wf_parts)
     an = np.concatenate(an_parts)
     wf, an = np.append(wf, wf[-1]), np.append(an, an[-1])

@@ -101,7 +101,8 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
              cv_order=False, units=None, provenance=None, name="eme",
              derivative_window=derivatives.DEFAULT_WINDOW,
              derivative_degree=derivatives.DEFAULT_DEGREE, validate=True,
-             settle_correction=True, dynamic_degree=1, method="paper"):
+             settle_correction=True, dynamic_degree=1, method="paper", gradient_steps=None,
+             gradient_weight="auto"):
     """Identify an EME model.
 
     Parameters
@@ -141,6 +142,16 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
         ``"paper"``: the two-step method on any staircase records; ``"local"``: records of
         small steps around base equilibria (:mod:`.local_fit`: local linear models, then
         G(alpha), H(alpha) fitted to them; *settle_correction* does not apply).
+    gradient_steps : sequence of mapping, optional
+        Records of small steps around base equilibria (as for ``method="local"``) whose local
+        DC gains (:func:`.local_fit.steady_gradient`) the manifold fits as gradients beside
+        the steady values (a Hermite fit, :func:`.manifold_fit.fit_manifold`). They do not
+        enter the dynamics. Without them the manifold fits the values alone.
+    gradient_weight : "auto" or float
+        With *gradient_steps*: ``"auto"`` chooses the manifold order (among
+        :data:`.manifold_fit.HERMITE_ORDERS`, instead of *em_order*) and the weight by
+        held-out errors (:func:`.manifold_fit.select_hermite`); a number >= 0 is the weight
+        (a length in normalised alpha, :func:`.manifold_fit.hermite_system`) at *em_order*.
 
     Returns
     -------
@@ -198,6 +209,22 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
     zero_dyn = dict.fromkeys(structure.dynamic_names(), 0.0)
     em_model = EMEModel(states, inputs, all_outputs, alpha, em_order, em_coef, zero_dyn,
                         domain, units=units, scaling=norm, dynamic_degree=dynamic_degree)
+    if gradient_steps:
+        grads = _gradient_data(em_model, gradient_steps, to_n, steady_tab, derivative_window,
+                               derivative_degree)
+        if gradient_weight == "auto":
+            em_order, weight, table = manifold_fit.select_hermite(
+                alpha_steady, em_values, grads, structure.alpha)
+            LOG.info("held-out errors chose manifold order %d, gradient weight %g", em_order,
+                     weight)
+        else:
+            weight, table = _checked_weight(gradient_weight), None
+        em_coef, em_report = manifold_fit.fit_manifold(alpha_steady, em_values, em_order,
+                                                       structure.alpha, grads, weight)
+        em_report["gradient_selection"] = table
+        em_report["gradient_base_points"] = grads.alpha.tolist()
+        em_model = EMEModel(states, inputs, all_outputs, alpha, em_order, em_coef, zero_dyn,
+                            domain, units=units, scaling=norm, dynamic_degree=dynamic_degree)
     if method == "local":
         spans = np.array([np.ptp(to_n(v, steady_tab[v])) for v in structure.inputs])
         rows, labels = [], []
@@ -293,6 +320,29 @@ def _record_arrays(em_model, record, source, to_n, window, degree, threshold=Non
     dz = z[:, list(s.free_pos)] - em[:, :nf]
     y_dev = y - em[:, nf:]
     return time_s, u, alpha, dz, xdot, valid, y_dev
+
+
+def _checked_weight(weight):
+    if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not (
+            np.isfinite(weight) and weight >= 0):
+        raise IdentificationError(f"gradient_weight is {weight!r}; expected 'auto' or a "
+                                  f"finite number >= 0")
+    return float(weight)
+
+
+def _gradient_data(em_model, records, to_n, steady_tab, window, degree):
+    """The local DC gains of every base point of the *records* (:func:`identify`'s
+    *gradient_steps*), as :class:`.manifold_fit.GradientData`."""
+    s = em_model.structure
+    spans = np.array([np.ptp(to_n(v, steady_tab[v])) for v in s.inputs])
+    models = []
+    for i, rec in enumerate(records):
+        a, z, xd, yo, grp = _local_rows(em_model, rec, f"gradient steps {i + 1}", to_n,
+                                        window, degree, spans)
+        models += local_fit.local_models(s, a, z, xd, yo, grp)
+    dc = np.array([mdl["dc"] for mdl in models])                  # (B, len(em_vars), m)
+    return manifold_fit.GradientData([mdl["alpha"] for mdl in models],
+                                     {v: dc[:, k] for k, v in enumerate(s.em_vars)})
 
 
 def _local_rows(em_model, record, source, to_n, window, degree, spans):

@@ -287,8 +287,36 @@ def local_models(structure, alpha, z, xdot, y_only, groups):
         sol, *_ = np.linalg.lstsq(full, rhs, rcond=None)
         jac = sol[:k].T                                       # (n + r', n + m)
         out.append({"alpha": alpha[rows].mean(axis=0), "G": jac[:structure.n][:, free],
-                    "H": jac[structure.n:][:, free], "rows": int(rows.sum())})
+                    "H": jac[structure.n:][:, free], "rows": int(rows.sum()),
+                    "dc": steady_gradient(structure, jac)})
     return out
+
+
+def steady_gradient(structure, jac):
+    """The equilibrium manifold's gradient that a local linear model implies (its DC gains).
+
+    At an equilibrium ``x' = 0``: ``J_free dz_free + J_alpha d alpha = 0`` (the state rows of
+    *jac* split into the free and the scheduling columns), so ``dz_free / d alpha = -J_free^-1
+    J_alpha``, and an output moves by ``dy / d alpha = H_alpha + H_free dz_free / d alpha``.
+    With alpha = the inputs this is ``-A^-1 B`` and ``D - C A^-1 B``. These are the DC gains
+    the completed B of the EME reproduces (``B = -A x_e'``) when its manifold has them.
+
+    Parameters
+    ----------
+    structure : Structure
+    jac : numpy.ndarray
+        ``(n + r', n + m)`` local ``[A B; C D]`` in z order (states, then inputs).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(len(em_vars), m)``: ``d v_e / d alpha`` in :attr:`Structure.em_vars` order.
+    """
+    n = structure.n
+    free, sched = list(structure.free_pos), list(structure.alpha_pos)
+    d_free = -np.linalg.solve(jac[:n][:, free], jac[:n][:, sched])
+    d_out = jac[n:][:, sched] + jac[n:][:, free] @ d_free
+    return np.vstack([d_free, d_out])
 
 
 def stage2_rows(structure, models):

@@ -65,7 +65,7 @@ def _checked_design(alpha, order, alpha_names):
     return x, cond
 
 
-def fit_manifold(alpha, values, order, alpha_names):
+def fit_manifold(alpha, values, order, alpha_names, gradients=None, gradient_weight=0.0):
     """Fit every manifold variable as a total-degree polynomial of *alpha*.
 
     Parameters
@@ -78,6 +78,12 @@ def fit_manifold(alpha, values, order, alpha_names):
         Total polynomial degree.
     alpha_names : sequence of str
         Names of the scheduling variables (for messages and names).
+    gradients : GradientData, optional
+        Measured gradients ``d v / d alpha`` (a Hermite fit, :func:`hermite_system`); every
+        variable of *values* must have them.
+    gradient_weight : float
+        Weight ``w`` of the gradient rows (a length in normalised alpha, see
+        :func:`hermite_system`); 0 (or no *gradients*) fits the values alone.
 
     Returns
     -------
@@ -90,18 +96,105 @@ def fit_manifold(alpha, values, order, alpha_names):
     """
     x, cond = _checked_design(alpha, order, alpha_names)
     m = np.asarray(alpha).shape[1]
+    hermite = gradients is not None and gradient_weight > 0
+    if hermite:
+        xg = gradient_design(gradients.alpha, order)
     coefficients, per_var = {}, {}
     for var, y in values.items():
         y = np.asarray(y, dtype=float)
-        coef, *_ = np.linalg.lstsq(x, y, rcond=None)
+        if hermite:
+            a, b = hermite_system(x, y, xg, gradients.values[var].ravel(), gradient_weight)
+            coef = _lstsq_scaled(a, b)
+        else:
+            coef, *_ = np.linalg.lstsq(x, y, rcond=None)
         err = x @ coef - y
         names = polynomial.coefficient_names(var, m, order)
         coefficients[var] = dict(zip(names, coef.tolist()))
         per_var[var] = {"rmse": float(np.sqrt(np.mean(err ** 2))),
                         "error_min": float(err.min()), "error_max": float(err.max()),
                         "max_abs": float(np.max(np.abs(err)))}
-    return coefficients, {"order": order, "n_points": int(x.shape[0]),
-                          "condition_number": cond, "variables": per_var}
+        if gradients is not None and var in gradients.values:
+            g_err = (gradient_design(gradients.alpha, order) @ coef
+                     - np.asarray(gradients.values[var], dtype=float).ravel())
+            per_var[var]["gradient_rmse"] = float(np.sqrt(np.mean(g_err ** 2)))
+    report = {"order": order, "n_points": int(x.shape[0]), "condition_number": cond,
+              "variables": per_var}
+    if gradients is not None:
+        report["gradient_weight"] = float(gradient_weight)
+        report["gradient_points"] = int(len(gradients.alpha))
+    return coefficients, report
+
+
+class GradientData:
+    """Measured gradients of the manifold variables at some points (a Hermite fit's data).
+
+    Parameters
+    ----------
+    alpha : array_like
+        ``(B, m)`` points (normalised scheduling variables).
+    values : mapping of str to array_like
+        ``variable -> (B, m)``: ``d v / d alpha_j`` at each point (normalised units).
+    """
+
+    def __init__(self, alpha, values):
+        self.alpha = np.atleast_2d(np.asarray(alpha, dtype=float))
+        self.values = {k: np.asarray(v, dtype=float).reshape(self.alpha.shape)
+                       for k, v in values.items()}
+
+    def subset(self, keep):
+        """The gradients at the points *keep* (a boolean mask or indices)."""
+        return GradientData(self.alpha[keep], {k: v[keep] for k, v in self.values.items()})
+
+
+def gradient_design(alpha, order):
+    """Rows ``d monomial / d alpha_j`` ``(B m, K)``: point-major, then component j.
+
+    Parameters
+    ----------
+    alpha : array_like
+        ``(B, m)`` points (normalised).
+    order : int
+        Total degree of the polynomial.
+    """
+    alpha = np.atleast_2d(np.asarray(alpha, dtype=float))
+    exps = polynomial.exponents(alpha.shape[1], order)
+    grads = polynomial.monomial_gradients(alpha, exps)              # (B, m, K)
+    return grads.reshape(-1, len(exps))
+
+
+def hermite_system(x, y, xg, g, weight):
+    """Stacked least-squares system of a value-and-gradient (Hermite) fit.
+
+    Minimises ``mean(value residual^2) + weight^2 mean(gradient residual^2)``: each data kind
+    is averaged over its own rows, so *weight* does not depend on how many points of each
+    there are, and it is a length in normalised alpha: a slope error ``e`` costs as much as
+    a value error ``weight e`` (a slope that is wrong by ``e`` moves the value by ``weight
+    e`` over a distance ``weight``).
+
+    Parameters
+    ----------
+    x, y : numpy.ndarray
+        ``(N, K)`` value design (:func:`design`) and ``(N,)`` values.
+    xg, g : numpy.ndarray
+        ``(B m, K)`` gradient design (:func:`gradient_design`) and ``(B m,)`` gradients.
+    weight : float
+        The gradient weight (> 0).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(N + B m, K)`` matrix and ``(N + B m,)`` right-hand side.
+    """
+    sv, sg = 1.0 / np.sqrt(len(y)), weight / np.sqrt(len(g))
+    return np.vstack([sv * x, sg * xg]), np.concatenate([sv * y, sg * g])
+
+
+def _lstsq_scaled(a, b):
+    """Least squares with unit-norm columns (the gradient rows of the constant are zero)."""
+    norms = np.linalg.norm(a, axis=0)
+    norms = np.where(norms > 0, norms, 1.0)
+    coef, *_ = np.linalg.lstsq(a / norms, b, rcond=None)
+    return coef / norms
 
 
 def loo_rmse(alpha, values, order, alpha_names):
@@ -177,3 +270,136 @@ def select_order(alpha, values, alpha_names, orders=range(1, 8)):
     best_total = min(totals.values())
     best = min(o for o, t in totals.items() if t <= best_total * (1 + CV_TOLERANCE) + 1e-12)
     return best, table
+
+
+def hermite_cv(alpha, values, gradients, order, weight, alpha_names):
+    """Held-out errors of a Hermite fit: leave-one-out values, leave-one-point-out gradients.
+
+    Exact for linear least squares through the hat matrix ``H`` of the stacked weighted
+    system (:func:`hermite_system`): a value row's held-out residual is ``e_i / (1 - H_ii)``;
+    a gradient point's *m* rows are held out together, ``(I - H_pp)^-1 e_p`` (the other
+    rows keep their weights, the means of :func:`hermite_system` over all rows). With *weight*
+    0 the gradients are not fitted, so the value fit's own gradient error is already a
+    held-out one.
+
+    Parameters
+    ----------
+    alpha : array_like
+        ``(N, m)`` steady points (normalised).
+    values : mapping of str to array_like
+        ``variable -> (N,)`` steady values.
+    gradients : GradientData
+        Gradients of every variable of *values*.
+    order : int
+        Total degree.
+    weight : float
+        Gradient weight (>= 0).
+    alpha_names : sequence of str
+        Names of the scheduling variables (for messages).
+
+    Returns
+    -------
+    dict
+        ``variable -> {"value": held-out value RMSE, "gradient": held-out gradient RMSE}``
+        (``inf`` where a held-out point is not determined by the others).
+    """
+    x, _ = _checked_design(alpha, order, alpha_names)
+    xg = gradient_design(gradients.alpha, order)
+    n, m = len(x), gradients.alpha.shape[1]
+    a, _ = hermite_system(x, np.zeros(n), xg, np.zeros(len(xg)), weight)
+    if weight == 0:
+        a = a[:n]
+    q, _ = np.linalg.qr(a / np.maximum(np.linalg.norm(a, axis=0), 1e-300))
+    lev = np.sum(q[:n] ** 2, axis=1)
+    out = {}
+    for var, y in values.items():
+        y = np.asarray(y, dtype=float)
+        gv = gradients.values[var].ravel()
+        _, b = hermite_system(x, y, xg, gv, weight)
+        b = b if weight > 0 else b[:n]
+        r = b - q @ (q.T @ b)
+        if np.any(lev > 1 - 1e-10):
+            out[var] = {"value": float("inf"), "gradient": float("inf")}
+            continue
+        v_loo = r[:n] / (1 - lev) * np.sqrt(n)
+        if weight == 0:
+            coef = _lstsq_scaled(x, y)
+            g_loo = xg @ coef - gv
+        else:
+            sg = weight / np.sqrt(len(gv))
+            g_loo = np.empty(len(gv))
+            for p in range(len(gradients.alpha)):
+                rows = n + np.arange(p * m, (p + 1) * m)
+                h = q[rows] @ q[rows].T
+                g_loo[rows - n] = np.linalg.solve(np.eye(m) - h, r[rows]) / sg
+        out[var] = {"value": float(np.sqrt(np.mean(v_loo ** 2))),
+                    "gradient": float(np.sqrt(np.mean(g_loo ** 2)))}
+    return out
+
+
+#: Gradient weights :func:`select_hermite` tries (lengths in normalised alpha; 0: values only).
+GRADIENT_WEIGHTS = (0.0, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0)
+#: Manifold orders :func:`select_hermite` tries.
+HERMITE_ORDERS = (4, 5, 6, 7, 8)
+
+
+def select_hermite(alpha, values, gradients, alpha_names, orders=HERMITE_ORDERS,
+                   weights=GRADIENT_WEIGHTS):
+    """Order and gradient weight of a Hermite fit by held-out errors (:func:`hermite_cv`).
+
+    Each candidate's held-out value error (leave-one-out over the steady points) and held-out
+    gradient error (leave-one-gradient-point-out), both summed over the variables, are taken
+    relative to the smallest of each over all candidates, and the candidate with the
+    smallest sum of the two ratios wins: a scale-free compromise (a value and a slope have
+    no common unit) that neither kind of data can dominate. Only the data enter, not the
+    engine's own linear models.
+
+    Parameters
+    ----------
+    alpha : array_like
+        ``(N, m)`` steady points (normalised).
+    values : mapping of str to array_like
+        ``variable -> (N,)`` steady values.
+    gradients : GradientData
+        Gradients of every variable of *values*.
+    alpha_names : sequence of str
+        Names of the scheduling variables (for messages).
+    orders : iterable of int, optional
+        Orders to try (:data:`HERMITE_ORDERS`).
+    weights : iterable of float, optional
+        Gradient weights to try (:data:`GRADIENT_WEIGHTS`).
+
+    Returns
+    -------
+    order : int
+    weight : float
+    table : list of dict
+        ``{"order", "weight", "value", "gradient", "score"}`` of every candidate fitted.
+
+    Raises
+    ------
+    IdentificationError
+        If no candidate can be fitted.
+    """
+    table = []
+    for order in orders:
+        try:
+            _checked_design(alpha, order, alpha_names)
+        except IdentificationError as exc:
+            LOG.info("order %d skipped in the Hermite selection: %s", order, exc)
+            continue
+        for weight in weights:
+            cv = hermite_cv(alpha, values, gradients, order, weight, alpha_names)
+            table.append({"order": int(order), "weight": float(weight),
+                          "value": sum(c["value"] for c in cv.values()),
+                          "gradient": sum(c["gradient"] for c in cv.values())})
+    table = [row for row in table if np.isfinite(row["value"] + row["gradient"])]
+    if not table:
+        raise IdentificationError(f"no manifold order among {list(orders)} can be fitted to "
+                                  f"the steady data and gradients")
+    best_v = max(min(row["value"] for row in table), 1e-300)
+    best_g = max(min(row["gradient"] for row in table), 1e-300)
+    for row in table:
+        row["score"] = row["value"] / best_v + row["gradient"] / best_g
+    best = min(table, key=lambda row: (row["score"], row["order"], row["weight"]))
+    return best["order"], best["weight"], table

@@ -232,3 +232,86 @@ def test_eigen_weighted_stage2_trades_entries_for_eigenvalues():
     refit = local_fit.eigen_weighted(s, kg, models, grads, weight=5.0)
     assert worst(refit) < 0.5 * worst(kg), (worst(refit), worst(kg))
     assert local_fit.eigen_weighted(s, kg, models, grads, weight=0) is kg
+
+
+def _segment_steps(plant_alpha_is_inputs, shrink=10, hold_s=4.0, dt_s=0.005):
+    """Tiny local steps around 5 base points on a diagonal segment (unit ranges)."""
+    path = local_steps_path(amplitude=0.001, hold_s=hold_s, dt_s=dt_s, input_ranges=UNIT,
+                            segment=[0.1, 0.7, 0.9, 0.3], segment_points=5)
+    from eme_cosim.data.paths import segment_base_points
+    bases = segment_base_points([0.1, 0.7, 0.9, 0.3], 5)
+    w, a = (np.asarray(path[n], dtype=float) for n in ("W_f", "A_n"))
+    k = np.argmin(np.abs(w[:, None] - bases[None, :, 0]) + np.abs(a[:, None] - bases[None, :, 1]),
+                  axis=1)
+    path["W_f"] = bases[k, 0] + (w - bases[k, 0]) / shrink
+    path["A_n"] = bases[k, 1] + (a - bases[k, 1]) / shrink
+    return path
+
+
+@pytest.mark.parametrize("weight", [0.0, 0.5, "auto"])
+@pytest.mark.parametrize("name", ["paper_wf_an", "paper_nhc_an"])
+def test_gradient_steps_recover_a_polynomial_manifold(name, weight):
+    """The local DC gains of a plant whose manifold is a polynomial of the fit's order are
+    its gradient: the Hermite fit recovers the manifold with and without them (the DC gains
+    are within ~1e-7, the Taylor remainder of the tiny steps)."""
+    plant = plant_of(name, 1)
+    steps = plant.simulate(_segment_steps(True), dt_max_s=0.005)
+    model = identify(steady_of(plant), [plant.simulate(tiny_steps(), dt_max_s=0.005)],
+                     alpha=plant.alpha, em_order=plant.em_order, scaling="none",
+                     validate=False, method="local", gradient_steps=[steps],
+                     gradient_weight=weight)
+    rep = model.fit["manifold"]
+    assert rep["gradient_points"] == 5 and len(rep["gradient_base_points"]) == 5
+    assert (rep["gradient_selection"] is None) == (weight != "auto")
+    for var in model.structure.em_vars:
+        assert rep["variables"][var]["gradient_rmse"] < 1e-6, var
+    if weight != "auto":
+        assert model.em_order == plant.em_order
+        for var, table in plant.em_coefficients.items():
+            for key, value in table.items():
+                assert abs(model.em_coefficients[var][key] - value) < 1e-6, key
+    for alpha in POINTS:
+        np.testing.assert_allclose(model.em_gradient(alpha), plant.em_gradient(alpha),
+                                   atol=1e-6)
+        got, want = model.equilibrium(alpha), plant.equilibrium(alpha)
+        assert max(abs(got[v] - want[v]) for v in want) < 1e-7
+
+
+def test_gradient_weight_is_checked():
+    plant = plant_of("paper_wf_an", 1)
+    record = plant.simulate(tiny_steps(), dt_max_s=0.005)
+    with pytest.raises(IdentificationError, match="gradient_weight is -1.0; expected 'auto' "
+                                                  "or a finite number >= 0"):
+        identify(steady_of(plant), [record], alpha=plant.alpha, scaling="none",
+                 validate=False, method="local", gradient_steps=[record],
+                 gradient_weight=-1.0)
+
+
+def test_segment_base_points_are_visited_by_large_moves():
+    from eme_cosim.data.paths import segment_base_points
+    pts = segment_base_points([0.1, 0.6, 0.9, 0.4], 11)
+    # every point of the line, PLA 0, 0.1, ..., 1, once
+    pla = np.sort((pts[:, 0] - 0.1) / 0.8)
+    np.testing.assert_allclose(pla, np.linspace(0, 1, 11), atol=1e-12)
+    np.testing.assert_allclose(pts[:, 1], 0.6 - 0.2 * (pts[:, 0] - 0.1) / 0.8, atol=1e-12)
+    moves = np.max(np.abs(np.diff(pts, axis=0)), axis=1)
+    assert moves.min() == pytest.approx(0.4)      # 5 spacings of 0.08 in W_f
+    assert len(local_steps_path(segment=[0.1, 0.6, 0.9, 0.4])["time"]) == 11 * 11 * 150 + 1
+    from eme_cosim.errors import InputDataError
+    with pytest.raises(InputDataError, match="segment is .*within 0.02 .. 0.98"):
+        local_steps_path(segment=[0.0, 0.6, 0.9, 0.4])
+
+
+def test_local_steps_segment_and_gradient_steps_commands(tmp_path, capsys):
+    out = tmp_path / "line.csv"
+    assert main(["paths", "local-steps", "--out", str(out), "--segment", "0.1,0.6,0.9,0.4",
+                 "--segment-points", "3", "--hold", "1"]) == 0
+    from eme_cosim.data.table import read_table
+    expected = local_steps_path(segment=[0.1, 0.6, 0.9, 0.4], segment_points=3, hold_s=1.0)
+    table = read_table(out)
+    assert np.allclose(table["W_f"], expected["W_f"]) and np.allclose(table["A_n"],
+                                                                       expected["A_n"])
+    assert main(["paths", "local-steps", "--out", str(out), "--segment", "0.1,0.6"]) == 2
+    assert main(["identify", "--steady", "s.csv", "--dynamic", "d.csv", "--alpha", "W_f,A_n",
+                 "--out", str(tmp_path / "m.json"), "--gradient-weight", "-2"]) == 2
+    assert "--gradient-weight" in capsys.readouterr().err
