@@ -47,9 +47,33 @@ def test_committed_control_model_is_not_stale():
                                rtol=1e-9)
 
 
+def line_segment_of(model):
+    """The ``--segment`` of the committed local model's gradient steps (its provenance)."""
+    command = next(c for c in model.provenance["regenerate"] if "--segment" in c).split()
+    return [float(v) for v in command[command.index("--segment") + 1].split(",")]
+
+
+def test_local_control_model_gradients_are_measured_on_the_design_line():
+    """The DC gains the manifold fits are measured at the controller's design points: the
+    default operating line from PLA 0 to 1 (11 points, as the gain schedule's alpha grid)."""
+    from eme_cosim.control.design import line_inputs
+
+    model = EMEModel.load(LOCAL_MODEL)
+    seg = line_segment_of(model)
+    np.testing.assert_allclose(seg, np.concatenate([line_inputs(0.0), line_inputs(1.0)]),
+                               atol=1e-12)
+    rep = model.fit["manifold"]
+    np.testing.assert_allclose(sorted(p[0] for p in rep["gradient_base_points"]),
+                               line_inputs(np.linspace(0, 1, 11))[:, 0], atol=1e-3)
+    assert model.provenance["settings"]["gradient_weight"] == "auto"
+    best = min(rep["gradient_selection"], key=lambda r: r["score"])
+    assert (best["order"], best["weight"]) == (model.em_order, rep["gradient_weight"])
+
+
 @pytest.mark.slow
 def test_committed_local_control_model_is_not_stale():
-    """The local-method model (local-steps design, dynamic degree 3) as
+    """The local-method model (local-steps design, dynamic degree 3, the manifold a Hermite
+    fit with the DC gains of local steps on the operating line) as
     tests/eme/test_against_ncl.py checks models/identified/ncl_local_*.json, plus T_t4."""
     from eme_cosim.data.paths import local_steps_path
 
@@ -57,10 +81,14 @@ def test_committed_local_control_model_is_not_stale():
     steady = grid_mod.steady_grid(engine)
     path = local_steps_path()
     record = engine.simulate(path["time"], path["W_f"], path["A_n"])
-    fresh = identify(steady, [record], alpha=("W_f", "A_n"), outputs=("EPR", "T_t4"),
-                     method="local", dynamic_degree=3, validate=False)
     committed = EMEModel.load(LOCAL_MODEL)
+    line = local_steps_path(segment=line_segment_of(committed))
+    line_record = engine.simulate(line["time"], line["W_f"], line["A_n"])
+    fresh = identify(steady, [record], alpha=("W_f", "A_n"), outputs=("EPR", "T_t4"),
+                     method="local", dynamic_degree=3, validate=False,
+                     gradient_steps=[line_record])
     assert committed.dynamic_degree == 3 and committed.alpha == fresh.alpha
+    assert committed.em_order == fresh.em_order
     for var, table in fresh.em_coefficients.items():
         for name, value in table.items():
             assert committed.em_coefficients[var][name] == pytest.approx(value, abs=1e-8), name
