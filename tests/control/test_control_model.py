@@ -89,9 +89,15 @@ def test_committed_local_control_model_is_not_stale():
                      gradient_steps=[line_record])
     assert committed.dynamic_degree == 3 and committed.alpha == fresh.alpha
     assert committed.em_order == fresh.em_order
-    for var, table in fresh.em_coefficients.items():
-        for name, value in table.items():
-            assert committed.em_coefficients[var][name] == pytest.approx(value, abs=1e-8), name
+    # the manifold itself, not its coefficients: the order-8 coefficients partly cancel, so
+    # the CSV round trip of the records moves them by up to 2.4e-6 while the manifold's
+    # values move by 2e-10 and its gradient by 7e-9 (measured)
+    grid = [[w, a] for w in np.linspace(0, 1, 11) for a in np.linspace(0, 1, 11)]
+    for point in grid:
+        got, want = committed.equilibrium(point), fresh.equilibrium(point)
+        assert max(abs(got[v] - want[v]) for v in want) < 1e-8, point
+        np.testing.assert_allclose(committed.em_gradient(point), fresh.em_gradient(point),
+                                   rtol=0, atol=1e-7)
     for name, value in fresh.dynamic_coefficients.items():
         # degree-3 coefficients are larger than the affine ones (up to ~30): relative
         assert committed.dynamic_coefficients[name] == pytest.approx(
