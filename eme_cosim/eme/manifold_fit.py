@@ -392,8 +392,8 @@ def select_hermite(alpha, values, gradients, alpha_names, orders=HERMITE_ORDERS,
         for weight in weights:
             cv = hermite_cv(alpha, values, gradients, order, weight, alpha_names)
             table.append({"order": int(order), "weight": float(weight),
-                          "value": sum(c["value"] for c in cv.values()),
-                          "gradient": sum(c["gradient"] for c in cv.values())})
+                          "value": total(c["value"] for c in cv.values()),
+                          "gradient": total(c["gradient"] for c in cv.values())})
     table = [row for row in table if np.isfinite(row["value"] + row["gradient"])]
     if not table:
         raise IdentificationError(f"no manifold order among {list(orders)} can be fitted to "

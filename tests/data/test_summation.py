@@ -31,9 +31,12 @@ def test_dot_adds_the_products_left_to_right():
 
 def test_engine_and_python_fmu_slaves_call_no_builtin_sum():
     """The engine and the slaves add through data.summation (3.12's builtin sum of floats
-    rounds differently from 3.11's and from the C FMUs'), as do the EME float kernels."""
+    rounds differently from 3.11's and from the C FMUs'), as do the EME float kernels and
+    the manifold-order selections (a sum of held-out errors picks the order: an ulp must not
+    change the model between Python versions)."""
     files = [*sorted((ROOT / "eme_cosim" / "engine").glob("*.py")),
-             *sorted((ROOT / "fmu_src").glob("*.py"))]
+             *sorted((ROOT / "fmu_src").glob("*.py")),
+             ROOT / "eme_cosim" / "eme" / "manifold_fit.py"]
     calls = []
     for path in files:
         for node in ast.walk(ast.parse(path.read_text())):
