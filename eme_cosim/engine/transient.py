@@ -401,14 +401,16 @@ class TransientSimulator:
         W_f, A_n : float, optional
             Inputs set at the same instant (as :meth:`set_inputs`, but checked at the new
             condition only: a fuel flow valid at the new condition may lie outside the old
-            one's limits, and the old one inside the new one's). Default: keep the inputs.
+            one's limits, and the old one inside the new one's). Default: keep that input
+            (each on its own).
         """
         eng = self.engine
         before = eng.flight
         fc = eng.set_flight_condition(flight)
-        if fc != before or W_f is not None:
+        if fc != before or W_f is not None or A_n is not None:
+            given = (self.u[0] if W_f is None else W_f, self.u[1] if A_n is None else A_n)
             try:
-                u = list(eng.check_inputs(*(self.u if W_f is None else (W_f, A_n))))
+                u = list(eng.check_inputs(*given))
             except Exception:
                 eng.set_flight_condition(before)
                 raise

@@ -279,3 +279,15 @@ def test_envelope_grid_and_map_small():
     factor = summary[0]["corrected_fuel_factor"]
     assert table["W_f_corrected"] == pytest.approx(table["W_f"] / factor)
     assert min(table["W_f_corrected"]) == pytest.approx(1.5906, rel=1e-12)
+
+
+def test_transient_flight_condition_with_one_input_keeps_the_other():
+    """W_f and A_n default each on its own: an A_n given alone is set (not dropped), with the
+    held W_f; a W_f given alone keeps the held A_n (no check of a missing A_n)."""
+    sim = load_turbofan().transient(2.0, 0.29)
+    sim.set_flight_condition(SLS, A_n=0.3)
+    assert sim.flight == SLS and sim.u == [2.0, 0.3]
+    sim.set_flight_condition({"H": 500.0, "Ma": 0.2}, A_n=0.31)
+    assert sim.flight.H == 500.0 and sim.u == [2.0, 0.31]
+    sim.set_flight_condition({"H": 500.0, "Ma": 0.2}, W_f=2.1)
+    assert sim.u == [2.1, 0.31]
