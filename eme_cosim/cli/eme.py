@@ -13,19 +13,23 @@ def _names(text):
 
 
 def _gradient_weight(text):
-    """``--gradient-weight``: ``auto`` or a finite number >= 0."""
+    """``--gradient-weight``: ``auto`` or a number, checked by identify's rule
+    (:func:`eme_cosim.eme.identify.checked_gradient_weight`)."""
     import argparse
-    import math
+
+    from ..eme.identify import checked_gradient_weight
+    from ..errors import IdentificationError
 
     if text == "auto":
         return text
     try:
         value = float(text)
     except ValueError:
-        value = float("nan")
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"{text!r}; expected 'auto' or a number >= 0")
-    return value
+        value = text        # not a number: the rule names it as given
+    try:
+        return checked_gradient_weight(value)
+    except IdentificationError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def add_allow_unstable(parser):

@@ -315,3 +315,12 @@ def test_local_steps_segment_and_gradient_steps_commands(tmp_path, capsys):
     assert main(["identify", "--steady", "s.csv", "--dynamic", "d.csv", "--alpha", "W_f,A_n",
                  "--out", str(tmp_path / "m.json"), "--gradient-weight", "-2"]) == 2
     assert "--gradient-weight" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("text", ["-2", "inf", "abc"])
+def test_cli_gradient_weight_takes_identify_rule(text, tmp_path, capsys):
+    """``--gradient-weight`` is checked by identify's own rule: the same expectation."""
+    assert main(["identify", "--steady", "s.csv", "--dynamic", "d.csv", "--alpha", "W_f,A_n",
+                 "--out", str(tmp_path / "m.json"), "--gradient-weight", text]) == 2
+    err = capsys.readouterr().err
+    assert "--gradient-weight" in err and "expected 'auto' or a finite number >= 0" in err
