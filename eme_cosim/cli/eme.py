@@ -14,10 +14,10 @@ def _names(text):
 
 def _gradient_weight(text):
     """``--gradient-weight``: ``auto`` or a number, checked by identify's rule
-    (:func:`eme_cosim.eme.identify.checked_gradient_weight`)."""
+    (:func:`eme_cosim.eme.manifold_fit.checked_gradient_weight`)."""
     import argparse
 
-    from ..eme.identify import checked_gradient_weight
+    from ..eme.manifold_fit import checked_gradient_weight
     from ..errors import IdentificationError
 
     if text == "auto":

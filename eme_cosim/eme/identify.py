@@ -218,7 +218,7 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
             LOG.info("held-out errors chose manifold order %d, gradient weight %g", em_order,
                      weight)
         else:
-            weight, table = checked_gradient_weight(gradient_weight), None
+            weight, table = manifold_fit.checked_gradient_weight(gradient_weight), None
         em_coef, em_report = manifold_fit.fit_manifold(alpha_steady, em_values, em_order,
                                                        structure.alpha, grads, weight)
         em_report["gradient_selection"] = table
@@ -320,22 +320,6 @@ def _record_arrays(em_model, record, source, to_n, window, degree, threshold=Non
     dz = z[:, list(s.free_pos)] - em[:, :nf]
     y_dev = y - em[:, nf:]
     return time_s, u, alpha, dz, xdot, valid, y_dev
-
-
-def checked_gradient_weight(weight):
-    """*weight* as a float when it is a finite number >= 0 (the rule of :func:`identify`'s
-    numeric *gradient_weight*, also ``identify --gradient-weight``'s).
-
-    Raises
-    ------
-    IdentificationError
-        Naming the value and the expectation.
-    """
-    if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not (
-            np.isfinite(weight) and weight >= 0):
-        raise IdentificationError(f"gradient_weight is {weight!r}; expected 'auto' or a "
-                                  f"finite number >= 0")
-    return float(weight)
 
 
 def _gradient_data(em_model, records, to_n, steady_tab, window, degree):

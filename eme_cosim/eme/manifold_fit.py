@@ -97,6 +97,13 @@ def fit_manifold(alpha, values, order, alpha_names, gradients=None, gradient_wei
     """
     x, cond = _checked_design(alpha, order, alpha_names)
     m = np.asarray(alpha).shape[1]
+    if gradients is not None:
+        gradient_weight = checked_gradient_weight(gradient_weight)
+        missing = [v for v in values if v not in gradients.values]
+        if missing:
+            raise IdentificationError(f"no gradients of {missing} in the gradient data (it "
+                                      f"has {sorted(gradients.values)}); expected every "
+                                      f"manifold variable")
     hermite = gradients is not None and gradient_weight > 0
     if hermite:
         xg = gradient_design(gradients.alpha, order)
@@ -124,6 +131,23 @@ def fit_manifold(alpha, values, order, alpha_names, gradients=None, gradient_wei
         report["gradient_weight"] = float(gradient_weight)
         report["gradient_points"] = int(len(gradients.alpha))
     return coefficients, report
+
+
+def checked_gradient_weight(weight):
+    """*weight* as a float when it is a finite number >= 0 (the one rule of the
+    gradient weight: :func:`fit_manifold`, :func:`.identify.identify`, ``identify
+    --gradient-weight``).
+
+    Raises
+    ------
+    IdentificationError
+        Naming the value and the expectation.
+    """
+    if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not (
+            np.isfinite(weight) and weight >= 0):
+        raise IdentificationError(f"gradient_weight is {weight!r}; expected 'auto' or a "
+                                  f"finite number >= 0")
+    return float(weight)
 
 
 class GradientData:

@@ -105,3 +105,20 @@ def test_selection_skips_orders_the_steady_points_cannot_carry():
     assert order == 4 and 4 in {r["order"] for r in table} <= {4, 5}
     with pytest.raises(IdentificationError, match="no manifold order"):
         mf.select_hermite(few, {"v": f(few)}, grads, NAMES, orders=(7, 8))
+
+
+@pytest.mark.parametrize("weight", [-0.5, float("nan"), float("inf"), "0.1"])
+def test_a_bad_gradient_weight_is_refused_not_taken_as_zero(weight):
+    """A negative or NaN weight used to fit the values alone, silently."""
+    _, f, grad = poly(4)
+    grads = mf.GradientData(BASES, {"v": grad(BASES)})
+    with pytest.raises(IdentificationError, match="gradient_weight is .*; expected 'auto' or "
+                                                  "a finite number >= 0"):
+        mf.fit_manifold(GRID, {"v": f(GRID)}, 4, NAMES, grads, weight)
+
+
+def test_gradients_missing_a_variable_are_named():
+    _, f, grad = poly(4)
+    grads = mf.GradientData(BASES, {"v": grad(BASES)})
+    with pytest.raises(IdentificationError, match=r"no gradients of \['u'\]"):
+        mf.fit_manifold(GRID, {"v": f(GRID), "u": f(GRID)}, 4, NAMES, grads, 0.1)
