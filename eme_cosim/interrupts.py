@@ -21,6 +21,7 @@ batch runner stops its worker threads itself).
 import contextlib
 import functools
 import signal
+import sys
 import threading
 
 #: Set by Ctrl-C that arrived while :func:`recorded` was active or inside a :func:`callback`;
@@ -31,9 +32,16 @@ PENDING = threading.Event()
 
 def raise_pending():
     """Raise KeyboardInterrupt (and clear :data:`PENDING`) when an interrupt is pending and
-    this is the main thread; else do nothing. Call it after an FMI call returns."""
+    this is the main thread; else do nothing. Call it after an FMI call returns.
+
+    While a KeyboardInterrupt is already on its way up (this runs in a ``finally`` or
+    ``except`` it passes, e.g. ``FmuRunner.close`` in a cleanup) the pending one is that
+    interrupt, which the handler both recorded and raised: it is cleared, not raised again,
+    so the rest of the cleanup (other runners, temporary folders) still runs."""
     if PENDING.is_set() and threading.current_thread() is threading.main_thread():
         PENDING.clear()
+        if isinstance(sys.exc_info()[1], KeyboardInterrupt):
+            return
         raise KeyboardInterrupt
 
 

@@ -79,3 +79,24 @@ def test_recorded_leaves_a_handler_someone_else_installed_alone():
             assert signal.getsignal(signal.SIGINT) is mine
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def test_cleanup_while_the_recorded_interrupt_propagates_is_not_cut_short():
+    """Ctrl-C in plain Python code (recorded by the handler, raised by it too) propagates
+    through ``finally: a.close(); b.close()``: FmuRunner.close calls raise_pending, which
+    must not raise that interrupt a second time and so skip ``b.close()`` (an FMU instance
+    and its extracted folder left behind)."""
+    closed = []
+
+    def close(name):
+        interrupts.raise_pending()              # what FmuRunner.close does last
+        closed.append(name)
+
+    interrupts.PENDING.set()                    # what _record_and_raise sets ...
+    with pytest.raises(KeyboardInterrupt):
+        try:
+            raise KeyboardInterrupt             # ... before it raises
+        finally:
+            close("plant")
+            close("driver")
+    assert closed == ["plant", "driver"] and not interrupts.PENDING.is_set()
