@@ -254,7 +254,8 @@ def local_models(structure, alpha, z, xdot, y_only, groups):
     Returns
     -------
     list of dict
-        ``{"alpha": mean alpha (m,), "G": (n, n_free), "H": (r', n_free), "rows": count}``.
+        ``{"alpha": mean alpha (m,), "G": (n, n_free), "H": (r', n_free), "rows": count,
+        "dc": (len(em_vars), m) DC gains}`` (:func:`steady_gradient`).
 
     Raises
     ------
