@@ -98,6 +98,7 @@ def test_random_points_bit_equal(pair, flight):
     rng = np.random.default_rng(17)
     steady = p.steady_state(*(np.mean(r) for r in p.input_ranges().values()))
     kinds = {}
+    python_fallbacks = 0
     for _ in range(1500):
         args = _random_args(p, rng, steady)
         a, b = _outcome(c, args), _outcome(p, args)
@@ -106,9 +107,13 @@ def test_random_points_bit_equal(pair, flight):
             kind = a[1].__name__
         else:
             kind = "off map" if any(c.last_cycle.off_map) else "ok"
+            # a 2-tuple marks the C's own result: a C refusing every point would pass the
+            # comparison above through the Python fallback
+            python_fallbacks += len(c._last_parts) != 2
         kinds[kind] = kinds.get(kind, 0) + 1
     # the sample reaches inside and beyond the maps, and failing points
     assert kinds.get("ok", 0) > 300 and kinds.get("off map", 0) > 100, kinds
+    assert python_fallbacks == 0, (python_fallbacks, kinds)
     assert sum(v for k, v in kinds.items() if k not in ("ok", "off map")) > 20, kinds
 
 
