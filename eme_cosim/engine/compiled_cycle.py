@@ -165,7 +165,9 @@ def load_library(cc=None):
     ctypes function
         ``eme_cycle_evaluate(cfg_address, x0, x1, x2, x3, w_f, a_n, n_hc, n_lc, out)``, with
         ``eme_cycle_outputs(cfg_address, evaluation, a_n, n_hc, n_lc, out)`` as its
-        ``outputs`` attribute.
+        ``outputs`` attribute and the transient's match
+        ``eme_match(cfg_address, params, state, w_f, a_n, n_hc, n_lc, results, out)``
+        (:mod:`.compiled_match`) as its ``match`` attribute.
 
     Raises
     ------
@@ -192,6 +194,7 @@ def load_library(cc=None):
                 lib = ctypes.CDLL(str(path))
                 fn = lib.eme_cycle_evaluate
                 lib.eme_cycle_outputs
+                lib.eme_match
             except (OSError, AttributeError) as exc:
                 raise CompilerError(f"{LABEL}: cannot load {path}: {exc}") from None
         except CompilerError as exc:
@@ -204,6 +207,10 @@ def load_library(cc=None):
         fn.outputs = lib.eme_cycle_outputs
         fn.outputs.restype = ctypes.c_int
         fn.outputs.argtypes = [ctypes.c_void_p, _DPTR] + [ctypes.c_double] * 3 + [_DPTR]
+        fn.match = lib.eme_match
+        fn.match.restype = ctypes.c_int
+        fn.match.argtypes = ([ctypes.c_void_p, _DPTR, _DPTR] + [ctypes.c_double] * 4
+                             + [_DPTR, _DPTR])
         _LOADED[key] = fn
         return fn
 

@@ -29,6 +29,7 @@ import math
 from ..data.stepping import substep_counts, substeps
 from ..data.table import Table
 from ..errors import ConvergenceError, InputDataError, OutOfDomainError
+from .compiled_match import CompiledMatch
 from .solver import BroydenNewton, InfeasibleIterate, dot, invert
 from .turbofan import MATCH_UNKNOWNS, OUTPUTS, _MAX_STEP
 
@@ -141,6 +142,7 @@ class TransientSimulator:
         self._h_prev = None
         self._u_end = None      # inputs at the end of the last sub-step (AB2 continues there)
         self.matches = 0
+        self._cmatch = None     # the compiled match (.compiled_match), made on first use
         self._current_k()       # also checks the start on the maps
 
     def _polish_start(self, op):
@@ -191,6 +193,13 @@ class TransientSimulator:
             n = polished
         return x4, n
 
+    def __getstate__(self):
+        """Picklable state (copy, deepcopy): the compiled match holds ctypes buffers, so it is
+        left out and made again on first use."""
+        state = self.__dict__.copy()
+        state["_cmatch"] = None
+        return state
+
     # -- core ---------------------------------------------------------------------------
     def _derivative(self, n, u):
         """dn/dt at speeds *n* and inputs *u*; solves the match (warm start)."""
@@ -198,6 +207,19 @@ class TransientSimulator:
         w_f, a_n = u
         n_hc, n_lc = n
         net = self._net
+        compiled = eng._compiled
+        if compiled is not None:
+            cm = self._cmatch
+            if cm is None or cm.compiled is not compiled:
+                cm = self._cmatch = CompiledMatch(self, compiled)
+            got = cm.match(self, w_f, a_n, n_hc, n_lc)
+            if got is not None:
+                # the whole match in C, the same bits and counts as the Python below
+                net[0], net[1] = got
+                self.matches += 1
+                return (eng.hp_shaft.speed_derivative_net(n_hc, got[0]),
+                        eng.lp_shaft.speed_derivative_net(n_lc, got[1]))
+            # left to the Python (a fresh Jacobian, a refused point, ...): nothing changed
 
         def fun(x):
             res, net_hp, net_lp, _ = eng.evaluate(x, w_f, a_n, n_hc, n_lc)

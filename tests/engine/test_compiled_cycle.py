@@ -13,7 +13,7 @@ import pytest
 
 from eme_cosim import cbuild
 from eme_cosim.data.paths import standard_path
-from eme_cosim.engine import compiled_cycle, load_turbofan
+from eme_cosim.engine import compiled_cycle, compiled_match, load_turbofan
 from eme_cosim.engine.solver import InfeasibleIterate
 from eme_cosim.engine.turbofan import OUTPUTS, CycleState
 from eme_cosim.errors import CompilerError, OutOfDomainError
@@ -229,6 +229,93 @@ def test_state_get_set_repeats_exactly(fresh_pair):
         sim.step(2.5 - 0.02 * k, 0.29 + 0.001 * k, 0.01)
         again.append(sim.outputs)
     assert first == again
+    # and the same as the Python backend's run from its own state
+    ref = fresh_pair[1].transient(2.0, 0.29)
+    for k in range(50):
+        ref.step(2.0 + 0.01 * k, 0.29, 0.01)
+    assert repr(ref.get_state()) == repr(state)
+    python = []
+    for k in range(40):
+        ref.step(2.5 - 0.02 * k, 0.29 + 0.001 * k, 0.01)
+        python.append(ref.outputs)
+    assert python == first
+
+
+# ------------------------------------------------------------------ the compiled match
+def _step_run(engine, rows, spy=None, after_set=None):
+    """path12's first *rows* rows stepped by hand, outputs read every row (reads match at
+    the new inputs, the pending read is committed by the next step); *after_set* is called on
+    the simulator once (after the 100th row) to meddle with it. Returns the outputs, the
+    counters and the final state."""
+    path = standard_path("path12")
+    wf, an = (np.asarray(path[k][:rows]).tolist() for k in ("W_f", "A_n"))
+    sim = engine.transient(wf[0], an[0])
+    rows_out = [sim.outputs]
+    for i in range(1, rows):
+        sim.step(wf[i - 1], an[i - 1], 0.01)
+        sim.set_inputs(wf[i], an[i])
+        rows_out.append(sim.outputs)
+        if i == 100 and after_set is not None:
+            after_set(sim)
+    return (rows_out, (sim.solver.evaluations, sim.solver.jacobians, sim.matches),
+            repr(sim.get_state()))
+
+
+@pytest.fixture
+def c_share(monkeypatch):
+    """Counts the matches the C served and those it left to the Python."""
+    counts = {"c": 0, "python": 0}
+    original = compiled_match.CompiledMatch.match
+
+    def counted(self, *args):
+        got = original(self, *args)
+        counts["c" if got is not None else "python"] += 1
+        return got
+
+    monkeypatch.setattr(compiled_match.CompiledMatch, "match", counted)
+    return counts
+
+
+@needs_cc
+def test_match_in_c_gives_the_python_outputs_counts_and_state(fresh_pair, c_share):
+    c, p = fresh_pair
+    got, want = _step_run(c, 6001), _step_run(p, 6001)
+    assert got[0] == want[0]
+    assert got[1] == want[1]        # residual evaluations, fresh Jacobians, matches
+    assert got[2] == want[2]        # get_state: solver warm start, predictor, pending read
+    # the C did the matches (all but the start's, which takes a fresh Jacobian)
+    assert c_share["python"] <= 2 and c_share["c"] >= 6000
+
+
+@needs_cc
+@pytest.mark.parametrize("how", ["iteration_limit", "every_7th", "set_state"])
+def test_c_refusal_mid_run_gives_the_python_results(fresh_pair, c_share, monkeypatch, how):
+    """The C leaves a match to the Python mid-way (after evaluating: the iteration limit in
+    the C set to 1, so every match needing two Broyden steps is refused after its first), or
+    before (every 7th call refused), or the state is set behind its back (set_state): the
+    Python runs the match from the same state and the run equals the pure-Python one."""
+    c, p = fresh_pair
+    after_set = None
+    if how == "iteration_limit":
+        def after_set(sim):
+            sim._cmatch.params[1] = 1.0
+    elif how == "every_7th":
+        original = compiled_match.CompiledMatch.match
+        calls = [0]
+
+        def refuse(self, *args):
+            calls[0] += 1
+            return None if calls[0] % 7 == 0 else original(self, *args)
+
+        monkeypatch.setattr(compiled_match.CompiledMatch, "match", refuse)
+    else:
+        def after_set(sim):
+            sim.set_state(sim.get_state())
+    got = _step_run(c, 1501, after_set=after_set)
+    want = _step_run(p, 1501, after_set=after_set if how == "set_state" else None)
+    assert got == want
+    if how == "iteration_limit":
+        assert c_share["python"] > 20 and c_share["c"] > 1000
 
 
 # ------------------------------------------------------------------ build, cache, fall-back
