@@ -122,9 +122,13 @@ def profile_split(engine, path, label):
                      if file.endswith("turbofan.py") and func == "evaluate")
     solver = sum(tt for (file, _, _), (_, _, tt, _, _) in stats.stats.items()
                  if file.endswith("solver.py"))
+    # the compiled match (predictor, Broyden iterations with their evaluations, learning)
+    match = sum(tt for (file, _, _), (_, _, tt, _, _) in stats.stats.items()
+                if file.endswith("compiled_match.py"))
     print(f"profile ({label} cycle, 30 s of path12, cProfile): total {total:.2f} s = cycle "
           f"evaluation {100 * evaluation / total:.0f} % + solver {100 * solver / total:.0f} % + "
-          f"transient, outputs, checks {100 * (total - evaluation - solver) / total:.0f} %")
+          f"compiled match (evaluations included) {100 * match / total:.0f} % + "
+          f"transient, outputs, checks {100 * (total - evaluation - solver - match) / total:.0f} %")
     stats.sort_stats("tottime").print_stats(12)
 
 

@@ -12,7 +12,9 @@ second-order Adams-Bashforth method, which needs one match per step (the derivat
 back is reused); after every input jump it restarts with one step of Heun's method (explicit
 trapezoidal, second order, two matches), since the old derivative belongs to other inputs.
 ``"heun"`` and ``"rk4"`` are available as references. Each match is warm-started by a
-secant (Broyden) model of how the match unknowns move with speeds and inputs.
+secant (Broyden) model of how the match unknowns move with speeds and inputs. With the
+compiled cycle the whole match runs in C (:mod:`.compiled_match`, the same bits); the Python
+here is the reference and runs every match the C leaves to it.
 
 Two properties make the simulator usable behind an FMI interface:
 
