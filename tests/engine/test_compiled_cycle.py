@@ -440,3 +440,19 @@ def test_inputs_ctypes_cannot_take_go_to_the_python_reference(pair):
     x = list(p.steady_state(2.0, 0.29).unknowns[:4])
     args = (x, np.int64(2), 0.29, 13000, np.int64(9000))
     assert _outcome(c, args) == _outcome(p, args)
+
+
+@needs_cc
+@pytest.mark.parametrize("w_f_end", [0.5, 1.0])
+def test_match_leaving_the_maps_raises_the_python_error(fresh_pair, w_f_end):
+    """A match converged off the maps is left by the C to the Python, which raises: the same
+    exception, message, counters and state after it as with the Python backend."""
+    outcome = []
+    for eng in fresh_pair:
+        w_hi, a_hi = eng.input_ranges()["W_f"][1], eng.input_ranges()["A_n"][1]
+        sim = eng.transient(w_hi, a_hi)
+        with pytest.raises(OutOfDomainError, match="map") as err:
+            sim.step(w_f_end, a_hi, 1.0)
+        outcome.append((str(err.value), sim.solver.evaluations, sim.solver.jacobians,
+                        sim.matches, repr(sim.get_state())))
+    assert outcome[0] == outcome[1]
