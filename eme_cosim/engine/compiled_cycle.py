@@ -39,6 +39,7 @@ import threading
 import numpy as np
 
 from . import flow, thermo
+from .components.combustor import TT_START_RISE_K_PER_FAR
 from .components.compressor import P_REF_PA, T_REF_K, CompressorResult
 from .components.mixer import MixerResult
 from .components.turbine import TurbineResult
@@ -100,8 +101,9 @@ TEMPLATE_CONSTANTS = {
     "T_SWITCH_K": thermo.T_SWITCH_K, "T_MIN_K": thermo.T_MIN_K, "T_MAX_K": thermo.T_MAX_K,
     "THERMO_TOL_K": thermo.THERMO_TOL_K, "THERMO_MAX_ITER": thermo.THERMO_MAX_ITER,
     "MACH_TOL": flow.MACH_TOL, "MACH_FLOW_MAX_ITER": flow.MACH_FLOW_MAX_ITER,
-    "MACH_IMPULSE_MAX_ITER": flow.MACH_IMPULSE_MAX_ITER, "T_REF_K": T_REF_K,
-    "P_REF_PA": P_REF_PA,
+    "MACH_IMPULSE_MAX_ITER": flow.MACH_IMPULSE_MAX_ITER,
+    "MACH_IMPULSE_START": flow.MACH_IMPULSE_START,
+    "TT_START_RISE_K_PER_FAR": TT_START_RISE_K_PER_FAR, "T_REF_K": T_REF_K, "P_REF_PA": P_REF_PA,
 }
 
 #: Length of the output buffer (layout: the end of ``cycle()`` in ``cycle.c.in``).

@@ -14,6 +14,9 @@ import math
 MACH_TOL = 1e-8
 MACH_FLOW_MAX_ITER = 50
 MACH_IMPULSE_MAX_ITER = 60
+#: Start of :func:`mach_from_impulse`'s Newton: ``min(MACH_IMPULSE_START, 2 / phi)`` (2/phi is
+#: the low-Mach asymptote of the impulse function; the cap keeps the start subsonic).
+MACH_IMPULSE_START = 0.9
 
 
 def flow_function(mach, g):
@@ -84,7 +87,7 @@ def mach_from_impulse(phi, g):
     gm = 0.5 * (g - 1.0)
     sqrt = math.sqrt
     # Newton, inlined: 9-10 steps from this start, in the mixer of every cycle evaluation
-    mach = min(0.9, 1.0 / phi * 2.0)
+    mach = min(MACH_IMPULSE_START, 1.0 / phi * 2.0)
     tol = MACH_TOL
     for _ in range(MACH_IMPULSE_MAX_ITER):
         m = mach

@@ -6,6 +6,7 @@ steady grid; plus its build, cache and fall-back rules."""
 import dataclasses
 import logging
 import os
+import re
 import shutil
 
 import numpy as np
@@ -322,6 +323,20 @@ def test_source_holds_no_unfilled_placeholder_and_every_constant():
     assert f"#define T_MAX_K {thermo.T_MAX_K!r}" in src
     assert f"#define THERMO_TOL_K {thermo.THERMO_TOL_K!r}" in src
     assert "typedef struct {" in src and "} cycle_cfg;" in src
+
+
+def test_newton_start_guesses_come_from_the_python_constants():
+    """The C holds no model numbers: the Newton starts (impulse Mach, combustor exit
+    temperature) are the Python's named constants, not literals copied into the template."""
+    from eme_cosim.engine import flow
+    from eme_cosim.engine.components import combustor
+    src = compiled_cycle.c_source()
+    assert f"#define MACH_IMPULSE_START {flow.MACH_IMPULSE_START!r}" in src
+    assert f"#define TT_START_RISE_K_PER_FAR {combustor.TT_START_RISE_K_PER_FAR!r}" in src
+    template = compiled_cycle.SOURCE.read_text()
+    assert "v < MACH_IMPULSE_START ? v : MACH_IMPULSE_START" in template
+    assert "st3.Tt + far * TT_START_RISE_K_PER_FAR" in template
+    assert not re.search(r"\b0\.9\b|4\.0e4", template)
 
 
 @needs_cc

@@ -18,6 +18,9 @@ FUEL_START_FAR = 0.025
 FUEL_FD_REL = 1e-4
 FUEL_TOL_KG_S = 1e-12
 FUEL_MAX_ITER = 50
+#: Start of the exit-temperature Newton (:func:`..thermo.t_from_h`): the inlet temperature plus
+#: this rise per unit fuel-air ratio [K] (about LHV / cp of the products).
+TT_START_RISE_K_PER_FAR = 4.0e4
 
 
 class Combustor:
@@ -104,5 +107,5 @@ class Combustor:
         w_out = st_in.W + w_fuel_kg_s
         h_out = (st_in.W * st_in.ht + w_fuel_kg_s * self.fuel.h_j_kg
                  - (1.0 - self.efficiency) * w_fuel_kg_s * self.lhv_j_kg) / w_out
-        tt_out = thermo.t_from_h(h_out, mix, st_in.Tt + far * 4.0e4)
+        tt_out = thermo.t_from_h(h_out, mix, st_in.Tt + far * TT_START_RISE_K_PER_FAR)
         return Station(w_out, tt_out, st_in.Pt * (1.0 - self.dp_qp), h_out, mix)
