@@ -44,6 +44,7 @@ from .components.compressor import P_REF_PA, T_REF_K, CompressorResult
 from .components.mixer import MixerResult
 from .components.turbine import TurbineResult
 from .station import Station
+from ..errors import OutOfDomainError
 
 LOG = logging.getLogger(__name__)
 
@@ -231,6 +232,12 @@ class CompiledCycle:
     fn : ctypes function
         From :func:`load_library`.
 
+    Raises
+    ------
+    OutOfDomainError
+        If the engine is one the C cannot evaluate: the mixer and the combustor burn
+        different fuels, or the engine face (station 2) is not dry air.
+
     Attributes
     ----------
     fn : ctypes function
@@ -251,7 +258,9 @@ class CompiledCycle:
             self._fill_grid(getattr(cfg, field), comp.map.grid)
         fuel = engine.burner.fuel
         if engine.mixer.fuel is not fuel:
-            raise ValueError("compiled cycle: the mixer and the combustor burn different fuels")
+            # the C has one set of burnt-gas coefficients (d_low, d_high, d_r) for both
+            raise OutOfDomainError(f"{LABEL}: mixer fuel is {engine.mixer.fuel!r}, combustor "
+                                   f"fuel is {fuel!r}; expected one fuel for both")
         d_low, d_high, d_r = thermo._delta(fuel)
         cfg.air_low[:] = thermo.AIR_LOW
         cfg.air_high[:] = thermo.AIR_HIGH
@@ -326,12 +335,20 @@ class CompiledCycle:
         ----------
         engine : Turbofan
             The engine this evaluation belongs to.
+
+        Raises
+        ------
+        OutOfDomainError
+            If the engine face is not dry air (the message names its fuel-air ratio).
         """
         st2 = engine.st2_ref
         mix = st2.mix     # thermo.AIR, or an equal copy in a deep-copied engine
         if (mix.far, mix.low, mix.high, mix.R) != (0.0, thermo.AIR_LOW, thermo.AIR_HIGH,
                                                     thermo.AIR_R):
-            raise ValueError("compiled cycle: the engine face must carry dry air")
+            # the C starts the cycle from dry air (its gas coefficients are AIR's)
+            raise OutOfDomainError(f"{LABEL}: engine face (station 2) fuel-air ratio is "
+                                   f"{mix.far!r}, gas constant {mix.R!r} J/(kg K); expected "
+                                   f"dry air (fuel-air ratio 0, thermo.AIR's coefficients)")
         cfg = self.config
         cfg.st2_w, cfg.st2_tt, cfg.st2_pt, cfg.st2_ht = st2.W, st2.Tt, st2.Pt, st2.ht
         cfg.p_amb = engine.p_amb_pa
@@ -387,8 +404,11 @@ def attach(engine, cycle, cc=None):
     CompilerError
         With ``cycle="c"``, if the library cannot be built or loaded (names the compiler
         tried); ``"auto"`` falls back to Python (reason logged at debug level).
+    OutOfDomainError
+        Also with ``cycle="c"``, if the engine is one the C cannot evaluate
+        (:class:`CompiledCycle`); ``"auto"`` falls back to Python likewise.
     """
-    from ..errors import CompilerError, OutOfDomainError
+    from ..errors import CompilerError
     if cycle not in CYCLES:
         raise OutOfDomainError(f"cycle backend is {cycle!r}; expected one of "
                                f"{', '.join(map(repr, CYCLES))}")
@@ -396,7 +416,7 @@ def attach(engine, cycle, cc=None):
         return None
     try:
         return CompiledCycle(engine, load_library(cc))
-    except (CompilerError, ImportError, OSError, ValueError) as exc:
+    except (CompilerError, ImportError, OSError, OutOfDomainError) as exc:
         # ImportError: a vendored engine (NCL FMU) carries no eme_cosim.cbuild
         if cycle == "c":
             raise

@@ -368,3 +368,31 @@ def test_inputs_ctypes_cannot_take_go_to_the_python_reference(pair):
     x = list(p.steady_state(2.0, 0.29).unknowns[:4])
     args = (x, np.int64(2), 0.29, 13000, np.int64(9000))
     assert _outcome(c, args) == _outcome(p, args)
+
+
+def _unrepresentable_engines():
+    """Engines the compiled cycle cannot take: two fuels, or an engine face not of dry air."""
+    import copy
+    from eme_cosim.engine import thermo
+    from eme_cosim.engine.station import Station
+    two_fuels = copy.copy(load_turbofan(cycle="python"))
+    two_fuels.mixer = copy.copy(two_fuels.mixer)
+    two_fuels.mixer.fuel = thermo.Fuel("other", 2.0, -1.0e6)
+    wet_face = copy.copy(load_turbofan(cycle="python"))
+    st2 = wet_face.st2_ref
+    wet_face.st2_ref = Station(st2.W, st2.Tt, st2.Pt, st2.ht, thermo.mixture(0.01))
+    return {"fuels": (two_fuels, "mixer fuel is Fuel('other'"),
+            "face": (wet_face, "engine face (station 2) fuel-air ratio is 0.01")}
+
+
+@needs_cc
+@pytest.mark.parametrize("case", ["fuels", "face"])
+def test_an_unrepresentable_engine_is_an_error_under_c_and_python_under_auto(case, caplog):
+    engine, message = _unrepresentable_engines()[case]
+    with pytest.raises(OutOfDomainError, match="compiled NCL cycle") as info:
+        compiled_cycle.attach(engine, "c")
+    assert message in str(info.value) and "expected" in str(info.value)
+    with caplog.at_level(logging.DEBUG, logger="eme_cosim.engine.compiled_cycle"):
+        assert compiled_cycle.attach(engine, "auto") is None
+    assert any(message in r.getMessage() and "using the Python cycle" in r.getMessage()
+               for r in caplog.records)
