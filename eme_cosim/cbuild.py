@@ -10,9 +10,11 @@ strictness and cache. Standard library only: the engine may import it (``docs/CO
 ``~/.cache/eme-cosim``. :func:`cached_library` names a library by the SHA-256 of what defines
 it (source, compiler path, flags), compiles it to a unique temporary name in its folder and
 renames it into place (atomic on POSIX), so concurrent processes never load a partial file; at
-worst both compile and the second rename wins with identical content.
+worst both compile and the second rename wins with identical content. A cached library that
+does not load (cut off by a full disk or a killed copy) is built again once, the same way.
 """
 
+import ctypes
 import hashlib
 import os
 import pathlib
@@ -201,8 +203,33 @@ def compile_into_place(compile_fn, path, label="C build"):
         partial.unlink(missing_ok=True)
 
 
+def load_shared(path, label="C build"):
+    """Load the shared library *path* with :mod:`ctypes`.
+
+    Parameters
+    ----------
+    path : path-like
+        The library.
+    label : str
+        What it is, for the message.
+
+    Returns
+    -------
+    ctypes.CDLL
+
+    Raises
+    ------
+    CompilerError
+        If it does not load (the message names the file and the loader's reason).
+    """
+    try:
+        return ctypes.CDLL(str(path))
+    except OSError as exc:
+        raise CompilerError(f"{label}: cannot load {path}: {exc}") from None
+
+
 def cached_library(name, c_source, compiler, extra_flags=(), libs=(), label="C build",
-                   subdir="cbuild"):
+                   subdir="cbuild", load=None):
     """The shared library compiled from the single file *c_source*: cached or compiled now.
 
     Parameters
@@ -219,22 +246,34 @@ def cached_library(name, c_source, compiler, extra_flags=(), libs=(), label="C b
         What is being built, for messages.
     subdir : str
         Folder under :func:`cache_dir`.
+    load : callable, optional
+        ``load(path)`` loads the library and returns what the caller uses, raising
+        :class:`~eme_cosim.errors.CompilerError` if it cannot (default :func:`load_shared`).
 
     Returns
     -------
     tuple
-        ``(path, compiled)``: the library and whether it was compiled now.
+        ``(path, compiled, loaded)``: the library, whether it was compiled now and what
+        *load* returned.
 
     Raises
     ------
     CompilerError
-        If it cannot be compiled (see :func:`compile_into_place`).
+        If it cannot be compiled (see :func:`compile_into_place`), or *load* fails on the
+        library just compiled. A cached library that *load* refuses is compiled again once
+        (atomically, over the bad file) before giving up.
     """
+    if load is None:
+        def load(lib):
+            return load_shared(lib, label=label)
     key = digest(compiler.encode(), " ".join(CFLAGS + tuple(extra_flags) + LDFLAGS
                                              + tuple(libs)).encode(), c_source.encode())
     path = cache_dir() / subdir / f"{name}_{key[:32]}{library_suffix(label)}"
     if path.is_file():
-        return path, False
+        try:
+            return path, False, load(path)
+        except CompilerError:
+            pass    # corrupt (cut off, not a library for this loader): build it again
 
     def compile_fn(partial, stage):
         src = stage / f"{name}.c"
@@ -243,4 +282,4 @@ def cached_library(name, c_source, compiler, extra_flags=(), libs=(), label="C b
                      libs=libs)
 
     compile_into_place(compile_fn, path, label=label)
-    return path, True
+    return path, True, load(path)

@@ -174,8 +174,9 @@ def load_library(cc=None):
     ------
     CompilerError
         If no compiler is found (the message names those tried), the build fails (compiler
-        output in the message) or the library does not load. A failure is remembered for
-        the rest of the process.
+        output in the message) or the library does not load (a cached one that does not is
+        built again once first, :func:`eme_cosim.cbuild.cached_library`). A failure is
+        remembered for the rest of the process.
     """
     from .. import cbuild
     from ..errors import CompilerError
@@ -187,16 +188,16 @@ def load_library(cc=None):
             return _LOADED[key]
         if key in _FAILED:
             raise CompilerError(_FAILED[key])
-        try:
-            path, compiled = cbuild.cached_library("ncl_cycle", source, compiler,
-                                                   extra_flags=EXTRA_CFLAGS, libs=LIBS,
-                                                   label=LABEL, subdir=CACHE_SUBDIR)
+        def load(path):
+            lib = cbuild.load_shared(path, label=LABEL)
             try:
-                lib = ctypes.CDLL(str(path))
-                fn = lib.eme_cycle_evaluate
-                lib.eme_cycle_outputs
-            except (OSError, AttributeError) as exc:
+                return lib, lib.eme_cycle_evaluate, lib.eme_cycle_outputs
+            except AttributeError as exc:
                 raise CompilerError(f"{LABEL}: cannot load {path}: {exc}") from None
+        try:
+            path, compiled, (lib, fn, _) = cbuild.cached_library(
+                "ncl_cycle", source, compiler, extra_flags=EXTRA_CFLAGS, libs=LIBS,
+                label=LABEL, subdir=CACHE_SUBDIR, load=load)
         except CompilerError as exc:
             _FAILED[key] = str(exc)
             raise

@@ -396,3 +396,26 @@ def test_an_unrepresentable_engine_is_an_error_under_c_and_python_under_auto(cas
         assert compiled_cycle.attach(engine, "auto") is None
     assert any(message in r.getMessage() and "using the Python cycle" in r.getMessage()
                for r in caplog.records)
+
+
+@needs_cc
+def test_a_truncated_cached_cycle_library_is_rebuilt(monkeypatch, tmp_path):
+    """A cut-off cached library does not load: it is built again once, not remembered as a
+    failure that leaves ``cycle="c"`` failing and "auto" on Python for the process."""
+    cache = tmp_path / "cache"
+    monkeypatch.setenv(cbuild.CACHE_ENV, str(cache))
+    compiled_cycle.clear_loaded()
+    try:
+        # built but not loaded here: truncating a library this process maps would kill it
+        cbuild.cached_library("ncl_cycle", compiled_cycle.c_source(), cbuild.find_compiler(),
+                              extra_flags=compiled_cycle.EXTRA_CFLAGS, libs=compiled_cycle.LIBS,
+                              subdir=compiled_cycle.CACHE_SUBDIR, load=lambda path: None)
+        (lib,) = (cache / compiled_cycle.CACHE_SUBDIR).glob("ncl_cycle_*.so")
+        size = lib.stat().st_size
+        with open(lib, "r+b") as fh:
+            fh.truncate(100)
+        compiled_cycle.clear_loaded()       # a new process
+        assert load_turbofan().cycle == "c"
+        assert lib.stat().st_size == size
+    finally:
+        compiled_cycle.clear_loaded()
