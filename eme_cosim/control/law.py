@@ -41,8 +41,10 @@ limits recomputed when it changes: :meth:`ControlLaw._use_step`):
 Runtime module: standard library only (plain floats, the order of operations the C follows).
 """
 
+import math
 
 from ..data.variables import ENGINE_INPUTS
+from ..errors import OutOfDomainError
 
 #: Columns of the gain matrix K (the LQI state, in this order).
 GAIN_STATES = ("n_HC", "n_LC", "act_W_f", "act_A_n", "int_n_LC", "int_EPR")
@@ -122,6 +124,11 @@ class ControlLaw:
         A validated controller (:mod:`.controller_file`).
     step_s : float
         The nominal sample period h [s]: the step of a :meth:`step` call that gives none.
+
+    Raises
+    ------
+    OutOfDomainError
+        If *step_s* is not a finite number > 0 (:meth:`_use_step`, the one check).
     """
 
     def __init__(self, controller, step_s):
@@ -163,10 +170,15 @@ class ControlLaw:
 
         The one rule of the law and the C FMU: every step uses its own h (an importer's
         communication steps may vary, or differ by round-off), in the lags ``1 - exp(-h /
-        tau)`` and the rate limits ``rate h``.
+        tau)`` and the rate limits ``rate h``. Also the one check of a step (the constructor's
+        and every :meth:`step`'s): a new *h* must be a finite number > 0 (the lags would
+        otherwise be 0, negative or NaN and the state wrong without an error).
         """
         if h == self._step_h:
             return
+        if not (h > 0.0 and math.isfinite(h)):
+            raise OutOfDomainError(f"control law step step_s is {h!r}; expected a finite "
+                                   f"number > 0 [s]")
         self._step_h = h
         self.lag = [1.0 - exp_libc(-h / tau) for tau in self.tau_act]
         self.rate = [r * h for r in self.rate_per_s]
@@ -263,6 +275,11 @@ class ControlLaw:
         -------
         dict
             :meth:`outputs` after the step.
+
+        Raises
+        ------
+        OutOfDomainError
+            If *step_s* is not a finite number > 0 (nothing has moved then).
         """
         h = self.h if step_s is None else float(step_s)
         self._use_step(h)

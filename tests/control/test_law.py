@@ -105,3 +105,16 @@ def test_sensor_lags_follow_the_analytic_first_order_response(designed):
     again = ControlLaw(c, H)
     again.set_state(state)
     assert again.get_state() == state
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.01, math.nan, math.inf, -math.inf])
+def test_a_step_that_is_not_finite_and_positive_is_refused(designed, bad):
+    from eme_cosim.errors import OutOfDomainError
+    with pytest.raises(OutOfDomainError, match=r"step_s is .*; expected a finite number > 0"):
+        ControlLaw(designed, bad)
+    law = _law_at(designed, 0.5)
+    before = law.get_state()
+    with pytest.raises(OutOfDomainError, match=f"step_s is {bad!r}; expected a finite"):
+        law.step(_inputs(designed, 0.5, 0.5, 10), bad)
+    assert law.get_state() == before        # refused before anything moved
+    law.step(_inputs(designed, 0.5, 0.5, 10), H)     # and the law goes on
