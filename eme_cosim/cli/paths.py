@@ -25,7 +25,7 @@ def register(subparsers):
                    help="local-steps: base points on the segment W_f0,A_n0,W_f1,A_n1 "
                    "(normalised inputs, e.g. 0.1,0.6,0.9,0.4: the controller's default "
                    "operating line) instead of the --base x --base rectangle")
-    bounded(p, "--segment-points", int, *LOCAL_SEGMENT_POINTS, 11,
+    bounded(p, "--segment-points", int, *LOCAL_SEGMENT_POINTS, None,
             "local-steps --segment: base points on the segment, ends included (default 11)")
     p.set_defaults(handler=run)
 
@@ -55,12 +55,18 @@ def run(args):
     from ..data.paths import standard_path
     from ..data.table import write_table
 
+    from ..errors import InputDataError
+
+    if args.segment_points is not None and (args.segment is None or args.name != "local-steps"):
+        # it would be ignored: say so rather than write a record the user did not ask for
+        raise InputDataError(f"--segment-points is {args.segment_points}; expected only with "
+                             f"local-steps --segment")
     check_outputs([("--out", args.out)])
     if args.name == "local-steps":
         from ..data.paths import local_steps_path
+        points = {} if args.segment_points is None else {"segment_points": args.segment_points}
         table = local_steps_path(base=args.base, amplitude=args.amplitude, hold_s=args.hold,
-                                 dt_s=args.dt, segment=args.segment,
-                                 segment_points=args.segment_points)
+                                 dt_s=args.dt, segment=args.segment, **points)
     else:
         table = standard_path(args.name, dt_s=args.dt, seed=args.seed, noise=args.noise)
     write_table(args.out, table)

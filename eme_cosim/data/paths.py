@@ -179,10 +179,18 @@ def standard_path(name, dt_s=0.01, seed=0, noise=0.01, input_ranges=None):
 #: values differ by at most 2 amplitudes in each input.
 LOCAL_STEP_OFFSETS = ((1, 0), (-1, 0), (0, 0), (0, 1), (0, -1), (0, 0), (1, 1), (-1, -1),
                       (0, 0))
+#: Smallest input jump (fraction of the input's range) that is a move to a new base point: the
+#: local fit's rule (:mod:`eme_cosim.eme.local_fit` takes it from here), which every move
+#: between the base points of a local-steps record must reach.
+BASE_MOVE_MIN = 0.10
+#: Relative margin of a segment's smallest base move over BASE_MOVE_MIN: the fit measures moves
+#: after a round trip through physical units, which takes a move of exactly BASE_MOVE_MIN an
+#: ulp below it (then refused as neither a local step nor a base move).
+BASE_MOVE_MARGIN = 1e-6
 #: Bounds of the local-steps design (``eme-cosim paths local-steps``): base points per input,
 #: amplitude (fraction of each input's range; a pair's jump is twice it and must stay within
 #: :data:`eme_cosim.eme.local_fit.LOCAL_MAX_STEP`; base points must stay at least
-#: ``BASE_MOVE_MIN`` apart) and hold [s].
+#: :data:`BASE_MOVE_MIN` apart) and hold [s].
 LOCAL_BASE = (2, 10)
 LOCAL_AMPLITUDE = (0.001, 0.03)
 LOCAL_HOLD_S = (0.5, 60.0)
@@ -218,6 +226,35 @@ def segment_base_points(segment, points):
     return ends[0] + frac[:, None] * (ends[1] - ends[0])
 
 
+def _check_segment_moves(segment, ends, n_points, points):
+    """Refuse a segment whose base points are visited by moves below :data:`BASE_MOVE_MIN`.
+
+    Parameters
+    ----------
+    segment : sequence of float
+        As given, for the message.
+    ends : numpy.ndarray
+        ``(4,)`` the segment's ends.
+    n_points : int
+        Base points on it.
+    points : numpy.ndarray
+        ``(n_points, 2)`` the base points in visiting order (:func:`segment_base_points`).
+    """
+    smallest = float(np.min(np.max(np.abs(np.diff(points, axis=0)), axis=1)))
+    needed = BASE_MOVE_MIN * (1.0 + BASE_MOVE_MARGIN)
+    if smallest >= needed:
+        return
+    # the smallest move is a fixed fraction of the segment's larger extent
+    fraction = float(np.min(np.abs(np.diff(segment_base_points([0.0, 0.0, 1.0, 0.0],
+                                                                 n_points)[:, 0]))))
+    extent = float(np.max(np.abs(ends[2:] - ends[:2])))
+    raise InputDataError(
+        f"segment is {list(np.ravel(segment))!r}: {n_points} base points on it are visited by "
+        f"moves of {smallest:.3g} of an input's range; expected base moves of at least "
+        f"{BASE_MOVE_MIN} (the local fit's smallest), so a segment at least "
+        f"{needed / fraction:.3g} long in W_f or A_n (it is {extent:.3g})")
+
+
 def local_steps_path(base=6, amplitude=0.02, hold_s=1.5, dt_s=0.01, input_ranges=None,
                      segment=None, segment_points=11):
     """Small steps around base x base equilibria of the input rectangle, as a :class:`Table`.
@@ -247,7 +284,9 @@ def local_steps_path(base=6, amplitude=0.02, hold_s=1.5, dt_s=0.01, input_ranges
         *segment_points* base points on this segment (:func:`segment_base_points`), e.g. a
         controller's operating line, where measured DC gains let the manifold follow the
         engine's slope (``identify --gradient-steps``). Every step must stay inside the
-        rectangle: the ends within ``amplitude .. 1 - amplitude``.
+        rectangle: the ends within ``amplitude .. 1 - amplitude``; and every move between
+        base points must be a base move (at least :data:`BASE_MOVE_MIN` in one input), so
+        the segment must be long enough for its *segment_points*.
     segment_points : int
         Base points on *segment* (:data:`LOCAL_SEGMENT_POINTS`).
 
@@ -289,6 +328,7 @@ def local_steps_path(base=6, amplitude=0.02, hold_s=1.5, dt_s=0.01, input_ranges
         if int(segment_points) != segment_points:
             raise InputDataError(f"segment_points is {segment_points!r}; expected an integer")
         points = segment_base_points(ends, int(segment_points))
+        _check_segment_moves(segment, ends, int(segment_points), points)
     wf_parts, an_parts = [], []
     for w, a in points:
         wf_parts.append(np.full(2 * n_hold, w))

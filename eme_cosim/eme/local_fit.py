@@ -41,13 +41,15 @@ Runtime module: numpy only.
 
 import numpy as np
 
+from ..data import paths
 from ..errors import IdentificationError
 from . import completion, derivatives
 
 #: Largest input jump (fraction of the input's steady-data range) that is a local step.
 LOCAL_MAX_STEP = 0.06
-#: Smallest input jump (fraction of the range) that is a move to a new base point.
-BASE_MOVE_MIN = 0.10
+#: Smallest input jump (fraction of the range) that is a move to a new base point
+#: (:data:`eme_cosim.data.paths.BASE_MOVE_MIN`: the local-steps record design checks it too).
+BASE_MOVE_MIN = paths.BASE_MOVE_MIN
 #: Fraction of an input's range below which a jump does not cut a plateau in local-step data
 #: (the paper method's 1 % would miss steps smaller than that).
 SEGMENT_FLOOR = 1e-4

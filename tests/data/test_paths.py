@@ -109,3 +109,40 @@ def test_read_input_path_reads_what_paths_writes_and_refuses_other_encodings(tmp
     path.write_text("time,W_f,A_n,W_f\n0,2,0.3,2\n")
     with pytest.raises(InputDataError, match="W_f repeated"):
         read_input_path(path)
+
+
+def _groups(table):
+    """The local fit's grouping of a local-steps record (normalised, unit spans)."""
+    from eme_cosim.eme.local_fit import local_groups
+    inputs = np.column_stack([(table[n] - PAPER_INPUT_RANGES[n][0])
+                              / (PAPER_INPUT_RANGES[n][1] - PAPER_INPUT_RANGES[n][0])
+                              for n in ("W_f", "A_n")])
+    return local_groups(table["time"], inputs, np.ones(2), "test")
+
+
+def test_a_segment_too_short_for_base_moves_is_refused_up_front():
+    """Base points are visited 5 spacings apart on 11 points: a segment 0.21 long moves by
+    0.105 (above the local fit's smallest base move, 0.1) and is grouped into its 11 base
+    points; one 0.2 long (a move of 0.1 less round-off, which the fit refuses as neither local
+    nor a base move) or shorter is refused here."""
+    from eme_cosim.data.paths import local_steps_path
+    from eme_cosim.eme.local_fit import BASE_MOVE_MIN
+    table = local_steps_path(segment=[0.1, 0.5, 0.31, 0.5], hold_s=0.5)
+    assert _groups(table).max() + 1 == 11
+    for short in ([0.1, 0.5, 0.3, 0.5], [0.1, 0.5, 0.29, 0.5], [0.4, 0.4, 0.4, 0.4], [0.5, 0.1, 0.5, 0.2]):
+        with pytest.raises(InputDataError, match=rf"segment is .*; expected base moves of at "
+                                                 rf"least {BASE_MOVE_MIN}.*at least 0.2 long"):
+            local_steps_path(segment=short, hold_s=0.5)
+    with pytest.raises(InputDataError, match="at least 0.1 long"):   # 2 points: 1 spacing
+        local_steps_path(segment=[0.1, 0.5, 0.19, 0.5], segment_points=2, hold_s=0.5)
+    table = local_steps_path(segment=[0.1, 0.5, 0.1, 0.61], segment_points=2, hold_s=0.5)
+    assert _groups(table).max() + 1 == 2
+
+
+def test_segment_points_without_segment_is_refused(tmp_path, capsys):
+    from eme_cosim.cli import main
+    out = tmp_path / "x.csv"
+    assert main(["paths", "local-steps", "--out", str(out), "--segment-points", "5"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--segment-points" in err and "--segment" in err and len(err.splitlines()) == 1
+    assert not out.exists()
