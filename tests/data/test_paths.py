@@ -129,7 +129,8 @@ def test_a_segment_too_short_for_base_moves_is_refused_up_front():
     from eme_cosim.eme.local_fit import BASE_MOVE_MIN
     table = local_steps_path(segment=[0.1, 0.5, 0.31, 0.5], hold_s=0.5)
     assert _groups(table).max() + 1 == 11
-    for short in ([0.1, 0.5, 0.3, 0.5], [0.1, 0.5, 0.29, 0.5], [0.4, 0.4, 0.4, 0.4], [0.5, 0.1, 0.5, 0.2]):
+    for short in ([0.1, 0.5, 0.3, 0.5], [0.1, 0.5, 0.29, 0.5], [0.4, 0.4, 0.4, 0.4],
+                  [0.5, 0.1, 0.5, 0.2]):
         with pytest.raises(InputDataError, match=rf"segment is .*; expected base moves of at "
                                                  rf"least {BASE_MOVE_MIN}.*at least 0.2 long"):
             local_steps_path(segment=short, hold_s=0.5)
