@@ -331,7 +331,7 @@ def _gradient_data(em_model, records, to_n, steady_tab, window, degree):
     for i, rec in enumerate(records):
         a, z, xd, yo, grp = _local_rows(em_model, rec, f"gradient steps {i + 1}", to_n,
                                         window, degree, spans)
-        models += local_fit.local_models(s, a, z, xd, yo, grp)
+        models += local_fit.local_models(s, a, z, xd, yo, grp, gradients=True)
     dc = np.array([mdl["dc"] for mdl in models])                  # (B, len(em_vars), m)
     return manifold_fit.GradientData([mdl["alpha"] for mdl in models],
                                      {v: dc[:, k] for k, v in enumerate(s.em_vars)})

@@ -236,7 +236,7 @@ def rank_advice(structure, points, degree):
             f"--dynamic-degree")
 
 
-def local_models(structure, alpha, z, xdot, y_only, groups):
+def local_models(structure, alpha, z, xdot, y_only, groups, gradients=False):
     """Stage 1: the local linear model of every group.
 
     Parameters
@@ -252,17 +252,21 @@ def local_models(structure, alpha, z, xdot, y_only, groups):
         ``(N, r')`` outputs that are not states.
     groups : numpy.ndarray
         ``(N,)`` group of each row.
+    gradients : bool
+        Also the DC gains (``identify --gradient-steps``); only then must each local A be
+        regular.
 
     Returns
     -------
     list of dict
-        ``{"alpha": mean alpha (m,), "G": (n, n_free), "H": (r', n_free), "rows": count,
-        "dc": (len(em_vars), m) DC gains}`` (:func:`steady_gradient`).
+        ``{"alpha": mean alpha (m,), "G": (n, n_free), "H": (r', n_free), "rows": count}``,
+        with *gradients* also ``"dc": (len(em_vars), m)`` DC gains (:func:`steady_gradient`).
 
     Raises
     ------
     IdentificationError
-        A group whose rows do not excite every state and input independently.
+        A group whose rows do not excite every state and input independently; with
+        *gradients*, one whose local A is singular (no DC gains; names its base point).
     """
     free = list(structure.free_pos)
     out = []
@@ -289,9 +293,20 @@ def local_models(structure, alpha, z, xdot, y_only, groups):
         full = np.column_stack([reg, centre_within(quad, np.zeros(len(quad)))])
         sol, *_ = np.linalg.lstsq(full, rhs, rcond=None)
         jac = sol[:k].T                                       # (n + r', n + m)
-        out.append({"alpha": alpha[rows].mean(axis=0), "G": jac[:structure.n][:, free],
-                    "H": jac[structure.n:][:, free], "rows": int(rows.sum()),
-                    "dc": steady_gradient(structure, jac)})
+        model = {"alpha": alpha[rows].mean(axis=0), "G": jac[:structure.n][:, free],
+                 "H": jac[structure.n:][:, free], "rows": int(rows.sum())}
+        if gradients:
+            try:
+                model["dc"] = steady_gradient(structure, jac)
+            except np.linalg.LinAlgError:
+                where = ", ".join(f"{a}={v:.3g}" for a, v in zip(structure.alpha,
+                                                                model["alpha"]))
+                raise IdentificationError(
+                    f"gradient steps: the local model around alpha = ({where})"
+                    f" has a singular state matrix (free columns "
+                    f"{', '.join(structure.free_vars)}); expected a regular one, whose "
+                    f"equilibrium moves with alpha (no DC gains without it)") from None
+        out.append(model)
     return out
 
 

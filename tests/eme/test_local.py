@@ -23,6 +23,7 @@ import pytest
 from eme_cosim.cli import main
 from eme_cosim.data.paths import local_steps_path, normalised_path
 from eme_cosim.data.table import Table
+from eme_cosim.eme import local_fit
 from eme_cosim.eme.identify import identify
 from eme_cosim.eme.model_file import model_from_dict, model_to_dict
 from eme_cosim.eme.structure import Structure
@@ -324,3 +325,27 @@ def test_cli_gradient_weight_takes_identify_rule(text, tmp_path, capsys):
                  "--out", str(tmp_path / "m.json"), "--gradient-weight", text]) == 2
     err = capsys.readouterr().err
     assert "--gradient-weight" in err and "expected 'auto' or a finite number >= 0" in err
+
+
+def _singular_group():
+    """One group whose n_HC derivative is exactly zero: an exactly singular local A."""
+    s = Structure(("n_HC", "n_LC"), ("W_f", "A_n"), ("n_HC", "n_LC", "EPR"), ("W_f", "A_n"), 1)
+    rng = np.random.default_rng(3)
+    z = rng.normal(size=(200, 4))
+    xdot = np.column_stack([np.zeros(200), z @ [0.3, -1.0, 0.5, 0.2]])
+    y_only = (z @ [0.1, 0.2, 0.3, 0.4])[:, None]
+    alpha = np.tile([0.4, 0.6], (200, 1))
+    return s, (alpha, z, xdot, y_only, np.zeros(200, dtype=int))
+
+
+def test_local_models_without_gradient_steps_do_not_need_a_regular_a():
+    """A plain --method local does not use DC gains: a singular local A is no error there."""
+    s, args = _singular_group()
+    (model,) = local_fit.local_models(s, *args)
+    assert "dc" not in model and np.all(model["G"][0] == 0.0)
+
+
+def test_dc_gains_of_a_singular_local_a_name_the_base_point():
+    s, args = _singular_group()
+    with pytest.raises(IdentificationError, match=r"alpha = \(W_f=0.4, A_n=0.6\).*singular"):
+        local_fit.local_models(s, *args, gradients=True)
