@@ -96,6 +96,48 @@ def _scaling(kind, steady, names):
     return Normalisation.from_data(steady, names)
 
 
+#: Rounding of a physical value, in ulps, within which a domain end is the normalisation's end
+#: (:func:`identified_domain`): data corrected to a shared normalisation carry ``x k / k``,
+#: one rounding of the correction's division off ``x`` (an ulp or less).
+DOMAIN_ROUNDING_ULPS = 4
+
+
+def identified_domain(alpha_steady, names, norm):
+    """The identified domain: each scheduling variable's range over the steady points.
+
+    An end within :data:`DOMAIN_ROUNDING_ULPS` of the physical value's rounding of the
+    normalisation's own 0 or 1 is that 0 or 1: a given normalisation (the shared one of an
+    envelope family's members) meets steady data corrected to it, whose grid ends are the
+    normalisation's ends up to the correction's rounding (``lo k / k``, normalised 2.7e-16);
+    without this, a member's domain started at 2.7e-16 and a query at the lowest fuel flow,
+    0, was "outside the identified domain" (a spurious extrapolation warning).
+
+    Parameters
+    ----------
+    alpha_steady : numpy.ndarray
+        ``(N, m)`` normalised scheduling variables of the steady points.
+    names : sequence of str
+        The scheduling variables, in column order.
+    norm : Normalisation or None
+        The normalisation (None: the data are used as given, nothing is rounded).
+
+    Returns
+    -------
+    dict
+        ``name -> [low, high]``.
+    """
+    domain = {}
+    for k, name in enumerate(names):
+        low, high = float(alpha_steady[:, k].min()), float(alpha_steady[:, k].max())
+        if norm is not None:
+            lo, hi = norm.ranges[name]
+            tol = DOMAIN_ROUNDING_ULPS * np.finfo(float).eps * max(abs(lo), abs(hi)) / (hi - lo)
+            low = 0.0 if abs(low) <= tol else low
+            high = 1.0 if abs(high - 1.0) <= tol else high
+        domain[name] = [low, high]
+    return domain
+
+
 def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUTS,
              outputs=DEFAULT_OUTPUTS, em_order=4, scaling="minmax", enforce_stability=False,
              cv_order=False, units=None, provenance=None, name="eme",
@@ -202,8 +244,7 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
                                                    structure.alpha)
     if cv_table is not None:
         em_report["cv_loo_rmse"] = {str(k): v for k, v in cv_table.items()}
-    domain = {a: [float(alpha_steady[:, k].min()), float(alpha_steady[:, k].max())]
-              for k, a in enumerate(structure.alpha)}
+    domain = identified_domain(alpha_steady, structure.alpha, norm)
 
     # a model with the fitted manifold and zero dynamics evaluates the deviations
     zero_dyn = dict.fromkeys(structure.dynamic_names(), 0.0)

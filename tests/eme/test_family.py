@@ -240,3 +240,12 @@ def test_one_committed_member_is_reproduced():
                                    - np.asarray(ref.output(ref.steady_state(u), u)))))
                for u in grid)
     assert diff < 1e-7
+
+
+def test_committed_members_are_identified_over_the_whole_input_square():
+    """Every member's steady grid covers the shared normalisation's unit square; its domain
+    is exactly that square, not 2.7e-16 inside it (the correction's rounding), so the lowest
+    fuel flow is no extrapolation (it warned 4 times in a default ``eme-cosim envelope``)."""
+    family = EMEFamily.load(FAMILY)
+    assert {(tuple(m.domain["W_f"]), tuple(m.domain["A_n"])) for m in family.members} == \
+        {((0.0, 1.0), (0.0, 1.0))}

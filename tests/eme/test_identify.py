@@ -390,3 +390,19 @@ def test_identify_compiles_nothing(tmp_path, monkeypatch):
     assert validation and "error" not in validation[0]
     assert not calls.exists(), calls.read_text()
     assert not cache.exists() and not (tmp_path / "xdg").exists()
+
+
+def test_domain_ends_within_rounding_of_a_given_normalisation_are_its_ends():
+    """A shared normalisation (envelope family members) meets data corrected to it: the grid's
+    lowest corrected fuel flow is lo * k / k, an ulp off lo, normalised 2.7e-16; the domain
+    end is then 0, not 2.7e-16 (else W_f = 0 is 'outside the identified domain')."""
+    from eme_cosim.data.scaling import Normalisation
+    from eme_cosim.eme.identify import identified_domain
+    norm = Normalisation({"W_f": (1.5906, 2.406), "A_n": (0.2577, 0.3144)})
+    lo, k = 1.5906, 0.2237
+    w_f = np.array([lo * k / k, 2.0, 2.406 * k / k])
+    assert norm.to_norm("W_f", w_f)[0] != 0.0          # the rounding this is about
+    alpha = np.column_stack([norm.to_norm("W_f", w_f), [0.1, 0.5, 0.999999]])
+    assert identified_domain(alpha, ("W_f", "A_n"), norm) == {"W_f": [0.0, 1.0],
+                                                              "A_n": [0.1, 0.999999]}
+    assert identified_domain(alpha, ("W_f", "A_n"), None)["W_f"][0] == alpha[0, 0]
