@@ -39,10 +39,12 @@ import threading
 import numpy as np
 
 from . import flow, thermo
+from .components.combustor import TT_START_RISE_K_PER_FAR
 from .components.compressor import P_REF_PA, T_REF_K, CompressorResult
 from .components.mixer import MixerResult
 from .components.turbine import TurbineResult
 from .station import Station
+from ..errors import OutOfDomainError
 
 LOG = logging.getLogger(__name__)
 
@@ -100,8 +102,9 @@ TEMPLATE_CONSTANTS = {
     "T_SWITCH_K": thermo.T_SWITCH_K, "T_MIN_K": thermo.T_MIN_K, "T_MAX_K": thermo.T_MAX_K,
     "THERMO_TOL_K": thermo.THERMO_TOL_K, "THERMO_MAX_ITER": thermo.THERMO_MAX_ITER,
     "MACH_TOL": flow.MACH_TOL, "MACH_FLOW_MAX_ITER": flow.MACH_FLOW_MAX_ITER,
-    "MACH_IMPULSE_MAX_ITER": flow.MACH_IMPULSE_MAX_ITER, "T_REF_K": T_REF_K,
-    "P_REF_PA": P_REF_PA,
+    "MACH_IMPULSE_MAX_ITER": flow.MACH_IMPULSE_MAX_ITER,
+    "MACH_IMPULSE_START": flow.MACH_IMPULSE_START,
+    "TT_START_RISE_K_PER_FAR": TT_START_RISE_K_PER_FAR, "T_REF_K": T_REF_K, "P_REF_PA": P_REF_PA,
 }
 
 #: Length of the output buffer (layout: the end of ``cycle()`` in ``cycle.c.in``).
@@ -173,8 +176,9 @@ def load_library(cc=None):
     ------
     CompilerError
         If no compiler is found (the message names those tried), the build fails (compiler
-        output in the message) or the library does not load. A failure is remembered for
-        the rest of the process.
+        output in the message) or the library does not load (a cached one that does not is
+        built again once first, :func:`eme_cosim.cbuild.cached_library`). A failure is
+        remembered for the rest of the process.
     """
     from .. import cbuild
     from ..errors import CompilerError
@@ -186,17 +190,17 @@ def load_library(cc=None):
             return _LOADED[key]
         if key in _FAILED:
             raise CompilerError(_FAILED[key])
-        try:
-            path, compiled = cbuild.cached_library("ncl_cycle", source, compiler,
-                                                   extra_flags=EXTRA_CFLAGS, libs=LIBS,
-                                                   label=LABEL, subdir=CACHE_SUBDIR)
+        def load(path):
+            lib = cbuild.load_shared(path, label=LABEL)
             try:
-                lib = ctypes.CDLL(str(path))
-                fn = lib.eme_cycle_evaluate
-                lib.eme_cycle_outputs
-                lib.eme_match
-            except (OSError, AttributeError) as exc:
+                lib.eme_match     # the compiled match (engine/compiled_match.py) needs it too
+                return lib, lib.eme_cycle_evaluate, lib.eme_cycle_outputs
+            except AttributeError as exc:
                 raise CompilerError(f"{LABEL}: cannot load {path}: {exc}") from None
+        try:
+            path, compiled, (lib, fn, _) = cbuild.cached_library(
+                "ncl_cycle", source, compiler, extra_flags=EXTRA_CFLAGS, libs=LIBS,
+                label=LABEL, subdir=CACHE_SUBDIR, load=load)
         except CompilerError as exc:
             _FAILED[key] = str(exc)
             raise
@@ -236,6 +240,12 @@ class CompiledCycle:
     fn : ctypes function
         From :func:`load_library`.
 
+    Raises
+    ------
+    OutOfDomainError
+        If the engine is one the C cannot evaluate: the mixer and the combustor burn
+        different fuels, or the engine face (station 2) is not dry air.
+
     Attributes
     ----------
     fn : ctypes function
@@ -256,7 +266,9 @@ class CompiledCycle:
             self._fill_grid(getattr(cfg, field), comp.map.grid)
         fuel = engine.burner.fuel
         if engine.mixer.fuel is not fuel:
-            raise ValueError("compiled cycle: the mixer and the combustor burn different fuels")
+            # the C has one set of burnt-gas coefficients (d_low, d_high, d_r) for both
+            raise OutOfDomainError(f"{LABEL}: mixer fuel is {engine.mixer.fuel!r}, combustor "
+                                   f"fuel is {fuel!r}; expected one fuel for both")
         d_low, d_high, d_r = thermo._delta(fuel)
         cfg.air_low[:] = thermo.AIR_LOW
         cfg.air_high[:] = thermo.AIR_HIGH
@@ -331,12 +343,20 @@ class CompiledCycle:
         ----------
         engine : Turbofan
             The engine this evaluation belongs to.
+
+        Raises
+        ------
+        OutOfDomainError
+            If the engine face is not dry air (the message names its fuel-air ratio).
         """
         st2 = engine.st2_ref
         mix = st2.mix     # thermo.AIR, or an equal copy in a deep-copied engine
         if (mix.far, mix.low, mix.high, mix.R) != (0.0, thermo.AIR_LOW, thermo.AIR_HIGH,
                                                     thermo.AIR_R):
-            raise ValueError("compiled cycle: the engine face must carry dry air")
+            # the C starts the cycle from dry air (its gas coefficients are AIR's)
+            raise OutOfDomainError(f"{LABEL}: engine face (station 2) fuel-air ratio is "
+                                   f"{mix.far!r}, gas constant {mix.R!r} J/(kg K); expected "
+                                   f"dry air (fuel-air ratio 0, thermo.AIR's coefficients)")
         cfg = self.config
         cfg.st2_w, cfg.st2_tt, cfg.st2_pt, cfg.st2_ht = st2.W, st2.Tt, st2.Pt, st2.ht
         cfg.p_amb = engine.p_amb_pa
@@ -392,8 +412,11 @@ def attach(engine, cycle, cc=None):
     CompilerError
         With ``cycle="c"``, if the library cannot be built or loaded (names the compiler
         tried); ``"auto"`` falls back to Python (reason logged at debug level).
+    OutOfDomainError
+        Also with ``cycle="c"``, if the engine is one the C cannot evaluate
+        (:class:`CompiledCycle`); ``"auto"`` falls back to Python likewise.
     """
-    from ..errors import CompilerError, OutOfDomainError
+    from ..errors import CompilerError
     if cycle not in CYCLES:
         raise OutOfDomainError(f"cycle backend is {cycle!r}; expected one of "
                                f"{', '.join(map(repr, CYCLES))}")
@@ -401,7 +424,7 @@ def attach(engine, cycle, cc=None):
         return None
     try:
         return CompiledCycle(engine, load_library(cc))
-    except (CompilerError, ImportError, OSError, ValueError) as exc:
+    except (CompilerError, ImportError, OSError, OutOfDomainError) as exc:
         # ImportError: a vendored engine (NCL FMU) carries no eme_cosim.cbuild
         if cycle == "c":
             raise

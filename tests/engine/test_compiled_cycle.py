@@ -6,6 +6,7 @@ steady grid; plus its build, cache and fall-back rules."""
 import dataclasses
 import logging
 import os
+import re
 import shutil
 
 import numpy as np
@@ -411,6 +412,20 @@ def test_source_holds_no_unfilled_placeholder_and_every_constant():
     assert "typedef struct {" in src and "} cycle_cfg;" in src
 
 
+def test_newton_start_guesses_come_from_the_python_constants():
+    """The C holds no model numbers: the Newton starts (impulse Mach, combustor exit
+    temperature) are the Python's named constants, not literals copied into the template."""
+    from eme_cosim.engine import flow
+    from eme_cosim.engine.components import combustor
+    src = compiled_cycle.c_source()
+    assert f"#define MACH_IMPULSE_START {flow.MACH_IMPULSE_START!r}" in src
+    assert f"#define TT_START_RISE_K_PER_FAR {combustor.TT_START_RISE_K_PER_FAR!r}" in src
+    template = compiled_cycle.SOURCE.read_text()
+    assert "v < MACH_IMPULSE_START ? v : MACH_IMPULSE_START" in template
+    assert "st3.Tt + far * TT_START_RISE_K_PER_FAR" in template
+    assert not re.search(r"\b0\.9\b|4\.0e4", template)
+
+
 @needs_cc
 def test_copies_and_pickles_keep_the_compiled_cycle(fresh_pair):
     """A Turbofan deep-copies and pickles (the batch steady grid copies a pristine engine);
@@ -456,3 +471,54 @@ def test_match_leaving_the_maps_raises_the_python_error(fresh_pair, w_f_end):
         outcome.append((str(err.value), sim.solver.evaluations, sim.solver.jacobians,
                         sim.matches, repr(sim.get_state())))
     assert outcome[0] == outcome[1]
+
+
+def _unrepresentable_engines():
+    """Engines the compiled cycle cannot take: two fuels, or an engine face not of dry air."""
+    import copy
+    from eme_cosim.engine import thermo
+    from eme_cosim.engine.station import Station
+    two_fuels = copy.copy(load_turbofan(cycle="python"))
+    two_fuels.mixer = copy.copy(two_fuels.mixer)
+    two_fuels.mixer.fuel = thermo.Fuel("other", 2.0, -1.0e6)
+    wet_face = copy.copy(load_turbofan(cycle="python"))
+    st2 = wet_face.st2_ref
+    wet_face.st2_ref = Station(st2.W, st2.Tt, st2.Pt, st2.ht, thermo.mixture(0.01))
+    return {"fuels": (two_fuels, "mixer fuel is Fuel('other'"),
+            "face": (wet_face, "engine face (station 2) fuel-air ratio is 0.01")}
+
+
+@needs_cc
+@pytest.mark.parametrize("case", ["fuels", "face"])
+def test_an_unrepresentable_engine_is_an_error_under_c_and_python_under_auto(case, caplog):
+    engine, message = _unrepresentable_engines()[case]
+    with pytest.raises(OutOfDomainError, match="compiled NCL cycle") as info:
+        compiled_cycle.attach(engine, "c")
+    assert message in str(info.value) and "expected" in str(info.value)
+    with caplog.at_level(logging.DEBUG, logger="eme_cosim.engine.compiled_cycle"):
+        assert compiled_cycle.attach(engine, "auto") is None
+    assert any(message in r.getMessage() and "using the Python cycle" in r.getMessage()
+               for r in caplog.records)
+
+
+@needs_cc
+def test_a_truncated_cached_cycle_library_is_rebuilt(monkeypatch, tmp_path):
+    """A cut-off cached library does not load: it is built again once, not remembered as a
+    failure that leaves ``cycle="c"`` failing and "auto" on Python for the process."""
+    cache = tmp_path / "cache"
+    monkeypatch.setenv(cbuild.CACHE_ENV, str(cache))
+    compiled_cycle.clear_loaded()
+    try:
+        # built but not loaded here: truncating a library this process maps would kill it
+        cbuild.cached_library("ncl_cycle", compiled_cycle.c_source(), cbuild.find_compiler(),
+                              extra_flags=compiled_cycle.EXTRA_CFLAGS, libs=compiled_cycle.LIBS,
+                              subdir=compiled_cycle.CACHE_SUBDIR, load=lambda path: None)
+        (lib,) = (cache / compiled_cycle.CACHE_SUBDIR).glob("ncl_cycle_*.so")
+        size = lib.stat().st_size
+        with open(lib, "r+b") as fh:
+            fh.truncate(100)
+        compiled_cycle.clear_loaded()       # a new process
+        assert load_turbofan().cycle == "c"
+        assert lib.stat().st_size == size
+    finally:
+        compiled_cycle.clear_loaded()
