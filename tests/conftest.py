@@ -1,5 +1,6 @@
 """Shared pytest fixtures."""
 
+import os
 import pathlib
 
 import pytest
@@ -25,3 +26,18 @@ def pytest_configure(config):
 
     if "EME_COSIM_CACHE" not in os.environ:
         os.environ["EME_COSIM_CACHE"] = tempfile.mkdtemp(prefix="eme-cosim-test-cache-")
+
+
+@pytest.fixture(autouse=True)
+def _working_directory_is_restored(request):
+    """Fail a test that leaves the working directory changed (and restore it), so a later
+    test on the same xdist worker never runs in the wrong folder: a CI run once saw two
+    tests resolve ``models/...`` from somewhere else."""
+    before = os.getcwd()
+    yield
+    after = os.getcwd()
+    if after != before:
+        os.chdir(before)
+        pytest.fail(f"{request.node.nodeid} changed the working directory from {before} to "
+                    f"{after} and did not restore it")
+

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from eme_cosim.cli import main
+from eme_cosim.data.locations import models_dir
 from eme_cosim.data.table import read_table
 from eme_cosim.engine import load_turbofan
 from eme_cosim.study.family import OUTPUTS, rmse_normalised
@@ -110,7 +111,7 @@ def test_envelope_report_climb_metrics(report):
 
 def test_envelope_report_refuses_a_physical_model_as_corrected(tmp_path, capsys):
     status, _, err = _run(capsys, "--out", tmp_path / "r", "--corrected",
-                          "models/identified/ncl_wf_an.json")
+                          models_dir() / "identified" / "ncl_wf_an.json")
     assert status == 2 and "expected a model in corrected variables" in err
     assert err.count("\n") == 1 and not (tmp_path / "r").exists()
 
@@ -120,7 +121,7 @@ def test_envelope_report_refuses_a_physical_model_as_corrected(tmp_path, capsys)
     (["--climb", "nan"], ["--climb", "'nan'"]),
     (["--levels", "0"], ["--levels", "'0'", "2..100"]),
     (["--h-levels", "99"], ["--h-levels", "'99'", "2..20"]),
-    (["--family", "models/envelope/ncl_wf_an_corrected.json"], ["--family",
+    (["--family", str(models_dir() / "envelope" / "ncl_wf_an_corrected.json")], ["--family",
                                                                  "envelope family file"]),
     (["--corrected", "no_such_model.json"], ["no_such_model.json"]),
     (["--bogus", "1"], ["unrecognized arguments: --bogus"]),

@@ -238,11 +238,15 @@ def test_ctrl_c_stops_validate_promptly_with_status_130(tmp_path, synthetic_fmu,
     import time
 
     table = standard_path("path12", 0.01)
-    long_input = tmp_path / "long.csv"   # 10 x path12: minutes of stepping
-    n = len(table["time"])
+    # 20 x path12's first 90 s: minutes of stepping. Not the whole path: after its jump at
+    # t = 90 s the synthetic reference leaves its domain by more than the 0.1 margin at
+    # t = 92.41 s and validate ends with status 2 on its own, which on an idle machine
+    # happened before the signal (8 s)
+    n = int(np.searchsorted(np.asarray(table["time"]), 90.0))
+    long_input = tmp_path / "long.csv"
     write_table(long_input, Table(
-        [("time", np.arange(10 * n) * 0.01)]
-        + [(k, np.tile(np.asarray(v), 10)) for k, v in table.items() if k != "time"]))
+        [("time", np.arange(20 * n) * 0.01)]
+        + [(k, np.tile(np.asarray(v)[:n], 20)) for k, v in table.items() if k != "time"]))
     out = tmp_path / "report"
     command = [sys.executable, "-m", "eme_cosim", "validate", "--reference",
                str(synthetic_fmu.path), "--candidate", str(preset_fmus["paper_nhc_an"].path),
