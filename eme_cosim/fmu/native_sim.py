@@ -9,7 +9,7 @@ loop to a shared library built from
 - ``fmu_src/native/eme_batch.c``, which includes it and exports one loop over the rows
   (``eme_simulate_path``: RK4 sub-steps with the inputs held, outputs at every row),
 
-compiled with the FMU's flags (:func:`.native_build.run_compiler`, ``-ffp-contract=off``, so
+compiled with the FMU's flags (:func:`eme_cosim.cbuild.run_compiler`, ``-ffp-contract=off``, so
 the results equal the Python backend to rounding) and loaded with :mod:`ctypes`. It is a
 separate library: the FMU's binary keeps exporting only ``fmi2*`` functions.
 
@@ -220,7 +220,7 @@ def simulator_for(model, cc=None):
     ----------
     model : eme_cosim.eme.model.EMEModel
     cc : str, optional
-        C compiler (default ``$CC``, ``cc``, ``gcc``; see :func:`.native_build.find_compiler`).
+        C compiler (default ``$CC``, ``cc``, ``gcc``; see :func:`eme_cosim.cbuild.find_compiler`).
 
     Returns
     -------
@@ -234,8 +234,8 @@ def simulator_for(model, cc=None):
         rest of the process (see :func:`clear_loaded`).
     """
     try:
-        compiler = native_build.find_compiler(cc, label=LABEL)
-    except FMUBuildError as exc:
+        compiler = cbuild.find_compiler(cc, label=LABEL)
+    except CompilerError as exc:
         raise NativeBackendError(str(exc)) from None
     folder = cache_dir()
     key = (structure_key(model), compiler, str(folder))
@@ -406,12 +406,12 @@ def _compile(c_source, fmi_headers, compiler, path):
         for name in (BATCH_SOURCE, "eme_model.h"):
             shutil.copyfile(native_codegen.NATIVE_SOURCE_DIR / name, stage / name)
         # eme_batch.c includes eme_model.c: compiling it alone builds the whole model
-        native_build.run_compiler([stage / BATCH_SOURCE], partial,
-                                  include_dirs=[stage, fmi_headers], cc=compiler, label=LABEL)
+        cbuild.run_compiler([stage / BATCH_SOURCE], partial,
+                            include_dirs=[stage, fmi_headers], cc=compiler, label=LABEL)
 
     try:
         cbuild.compile_into_place(compile_fn, path, label=LABEL)
-    except (FMUBuildError, CompilerError) as exc:
+    except CompilerError as exc:
         raise NativeBackendError(str(exc)) from None
     except OSError as exc:
         raise NativeBackendError(f"{LABEL}: writing {path} failed: {exc}") from None

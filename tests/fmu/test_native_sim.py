@@ -18,6 +18,7 @@ import textwrap
 import numpy as np
 import pytest
 
+from eme_cosim import cbuild
 from eme_cosim.data.paths import normalised_path, standard_path
 from eme_cosim.data.table import Table
 from eme_cosim.errors import InputDataError, NativeBackendError, OutOfDomainError
@@ -265,7 +266,7 @@ def test_cache_is_reused_across_processes_and_models(tmp_path, monkeypatch):
     def no_compiler(*args, **kwargs):
         raise AssertionError("the cached library was compiled again")
 
-    monkeypatch.setattr(native_build, "run_compiler", no_compiler)
+    monkeypatch.setattr(cbuild, "run_compiler", no_compiler)   # the one compile step
     again = native_sim.simulator_for(preset)
     assert not again.compiled and again.path == first.path
     # another model of the same structure (other coefficients, physical scaling) shares it
