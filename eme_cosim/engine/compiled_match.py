@@ -93,8 +93,6 @@ class CompiledMatch:
             return None
         if status:
             return None
-        compiled.spare = compiled.last
-        compiled.last = buf
         s = self.state
         x = s[0:4]
         solver.x = x
@@ -106,8 +104,6 @@ class CompiledMatch:
         x_last = sim._x_last = s[S_XLAST:S_HAS_JINV]
         self._held = (x, solver.jinv, sim._sens, z_last, x_last)
         solver.evaluations += int(res[2])
-        eng = sim.engine
         # the last evaluation is the converged point, as after the Python's solve
-        eng._last_parts = ((tuple(x), w_f, a_n, n_hc, n_lc), buf)
-        eng._last_cycle = None
+        sim.engine._keep_compiled(buf, x, w_f, a_n, n_hc, n_lc)
         return res[0], res[1]

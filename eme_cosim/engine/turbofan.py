@@ -531,11 +531,7 @@ class Turbofan:
             except ctypes.ArgumentError:    # not a float for ctypes (e.g. a numpy integer)
                 status = -1
             if not status:
-                compiled.spare = compiled.last
-                compiled.last = buf
-                # a 2-tuple marks a compiled evaluation (see :attr:`last_cycle`)
-                self._last_parts = ((tuple(x), w_f, a_n, n_hc, n_lc), buf)
-                self._last_cycle = None
+                self._keep_compiled(buf, x, w_f, a_n, n_hc, n_lc)
                 res = buf[0:4]
                 if not full:
                     return _new(MatchEvaluation, (res, buf[4], buf[5], None))
@@ -544,6 +540,17 @@ class Turbofan:
             # the C refused the point (an infeasible iterate, a domain or IEEE error): the
             # Python reference evaluates it and raises what the solver expects
         return self._evaluate_python(x, w_f, a_n, n_hc, n_lc, full)
+
+    def _keep_compiled(self, buf, x, w_f, a_n, n_hc, n_lc):
+        """Make the compiled result *buf* (from :attr:`_compiled`'s spare buffer) the last
+        evaluation, at unknowns *x*, inputs *w_f*, *a_n* and speeds *n_hc*, *n_lc*: by
+        :meth:`evaluate` and by the compiled match (:mod:`.compiled_match`)."""
+        compiled = self._compiled
+        compiled.spare = compiled.last
+        compiled.last = buf
+        # a 2-tuple marks a compiled evaluation (see :attr:`last_cycle`)
+        self._last_parts = ((tuple(x), w_f, a_n, n_hc, n_lc), buf)
+        self._last_cycle = None
 
     def _evaluate_python(self, x, w_f, a_n, n_hc, n_lc, full=False):
         """The Python reference of :meth:`evaluate` (same parameters and result)."""
