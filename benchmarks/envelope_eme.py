@@ -3,9 +3,9 @@ RMSE against the NCL engine, for the corrected SLS EME and for the envelope fami
 
 Models (``models/envelope/``, ``python models/envelope/generate_family.py``):
 
-- ``ncl_wf_an_corrected.json``: identified at SLS in corrected variables (theta, delta of the
+- ``ncl_nhc_an_corrected.json``: identified at SLS in corrected variables (theta, delta of the
   engine face, corrected time; ``eme-cosim identify --corrected``);
-- ``ncl_wf_an_family.json``: corrected models on a (T_s, Ma) grid, bilinearly interpolated.
+- ``ncl_nhc_an_family.json``: corrected models on a (T_s, Ma) grid, bilinearly interpolated.
 
 Errors (:mod:`eme_cosim.study.family`): at each flight condition, the steady outputs over the
 paper's 10 x 10 input rectangle scaled to the condition (``steady``; ``--steady-levels 9``
@@ -118,7 +118,7 @@ def main():
                         help="comma-separated standard paths ('' for steady only)")
     parser.add_argument("--models", default="corrected,family")
     parser.add_argument("--family", action="append", default=None,
-                        help="family file (default models/envelope/ncl_wf_an_family.json; "
+                        help="family file (default models/envelope/ncl_nhc_an_family.json; "
                              "repeat for a before/after on the same NCL data)")
     parser.add_argument("--steady-levels", type=int, default=None,
                         help="also the steady error on an N x N input rectangle")
@@ -127,10 +127,10 @@ def main():
     d = models_dir() / "envelope"
     models = {}
     if "corrected" in args.models:
-        sls = EMEModel.load(d / "ncl_wf_an_corrected.json")
+        sls = EMEModel.load(d / "ncl_nhc_an_corrected.json")
         models["corrected SLS"] = ((lambda *c: sls), sls.simulate)
     if "family" in args.models:
-        for k, path in enumerate(args.family or [d / "ncl_wf_an_family.json"]):
+        for k, path in enumerate(args.family or [d / "ncl_nhc_an_family.json"]):
             fam = EMEFamily.load(path)
             label = "family" if not args.family or len(args.family) == 1 else f"family{k + 1}"
             print(f"{label}: {path} (T_s {fam.t_levels.round(2).tolist()}, "

@@ -18,9 +18,9 @@ def register(subparsers):
         "envelope_eme.json into --out (docs/envelope.md).")
     envelope_grid_options(p)
     p.add_argument("--corrected", default=None, help="corrected model file (default "
-                   "models/envelope/ncl_wf_an_corrected.json)")
+                   "models/envelope/ncl_nhc_an_corrected.json)")
     p.add_argument("--family", default=None, help="family file (default "
-                   "models/envelope/ncl_wf_an_family.json)")
+                   "models/envelope/ncl_nhc_an_family.json)")
     bounded(p, "--levels", int, *GRID_LEVELS, 5, "input levels per axis of the steady error "
             "(default 5)")
     bounded(p, "--climb", float, *CLIMB_S, 300.0, "climb duration [s] (default 300)", "s")
@@ -42,8 +42,8 @@ def run(args):
     from ..study.envelope import write_eme_envelope_report
 
     default = models_dir() / "envelope"
-    corrected_path = args.corrected or default / "ncl_wf_an_corrected.json"
-    family_path = args.family or default / "ncl_wf_an_family.json"
+    corrected_path = args.corrected or default / "ncl_nhc_an_corrected.json"
+    family_path = args.family or default / "ncl_nhc_an_family.json"
     check_outputs([], [("--corrected", corrected_path), ("--family", family_path)])
     check_output_dir(args.out)
     corrected = load_model_or_family(corrected_path)

@@ -13,7 +13,8 @@ generated C (``fmu/native_codegen.py`` writes these numbers into the source):
   (:func:`input_ranges`). For a scheduling input the soft range is its identified domain and
   the hard range that domain widened by :data:`DOMAIN_MARGIN` of its span on each side; an
   input that is not a scheduling variable has the unit interval of its normalisation (the
-  steady data's range) instead of a domain. A value that is not finite is refused, and so is
+  steady data's range) instead of a domain; the soft range is wider by a rounding
+  (:data:`DOMAIN_ROUNDING_ULPS`). A value that is not finite is refused, and so is
   a negative value of a physical amount (a model with a physical scaling: fuel flow, nozzle
   area).
 
@@ -25,11 +26,19 @@ is on their per-step path and uses plain floats).
 """
 
 import math
+import sys
 
 import numpy as np
 
 #: Extrapolation allowed beyond the identified alpha domain, as a fraction of each range.
 DOMAIN_MARGIN = 0.1
+#: Rounding of a physical value, in ulps, that is no extrapolation: data corrected to a
+#: flight condition carry ``x k / k``, one rounding of the correction's division off ``x``
+#: (an ulp or less). An identified domain end within it of the normalisation's own 0 or 1 is
+#: that end (:func:`.identify.identified_domain`), and a soft input range is this much wider
+#: (:func:`input_ranges`): a record's fuel flow 1.5905999999999998 kg/s against the steady
+#: data's 1.5906 warned in every validation run of a family member.
+DOMAIN_ROUNDING_ULPS = 4
 
 
 class InputRange:
@@ -132,6 +141,9 @@ def input_ranges(model, names=None, units=None):
         values = (low - DOMAIN_MARGIN * span, high + DOMAIN_MARGIN * span, low, high)
         if physical:
             values = [float(model.to_phys(input_name, v)) for v in values]
+        rounding = DOMAIN_ROUNDING_ULPS * sys.float_info.epsilon * max(abs(values[2]),
+                                                                       abs(values[3]))
+        values = (values[0], values[1], values[2] - rounding, values[3] + rounding)
         ranges.append(InputRange(label, unit, *values, physical=physical))
     return ranges
 

@@ -54,8 +54,16 @@ MAX_FILE_BYTES = 64 * 2 ** 20
 MAX_LEVELS = 32
 #: Relative slack of the grid range (a condition computed on a grid line is inside).
 GRID_SLACK = 1e-9
-#: Members' domains may differ by rounding only.
+#: Members' input domains may differ by rounding only.
 DOMAIN_TOLERANCE = 1e-9
+#: A blended model's domain in a scheduling STATE (e.g. corrected n_HC, which spans another
+#: range at each condition) is the blend of its corner members' domains widened on each side
+#: by this fraction of the corner ends' weighted mean distance from the blend. Each member's
+#: domain holds its own equilibria (:func:`.identify.with_model_equilibria`), but the blended
+#: model's equilibria at the input rectangle's edge lie beyond the blended ends by up to
+#: 0.036 of that distance (5.5e-4 of the n_HC range; 200 random conditions over the committed
+#: family, measured), which reported steady states at the edge as extrapolations.
+DOMAIN_BLEND_PAD = 0.1
 
 
 def _signature(model):
@@ -105,10 +113,12 @@ class EMEFamily:
                                 f"members identified alike")
                 continue
             for a in m.alpha:
-                if not np.allclose(m.domain[a], members[0].domain[a], rtol=0.0,
-                                   atol=DOMAIN_TOLERANCE):
+                if a in m.inputs and not np.allclose(m.domain[a], members[0].domain[a],
+                                                     rtol=0.0, atol=DOMAIN_TOLERANCE):
                     problems.append(f"members[{k}].domain.{a} is {list(m.domain[a])}; "
-                                    f"expected members[0]'s {list(members[0].domain[a])}")
+                                    f"expected members[0]'s {list(members[0].domain[a])} "
+                                    f"(an input scheduling variable's domain is the scaled "
+                                    f"input rectangle, the same at every condition)")
         if problems:
             raise _error(problems, "family")
         self.members = members
@@ -119,6 +129,10 @@ class EMEFamily:
         self._P = np.array([m._P for m in members]).reshape(shape + members[0]._P.shape)
         self._Kg = np.array([m._Kg for m in members]).reshape(shape + members[0]._Kg.shape)
         self._Kh = np.array([m._Kh for m in members]).reshape(shape + members[0]._Kh.shape)
+        # (n_t, n_m, m, 2): each member's identified domain; a state scheduling variable's
+        # (e.g. corrected n_HC) differs from condition to condition and is blended too
+        self._domain = np.array([[m.domain[a] for a in m.alpha] for m in members],
+                                dtype=float).reshape(shape + (len(self.template.alpha), 2))
         self._cache = (None, None)
 
     # ------------------------------------------------------------------ properties
@@ -220,17 +234,35 @@ class EMEFamily:
         problem = self.condition_problem(*key)
         if problem is not None:
             raise OutOfDomainError(problem)
-        i, j, w = self.weights(isa(key[0], key[2])[0], key[1])
+        m = self._blend(isa(key[0], key[2])[0], key[1])
+        m.name = f"{self.name} at H={key[0]:g} m, Ma={key[1]:g}, dT_ISA={key[2]:g} K"
+        self._cache = (key, m)
+        return m
+
+    def _blend(self, t_s, mach):
+        """The bilinear blend of the members at (*t_s*, *mach*), inside the grid: every
+        coefficient array, and the domain (an end the four corner members share is taken
+        as is, so an input's domain stays exactly the members'; others are widened by
+        :data:`DOMAIN_BLEND_PAD`)."""
+        i, j, w = self.weights(t_s, mach)
 
         def blend(arr):
             return np.tensordot(w, arr[i:i + 2, j:j + 2], axes=([0, 1], [0, 1]))
 
+        corners = self._domain[i:i + 2, j:j + 2]
+        blended = blend(self._domain)
+        # the blended manifold's equilibria are not the blend of the members' (the blend
+        # of their roots is weighted by the manifolds' slopes): widen by a fraction of the
+        # corner ends' weighted spread about the blend (0 at a grid point)
+        spread = np.tensordot(w, np.abs(corners - blended), axes=([0, 1], [0, 1]))
+        widened = blended + DOMAIN_BLEND_PAD * spread * np.array([-1.0, 1.0])
+        flat = corners.reshape((4,) + corners.shape[2:])
+        ends = np.where(np.all(flat == flat[0], axis=0), flat[0], widened)
         m = copy.copy(self.template)
         m._P, m._Kg, m._Kh = blend(self._P), blend(self._Kg), blend(self._Kh)
+        m.domain = {a: (float(lo), float(hi)) for a, (lo, hi) in zip(m.alpha, ends)}
         m._kernel = integrate.Kernel(m)
         m._survey = None
-        m.name = f"{self.name} at H={key[0]:g} m, Ma={key[1]:g}, dT_ISA={key[2]:g} K"
-        self._cache = (key, m)
         return m
 
     def named_coefficients(self, model):
@@ -270,13 +302,7 @@ class EMEFamily:
         for t_s in tc:
             for ma in mc:
                 # a standard-day altitude is not needed: T_s alone selects the blend
-                i, j, w = self.weights(float(t_s), float(ma))
-                m = copy.copy(self.template)
-                m._P = np.tensordot(w, self._P[i:i + 2, j:j + 2], axes=([0, 1], [0, 1]))
-                m._Kg = np.tensordot(w, self._Kg[i:i + 2, j:j + 2], axes=([0, 1], [0, 1]))
-                m._Kh = np.tensordot(w, self._Kh[i:i + 2, j:j + 2], axes=([0, 1], [0, 1]))
-                m._kernel = integrate.Kernel(m)
-                m._survey = None
+                m = self._blend(float(t_s), float(ma))
                 m._usable_checked = None
                 m.check_usable(allow_unstable=allow_unstable,
                                context=f"family {self.name} at T_s={t_s:.5g} K, Ma={ma:.4g}")

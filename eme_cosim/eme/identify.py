@@ -33,8 +33,9 @@ import numpy as np
 
 from ..data.scaling import Normalisation
 from ..data.variables import ENGINE_INPUTS, ENGINE_STATES
-from ..errors import EmeCosimError, IdentificationError
-from . import derivatives, dynamic_fit, local_fit, manifold_fit, metrics, stability
+from ..errors import EmeCosimError, IdentificationError, OutOfDomainError
+from . import derivatives, dynamic_fit, local_fit, manifold_fit, metrics, newton, stability
+from .domain import DOMAIN_ROUNDING_ULPS
 from .model import EMEModel
 from .structure import Structure, size_problems
 
@@ -96,16 +97,11 @@ def _scaling(kind, steady, names):
     return Normalisation.from_data(steady, names)
 
 
-#: Rounding of a physical value, in ulps, within which a domain end is the normalisation's end
-#: (:func:`identified_domain`): data corrected to a shared normalisation carry ``x k / k``,
-#: one rounding of the correction's division off ``x`` (an ulp or less).
-DOMAIN_ROUNDING_ULPS = 4
-
 
 def identified_domain(alpha_steady, names, norm):
     """The identified domain: each scheduling variable's range over the steady points.
 
-    An end within :data:`DOMAIN_ROUNDING_ULPS` of the physical value's rounding of the
+    An end within :data:`.domain.DOMAIN_ROUNDING_ULPS` of the physical value's rounding of the
     normalisation's own 0 or 1 is that 0 or 1: a given normalisation (the shared one of an
     envelope family's members) meets steady data corrected to it, whose grid ends are the
     normalisation's ends up to the correction's rounding (``lo k / k``, normalised 2.7e-16);
@@ -136,6 +132,57 @@ def identified_domain(alpha_steady, names, norm):
             high = 1.0 if abs(high - 1.0) <= tol else high
         domain[name] = [low, high]
     return domain
+
+
+def with_model_equilibria(em_model, domain, steady_n):
+    """The identified domain widened, in each scheduling STATE, to the model's own
+    equilibria at the steady points' inputs.
+
+    A scheduling state's data range (:func:`identified_domain`) ends at the engine's
+    equilibria; the model's equilibria at the same inputs lie off them by the manifold's
+    error (measured up to 7e-4 of a range for corrected n_HC at the envelope family's
+    members), and a steady state at the input rectangle's edge was then reported as an
+    extrapolation. The ends so set lie :data:`.newton.STEADY_TOL` beyond the roots (a root
+    is found again from other starts only to about that tolerance). Scheduling inputs are
+    left as they are.
+
+    Parameters
+    ----------
+    em_model : EMEModel
+        The model with the fitted manifold (its dynamics do not matter).
+    domain : dict
+        ``name -> [low, high]`` (:func:`identified_domain`).
+    steady_n : mapping
+        Normalised steady columns (every state and input).
+
+    Returns
+    -------
+    dict
+        The widened domain.
+    """
+    s = em_model.structure
+    states = [k for k, pos in enumerate(s.alpha_pos) if pos < s.n]
+    if not states:
+        return domain
+    u = np.column_stack([steady_n[v] for v in s.inputs])
+    x = np.column_stack([steady_n[v] for v in s.states])
+    found = []
+    for u_k, x_k in zip(u, x):
+        try:
+            found.append(em_model.equilibrium_alpha(u_k, guess=x_k))
+        except OutOfDomainError:
+            continue    # no root within the margin: nothing to widen by (the fit reports it)
+    out = {a: list(v) for a, v in domain.items()}
+    if found:
+        found = np.array(found)
+        # a root found again from another start agrees only to about the Newton tolerance
+        # (measured: 4e-16 of the range); far inside the survey's hull tolerance (1e-9)
+        pad = newton.STEADY_TOL
+        for k in states:
+            name = s.alpha[k]
+            out[name] = [min(out[name][0], float(found[:, k].min()) - pad),
+                         max(out[name][1], float(found[:, k].max()) + pad)]
+    return out
 
 
 def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUTS,
@@ -266,6 +313,9 @@ def identify(steady, dynamic, alpha, states=DEFAULT_STATES, inputs=DEFAULT_INPUT
         em_report["gradient_base_points"] = grads.alpha.tolist()
         em_model = EMEModel(states, inputs, all_outputs, alpha, em_order, em_coef, zero_dyn,
                             domain, units=units, scaling=norm, dynamic_degree=dynamic_degree)
+    # the final manifold's own equilibria belong to the domain (with_model_equilibria)
+    domain = with_model_equilibria(em_model, domain, steady_n)
+    em_model.domain = {a: tuple(v) for a, v in domain.items()}
     if method == "local":
         spans = np.array([np.ptp(to_n(v, steady_tab[v])) for v in structure.inputs])
         rows, labels = [], []

@@ -575,7 +575,8 @@ class EMEModel:
         return np.array([eq[x] for x in self.states])
 
     def steady_alpha_for_inputs(self, u_n, guess=None):
-        """Scheduling point of the equilibrium for inputs *u_n* (see :meth:`steady_state`).
+        """Scheduling point of the equilibrium for inputs *u_n* (see :meth:`steady_state`),
+        under the domain policy (:meth:`check_domain`).
 
         Parameters
         ----------
@@ -584,6 +585,27 @@ class EMEModel:
         guess : array_like, optional
             States ``(n,)`` near the wanted equilibrium: among several roots, the one whose
             scheduling point is nearest (by default the one nearest the domain centre).
+        """
+        best = self.equilibrium_alpha(u_n, guess=guess)
+        self.check_domain(best, context="steady state")
+        return best
+
+    def equilibrium_alpha(self, u_n, guess=None):
+        """:meth:`steady_alpha_for_inputs` without the domain policy: the root itself,
+        searched within :data:`DOMAIN_MARGIN` of a range of the domain (identification uses
+        it to find the model's own equilibria, :func:`.identify.identified_domain`).
+
+        Parameters
+        ----------
+        u_n : array_like
+            Inputs ``(m,)``, normalised.
+        guess : array_like, optional
+            As :meth:`steady_alpha_for_inputs`.
+
+        Raises
+        ------
+        OutOfDomainError
+            If there is no root within the margin.
         """
         u_n = np.asarray(u_n, dtype=float)
         s = self.structure
@@ -596,7 +618,6 @@ class EMEModel:
             else:
                 unknown.append(k)
         if not unknown:
-            self.check_domain(alpha, context="steady state")
             return alpha
         # the free inputs give the equations; their rows in the manifold table
         eq_rows = [s.em_vars.index(name) for name in s.free_vars if name in s.inputs]
@@ -611,9 +632,7 @@ class EMEModel:
             ref = self.scheduling(guess, u_n)
         else:
             ref = np.array([0.5 * sum(self.domain[a]) for a in self.alpha])
-        best = min(roots, key=lambda r: float(np.sum((r - ref) ** 2)))
-        self.check_domain(best, context="steady state")
-        return best
+        return min(roots, key=lambda r: float(np.sum((r - ref) ** 2)))
 
     def _newton_roots(self, alpha, unknown, eq_rows, targets):
         lows = np.array([self.domain[self.alpha[k]][0] for k in unknown])

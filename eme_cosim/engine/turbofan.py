@@ -806,6 +806,14 @@ class Turbofan:
     # ------------------------------------------------------------------------------------
     # public API
     # ------------------------------------------------------------------------------------
+    def forget_warm_start(self):
+        """Forget the steady solver's warm start: the next steady solve starts from the
+        design point, as in a freshly loaded engine. Results of a sequence of solves then do
+        not depend on what was solved before it (they differ within the solver tolerance
+        otherwise); :func:`eme_cosim.study.family.condition_data` uses it so that a family
+        member's data, and so the member, are the same whichever members came first."""
+        self._steady_solver.set_state((None, None))
+
     def set_flight_condition(self, flight=None):
         """Operate at *flight* from now on (``None``: SLS); a no-op if it is the current one.
 

@@ -147,7 +147,7 @@ def write_eme_envelope_report(engine, out_dir, corrected, family, h_levels=5, ma
     engine : Turbofan
     out_dir : path-like
     corrected : EMEModel
-        A corrected model (e.g. ``models/envelope/ncl_wf_an_corrected.json``).
+        A corrected model (e.g. ``models/envelope/ncl_nhc_an_corrected.json``).
     family : EMEFamily
     h_levels, ma_levels : int
         The envelope grid (as ``ncl envelope``).

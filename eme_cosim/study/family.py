@@ -4,8 +4,8 @@ family, and their errors against the NCL engine.
 - :func:`identify_at`: the NCL's steady grid and standard paths (``path12``; the family's
   members also ``pathnew`` and ``pathnew2``, :data:`FAMILY_PATHS`), all scaled to
   the flight condition (corrected fuel flow), identified in corrected variables
-  (:func:`eme_cosim.eme.corrected.correct_records`), W_f, A_n scheduling as
-  ``models/identified/ncl_wf_an.json``;
+  (:func:`eme_cosim.eme.corrected.correct_records`), scheduled on the corrected HP-spool
+  speed and the nozzle (:data:`ALPHA`, as ``models/identified/ncl_nhc_an.json``);
 - :func:`build_family`: :func:`identify_at` at every point of a (T_s, Ma) grid with one shared
   normalisation (the corrected SLS data's), gathered into an :class:`~eme_cosim.eme.family.EMEFamily`;
 - :func:`steady_errors`, :func:`path_errors`: a corrected model's (or a family's) error at a
@@ -31,10 +31,17 @@ from ..engine.grid import steady_grid
 from ..engine.thermo import T_MIN_K
 from ..errors import IdentificationError
 
-#: Variables of the corrected models (as ``models/identified/ncl_wf_an.json``).
+#: Variables of the corrected models (as ``models/identified/ncl_nhc_an.json``).
 NAMES = ("n_HC", "n_LC", "W_f", "A_n", "EPR")
 OUTPUTS = ("n_HC", "n_LC", "EPR")
-ALPHA = ("W_f", "A_n")
+#: Scheduling variables: the corrected HP-spool speed (a state) and the nozzle area. During
+#: a transient the engine's local dynamics follow the spool's present speed, not the
+#: equilibrium the fuel flow is heading for; with alpha = W_f, A_n the model used the latter's
+#: A(alpha) all along a plateau, and at altitude, where a plateau of 10 physical seconds is
+#: only 2.3 s of corrected time and the path is mostly transient, that was the larger error
+#: (path12 RMSE 0.0052 -> 0.0020, path3 0.0037 -> 0.0019 for a member identified at 12 km,
+#: ISA+30 K, Ma 0.5; steady 0.0037 -> 0.0036; measured, docs/envelope.md).
+ALPHA = ("n_HC", "A_n")
 #: The committed family's grid in T_s: the envelope's coldest static temperature (200 K, the
 #: lower end of the gas data, :data:`eme_cosim.engine.thermo.T_MIN_K`: ISA-30 K at 8.95 km, the
 #: cold-day limit above), the ISA tropopause (216.65 K) and three more levels evenly up to
@@ -103,7 +110,9 @@ def condition_data(engine, fc, path="path12"):
     Parameters
     ----------
     engine : Turbofan
-        Left at SLS afterwards.
+        Left at SLS afterwards; its steady warm start is forgotten first
+        (:meth:`~eme_cosim.engine.turbofan.Turbofan.forget_warm_start`), so the data do not
+        depend on what the engine solved before.
     fc : FlightCondition
     path : str
         Standard path name.
@@ -115,6 +124,7 @@ def condition_data(engine, fc, path="path12"):
     """
     try:
         engine.set_flight_condition(fc)
+        engine.forget_warm_start()
         steady = _with_flight(steady_grid(engine), fc)
         inp = standard_path(path, input_ranges=engine.input_ranges(PAPER_INPUT_RANGES))
         dyn = _with_flight(engine.simulate(inp["time"], inp["W_f"], inp["A_n"]), fc)
@@ -158,7 +168,7 @@ def identify_at(engine, fc, scaling="minmax", name=None, paths=("path12",), weig
     model = identify(steady_c, dyn_c, alpha=list(ALPHA), states=["n_HC", "n_LC"],
                      inputs=["W_f", "A_n"], outputs=["EPR"], scaling=scaling, units=units,
                      em_order=em_order,
-                     name=name or f"ncl_wf_an_corrected_H{fc.H:.0f}_Ma{fc.Ma:.3f}",
+                     name=name or f"ncl_nhc_an_corrected_H{fc.H:.0f}_Ma{fc.Ma:.3f}",
                      provenance={"flight_condition": fc.as_dict(),
                                  "data": f"ncl steady (10 x 10) and {', '.join(paths)} scaled "
                                          f"to the flight condition, in corrected variables",
@@ -223,7 +233,7 @@ def build_family(engine, t_levels=FAMILY_T_S_K, ma_levels=FAMILY_MA, progress=No
             if progress is not None:
                 progress(f"member T_s={t_s:.2f} K, Ma={ma:.3f} ({fc!r})")
     return EMEFamily({"T_s": list(t_levels), "Ma": list(ma_levels)}, members,
-                     name="ncl_wf_an_family")
+                     name="ncl_nhc_an_family")
 
 
 def _corrected_outputs(table, correction, names=OUTPUTS):

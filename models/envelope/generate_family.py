@@ -2,10 +2,10 @@
 
 ``python models/envelope/generate_family.py`` writes, beside this script:
 
-- ``ncl_wf_an_corrected.json``: the corrected SLS EME (format 3): the NCL at sea-level static
-  (steady 10 x 10 grid, path12), identified in corrected variables, alpha = W_f, A_n (what
-  ``eme-cosim ncl steady``, ``ncl simulate`` and ``identify --corrected --alpha W_f,A_n`` give);
-- ``ncl_wf_an_family.json``: the envelope family (:mod:`eme_cosim.eme.family`): the same
+- ``ncl_nhc_an_corrected.json``: the corrected SLS EME (format 3): the NCL at sea-level static
+  (steady 10 x 10 grid, path12), identified in corrected variables, alpha = n_HC, A_n (what
+  ``eme-cosim ncl steady``, ``ncl simulate`` and ``identify --corrected --alpha n_HC,A_n`` give);
+- ``ncl_nhc_an_family.json``: the envelope family (:mod:`eme_cosim.eme.family`): the same
   identification, with manifold order 6 (:data:`eme_cosim.study.family.FAMILY_EM_ORDER`), at
   every point of the grid T_s = 200, 216.65, 250.48, 284.32, 318.15 K x
   Ma = 0, 0.267, 0.533, 0.8 (:data:`eme_cosim.study.family.FAMILY_T_S_K`, ``FAMILY_MA``),
@@ -37,8 +37,8 @@ HERE = pathlib.Path(__file__).resolve().parent
 INPUTS = ("models/engine/turbofan.json", "models/engine/turbofan_scaling.json",
           "models/maps/FanMap.json", "models/maps/HPCMap.json", "models/maps/HPTMap.json",
           "models/maps/LPTMap.json", "models/envelope/generate_family.py",
-          "eme_cosim/study/family.py", "eme_cosim/eme/corrected.py", "eme_cosim/data/flight.py",
-          "eme_cosim/data/stepping.py", "eme_cosim/data/paths.py")
+          "eme_cosim/study/family.py", "eme_cosim/eme/corrected.py", "eme_cosim/eme/identify.py",
+          "eme_cosim/data/flight.py", "eme_cosim/data/stepping.py", "eme_cosim/data/paths.py")
 
 
 def inputs_digest(root=ROOT):
@@ -59,17 +59,17 @@ def main():
     """Identify and write both model files."""
     engine = load_turbofan()
     scaling = F.sls_scaling(engine)
-    sls = F.identify_at(engine, SLS, scaling=scaling, name="ncl_wf_an_corrected")
+    sls = F.identify_at(engine, SLS, scaling=scaling, name="ncl_nhc_an_corrected")
     sls.provenance.update(provenance())
-    sls.save(HERE / "ncl_wf_an_corrected.json")
+    sls.save(HERE / "ncl_nhc_an_corrected.json")
     family = F.build_family(engine, progress=print)
     family.provenance = provenance() | {
-        "grid": "T_s x Ma, bilinear", "members": len(family.members),
+        "grid": "T_s x Ma, bilinear", "members": len(family.members), "alpha": list(F.ALPHA),
         "em_order": F.FAMILY_EM_ORDER, "paths": list(F.FAMILY_PATHS),
         "path_weights": list(F.FAMILY_PATH_WEIGHTS),
         "member_paths": [{"T_s": t, "Ma": m, "paths": list(p), "path_weights": list(w)}
                          for (t, m), (p, w) in F.FAMILY_MEMBER_PATHS.items()]}
-    family.save(HERE / "ncl_wf_an_family.json")
+    family.save(HERE / "ncl_nhc_an_family.json")
 
 
 if __name__ == "__main__":

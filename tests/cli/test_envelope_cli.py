@@ -16,7 +16,7 @@ from eme_cosim.eme.model import EMEModel
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 PHYSICAL = ROOT / "models" / "identified" / "ncl_wf_an.json"
-FAMILY = ROOT / "models" / "envelope" / "ncl_wf_an_family.json"
+FAMILY = ROOT / "models" / "envelope" / "ncl_nhc_an_family.json"
 FC = (7000.0, 0.6, 10.0)
 
 
@@ -119,10 +119,10 @@ def test_simulate_family_and_linearize_at_a_condition(tmp_path, capsys, altitude
     # per physical second: the corrected-time rates times delta / sqrt(theta)
     sls = tmp_path / "sls.json"
     assert _run(capsys, "linearize", "--model", ROOT / "models" / "envelope" /
-                "ncl_wf_an_corrected.json", "--out", sls)[0] == 0
+                "ncl_nhc_an_corrected.json", "--out", sls)[0] == 0
     lin_c = tmp_path / "c.json"
     assert _run(capsys, "linearize", "--model", ROOT / "models" / "envelope" /
-                "ncl_wf_an_corrected.json", "--altitude", 7000, "--mach", 0.6, "--dt-isa", 10,
+                "ncl_nhc_an_corrected.json", "--altitude", 7000, "--mach", 0.6, "--dt-isa", 10,
                 "--out", lin_c)[0] == 0
     theta, delta = similarity(*FC)
     a0 = np.array(json.loads(sls.read_text())["points"][0]["A"])

@@ -121,7 +121,7 @@ def test_envelope_report_refuses_a_physical_model_as_corrected(tmp_path, capsys)
     (["--climb", "nan"], ["--climb", "'nan'"]),
     (["--levels", "0"], ["--levels", "'0'", "2..100"]),
     (["--h-levels", "99"], ["--h-levels", "'99'", "2..20"]),
-    (["--family", str(models_dir() / "envelope" / "ncl_wf_an_corrected.json")], ["--family",
+    (["--family", str(models_dir() / "envelope" / "ncl_nhc_an_corrected.json")], ["--family",
                                                                  "envelope family file"]),
     (["--corrected", "no_such_model.json"], ["no_such_model.json"]),
     (["--bogus", "1"], ["unrecognized arguments: --bogus"]),

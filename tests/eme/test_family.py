@@ -11,15 +11,18 @@ import pytest
 
 from eme_cosim.data.flight import isa, similarity
 from eme_cosim.data.table import Table
-from eme_cosim.eme.family import EMEFamily, family_from_dict, load_model_or_family
+from eme_cosim.eme.corrected import Correction, default_exponents
+from eme_cosim.eme.family import (DOMAIN_BLEND_PAD, EMEFamily, family_from_dict,
+                                  load_model_or_family)
+from eme_cosim.eme.model import EMEModel
 from eme_cosim.eme.model_file import model_from_dict, model_to_dict
 from eme_cosim.errors import InputDataError, ModelFileError, OutOfDomainError
 
 from test_corrected import corrected_copy  # noqa: E402  (tests/eme is on sys.path)
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
-FAMILY = ROOT / "models" / "envelope" / "ncl_wf_an_family.json"
-CORRECTED = ROOT / "models" / "envelope" / "ncl_wf_an_corrected.json"
+FAMILY = ROOT / "models" / "envelope" / "ncl_nhc_an_family.json"
+CORRECTED = ROOT / "models" / "envelope" / "ncl_nhc_an_corrected.json"
 GRID = {"T_s": [220.0, 260.0, 300.0], "Ma": [0.0, 0.8]}
 #: ISA offset of the coldest day above 11 km (static temperature 200 K, the gas data's limit;
 #: -16.65 K up to rounding, computed so that it is not 1 ulp below)
@@ -125,6 +128,43 @@ def test_family_file_round_trip_and_validation(family, tmp_path):
         family_from_dict(bad)
 
 
+def _state_scheduled_member(scale, n_hc_domain):
+    """The corrected copy of the physical alpha = (n_HC, A_n) model, coefficients scaled as
+    :func:`_member` and its n_HC domain replaced (corrected n_HC spans another range at each
+    flight condition)."""
+    model = EMEModel.load(ROOT / "models" / "identified" / "ncl_nhc_an.json")
+    names = list(dict.fromkeys(model.states + model.inputs + model.outputs))
+    model.correction = Correction(default_exponents(names, model.units))
+    data = model_to_dict(model)
+    data["dynamic_coefficients"] = {k: v * scale for k, v in data["dynamic_coefficients"].items()}
+    data["domain"]["n_HC"] = list(n_hc_domain)
+    return model_from_dict(data)
+
+
+def test_a_state_scheduling_variables_domain_is_blended_and_an_inputs_is_shared():
+    lows = [0.0, 0.02, -0.1, 0.05, 0.01, -0.05]
+    members = [_state_scheduled_member(1.0 + 0.02 * k, (lo, 1.0 + lo))
+               for k, lo in enumerate(lows)]
+    family = EMEFamily(GRID, members, name="state-scheduled")
+    h = (288.15 - 260.0) / 0.0065                    # T_s 260 K: the grid line, Ma 0.8
+    at = family.model_at(h, 0.8, 0.0)
+    assert at.domain == members[3].domain            # a grid point is its member exactly
+    mid = family.model_at((288.15 - 230.0) / 0.0065, 0.4, 10.0)   # T_s 240, Ma 0.4
+    mean = np.mean(lows[:4])
+    pad = DOMAIN_BLEND_PAD * np.mean(np.abs(np.array(lows[:4]) - mean))
+    assert mid.domain["n_HC"] == pytest.approx((mean - pad, 1.0 + mean + pad), abs=1e-15)
+    assert mid.domain["A_n"] == members[0].domain["A_n"]           # shared: not re-rounded
+    # the blend's domain is what its domain policy uses
+    x = np.array([mean - pad - 0.001, 0.5])
+    assert mid.domain_excess(mid.scheduling(x, np.array([0.5, 0.5]))) > 0
+    # an input scheduling variable's domain is the scaled input rectangle: members must share it
+    data = [model_to_dict(m) for m in members]
+    data[2]["domain"]["A_n"] = [0.0, 0.95]
+    with pytest.raises(ModelFileError, match=r"members\[2\]\.domain\.A_n is \[0\.0, 0\.95\]; "
+                                             r"expected members\[0\]'s"):
+        EMEFamily(GRID, [model_from_dict(d) for d in data])
+
+
 def _generator():
     spec = importlib.util.spec_from_file_location(
         "generate_family", ROOT / "models" / "envelope" / "generate_family.py")
@@ -147,6 +187,7 @@ def test_committed_envelope_models_are_not_stale():
     assert len(family.members) == len(F.FAMILY_T_S_K) * len(F.FAMILY_MA) == 20
     assert {m.em_order for m in family.members} == {F.FAMILY_EM_ORDER}
     assert family.provenance["em_order"] == F.FAMILY_EM_ORDER
+    assert list(family.template.alpha) == list(F.ALPHA) == family.provenance["alpha"]
     family.check_usable()
 
 
@@ -211,13 +252,11 @@ def test_committed_family_is_identified_on_its_paths_and_not_on_path3():
 @pytest.mark.slow
 def test_one_committed_member_is_reproduced():
     """Re-identify the member at T_s = 200 K, Ma = 0 (the cold corner, on its own paths,
-    :data:`FAMILY_MEMBER_PATHS`) and compare with the file.
-
-    Not bit for bit: the generator's engine had solved the SLS model first, and the NCL's
-    steady and transient solves depend on their warm start within the solver tolerance
-    (1e-9 normalised residual); measured 8.1e-9 relative on the dynamic coefficients of a
-    4 x 4 family member. A changed identification or engine moves them by orders of
-    magnitude more."""
+    :data:`FAMILY_MEMBER_PATHS`) with a fresh engine and compare with the file: bit for bit,
+    since each member's data start from a forgotten warm start
+    (:meth:`Turbofan.forget_warm_start`; before, the generator's engine had solved the SLS
+    model and the other members first, and the coefficients differed from a fresh engine's
+    by 1.8e-7 relative with alpha = n_HC, A_n)."""
     from eme_cosim.engine import load_turbofan
     from eme_cosim.study import family as F
     family = EMEFamily.load(FAMILY)
@@ -229,23 +268,21 @@ def test_one_committed_member_is_reproduced():
                            paths=paths, weights=weights, em_order=F.FAMILY_EM_ORDER)
     ref = family.members[i * len(family.ma_levels) + j]
     assert member.em_order == ref.em_order == F.FAMILY_EM_ORDER
-    assert np.max(np.abs(member._Kg - ref._Kg)) < 1e-7 * np.max(np.abs(ref._Kg))
-    # the order-6 manifold's coefficients are ill-conditioned (a 1e-9 change of the steady
-    # data moves them by ~1e-6 relative), so its VALUES are compared: the steady outputs over
-    # the input square, normalised (measured 9e-9; another manifold order or steady data
-    # moves them by 1e-3: order 5 vs 6 at the cold members)
-    grid = [np.array([a, b]) for a in np.linspace(0.0, 1.0, 11)
-            for b in np.linspace(0.0, 1.0, 11)]
-    diff = max(float(np.max(np.abs(np.asarray(member.output(member.steady_state(u), u))
-                                   - np.asarray(ref.output(ref.steady_state(u), u)))))
-               for u in grid)
-    assert diff < 1e-7
+    for arr in ("_P", "_Kg", "_Kh"):
+        assert np.array_equal(getattr(member, arr), getattr(ref, arr)), arr
+    assert member.domain == ref.domain
 
 
 def test_committed_members_are_identified_over_the_whole_input_square():
-    """Every member's steady grid covers the shared normalisation's unit square; its domain
-    is exactly that square, not 2.7e-16 inside it (the correction's rounding), so the lowest
-    fuel flow is no extrapolation (it warned 4 times in a default ``eme-cosim envelope``)."""
+    """Every member's steady grid covers the shared normalisation's unit square in A_n
+    exactly, not 2.7e-16 inside it (the correction's rounding: the lowest input was an
+    extrapolation and warned 4 times in a default ``eme-cosim envelope``); the domain in
+    corrected n_HC is each member's own, lower on hot days (corrected speed falls with
+    theta)."""
     family = EMEFamily.load(FAMILY)
-    assert {(tuple(m.domain["W_f"]), tuple(m.domain["A_n"])) for m in family.members} == \
-        {((0.0, 1.0), (0.0, 1.0))}
+    assert {tuple(m.domain["A_n"]) for m in family.members} == {(0.0, 1.0)}
+    n_ma = len(family.ma_levels)
+    for j in range(n_ma):
+        highs = [family.members[i * n_ma + j].domain["n_HC"][1]
+                 for i in range(len(family.t_levels))]
+        assert all(b < a for a, b in zip(highs, highs[1:])), highs

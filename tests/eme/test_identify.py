@@ -406,3 +406,35 @@ def test_domain_ends_within_rounding_of_a_given_normalisation_are_its_ends():
     assert identified_domain(alpha, ("W_f", "A_n"), norm) == {"W_f": [0.0, 1.0],
                                                               "A_n": [0.1, 0.999999]}
     assert identified_domain(alpha, ("W_f", "A_n"), None)["W_f"][0] == alpha[0, 0]
+
+
+def test_a_scheduling_states_domain_holds_the_models_own_equilibria(caplog):
+    """alpha = n_HC, A_n with an inexact manifold (the steady data perturbed): the model's
+    equilibrium at a steady point's inputs lies off the data's n_HC, and the domain is
+    widened to hold every one of them (the envelope family's steady states at the input
+    rectangle's edge were reported as extrapolations); the input A_n keeps the data's range,
+    and exact data keep the data's range to the Newton tolerance."""
+    plant = load_preset("paper_nhc_an")
+    steady = steady_of(plant)
+    rng = np.random.default_rng(4)
+    perturbed = Table((c, steady[c] + (rng.normal(0.0, 2e-3, steady.n_rows)
+                                       if c in ("W_f", "n_LC", "EPR") else 0.0))
+                      for c in steady)
+    dyn = [dynamic_of(plant, "path12")]
+    model = identify(perturbed, dyn, alpha=plant.alpha, scaling="none", validate=False)
+    data = (float(np.min(perturbed["n_HC"])), float(np.max(perturbed["n_HC"])))
+    lo, hi = model.domain["n_HC"]
+    roots = np.array([model.equilibrium_alpha(np.array([w, a]))[0]
+                      for w, a in zip(perturbed["W_f"], perturbed["A_n"])])
+    assert min(roots.min(), data[0]) - lo == pytest.approx(1e-12, abs=1e-14)
+    assert hi - max(roots.max(), data[1]) == pytest.approx(1e-12, abs=1e-14)
+    assert roots.min() < data[0] or roots.max() > data[1]      # the widening is needed here
+    assert model.domain["A_n"] == (float(np.min(perturbed["A_n"])),
+                                   float(np.max(perturbed["A_n"])))
+    with caplog.at_level(logging.WARNING):
+        for w, a in zip(perturbed["W_f"], perturbed["A_n"]):
+            model.steady_state(np.array([w, a]))
+    assert not [r for r in caplog.records if "outside the identified domain" in r.getMessage()]
+    exact = identify(steady, dyn, alpha=plant.alpha, scaling="none", validate=False)
+    assert exact.domain["n_HC"] == pytest.approx((float(np.min(steady["n_HC"])),
+                                                  float(np.max(steady["n_HC"]))), abs=2e-12)

@@ -6,6 +6,7 @@ import copy
 import json
 import logging
 import pathlib
+import sys
 
 import numpy as np
 import pytest
@@ -176,11 +177,19 @@ def test_negative_and_slightly_outside_inputs():
 
 
 def test_input_ranges_are_the_domain_policy():
-    """hard = domain +- DOMAIN_MARGIN * span, soft = domain; the unit interval for an input
-    that is not scheduling; normalised and not 'physical' for an unscaled preset."""
+    """hard = domain +- DOMAIN_MARGIN * span, soft = domain widened by a rounding
+    (DOMAIN_ROUNDING_ULPS); the unit interval for an input that is not scheduling;
+    normalised and not 'physical' for an unscaled preset."""
     preset = load_preset("paper_wf_an")
     w, a = domain.input_ranges(preset)
-    assert (w.hard_low, w.hard_high, w.soft_low, w.soft_high) == (-0.1, 1.1, 0.0, 1.0)
+    rounding = domain.DOMAIN_ROUNDING_ULPS * sys.float_info.epsilon
+    assert (w.hard_low, w.hard_high, w.soft_low, w.soft_high) == (-0.1, 1.1, -rounding,
+                                                                  1.0 + rounding)
+    # a value one rounding of a correction off the domain end is not an extrapolation ...
+    assert w.warning(float(np.nextafter(0.0, -1.0))) is None
+    assert w.warning(float(np.nextafter(1.0, 2.0))) is None
+    # ... a value 1e-12 beyond it is
+    assert "outside the identified range" in w.warning(1.0 + 1e-12)
     assert not w.physical and w.unit == "(normalised)" and w.accepts(-0.05)
     model = identified("ncl_nhc_an")
     w, a = domain.input_ranges(model, names=["W_f_in", "A_n_in"], units=["kg/s", "m2"])

@@ -114,6 +114,21 @@ def test_warm_start_and_cold_start_agree(engine):
         assert warm[k] == pytest.approx(cold[k], rel=1e-8)
 
 
+def test_forget_warm_start_gives_a_fresh_engines_result():
+    """After :meth:`forget_warm_start` a solve is bit for bit a freshly loaded engine's; with
+    the warm start of another point it differs within the solver tolerance."""
+    engine = load_turbofan()
+    engine.steady_state(1.2, 0.33)
+    warm = engine.steady_state(2.2, 0.30)
+    engine.steady_state(1.2, 0.33)
+    engine.forget_warm_start()
+    forgot = engine.steady_state(2.2, 0.30)
+    fresh = load_turbofan().steady_state(2.2, 0.30)
+    assert [forgot[k] for k in OUTPUTS] == [fresh[k] for k in OUTPUTS]
+    assert forgot.iterations == fresh.iterations
+    assert [warm[k] for k in OUTPUTS] != [fresh[k] for k in OUTPUTS]
+
+
 def test_guess_argument(engine):
     a = engine.steady_state(2.0, 0.29)
     b = engine.steady_state(2.0, 0.29, guess=a)

@@ -13,8 +13,8 @@ from eme_cosim.fmu.pythonfmu_build import build_flight_fmu, validate
 
 from drive import run_fmpy
 
-FAMILY = models_dir() / "envelope" / "ncl_wf_an_family.json"
-CORRECTED = models_dir() / "envelope" / "ncl_wf_an_corrected.json"
+FAMILY = models_dir() / "envelope" / "ncl_nhc_an_family.json"
+CORRECTED = models_dir() / "envelope" / "ncl_nhc_an_corrected.json"
 
 
 def _climb(n=41, step_s=0.05):

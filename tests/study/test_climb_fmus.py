@@ -15,8 +15,8 @@ def test_climb_as_fmus_equals_the_in_process_runs():
     EME FMUs give their models' simulate to 1e-12; the NCL FMU the in-process simulator's
     outputs, EPR (direct feedthrough of the inputs and the flight condition) included."""
     folder = models_dir() / "envelope"
-    family = EMEFamily.load(folder / "ncl_wf_an_family.json")
-    corrected = EMEModel.load(folder / "ncl_wf_an_corrected.json")
+    family = EMEFamily.load(folder / "ncl_nhc_an_family.json")
+    corrected = EMEModel.load(folder / "ncl_nhc_an_corrected.json")
     climb = climb_profile(10.0, dt_s=0.1)
     grid, ncl, eme, sls, doc = climb_as_fmus(climb, corrected, family)
     assert np.array_equal(grid["time"], climb["time"])
