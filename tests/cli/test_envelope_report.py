@@ -16,9 +16,10 @@ from eme_cosim.study.family import OUTPUTS, rmse_normalised
 CLIMB_S = 20.0
 ROW_S = 0.05          # climb_profile's row interval, the harness's communication step
 #: The family's climb RMSE target (docs/envelope.md: 0.005 normalised, corrected units);
-#: measured on the 20-s climb: n_HC 0.0046, n_LC 0.0045, EPR 0.0028.
+#: measured on the 20-s climb: n_HC 0.0024, n_LC 0.0019, EPR 0.0015 (0.0046, 0.0045, 0.0028
+#: with alpha = W_f, A_n).
 FAMILY_RMSE_MAX = 0.005
-#: Correction alone is ~10x worse on the climb (measured 0.051, 0.032, 0.015).
+#: Correction alone is ~10x worse on the climb (measured 0.053, 0.029, 0.012).
 CORRECTED_RMSE_MIN = 0.01
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
