@@ -259,11 +259,35 @@ class CompiledCycle:
 
     def __init__(self, engine, fn):
         self.fn = fn
-        self._keep = []          # numpy arrays the struct points into
-        cfg = self.config = CycleConfig()
+        self.config = CycleConfig()
+        self.refill(engine)
+        self.address = ctypes.addressof(self.config)
+        self.last = (ctypes.c_double * N_OUT)()
+        self.spare = (ctypes.c_double * N_OUT)()
+        self.outputs_fn = fn.outputs
+        self.parts_out = (ctypes.c_double * 4)()
+
+    def refill(self, engine):
+        """Copy the engine's component data and flight condition into the configuration
+        struct (at construction, and again after a change of the engine's data,
+        :mod:`.watched`).
+
+        Parameters
+        ----------
+        engine : Turbofan
+            The engine this evaluation belongs to.
+
+        Raises
+        ------
+        OutOfDomainError
+            As the class.
+        """
+        keep = []                # numpy arrays the struct points into
+        cfg = self.config
         for field, comp in (("fan_map", engine.fan), ("hpc_map", engine.hpc),
                             ("hpt_map", engine.hpt), ("lpt_map", engine.lpt)):
-            self._fill_grid(getattr(cfg, field), comp.map.grid)
+            keep += self._fill_grid(getattr(cfg, field), comp.map.grid)
+        self._keep = keep
         fuel = engine.burner.fuel
         if engine.mixer.fuel is not fuel:
             # the C has one set of burnt-gas coefficients (d_low, d_high, d_r) for both
@@ -301,12 +325,7 @@ class CompiledCycle:
         cfg.nozzle_cv = engine.nozzle.cv
         cfg.nozzle_convergent = 1.0 if engine.nozzle.kind == "convergent" else 0.0
         self.set_flight(engine)
-        self.address = ctypes.addressof(cfg)
-        self.last = (ctypes.c_double * N_OUT)()
-        self.spare = (ctypes.c_double * N_OUT)()
         self.fuel = fuel
-        self.outputs_fn = fn.outputs
-        self.parts_out = (ctypes.c_double * 4)()
 
     def outputs(self, buf, a_n, n_hc, n_lc):
         """Fan and HPC surge margins [%] and gross thrust [N] of the evaluation in *buf*
@@ -329,11 +348,11 @@ class CompiledCycle:
         cells = _array([v for row in grid._cell_tables for cell in row for tab in cell
                         for v in tab])
         arrays = [_array(grid.x), _array(grid.y), _array(grid._dx), _array(grid._dy), cells]
-        self._keep += arrays
         g.nx, g.ny, g.ntab = len(grid.x), len(grid.y), len(grid.names)
         g.x, g.y, g.dx, g.dy, g.cells = (a.ctypes.data_as(_DPTR) for a in arrays)
         g.x_lo, g.x_hi, g.y_lo, g.y_hi = grid._x_lo, grid._x_hi, grid._y_lo, grid._y_hi
         g.bx_lo, g.bx_hi, g.by_lo, g.by_hi = grid.bounds
+        return arrays
 
     def set_flight(self, engine):
         """Take the engine face (station 2) and the back pressure of the engine's current

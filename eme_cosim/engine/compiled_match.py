@@ -38,13 +38,19 @@ class CompiledMatch:
     """
 
     def __init__(self, sim, compiled):
-        solver = sim.solver
         self.compiled = compiled
         self.fn = compiled.fn.match
-        self.params = (_D * 10)(solver.tol, solver.max_iter, *solver.max_step, *sim._zs)
+        self._set_params(sim)
         self.state = (_D * S_LEN)()
         self.results = (_D * 4)()
         self._held = None       # the Python objects the state buffer holds
+
+    def _set_params(self, sim):
+        """Copy the solver's settings and the predictor scaling into the parameter buffer
+        (again whenever a setting of the live solver changed, :meth:`match`)."""
+        solver = sim.solver
+        self._settings = (solver.tol, solver.max_iter, list(solver.max_step))
+        self.params = (_D * 10)(solver.tol, solver.max_iter, *solver.max_step, *sim._zs)
 
     def _pack(self, sim):
         solver, s = sim.solver, self.state
@@ -78,6 +84,9 @@ class CompiledMatch:
             the match to the Python (nothing changed then).
         """
         solver = sim.solver
+        tol, max_iter, max_step = self._settings
+        if solver.tol != tol or solver.max_iter != max_iter or solver.max_step != max_step:
+            self._set_params(sim)
         held = self._held
         if (held is None or held[0] is not solver.x or held[1] is not solver.jinv
                 or held[2] is not sim._sens or held[3] is not sim._z_last

@@ -31,6 +31,7 @@ from ..data.json_file import (axis_problem, data_file_error, number_problem, rea
                               table_problem)
 from ..data.names import name_problem, shown
 from ..errors import ModelFileError
+from .watched import Watched
 
 #: How far beyond the grid a lookup may go, as a fraction of the axis span.
 EXTRAPOLATION_MARGIN = 0.05
@@ -124,7 +125,7 @@ def _cell_coefficients(x, y, f):
     return cells
 
 
-class Grid2D:
+class Grid2D(Watched):
     """Several tabulated functions on the same rectilinear grid, evaluated together.
 
     Parameters
@@ -136,17 +137,22 @@ class Grid2D:
     """
 
     def __init__(self, x, y, tables):
-        self.x = [float(v) for v in x]
-        self.y = [float(v) for v in y]
+        # tuples: the data cannot change in place (a change is an attribute set, which
+        # .watched counts once the engine is built)
+        self.x = tuple(float(v) for v in x)
+        self.y = tuple(float(v) for v in y)
         self.names = tuple(tables)
-        self._cells = [_cell_coefficients(np.asarray(self.x), np.asarray(self.y), tables[n])
-                       for n in self.names]
+        cells = [_cell_coefficients(np.asarray(self.x), np.asarray(self.y), tables[n])
+                 for n in self.names]
+        # per table, per cell, its 16 coefficients (the reference formulation's data)
+        self._cells = tuple(tuple(tuple(row) for row in c) for c in cells)
         # per cell, the coefficient tuples of every table together (one lookup per call)
-        self._cell_tables = [[tuple(cells[i][j] for cells in self._cells)
-                              for j in range(len(self.y) - 1)] for i in range(len(self.x) - 1)]
+        self._cell_tables = tuple(tuple(tuple(c[i][j] for c in cells)
+                                        for j in range(len(self.y) - 1))
+                                  for i in range(len(self.x) - 1))
         # cell widths, as ``x[i + 1] - x[i]`` would compute them
-        self._dx = [b - a for a, b in zip(self.x, self.x[1:])]
-        self._dy = [b - a for a, b in zip(self.y, self.y[1:])]
+        self._dx = tuple(b - a for a, b in zip(self.x, self.x[1:]))
+        self._dy = tuple(b - a for a, b in zip(self.y, self.y[1:]))
         self._x_lo, self._x_hi = self.x[0], self.x[-1]
         self._y_lo, self._y_hi = self.y[0], self.y[-1]
         mx = EXTRAPOLATION_MARGIN * (self._x_hi - self._x_lo)
@@ -312,7 +318,7 @@ def _design_problems(names, values):
     return problems
 
 
-class CompressorMap:
+class CompressorMap(Watched):
     """Unscaled compressor map on (Nc, R-line): Wc, efficiency, PR; surge (stall) line.
 
     Parameters
@@ -353,7 +359,7 @@ class CompressorMap:
         return cls(read_json(path, "map file"), path)
 
 
-class TurbineMap:
+class TurbineMap(Watched):
     """Unscaled turbine map on (Np, PR): flow parameter Wp and efficiency.
 
     Parameters

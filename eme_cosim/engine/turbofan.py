@@ -31,6 +31,7 @@ fuel-flow limits and the paper's input rectangle apply to the corrected fuel flo
 """
 
 import ctypes
+import logging
 import math
 import pathlib
 from dataclasses import dataclass
@@ -52,6 +53,9 @@ from .maps import load_map
 from .operating_point import OperatingPoint
 from .solver import BroydenNewton, InfeasibleIterate
 from .station import Station
+from .watched import DataVersion, watch
+
+LOG = logging.getLogger(__name__)
 
 _new = tuple.__new__
 
@@ -401,8 +405,36 @@ class Turbofan:
         self.scaling = scaling if scaling is not None else Normalisation(PAPER_INPUT_RANGES)
         self._steady_solver = BroydenNewton(6, tol=1e-9, max_step=_MAX_STEP,
                                             names=STEADY_UNKNOWNS)
+        # from here on a change of a component, map or grid counts (.watched): the compiled
+        # copy of the data and the kept last evaluation are renewed before the next use
+        self._data_version = DataVersion()
+        watch(self._watched_objects(), self._data_version)
+        self._data_seen = 0
         self._compiled = compiled_cycle.attach(self, cycle)
         self.cycle = "python" if self._compiled is None else "c"
+
+    def _watched_objects(self):
+        """The components, their maps and the maps' grids (:mod:`.watched`)."""
+        comps = (self.inlet, self.fan, self.duct25, self.hpc, self.burner, self.hpt, self.lpt,
+                 self.bypass_duct, self.mixer, self.jetpipe, self.nozzle, self.hp_shaft,
+                 self.lp_shaft)
+        maps = tuple(c.map for c in (self.fan, self.hpc, self.hpt, self.lpt))
+        return comps + maps + tuple(m.grid for m in maps)
+
+    def _renew_copies(self):
+        """After a change of the engine's data (:mod:`.watched`): forget the last evaluation
+        and the steady solver's inverse Jacobian, and refill the compiled evaluation's copy
+        (or, if the changed engine is one the C cannot evaluate, use the Python cycle)."""
+        self._data_seen = self._data_version.n
+        self._last_parts = self._last_cycle = None
+        self._steady_solver.jinv = None
+        if self._compiled is not None:
+            try:
+                self._compiled.refill(self)
+            except OutOfDomainError as exc:
+                LOG.debug("compiled cycle dropped after a data change: %s", exc)
+                self._compiled = None
+                self.cycle = "python"
 
     def __getstate__(self):
         """Picklable state (copy, deepcopy, pickle): the compiled evaluation holds ctypes
@@ -521,6 +553,8 @@ class Turbofan:
             ``(residuals[4], net_power_hp_W, net_power_lp_W, info)``; *info* is ``None``
             unless *full*.
         """
+        if self._data_version.n != self._data_seen:
+            self._renew_copies()
         compiled = self._compiled
         if compiled is not None:
             buf = compiled.spare
@@ -598,6 +632,8 @@ class Turbofan:
     def last_cycle(self):
         """The last cycle evaluation (:class:`CycleState`), ``None`` before the first (and
         after a change of flight condition)."""
+        if self._data_version.n != self._data_seen:
+            self._renew_copies()
         parts = self._last_parts
         if self._last_cycle is None and parts is not None:
             if len(parts) == 2:     # (key, output buffer) of a compiled evaluation
@@ -629,6 +665,8 @@ class Turbofan:
         x, w_f, a_n, n_hc, n_lc
             The point, as for :meth:`last_info`.
         """
+        if self._data_version.n != self._data_seen:
+            self._renew_copies()
         compiled = self._compiled
         if compiled is not None:
             key = (tuple(x), w_f, a_n, n_hc, n_lc)

@@ -522,3 +522,82 @@ def test_a_truncated_cached_cycle_library_is_rebuilt(monkeypatch, tmp_path):
         assert lib.stat().st_size == size
     finally:
         compiled_cycle.clear_loaded()
+
+
+def _meddle_data(engine):
+    """Changes of a live engine's data, one of each kind the compiled cycle copies."""
+    engine.burner.efficiency = 0.985                 # a component scalar
+    engine.hpc.s_eff = engine.hpc.s_eff * 0.99       # a sized map scalar
+    engine.fan.map.rline_stall = 2.05                # a map's own value
+    engine.mixer.area_bypass_m2 = engine.mixer.area_bypass_m2 * 1.02
+
+
+@needs_cc
+def test_a_change_of_a_live_engines_data_reaches_the_compiled_cycle(fresh_pair):
+    """The C holds a copy of the component data; a change on a live engine renews it
+    (.watched), so the compiled engine equals the Python one on the changed data, bit for
+    bit (before, it kept evaluating the data of the engine as built)."""
+    c, p = fresh_pair
+    before = c.steady_state(2.0, 0.29)
+    for eng in fresh_pair:
+        eng.steady_state(2.0, 0.29)       # a kept last evaluation, a warm start
+        _meddle_data(eng)
+    got, want = c.steady_state(2.0, 0.29), p.steady_state(2.0, 0.29)
+    assert c.cycle == "c"
+    assert [_bits(got[k]) for k in OUTPUTS] == [_bits(want[k]) for k in OUTPUTS]
+    assert got["n_HC"] != before["n_HC"] and got["SM_fan"] != before["SM_fan"]
+    # the kept evaluation of the same point is not reused across the change
+    x = list(got.unknowns[:4])
+    c.evaluate(x, 2.0, 0.29, got["n_HC"], got["n_LC"])
+    c.burner.efficiency = 0.97
+    p.burner.efficiency = 0.97
+    assert _bits(c.last_outputs(x, 2.0, 0.29, got["n_HC"], got["n_LC"])) == \
+        _bits(p.last_outputs(x, 2.0, 0.29, got["n_HC"], got["n_LC"]))
+    _sim_equal(c, p, "path12", rows=2001)
+
+
+def test_map_tables_cannot_be_changed_in_place():
+    """A grid's axes and coefficients are tuples: an in-place change, which no watcher
+    could see, is refused; replacing them is a counted change."""
+    engine = load_turbofan(cycle="python")
+    grid = engine.fan.map.grid
+    with pytest.raises(TypeError):
+        grid.x[0] = 0.0
+    with pytest.raises(TypeError):
+        grid._cell_tables[0][0] = grid._cell_tables[0][1]
+    seen = engine._data_version.n
+    grid.bounds = grid.bounds
+    assert engine._data_version.n == seen + 1
+
+
+@needs_cc
+def test_a_change_of_the_live_transient_solvers_settings_reaches_the_compiled_match(
+        fresh_pair, c_share):
+    """The compiled match copies the solver's tolerance, iteration limit and step limits;
+    changed on a live simulator mid-run, they are taken again: the run (20 s of path12,
+    through its first jump) equals the pure-Python one with the same change, and the C
+    still serves the matches. With the settings of the simulator as built the C made
+    2349 residual evaluations against the Python's 2169."""
+    def loosen(sim):
+        sim.solver.tol = 1e-6
+        sim.solver.max_step[0] = 0.2
+        sim.solver.max_iter = 40
+
+    c, p = fresh_pair
+    got, want = _step_run(c, 2001, after_set=loosen), _step_run(p, 2001, after_set=loosen)
+    assert got == want
+    plain = _step_run(load_turbofan(cycle="python"), 2001)
+    assert plain[1] != want[1]          # the change did change the run
+    assert c_share["c"] >= 1900
+
+
+def test_copies_count_their_own_changes():
+    """A deep copy or pickle of an engine watches its own data, not the original's."""
+    import copy
+    import pickle
+    engine = load_turbofan(cycle="python")
+    for other in (copy.deepcopy(engine), pickle.loads(pickle.dumps(engine))):
+        before = engine._data_version.n, other._data_version.n
+        other.burner.efficiency = 0.97
+        assert (engine._data_version.n, other._data_version.n) == (before[0], before[1] + 1)
+        assert other.burner._data_version is other._data_version

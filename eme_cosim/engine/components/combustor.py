@@ -11,6 +11,7 @@ efficiency eta_b removes the unburnt share of the lower heating value (LHV at 29
 from .. import thermo
 from ...errors import ConvergenceError, OutOfDomainError
 from ..station import Station
+from ..watched import Watched
 
 #: Newton on the fuel flow that gives a combustor exit temperature: start at this fuel-air
 #: ratio, relative finite-difference step, stop when the step is below FUEL_TOL_KG_S.
@@ -23,7 +24,7 @@ FUEL_MAX_ITER = 50
 TT_START_RISE_K_PER_FAR = 4.0e4
 
 
-class Combustor:
+class Combustor(Watched):
     """Burner.
 
     Parameters

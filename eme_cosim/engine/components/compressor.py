@@ -27,6 +27,7 @@ from typing import NamedTuple
 from .. import thermo
 from ..ambient import P0_PA, T0_K
 from ..station import Station
+from ..watched import Watched
 
 T_REF_K = T0_K
 P_REF_PA = P0_PA
@@ -55,7 +56,7 @@ class CompressorResult(NamedTuple):
     off_map: bool
 
 
-class Compressor:
+class Compressor(Watched):
     """Map-based compressor.
 
     Parameters

@@ -1,9 +1,10 @@
 """Duct: adiabatic total-pressure loss (bypass duct, inter-compressor duct, jet pipe)."""
 
 from ..station import Station
+from ..watched import Watched
 
 
-class Duct:
+class Duct(Watched):
     """Adiabatic duct with fixed relative total-pressure loss.
 
     Parameters

@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 from .. import thermo
 from ..station import Station
+from ..watched import Watched
 
 
 def ram_recovery(mach):
@@ -54,7 +55,7 @@ class InletResult(NamedTuple):
     v0_m_s: float
 
 
-class Inlet:
+class Inlet(Watched):
     """Inlet with ram recovery.
 
     Parameters

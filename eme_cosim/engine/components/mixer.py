@@ -16,6 +16,7 @@ from typing import NamedTuple
 
 from .. import flow, thermo
 from ..station import Station
+from ..watched import Watched
 
 
 _new = tuple.__new__
@@ -62,7 +63,7 @@ def _stream_static(st, area_m2):
     return ps, ps * area_m2 + st.W * v, mach, sup
 
 
-class Mixer:
+class Mixer(Watched):
     """Constant-area mixer.
 
     Parameters

@@ -14,6 +14,7 @@ import math
 from typing import NamedTuple
 
 from .. import flow, thermo
+from ..watched import Watched
 
 
 class NozzleExit(NamedTuple):
@@ -45,7 +46,7 @@ class NozzleExit(NamedTuple):
     mach_exit: float
 
 
-class Nozzle:
+class Nozzle(Watched):
     """Nozzle with a given throat area per call (variable geometry).
 
     Parameters

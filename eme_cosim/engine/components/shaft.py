@@ -7,9 +7,10 @@ so with n in rpm (omega = 2 pi n / 60)::
 """
 
 from ...data.conversions import RPM_RAD_S as _RPM_TO_RAD_S
+from ..watched import Watched
 
 
-class Shaft:
+class Shaft(Watched):
     """A spool connecting turbine(s) and compressor(s).
 
     Parameters

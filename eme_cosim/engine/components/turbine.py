@@ -13,6 +13,7 @@ from typing import NamedTuple
 
 from .. import thermo
 from ..station import Station
+from ..watched import Watched
 
 
 _new = tuple.__new__
@@ -40,7 +41,7 @@ class TurbineResult(NamedTuple):
     off_map: bool
 
 
-class Turbine:
+class Turbine(Watched):
     """Map-based turbine.
 
     Parameters
