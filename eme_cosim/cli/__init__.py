@@ -7,6 +7,7 @@ file-system errors) become one line on stderr and exit status 2; ``--debug`` re-
 with the traceback.
 """
 
+import argparse
 import importlib
 import logging
 import sys
@@ -90,7 +91,10 @@ def main(argv=None):
     except (EmeCosimError, OutputRefused, OSError) as exc:
         if args.debug:
             raise
-        print(f"eme-cosim: error: {_one_line(exc)}", file=sys.stderr)
+        text = _one_line(exc)
+        option = _option_of(parser, args, exc.filename) if isinstance(exc, OSError) else None
+        print(f"eme-cosim: error: {text if option is None else option + ': ' + text}",
+              file=sys.stderr)
         return EXIT_USAGE
     return 0 if status is None else int(status)
 
@@ -101,6 +105,42 @@ def console_main():
     from ..cosim.runner import exit_process
 
     exit_process(main())
+
+
+def _option_of(parser, args, filename):
+    """The option of the command that was run whose value is *filename* (``--corrected``,
+    or a positional's metavar), or None: a file-system error then names the option the
+    file came from, not only the path.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The top-level parser (:func:`build_parser`).
+    args : argparse.Namespace
+        The parsed arguments.
+    filename : str or path-like or None
+        The error's file.
+    """
+    if filename is None:
+        return None
+    target = str(filename)
+
+    def actions(p):
+        for action in p._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                chosen = action.choices.get(getattr(args, action.dest, None))
+                if chosen is not None:
+                    yield from actions(chosen)
+            else:
+                yield action
+
+    for action in actions(parser):
+        value = getattr(args, action.dest, None)
+        values = value if isinstance(value, (list, tuple)) else [value]
+        if any(v is not None and not isinstance(v, bool) and str(v) == target for v in values):
+            return action.option_strings[-1] if action.option_strings else (
+                action.metavar or action.dest.upper())
+    return None
 
 
 def _one_line(exc):

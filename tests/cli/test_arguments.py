@@ -109,3 +109,28 @@ def test_error_messages_are_capped_and_free_of_numpy_reprs():
     text = arguments.one_line("value np.float64(100.0) at np.int64(3)\nrow" + "x" * 10 ** 7)
     assert text.startswith("value 100.0 at 3 row")
     assert len(text) < arguments.MAX_MESSAGE + 100 and text.endswith("characters cut)")
+
+
+# (argv with a file that does not exist, the option whose file it is)
+MISSING_FILES = [
+    (["envelope", "--out", "{tmp}/rep", "--corrected", "{tmp}/none.json"], "--corrected"),
+    (["envelope", "--out", "{tmp}/rep", "--family", "{tmp}/none.json"], "--family"),
+    (["simulate", "--model", "{tmp}/none.json", "--input", "{tmp}/none.csv", "--out",
+      "{tmp}/r.csv"], "--model"),
+    (["show", "{tmp}/none.json"], "MODEL"),
+    (["ncl", "simulate", "--input", "{tmp}/none.csv", "--out", "{tmp}/r.csv"], "--input"),
+    (["identify", "--steady", "{tmp}/none.csv", "--dynamic", "{tmp}/d.csv", "--alpha",
+      "W_f,A_n", "--out", "{tmp}/m.json"], "--steady"),
+]
+
+
+@pytest.mark.parametrize("argv,option", MISSING_FILES, ids=[" ".join(a[:2]) + " " + o
+                                                             for a, o in MISSING_FILES])
+def test_a_missing_file_names_its_option(capsys, tmp_path, argv, option):
+    """A file that cannot be opened is one line naming the option it was given to, the path
+    and what the system said (before, only the path and the system's words)."""
+    status, out, err = _run(capsys, [a.format(tmp=tmp_path) for a in argv])
+    missing = next(a.format(tmp=tmp_path) for a in argv if "none." in a)
+    assert status == 2 and out == ""
+    assert err.startswith(f"eme-cosim: error: {option}: ") and missing in err, err
+    assert err.count("\n") == 1
