@@ -13,7 +13,9 @@ ran on after Ctrl-C). So an interrupt is recorded where it arrives, in :data:`PE
 
 :func:`raise_pending` raises it again in the main thread once the FMI call has returned:
 :class:`eme_cosim.cosim.runner.FmuRunner` after every call, the direct driver
-(:mod:`eme_cosim.cosim.direct`) after every block of steps, the batch runner between cases.
+(:mod:`eme_cosim.cosim.direct`) after every block of steps, the libcosim runner
+(:func:`eme_cosim.cosim.libcosim_runner.run_libcosim`) after every step, the batch runner
+between cases.
 Signals reach the main thread only, so threads other than the main one never raise it (the
 batch runner stops its worker threads itself).
 """

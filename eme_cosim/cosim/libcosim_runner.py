@@ -16,6 +16,7 @@ after a few thousand steps, so a comparison must drive fmpy with the same time p
 
 import numpy as np
 
+from .. import interrupts
 from ..errors import EmeCosimError
 
 NANOSECONDS_PER_SECOND = 1_000_000_000
@@ -95,7 +96,10 @@ def run_libcosim(fmu_path, inputs, outputs, step_s, n_steps, instance_name="fmu"
     result = np.empty((n_steps, len(outputs)))
     for k in range(n_steps):
         manipulator.slave_real_values(index, refs, [float(inputs[n][k]) for n in names])
-        if not execution.step():
+        stepped = execution.step()
+        # Ctrl-C inside a Python FMU's step is swallowed there (the step fails): raise it
+        interrupts.raise_pending()
+        if not stepped:
             raise LibcosimError(f"libcosim step {k} of {fmu_path} failed")
         result[k] = observer.last_real_values(index, out_refs)
     return result

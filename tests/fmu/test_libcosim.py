@@ -47,3 +47,19 @@ def test_libcosim_equals_fmpy_for_ncl_fmu(ncl_fmu):
     ranges = ncl_fmu.interface.normalisation_ranges()
     _compare(ncl_fmu.path, {"W_f": table["W_f"][:N_STEPS], "A_n": table["A_n"][:N_STEPS]},
              outputs, [ranges[o][1] - ranges[o][0] for o in outputs])
+
+
+def test_an_interrupt_swallowed_inside_a_step_is_raised_after_it(preset_fmus):
+    """Ctrl-C that arrived during a libcosim step (recorded by :mod:`eme_cosim.interrupts`,
+    e.g. swallowed by a Python FMU's step) is raised after that step, not run over."""
+    from eme_cosim import interrupts
+    _, wf, an = normalised_path("path12", STEP_S)
+    interrupts.PENDING.set()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_libcosim(preset_fmus["paper_wf_an"].path,
+                         {"W_f_norm": wf[:N_STEPS], "A_n_norm": an[:N_STEPS]}, ["EPR_norm"],
+                         STEP_S, N_STEPS)
+        assert not interrupts.PENDING.is_set()
+    finally:
+        interrupts.PENDING.clear()
