@@ -593,7 +593,7 @@ class EMEModel:
     def equilibrium_alpha(self, u_n, guess=None):
         """:meth:`steady_alpha_for_inputs` without the domain policy: the root itself,
         searched within :data:`DOMAIN_MARGIN` of a range of the domain (identification uses
-        it to find the model's own equilibria, :func:`.identify.identified_domain`).
+        it to find the model's own equilibria, :func:`.identify.with_model_equilibria`).
 
         Parameters
         ----------

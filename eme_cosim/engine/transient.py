@@ -209,8 +209,7 @@ class TransientSimulator:
         w_f, a_n = u
         n_hc, n_lc = n
         net = self._net
-        if eng._data_version.n != eng._data_seen:
-            eng._renew_copies()     # the engine's data changed (.watched)
+        eng._sync_data()     # a change of the engine's data renews its copies (.watched)
         compiled = eng._compiled
         if compiled is not None:
             cm = self._cmatch

@@ -421,6 +421,12 @@ class Turbofan:
         maps = tuple(c.map for c in (self.fan, self.hpc, self.hpt, self.lpt))
         return comps + maps + tuple(m.grid for m in maps)
 
+    def _sync_data(self):
+        """Renew the copies of the engine's data if it changed since they were made (before
+        every evaluation and every reuse of the last one)."""
+        if self._data_version.n != self._data_seen:
+            self._renew_copies()
+
     def _renew_copies(self):
         """After a change of the engine's data (:mod:`.watched`): forget the last evaluation
         and the steady solver's inverse Jacobian, and refill the compiled evaluation's copy
@@ -553,8 +559,7 @@ class Turbofan:
             ``(residuals[4], net_power_hp_W, net_power_lp_W, info)``; *info* is ``None``
             unless *full*.
         """
-        if self._data_version.n != self._data_seen:
-            self._renew_copies()
+        self._sync_data()
         compiled = self._compiled
         if compiled is not None:
             buf = compiled.spare
@@ -632,8 +637,7 @@ class Turbofan:
     def last_cycle(self):
         """The last cycle evaluation (:class:`CycleState`), ``None`` before the first (and
         after a change of flight condition)."""
-        if self._data_version.n != self._data_seen:
-            self._renew_copies()
+        self._sync_data()
         parts = self._last_parts
         if self._last_cycle is None and parts is not None:
             if len(parts) == 2:     # (key, output buffer) of a compiled evaluation
@@ -665,8 +669,7 @@ class Turbofan:
         x, w_f, a_n, n_hc, n_lc
             The point, as for :meth:`last_info`.
         """
-        if self._data_version.n != self._data_seen:
-            self._renew_copies()
+        self._sync_data()
         compiled = self._compiled
         if compiled is not None:
             key = (tuple(x), w_f, a_n, n_hc, n_lc)
