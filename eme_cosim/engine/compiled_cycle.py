@@ -275,12 +275,12 @@ class CompiledCycle:
         Parameters
         ----------
         engine : Turbofan
-            The engine this evaluation belongs to.
+            The designed engine whose data are copied (its components sized).
 
         Raises
         ------
         OutOfDomainError
-            As the class.
+            For an engine the C cannot evaluate (as the class).
         """
         keep = []                # numpy arrays the struct points into
         cfg = self.config
