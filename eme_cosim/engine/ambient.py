@@ -70,6 +70,34 @@ def mach_limits(h_m):
     return max(lo, env["Ma"][0]), min(hi, ma_top)
 
 
+def envelope_boundary(step_m=100.0):
+    """Flight conditions on the boundary of :data:`ENVELOPE`, where the extremes of the
+    similarity factors lie (``theta^a delta^b`` is monotone in H, Ma and dT_ISA): every
+    *step_m* of altitude, at its lowest and highest Mach number and at the coldest (cut at
+    the gas data's :data:`.thermo.T_MIN_K`) and hottest ISA offset. The FMUs' declared input
+    ``min``/``max`` are the widest input limits over these.
+
+    Parameters
+    ----------
+    step_m : float
+        Altitude step [m].
+
+    Returns
+    -------
+    list of tuple
+        ``(H [m], Ma, dT_ISA [K])``.
+    """
+    lo_h, hi_h = ENVELOPE["H_m"]
+    lo_t, hi_t = ENVELOPE["dT_ISA_K"]
+    out = []
+    for h in [lo_h + k * step_m for k in range(int((hi_h - lo_h) / step_m) + 1)]:
+        t_std = FlightCondition(h, mach_limits(h)[0], 0.0).T_s_K
+        for ma in mach_limits(h):
+            for dt in (max(lo_t, T_MIN_K - t_std), hi_t):
+                out.append((h, ma, dt))
+    return out
+
+
 def check_flight_condition(H, Ma, dT_ISA, envelope=True):
     """Validate a flight condition; return it as three floats.
 

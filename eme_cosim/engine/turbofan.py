@@ -110,19 +110,13 @@ def input_limits_bounds():
     the limits at the condition of a step are :func:`input_limits_at`).
 
     ``delta sqrt(theta)`` falls with altitude, rises with Mach and with dT_ISA; its extremes
-    lie on the envelope's boundary, which is sampled every 100 m (H) at its Mach lines and
-    the dT_ISA extremes (the cold one cut at the 200 K gas limit).
+    lie on the envelope's boundary (:func:`.ambient.envelope_boundary`).
     """
-    from .ambient import ENVELOPE, FlightCondition, mach_limits
-    lo_h, hi_h = ENVELOPE["H_m"]
-    lo_t, hi_t = ENVELOPE["dT_ISA_K"]
+    from .ambient import envelope_boundary
     factors = []
-    for h in [lo_h + k * 100.0 for k in range(int((hi_h - lo_h) / 100.0) + 1)]:
-        t_std = FlightCondition(h, mach_limits(h)[0], 0.0).T_s_K
-        for ma in mach_limits(h):
-            for dt in (max(lo_t, thermo.T_MIN_K - t_std), hi_t):
-                theta, delta = similarity(h, ma, dt)
-                factors.append(delta * math.sqrt(theta))
+    for h, ma, dt in envelope_boundary():
+        theta, delta = similarity(h, ma, dt)
+        factors.append(delta * math.sqrt(theta))
     f_lo, f_hi = min(factors), max(factors)
     out = dict(INPUT_LIMITS)
     out["W_f"] = (INPUT_LIMITS["W_f"][0] * f_lo, INPUT_LIMITS["W_f"][1] * f_hi)

@@ -600,6 +600,37 @@ def model_interface(model, model_identifier, dt_max_s=0.01, linear_outputs=True)
         input_limits=eme_input_limits(model))
 
 
+def flight_input_limits(model):
+    """``{input: (low, high)}``: the widest physical values the FMU of a corrected model or
+    an envelope family accepts anywhere in the flight envelope, its inputs' ``min``/``max``.
+
+    At a flight condition the FMU applies :func:`eme_input_limits` to the CORRECTED inputs
+    (:mod:`eme_cosim.eme.corrected`), so the physical range is that range times the input's
+    correction factor ``theta^a delta^b`` there (fuel flow: ``delta sqrt(theta)``; nozzle
+    area: 1); its extremes lie on the envelope's boundary
+    (:func:`eme_cosim.engine.ambient.envelope_boundary`), as for the NCL FMU.
+
+    Parameters
+    ----------
+    model : EMEModel
+        The corrected model (an envelope family's template: its members share the
+        correction and the input domains).
+
+    Returns
+    -------
+    dict
+    """
+    from ..data.flight import similarity
+    from ..engine.ambient import envelope_boundary
+
+    ratios = [similarity(*c) for c in envelope_boundary()]
+    out = {}
+    for name, (low, high) in eme_input_limits(model).items():
+        factors = [model.correction.factor(name, theta, delta) for theta, delta in ratios]
+        out[name] = (min(low * f for f in factors), max(high * f for f in factors))
+    return out
+
+
 def eme_input_limits(model):
     """``{input: (low, high)}``: the values the EME FMUs accept for each input.
 

@@ -29,7 +29,7 @@ import zipfile
 from ..data.atomic import atomic_path
 from ..errors import FMUBuildError
 from . import vendor
-from .interface import eme_interface, model_interface, ncl_interface
+from .interface import eme_interface, flight_input_limits, model_interface, ncl_interface
 from .model_description import LOG_CATEGORIES, replace_in_fmu
 
 LOG = logging.getLogger(__name__)
@@ -175,7 +175,8 @@ def build_flight_fmu(model_path, out_path, dt_max_s=0.01):
         f"condition inputs)", linear_outputs=False, dt_max_s=dt_max_s,
         description=f"Equilibrium manifold expansion (EME) turbofan model in corrected "
         f"variables ({'envelope family interpolated in T_s, Ma' if kind == 'family' else 'one model'}), "
-        f"flight condition H, Ma, dT_ISA as inputs", flight_limits=limits)
+        f"flight condition H, Ma, dT_ISA as inputs", flight_limits=limits,
+        input_limits=flight_input_limits(template))
     return _build(script, f"flight_slave_{tag}", files, {"model.json": model_path},
                   interface, content, out_path, {"model_file": "model.json"},
                   needs_scipy=False)

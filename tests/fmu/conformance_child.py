@@ -316,6 +316,12 @@ def _moved_inputs(p):
         elif md[name].min is not None and md[name].max is not None:
             low, high = float(md[name].min), float(md[name].max)
         moved[name] = p.start[name] + 0.3 * (high - low) if high > low else p.start[name] + 0.3
+    if {"H", "Ma", "dT_ISA"} <= set(moved):
+        # an FMU with the flight condition as inputs takes the fuel flow scaled to it
+        # (corrected fuel flow: the range above is the one at SLS)
+        from eme_cosim.data.flight import similarity
+        theta, delta = similarity(moved["H"], moved["Ma"], moved["dT_ISA"])
+        moved["W_f"] *= delta * math.sqrt(theta)
     return moved
 
 
@@ -424,8 +430,10 @@ def case_input_limits(path):
             p.call("doStep", p.runner.step, 0.0, STEP_S)
             texts = [m for _, m in p.runner.messages[before:]]
             tried.append({"input": name, "value": value, "status": p.calls[-1][1],
-                          "range_refused": any(f"input {name} = " in m and "allowed range" in m
-                                               for m in texts)})
+                          # a corrected model's FMU names the corrected value
+                          "range_refused": any((f"input {name} = " in m
+                                                or f"input {name} (corrected) = " in m)
+                                               and "allowed range" in m for m in texts)})
             p.call("setFMUstate", p.runner.set_state, saved)
             p.runner.free_state(saved)
             p.runner.set({name: p.start[name]})

@@ -47,6 +47,14 @@ def ncl_fmu(fmu_dir):
     return build_ncl_fmu(fmu_dir / "NCL.fmu", dt_s=0.01)
 
 
+@pytest.fixture(scope="session")
+def family_fmu_session(fmu_dir):
+    """BuildResult of the committed envelope family's FMU (flight condition as inputs)."""
+    from eme_cosim.fmu.pythonfmu_build import build_flight_fmu
+    return build_flight_fmu(REPO_ROOT / "models" / "envelope" / "ncl_nhc_an_family.json",
+                            fmu_dir / "family.fmu")
+
+
 def fmpy_compile_sources_only(fmu, stripped):
     """*fmu* without its binaries written to *stripped*, then ``fmpy compile --all-warnings
     --warning-as-error`` on it (asserting it succeeds); returns *stripped*."""

@@ -1,7 +1,8 @@
 """The FMU conformance table (issue 14; docs/fmu.md "FMU error policy"), for every FMU kind.
 
 The same importer mistakes and edge cases run against the Python EME FMU, the native C EME
-FMU (both of the same synthetic model) and the NCL FMU, each case in its own process
+FMU (both of the same synthetic model), the envelope family's FMU (flight condition as
+inputs) and the NCL FMU, each case in its own process
 (``conformance_child.py``), so a crash or a hang fails its test instead of taking pytest
 down. Every case asserts the documented status (fmi2Error = 3 for anything refused), the
 message naming the problem, and that the process survived to report. Debug logging is off:
@@ -19,7 +20,9 @@ import pytest
 CHILD = pathlib.Path(__file__).with_name("conformance_child.py")
 CASE_TIMEOUT_S = 180  # "never hangs": one case must finish well within this
 OK, ERROR = 0, 3
-KINDS = ("python_eme", "native_eme", pytest.param("ncl", marks=pytest.mark.slow))
+KINDS = ("python_eme", "native_eme", "family", pytest.param("ncl", marks=pytest.mark.slow))
+#: The family FMU's model (``family_fmu_session``).
+FAMILY = pathlib.Path(__file__).resolve().parents[2] / "models" / "envelope" / "ncl_nhc_an_family.json"
 
 
 @pytest.fixture(scope="session")
@@ -34,7 +37,7 @@ def fmu(request):
     """``(kind, path)`` of each FMU kind."""
     kind = request.param
     fixture = {"python_eme": "synthetic_fmu", "native_eme": "native_conformance_fmu",
-               "ncl": "ncl_fmu"}[kind]
+               "family": "family_fmu_session", "ncl": "ncl_fmu"}[kind]
     return kind, request.getfixturevalue(fixture).path
 
 
@@ -202,8 +205,8 @@ def test_tiny_dt_max_does_not_hang(fmu, tmp_path):
 
 def test_coefficient_set_to_inf(fmu, tmp_path):
     kind, path = fmu
-    if kind == "ncl":
-        pytest.skip("the NCL FMU has no tunable coefficients")
+    if kind in ("ncl", "family"):
+        pytest.skip(f"the {kind} FMU has no tunable coefficients")
     r = run_case(path, "coefficient_inf", tmp_path)
     assert statuses(r, "setReal") == [ERROR], r
     assert said(r, r["variable"], "inf")[0], r
@@ -244,14 +247,20 @@ def test_input_min_max_are_the_accepted_range(fmu, tmp_path):
     that is another message). The NCL's fuel-flow range scales with the flight condition, so
     it declares the widest range over the envelope; at the default condition (SLS) it
     refuses, by the same rule, what lies outside the engine's limits there
-    (``engine.turbofan.input_limits_at``)."""
+    (``engine.turbofan.input_limits_at``). The family FMU's likewise
+    (``fmu.interface.flight_input_limits``: before, it declared no min/max for W_f, A_n)."""
     from eme_cosim.engine.turbofan import input_limits_at
 
     kind, path = fmu
     r = run_case(path, "input_limits", tmp_path)
-    tried = r["tried"]
+    # the family FMU's flight inputs: their own refusals are tests/fmu/test_flight_fmu.py's
+    tried = [t for t in r["tried"] if t["input"] in ("W_f", "A_n")]
     assert len(tried) == 8, r
     here = input_limits_at() if kind == "ncl" else {}
+    if kind == "family":    # likewise the family's: its corrected range, at SLS as it is
+        from eme_cosim.eme.family import EMEFamily
+        from eme_cosim.fmu.interface import eme_input_limits
+        here = eme_input_limits(EMEFamily.load(FAMILY).template)
     for k, t in enumerate(tried):
         outside = k % 4 >= 2
         if t["input"] in here:     # declared range is wider: the condition's range decides
@@ -262,7 +271,7 @@ def test_input_min_max_are_the_accepted_range(fmu, tmp_path):
             assert t["status"] == ERROR, t
         elif kind != "ncl":
             assert t["status"] == OK, t
-    assert statuses(r, "setFMUstate") == [OK] * 8, r
+    assert statuses(r, "setFMUstate") == [OK] * len(r["tried"]), r
 
 
 def test_host_python_without_numpy(fmu, tmp_path):

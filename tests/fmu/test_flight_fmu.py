@@ -42,6 +42,18 @@ def test_family_fmu_interface(family_fmu):
     assert (h.min, h.max, h.unit) == (0.0, 12000.0, "m")
     assert (ma.min, ma.max, dt.min, dt.max) == (0.0, 0.8, -30.0, 30.0)
     assert h.causality == "input" and h.variability == "continuous"
+    # W_f, A_n declare the widest values accepted over the envelope: the corrected range
+    # times delta sqrt(theta) at the envelope's extremes for the fuel flow, as it is for the
+    # nozzle (an area is not corrected)
+    from eme_cosim.engine.ambient import envelope_boundary
+    from eme_cosim.fmu.interface import eme_input_limits
+    corrected = eme_input_limits(EMEFamily.load(FAMILY).template)
+    factors = [d * np.sqrt(t) for t, d in (similarity(*c) for c in envelope_boundary())]
+    w_f, a_n = itf.by_name("W_f"), itf.by_name("A_n")
+    assert (a_n.min, a_n.max) == corrected["A_n"]
+    assert w_f.min == pytest.approx(corrected["W_f"][0] * min(factors), rel=1e-14)
+    assert w_f.max == pytest.approx(corrected["W_f"][1] * max(factors), rel=1e-14)
+    assert w_f.min < 0.3 * corrected["W_f"][0] and w_f.max > 1.3 * corrected["W_f"][1]
 
 
 def test_family_fmu_equals_family_simulate_on_a_climb(family_fmu):

@@ -63,3 +63,25 @@ def test_an_interrupt_swallowed_inside_a_step_is_raised_after_it(preset_fmus):
         assert not interrupts.PENDING.is_set()
     finally:
         interrupts.PENDING.clear()
+
+
+def test_libcosim_equals_fmpy_for_the_envelope_family_fmu(family_fmu_session):
+    """The family FMU with the flight condition changing every step (a 10-s climb through
+    grid cells, a corrected fuel-flow step) gives libcosim's and fmpy's results alike."""
+    from eme_cosim.data.flight import similarity
+    n = 1000
+    t = np.arange(n) * STEP_S
+    h, ma = np.linspace(1000.0, 7000.0, n), np.linspace(0.3, 0.7, n)
+    scale = np.array([d * np.sqrt(th) for th, d in (similarity(a, b, 10.0)
+                                                    for a, b in zip(h, ma))])
+    inputs = {"W_f": np.where(t < 2.0, 1.8, 2.2) * scale, "A_n": np.full(n, 0.29), "H": h,
+              "Ma": ma, "dT_ISA": np.full(n, 10.0)}
+    outputs = ["n_HC", "n_LC", "EPR"]
+    lib = run_libcosim(family_fmu_session.path, inputs, outputs, STEP_S, n)
+    fm = run_fmpy(family_fmu_session.path, inputs, outputs, STEP_S, read_after_step=True,
+                  time_s=libcosim_time_points(STEP_S, n))
+    ranges = family_fmu_session.interface.normalisation_ranges()
+    err = np.max(np.abs(lib - fm), axis=0) / np.array([ranges[o][1] - ranges[o][0]
+                                                       for o in outputs])
+    assert np.all(err <= IMPORTER_TOL), dict(zip(outputs, err))
+    assert np.ptp(fm[:, 1]) > 0.01 * (ranges["n_LC"][1] - ranges["n_LC"][0])
