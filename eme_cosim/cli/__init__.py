@@ -134,12 +134,16 @@ def _option_of(parser, args, filename):
             else:
                 yield action
 
-    for action in actions(parser):
-        value = getattr(args, action.dest, None)
-        values = value if isinstance(value, (list, tuple)) else [value]
-        if any(v is not None and not isinstance(v, bool) and str(v) == target for v in values):
-            return action.option_strings[-1] if action.option_strings else (
-                action.metavar or action.dest.upper())
+    try:
+        for action in actions(parser):
+            value = getattr(args, action.dest, None)
+            values = value if isinstance(value, (list, tuple)) else [value]
+            if any(v is not None and not isinstance(v, bool) and str(v) == target
+                   for v in values):
+                return action.option_strings[-1] if action.option_strings else (
+                    action.metavar or action.dest.upper())
+    except AttributeError:      # argparse's internals (_actions) changed: the path alone
+        return None
     return None
 
 
