@@ -103,9 +103,16 @@ def _with_flight(table, fc):
     return out
 
 
-def condition_data(engine, fc, path="path12"):
-    """The NCL's steady grid (10 x 10) and *path* at *fc*, inputs scaled to it, with flight
-    columns (what ``ncl steady`` / ``ncl simulate`` write at that condition).
+def _path_record(engine, fc, path):
+    """The NCL's response to *path* scaled to *fc* (the engine already at *fc*), with flight
+    columns."""
+    inp = standard_path(path, input_ranges=engine.input_ranges(PAPER_INPUT_RANGES))
+    return _with_flight(engine.simulate(inp["time"], inp["W_f"], inp["A_n"]), fc)
+
+
+def condition_data(engine, fc, paths=("path12",)):
+    """The NCL's steady grid (10 x 10) and each of *paths* at *fc*, inputs scaled to it, with
+    flight columns (what ``ncl steady`` / ``ncl simulate`` write at that condition).
 
     Parameters
     ----------
@@ -114,23 +121,23 @@ def condition_data(engine, fc, path="path12"):
         (:meth:`~eme_cosim.engine.turbofan.Turbofan.forget_warm_start`), so the data do not
         depend on what the engine solved before.
     fc : FlightCondition
-    path : str
-        Standard path name.
+    paths : sequence of str
+        Standard path names, simulated in this order after the steady grid (none: the
+        steady grid alone).
 
     Returns
     -------
-    tuple of Table
-        ``(steady, dynamic)``.
+    tuple
+        ``(steady, records)``: a Table and a list of Tables, one per path.
     """
     try:
         engine.set_flight_condition(fc)
         engine.forget_warm_start()
         steady = _with_flight(steady_grid(engine), fc)
-        inp = standard_path(path, input_ranges=engine.input_ranges(PAPER_INPUT_RANGES))
-        dyn = _with_flight(engine.simulate(inp["time"], inp["W_f"], inp["A_n"]), fc)
+        records = [_path_record(engine, fc, p) for p in paths]
     finally:
         engine.set_flight_condition(None)
-    return steady, dyn
+    return steady, records
 
 
 def identify_at(engine, fc, scaling="minmax", name=None, paths=("path12",), weights=None,
@@ -156,12 +163,11 @@ def identify_at(engine, fc, scaling="minmax", name=None, paths=("path12",), weig
     -------
     EMEModel
     """
-    steady, dyn = condition_data(engine, fc, paths[0])
-    records = [dyn] + [condition_data(engine, fc, p)[1] for p in paths[1:]]
     weights = [1] * len(paths) if weights is None else [int(w) for w in weights]
     if len(weights) != len(paths) or min(weights) < 1:
         raise IdentificationError(f"weights is {weights!r}; expected one integer >= 1 per path "
                          f"({len(paths)})")
+    steady, records = condition_data(engine, fc, paths)
     dyns = [r for r, w in zip(records, weights) for _ in range(w)]
     units = {n: engine.UNITS[n] for n in NAMES}
     corr, steady_c, dyn_c = correct_records(steady, dyns, NAMES, units)
@@ -180,7 +186,7 @@ def identify_at(engine, fc, scaling="minmax", name=None, paths=("path12",), weig
 
 def sls_scaling(engine):
     """The normalisation of the corrected SLS steady data (= physical SLS minmax)."""
-    steady, _ = condition_data(engine, FlightCondition(), path="path1")
+    steady, _ = condition_data(engine, FlightCondition(), paths=())
     return Normalisation.from_data(steady, list(NAMES))
 
 
@@ -323,8 +329,7 @@ def ncl_path(engine, fc, path="path12"):
     """
     try:
         engine.set_flight_condition(fc)
-        inp = standard_path(path, input_ranges=engine.input_ranges(PAPER_INPUT_RANGES))
-        return _with_flight(engine.simulate(inp["time"], inp["W_f"], inp["A_n"]), fc)
+        return _path_record(engine, fc, path)
     finally:
         engine.set_flight_condition(None)
 

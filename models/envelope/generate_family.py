@@ -1,4 +1,4 @@
-"""Generate the envelope models (run from the repository root; ~4 min CPU).
+"""Generate the envelope models (run from the repository root; about 1 min CPU).
 
 ``python models/envelope/generate_family.py`` writes, beside this script:
 
@@ -58,11 +58,12 @@ def provenance():
 def main():
     """Identify and write both model files."""
     engine = load_turbofan()
-    scaling = F.sls_scaling(engine)
-    sls = F.identify_at(engine, SLS, scaling=scaling, name="ncl_nhc_an_corrected")
+    family = F.build_family(engine, progress=print)
+    # the members' shared normalisation is the corrected SLS data's (sls_scaling)
+    sls = F.identify_at(engine, SLS, scaling=family.template.scaling,
+                        name="ncl_nhc_an_corrected")
     sls.provenance.update(provenance())
     sls.save(HERE / "ncl_nhc_an_corrected.json")
-    family = F.build_family(engine, progress=print)
     family.provenance = provenance() | {
         "grid": "T_s x Ma, bilinear", "members": len(family.members), "alpha": list(F.ALPHA),
         "em_order": F.FAMILY_EM_ORDER, "paths": list(F.FAMILY_PATHS),
