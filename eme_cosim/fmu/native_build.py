@@ -251,8 +251,9 @@ def run_compiler(sources, out_file, include_dirs=(), cc=None, extra_flags=(),
                  label="native FMU"):
     """Compile C *sources* into the shared library *out_file* with :data:`CFLAGS`.
 
-    The one compile step of the native FMU and of the compiled simulation backend
-    (:mod:`eme_cosim.fmu.native_sim`), so both get the same flags and the same strictness.
+    :func:`eme_cosim.cbuild.run_compiler` (the one compiler rule) with its
+    :class:`~eme_cosim.errors.CompilerError` as the FMU builders' :class:`FMUBuildError`:
+    the compile step of the native EME, controller and guard-layer builds.
 
     Parameters
     ----------
