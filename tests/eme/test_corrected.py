@@ -21,10 +21,10 @@ MODELS = pathlib.Path(__file__).resolve().parents[2] / "models"
 PHYSICAL = MODELS / "identified" / "ncl_wf_an.json"
 
 
-def corrected_copy():
-    """The physical SLS model with the default correction: the same model in corrected
-    variables (equal to it at SLS)."""
-    model = EMEModel.load(PHYSICAL)
+def corrected_copy(path=PHYSICAL):
+    """The physical SLS model at *path* with the default correction: the same model in
+    corrected variables (equal to it at SLS)."""
+    model = EMEModel.load(path)
     names = list(dict.fromkeys(model.states + model.inputs + model.outputs))
     model.correction = Correction(default_exponents(names, model.units))
     return model

@@ -11,10 +11,8 @@ import pytest
 
 from eme_cosim.data.flight import isa, similarity
 from eme_cosim.data.table import Table
-from eme_cosim.eme.corrected import Correction, default_exponents
 from eme_cosim.eme.family import (DOMAIN_BLEND_PAD, EMEFamily, family_from_dict,
                                   load_model_or_family)
-from eme_cosim.eme.model import EMEModel
 from eme_cosim.eme.model_file import model_from_dict, model_to_dict
 from eme_cosim.errors import InputDataError, ModelFileError, OutOfDomainError
 
@@ -132,10 +130,7 @@ def _state_scheduled_member(scale, n_hc_domain):
     """The corrected copy of the physical alpha = (n_HC, A_n) model, coefficients scaled as
     :func:`_member` and its n_HC domain replaced (corrected n_HC spans another range at each
     flight condition)."""
-    model = EMEModel.load(ROOT / "models" / "identified" / "ncl_nhc_an.json")
-    names = list(dict.fromkeys(model.states + model.inputs + model.outputs))
-    model.correction = Correction(default_exponents(names, model.units))
-    data = model_to_dict(model)
+    data = model_to_dict(corrected_copy(ROOT / "models" / "identified" / "ncl_nhc_an.json"))
     data["dynamic_coefficients"] = {k: v * scale for k, v in data["dynamic_coefficients"].items()}
     data["domain"]["n_HC"] = list(n_hc_domain)
     return model_from_dict(data)
