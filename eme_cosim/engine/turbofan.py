@@ -53,7 +53,7 @@ from .maps import load_map
 from .operating_point import OperatingPoint
 from .solver import BroydenNewton, InfeasibleIterate
 from .station import Station
-from .watched import DataVersion, watch
+from .watched import DataVersion, Watched, watch
 
 LOG = logging.getLogger(__name__)
 
@@ -408,12 +408,11 @@ class Turbofan:
         self.cycle = "python" if self._compiled is None else "c"
 
     def _watched_objects(self):
-        """The components, their maps and the maps' grids (:mod:`.watched`)."""
-        comps = (self.inlet, self.fan, self.duct25, self.hpc, self.burner, self.hpt, self.lpt,
-                 self.bypass_duct, self.mixer, self.jetpipe, self.nozzle, self.hp_shaft,
-                 self.lp_shaft)
-        maps = tuple(c.map for c in (self.fan, self.hpc, self.hpt, self.lpt))
-        return comps + maps + tuple(m.grid for m in maps)
+        """The components, their maps and the maps' grids (:mod:`.watched`): found, not
+        listed, so a component added later is watched too."""
+        comps = [v for v in vars(self).values() if isinstance(v, Watched)]
+        maps = [c.map for c in comps if isinstance(getattr(c, "map", None), Watched)]
+        return comps + maps + [m.grid for m in maps]
 
     def _sync_data(self):
         """Renew the copies of the engine's data if it changed since they were made (before
